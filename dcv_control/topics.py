@@ -1,0 +1,180 @@
+"""Topic names, message types and QoS of the DCV system (one place, no ROS import).
+
+Every topic is documented index by index in ``msg_docs/topics.md``. Array
+layouts of the Float64MultiArray topics are defined here so that publishers,
+the recorder and ``dcv-analyze`` agree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+Reliability = Literal["reliable", "best_effort"]
+Durability = Literal["volatile", "transient_local"]
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    """A topic: name, ROS message type (``pkg/msg/Type``), QoS, rate and meaning."""
+
+    name: str
+    msgtype: str
+    reliability: Reliability = "reliable"
+    durability: Durability = "volatile"
+    depth: int = 100
+    rate: str = "every step (1/dt, about 1 kHz)"
+    meaning: str = ""
+
+
+CLOCK = TopicSpec(
+    "/clock",
+    "rosgraph_msgs/msg/Clock",
+    depth=10,
+    meaning="simulation time t_k published by plant_sim before the step's other messages",
+)
+ACCEL = TopicSpec(
+    "/dcv/payload/accel",
+    "sensor_msgs/msg/Imu",
+    meaning=(
+        "delayed payload accelerometer: linear_acceleration.x = b_L''(t_k - tau) in m/s^2; "
+        "header.stamp = t_k - tau (when the sample was taken); frame_id 'payload'; "
+        "orientation_covariance[0] = angular_velocity_covariance[0] = -1 (unused)"
+    ),
+)
+FORCE = TopicSpec(
+    "/dcv/crane/force",
+    "geometry_msgs/msg/WrenchStamped",
+    meaning=(
+        "crane force U_k: wrench.force.x in N, held over [t_k, t_k + dt); header.stamp = t_k; "
+        "frame_id 'crane'"
+    ),
+)
+ESTIMATE = TopicSpec(
+    "/dcv/observer/state",
+    "std_msgs/msg/Float64MultiArray",
+    meaning="observer estimate at t_k, layout ESTIMATE_LAYOUT",
+)
+TRUTH = TopicSpec(
+    "/dcv/truth/summary",
+    "std_msgs/msg/Float64MultiArray",
+    meaning="plant ground truth at t_k, layout TRUTH_SUMMARY_LAYOUT",
+)
+TRUTH_STATE = TopicSpec(
+    "/dcv/truth/state",
+    "std_msgs/msg/Float64MultiArray",
+    rate="every sim.truth_decimation steps",
+    meaning="full plant state at t_k, layout TRUTH_STATE_LAYOUT",
+)
+DIAGNOSTICS = TopicSpec(
+    "/diagnostics",
+    "diagnostic_msgs/msg/DiagnosticArray",
+    depth=10,
+    rate="1 Hz of simulation time",
+    meaning="one DiagnosticStatus per node: level, message, counters as key/value",
+)
+PARAMETER_EVENTS = TopicSpec(
+    "/parameter_events",
+    "rcl_interfaces/msg/ParameterEvent",
+    depth=1000,
+    rate="on change",
+    meaning="parameter declarations and changes (gain swaps are recorded here)",
+)
+
+ALL_TOPICS: tuple[TopicSpec, ...] = (
+    CLOCK,
+    ACCEL,
+    FORCE,
+    ESTIMATE,
+    TRUTH,
+    TRUTH_STATE,
+    DIAGNOSTICS,
+    PARAMETER_EVENTS,
+)
+
+#: /dcv/truth/summary: index -> (name, unit)
+TRUTH_SUMMARY_LAYOUT: tuple[tuple[str, str], ...] = (
+    ("t", "s"),
+    ("crane_velocity", "m/s"),  # X = b0'
+    ("payload_velocity", "m/s"),  # Y = b_L'
+    ("crane_displacement", "m"),  # b0
+    ("payload_displacement", "m"),  # b_L
+    ("cable_energy", "J"),  # rho/8 (||w+z||^2 + ||w-z||^2)
+    ("payload_acceleration", "m/s^2"),  # undelayed b_L''(t_k)
+    ("force", "N"),  # U applied over [t_k, t_k+dt) (previous step's before it is known)
+)
+
+#: /dcv/truth/state: [t, X, Y, b0, b_L, N, z_0..z_N, w_0..w_N] (z, w in m/s on x_j = j L / N)
+TRUTH_STATE_HEADER: tuple[str, ...] = ("t", "X", "Y", "b0", "bL", "N")
+
+#: /dcv/observer/state: [t, X^, Y^, b_L^, N, n_delay, z^_0..z^_N, w^_0..w^_N, v^_0..v^_nd]
+ESTIMATE_HEADER: tuple[str, ...] = ("t", "X", "Y", "bL", "N", "n_delay")
+
+
+def truth_index(name: str) -> int:
+    """Index of a named entry of /dcv/truth/summary."""
+    for i, (entry, _unit) in enumerate(TRUTH_SUMMARY_LAYOUT):
+        if entry == name:
+            return i
+    raise KeyError(f"{name!r} is not in TRUTH_SUMMARY_LAYOUT")
+
+
+def topics_markdown() -> str:
+    """The topic reference ``msg_docs/topics.md`` (generated; a test keeps it in sync)."""
+    lines = [
+        "# Topics of the DCV crane system",
+        "",
+        "Generated from `dcv_control/topics.py` by `python -m dcv_control.topics`; do not edit.",
+        "All stamps are simulation time (`/clock`, `use_sim_time`). Units SI.",
+        "",
+        "| topic | type | QoS | rate | meaning |",
+        "|---|---|---|---|---|",
+    ]
+    for t in ALL_TOPICS:
+        qos = f"{t.reliability}, {t.durability}, keep last {t.depth}"
+        lines.append(f"| `{t.name}` | `{t.msgtype}` | {qos} | {t.rate} | {t.meaning} |")
+    lines += [
+        "",
+        "## `/dcv/truth/summary` (std_msgs/Float64MultiArray), one per step",
+        "",
+        "| index | name | unit |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {i} | {n} | {u} |" for i, (n, u) in enumerate(TRUTH_SUMMARY_LAYOUT)]
+    lines += [
+        "",
+        "## `/dcv/truth/state` (std_msgs/Float64MultiArray)",
+        "",
+        "| index | content | unit |",
+        "|---|---|---|",
+        "| 0 | t | s |",
+        "| 1 | X = crane velocity b0' | m/s |",
+        "| 2 | Y = payload velocity b_L' | m/s |",
+        "| 3 | b0 crane displacement | m |",
+        "| 4 | b_L payload displacement | m |",
+        "| 5 | N (number of cells) | - |",
+        "| 6 .. 6+N | z(x_j) = u_t - c u_x at depth x_j = j L/N, j = 0..N | m/s |",
+        "| 7+N .. 7+2N | w(x_j) = u_t + c u_x, j = 0..N | m/s |",
+        "",
+        "## `/dcv/observer/state` (std_msgs/Float64MultiArray), one per measurement",
+        "",
+        "| index | content | unit |",
+        "|---|---|---|",
+        "| 0 | t (time of the estimate, = stamp of the force it feeds) | s |",
+        "| 1 | X^ crane velocity | m/s |",
+        "| 2 | Y^ payload velocity | m/s |",
+        "| 3 | b_L^ payload displacement | m |",
+        "| 4 | N | - |",
+        "| 5 | n_delay (delay line cells) | - |",
+        "| 6 .. 6+N | z^(x_j), j = 0..N | m/s |",
+        "| 7+N .. 7+2N | w^(x_j), j = 0..N | m/s |",
+        "| 8+2N .. 8+2N+n_delay | v^(1 + i/n_delay) = C1 Y^(t - i dt), i = 0..n_delay | m/s |",
+        "",
+        "Cable velocity and slope follow as u_t = (z+w)/2 and u_x = (w-z)/(2c).",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(topics_markdown())

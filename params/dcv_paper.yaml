@@ -1,0 +1,56 @@
+# Wang & Krstic, Section 6: the DCV of Table 1, the paper's gains, disturbance and
+# simulation settings. ROS 2 parameter format: read by every node
+# (--ros-args --params-file) and by the offline core (dcv_control.config).
+# Doubles are written as doubles (1.0, not 1).
+/**:
+  ros__parameters:
+    model:
+      L: 1000.0          # cable length (m)
+      R_D: 0.2           # cable diameter (m)
+      E: 4.0e9           # cable Young's modulus (N/m^2), unused by the linear model
+      rho: 8.02          # cable linear density (kg/m)
+      M0: 1.0e6          # crane mass (kg)
+      ML: 4.0e5          # payload mass (kg)
+      g: 9.8             # gravity (m/s^2)
+      d_c: 0.5           # cable damping (N s/m^2)
+      h_c: 10.0          # payload height (m)
+      D_c: 5.0           # payload diameter (m)
+      d_L: 2.0e5         # payload damping (N s/m)
+      d0: 8.0e5          # crane damping (N s/m)
+      rho_s: 1024.0      # seawater density (kg/m^3)
+      payload_sign: paper  # paper (+T0 u_x(L), eq:5.5 as printed) | passive (-T0 u_x(L))
+    delay:
+      tau: 0.1           # acoustic sensor delay (s)
+    gains:
+      L0: 0.05           # observer gain at the crane ODE (1/s)
+      L1: 0.1            # observer gain at the payload ODE (1/s)
+      F0: 8.57e5         # controller gain on Z^ (N s/m)
+      F1: -2.9e6         # controller gain on Y^ (dimensionless, see eq:bA1)
+    disturbance:
+      enabled: true
+      scale: literal     # literal: f added to z_t, w_t as printed (eq:x2-x3) | per_mass: f/rho
+      P_min: 1.6         # current speed bounds (m/s)
+      P_max: 2.4
+      P0: 2.0            # initial surface current (m/s)
+      mu: 0.0            # Gauss-Markov rate (1/s)
+      noise_std: 0.1     # white-noise intensity of the Gauss-Markov process (m/s^1.5)
+      C_d: 1.0           # drag coefficient
+      A_D: 400.0         # amplitude of the oscillating drag
+      S_t: 0.2           # Strouhal number
+      phase: 3.141592653589793  # phase angle (rad)
+      full_depth: 300.0  # current is P(t) down to this depth (m), then declines linearly
+      bottom_fraction: 0.1  # P(L,t) = bottom_fraction P(t)
+      seed: 1
+    initial:
+      z_amplitude: 4.0   # z(x,0) = z_amplitude sin(pi x / L)  (m/s)
+      w_amplitude: 4.0   # w(x,0) = w_amplitude cos(pi x / L)  (m/s)
+      b0: 0.0            # crane displacement (m)
+      bL: 0.0            # payload displacement (m)
+    sim:
+      dt: 0.001          # nominal time step (s); the grid uses dt = L / (N c), N = round(L/(c dt))
+      duration: 20.0     # run length (s)
+      mode: lockstep     # lockstep | realtime | open_loop
+      force_timeout: 0.5 # lockstep wait for the force of a step (wall s)
+      truth_decimation: 100  # full-state ground truth every this many steps
+      measurement_noise_std: 0.0  # accelerometer noise (m/s^2)
+      noise_seed: 2
