@@ -8,6 +8,12 @@ PACKAGE = "dcv_crane"
 
 # Executables started by ``ros2 run dcv_crane <exe>`` (installed in lib/dcv_crane).
 CONSOLE_SCRIPTS = [
+    "plant_sim = dcv_plant_sim.plant_sim_node:main",
+    "observer = dcv_control.observer_node:main",
+    "controller = dcv_control.controller_node:main",
+    "dcv-run = dcv_control.system:main",
+    "dcv-sim = dcv_plant_sim.runner:main",
+    "dcv-analyze = dcv_control.analyze:main",
     "dcv-constants = dcv_control.constants_table:main",
 ]
 

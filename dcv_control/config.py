@@ -121,7 +121,7 @@ class DisturbanceConfig:
     """Ocean-current disturbance (Section 6.1.3, ``eq:fxt``, ``eq:fL``)."""
 
     enabled: bool = True
-    scale: str = "literal"
+    scale: str = "per_mass"
     P_min: float = 1.6
     P_max: float = 2.4
     P0: float = 2.0
@@ -155,6 +155,7 @@ class SimConfig:
     mode: str = "lockstep"
     force_timeout: float = 0.5
     truth_decimation: int = 100
+    start_subscribers: int = 1
     measurement_noise_std: float = 0.0
     noise_seed: int = 2
 
@@ -166,7 +167,7 @@ class Scenario:
     physical: PhysicalParameters = field(default_factory=PhysicalParameters)
     payload_sign: PayloadSign = "paper"
     tau: float = 0.1
-    gains: Gains = field(default_factory=lambda: Gains.scalar(0.05, 0.1, 8.57e5, -2.9e6))
+    gains: Gains = field(default_factory=lambda: Gains.scalar(0.05, 0.1, 8.57e5, 0.0))
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     initial: InitialConfig = field(default_factory=InitialConfig)
     sim: SimConfig = field(default_factory=SimConfig)
@@ -194,8 +195,15 @@ _SECTIONS: dict[str, Any] = {
 }
 
 
+#: Node-specific parameters (declared by one node, ignored by the scenario).
+NODE_PARAMETERS: dict[str, Any] = {
+    "controller.saturation": 0.0,
+    "observer.payload_velocity_at_start": -2.0,
+}
+
+
 def known_parameter_names() -> list[str]:
-    """Every dotted parameter name a params file may hold."""
+    """Every dotted scenario parameter name a params file may hold."""
     names = [f"model.{f}" for f in PhysicalParameters.__dataclass_fields__]
     names += ["model.payload_sign", "delay.tau", "gains.L0", "gains.L1", "gains.F0", "gains.F1"]
     for section, cls in _SECTIONS.items():
@@ -233,7 +241,7 @@ def scenario_from_params(
     Unknown keys raise :class:`ConfigError` (with the closest known name), unless
     ``allow_unknown``. Model and gain problems raise :class:`ModelError`.
     """
-    known = known_parameter_names()
+    known = known_parameter_names() + list(NODE_PARAMETERS)
     if not allow_unknown:
         for key in params:
             if key not in known:
@@ -326,6 +334,22 @@ def check_scenario(scenario: Scenario, *, validate_gains: bool = True) -> None:
             raise ModelError(f"gains rejected: {exc}") from exc
 
 
-def load_scenario(path: str | os.PathLike[str] | None = None, **kwargs: Any) -> Scenario:
-    """Read a params file (default: the installed ``dcv_paper.yaml``) into a :class:`Scenario`."""
-    return scenario_from_params(load_params_file(path or default_params_path()), **kwargs)
+ParamsPaths = str | os.PathLike[str] | list[str | os.PathLike[str]] | None
+
+
+def load_params_files(paths: ParamsPaths) -> dict[str, Any]:
+    """Flattened parameters of one file or of several layered in order (later files win),
+    as repeated ``--params-file`` arguments do; default: the installed ``dcv_paper.yaml``."""
+    if paths is None:
+        return load_params_file(default_params_path())
+    if isinstance(paths, (str, os.PathLike)):
+        return load_params_file(paths)
+    merged: dict[str, Any] = {}
+    for p in paths or [default_params_path()]:
+        merged.update(load_params_file(p))
+    return merged
+
+
+def load_scenario(path: ParamsPaths = None, **kwargs: Any) -> Scenario:
+    """Read params file(s) (default: the installed ``dcv_paper.yaml``) into a :class:`Scenario`."""
+    return scenario_from_params(load_params_files(path), **kwargs)

@@ -22,13 +22,16 @@
     delay:
       tau: 0.1           # acoustic sensor delay (s)
     gains:
+      # The paper's L0, L1, F0. F1 is the tuned default 0.0: the paper's F1 = -2.9e6
+      # (params/gains_paper.yaml) makes the boundary kernels Kbar1..Kbar3 grow like
+      # exp(5.8e4) (docs/controller.md), and is not Hurwitz for the passive sign.
       L0: 0.05           # observer gain at the crane ODE (1/s)
       L1: 0.1            # observer gain at the payload ODE (1/s)
       F0: 8.57e5         # controller gain on Z^ (N s/m)
-      F1: -2.9e6         # controller gain on Y^ (dimensionless, see eq:bA1)
+      F1: 0.0            # controller gain on Y^ (-), valid for both signs in (-51.58, 49.58)
     disturbance:
       enabled: true
-      scale: literal     # literal: f added to z_t, w_t as printed (eq:x2-x3) | per_mass: f/rho
+      scale: per_mass    # per_mass: f/rho (eq:5.3) | literal: f added to z_t, w_t as printed (eq:x2-x3)
       P_min: 1.6         # current speed bounds (m/s)
       P_max: 2.4
       P0: 2.0            # initial surface current (m/s)
@@ -52,5 +55,6 @@
       mode: lockstep     # lockstep | realtime | open_loop
       force_timeout: 0.5 # lockstep wait for the force of a step (wall s)
       truth_decimation: 100  # full-state ground truth every this many steps
+      start_subscribers: 1   # step 0 waits until the accelerometer has this many subscribers
       measurement_noise_std: 0.0  # accelerometer noise (m/s^2)
       noise_seed: 2

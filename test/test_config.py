@@ -12,6 +12,7 @@ from dcv_control.config import (
     ConfigError,
     default_params_path,
     load_params_file,
+    load_params_files,
     load_scenario,
     scenario_from_params,
 )
@@ -25,7 +26,14 @@ PARAMS = ROOT / "params" / "dcv_paper.yaml"
 
 def test_paper_yaml_is_ros_format_and_holds_doubles() -> None:
     params = load_params_file(PARAMS)
-    assert params["gains.F1"] == -2.9e6
+    assert params["gains.F1"] == 0.0  # tuned default; the paper's preset is layered below
+    preset = load_params_files([PARAMS, ROOT / "params" / "gains_paper.yaml"])
+    assert {k: preset[f"gains.{k}"] for k in ("L0", "L1", "F0", "F1")} == {
+        "L0": 0.05,
+        "L1": 0.1,
+        "F0": 8.57e5,
+        "F1": -2.9e6,
+    }
     assert params["model.E"] == 4.0e9
     assert isinstance(params["delay.tau"], float)
     # every numeric default that is a double in the dataclasses is written as a double

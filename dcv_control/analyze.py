@@ -1,0 +1,848 @@
+"""``dcv-analyze BAG``: offline analysis of a recorded DCV run (no ROS needed).
+
+Reads a rosbag2 bag directory (MCAP, as :mod:`dcv_control.recording` writes it)
+and reports the figures of Section 6 of Wang & Krstic:
+
+* a summary table (default), or ``--json``: one JSON object (see :func:`summarize`);
+* ``--csv FILE``: ``t_s, crane_velocity_mps, payload_velocity_mps,
+  payload_displacement_m, cable_energy_J, force_N`` on the force's time base
+  (see :func:`resample_on_force`);
+* ``--plots DIR``: PNG figures like the paper's (see :func:`write_plots`);
+* ``--compare BAG2``: a second run, drawn on the same axes and reported alongside.
+
+Layers: :func:`load_run` / :func:`summarize` / :func:`resample_on_force` raise
+:class:`AnalysisError`; :func:`command` maps it to exit code 2 and a one-line
+message; :func:`main` is the console entry point.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from dcv_control import wire
+from dcv_control.recording import ACTIVE_DIR
+from dcv_control.topics import (
+    ESTIMATE,
+    ESTIMATE_HEADER,
+    FORCE,
+    TRUTH,
+    TRUTH_STATE,
+    TRUTH_STATE_HEADER,
+    TRUTH_SUMMARY_LAYOUT,
+    truth_index,
+)
+
+FloatArray = NDArray[np.float64]
+
+#: Permissible payload placement tolerance (How 2011, Section 6 of the paper), m.
+PAYLOAD_TOLERANCE_M = 2.5
+#: Two stamps (s) name the same step when closer than this.
+SAME_STEP_S = 1.0e-6
+#: Show a progress bar on a terminal for bags with more messages than this.
+PROGRESS_MIN_MESSAGES = 20_000
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+CSV_COLUMNS = (
+    "t_s",
+    "crane_velocity_mps",
+    "payload_velocity_mps",
+    "payload_displacement_m",
+    "cable_energy_J",
+    "force_N",
+)
+
+_NH = len(TRUTH_STATE_HEADER)
+_NE = len(ESTIMATE_HEADER)
+_N_TRUTH = TRUTH_STATE_HEADER.index("N")
+
+
+class AnalysisError(ValueError):
+    """A bag is missing, truncated, corrupt, or lacks the data an analysis needs."""
+
+
+@dataclass
+class StateSeries:
+    """Full-state snapshots: times (n,), scalars (n,), z and w (n, N+1)."""
+
+    t: FloatArray
+    X: FloatArray
+    Y: FloatArray
+    bL: FloatArray
+    z: FloatArray
+    w: FloatArray
+
+
+@dataclass
+class Run:
+    """Everything ``dcv-analyze`` reads from one bag.
+
+    Attributes
+    ----------
+    path : the bag directory.
+    counts : messages per topic (every topic of metadata.yaml, also empty ones).
+    summary : /dcv/truth/summary rows (n, 8), columns TRUTH_SUMMARY_LAYOUT.
+    force_t, force : /dcv/crane/force header stamps (s) and force.x (N).
+    truth : /dcv/truth/state snapshots (None if absent).
+    estimate_t, estimate_head : /dcv/observer/state t and [X^, Y^, bL^] (n, 3).
+    matched : observer estimates at the truth-state times (truth-state series of
+        the *estimate*, same times as ``matched_truth``), None if none matched.
+    matched_truth : the truth snapshots those estimates pair with.
+    length_m : cable length L from ``custom_data['model.L']`` (None: plot x / L).
+    warnings : notes for stderr (bag not closed cleanly...).
+    """
+
+    path: Path
+    counts: dict[str, int]
+    summary: FloatArray
+    force_t: FloatArray
+    force: FloatArray
+    truth: StateSeries | None
+    estimate_t: FloatArray
+    estimate_head: FloatArray
+    matched: StateSeries | None = None
+    matched_truth: StateSeries | None = None
+    length_m: float | None = None
+    warnings: list[str] = field(default_factory=list)
+
+    def column(self, name: str) -> FloatArray:
+        """A column of the truth summary by its TRUTH_SUMMARY_LAYOUT name."""
+        return self.summary[:, truth_index(name)]
+
+
+# --------------------------------------------------------------------------- progress
+
+
+class Progress:
+    """A one-line progress bar on a text stream (no-op when disabled)."""
+
+    def __init__(self, total: int, stream: TextIO, enabled: bool, label: str) -> None:
+        self.total = max(total, 1)
+        self.stream = stream
+        self.enabled = enabled
+        self.label = label
+        self.done = 0
+        self._shown = -1
+
+    def update(self, n: int = 1) -> None:
+        """Count ``n`` more messages; redraw when the percentage changes."""
+        self.done += n
+        if not self.enabled:
+            return
+        pct = min(100, 100 * self.done // self.total)
+        if pct != self._shown:
+            self._shown = pct
+            bar = "#" * (pct // 4) + "." * (25 - pct // 4)
+            self.stream.write(f"\r{self.label} [{bar}] {pct:3d}% {self.done}/{self.total}")
+            self.stream.flush()
+
+    def finish(self) -> None:
+        """End the line."""
+        if self.enabled and self._shown >= 0:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+# --------------------------------------------------------------------------- loading
+
+
+def _bag_metadata(bag: Path) -> dict[str, Any]:
+    """Check the directory and its files before rosbags opens them; return metadata."""
+    if not bag.exists():
+        raise AnalysisError(f"bag {str(bag)!r} does not exist")
+    if not bag.is_dir():
+        raise AnalysisError(
+            f"bag {str(bag)!r} is not a rosbag2 bag directory (give the directory "
+            "holding metadata.yaml)"
+        )
+    meta_path = bag / "metadata.yaml"
+    if not meta_path.is_file():
+        hint = (
+            " (the recorder did not finish a single file before it stopped)"
+            if (bag / ACTIVE_DIR).exists()
+            else ""
+        )
+        raise AnalysisError(f"bag {str(bag)!r} has no metadata.yaml{hint}")
+    try:
+        doc = yaml.safe_load(meta_path.read_text(encoding="utf-8"))
+        info = doc["rosbag2_bagfile_information"]
+        files = [str(x) for x in info["relative_file_paths"]]
+        storage = info["storage_identifier"]
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError) as exc:
+        raise AnalysisError(
+            f"bag {str(bag)!r}: metadata.yaml is not valid rosbag2 metadata: {exc}"
+        ) from None
+    if storage != "mcap":
+        raise AnalysisError(f"bag {str(bag)!r}: storage {storage!r} is not mcap")
+    for name in files:
+        f = bag / Path(name).name
+        if not f.is_file():
+            raise AnalysisError(
+                f"bag {str(bag)!r}: file {f.name} listed in metadata.yaml is missing"
+            )
+        size = f.stat().st_size
+        with f.open("rb") as fh:
+            head = fh.read(8)
+            fh.seek(max(size - 8, 0))
+            tail = fh.read(8)
+        if head != MCAP_MAGIC:
+            raise AnalysisError(f"bag {str(bag)!r}: file {f.name} is not an MCAP file")
+        if size < 16 or tail != MCAP_MAGIC:
+            raise AnalysisError(
+                f"bag {str(bag)!r}: file {f.name} is truncated ({size} bytes, no MCAP footer)"
+            )
+    return dict(info)
+
+
+def _stack(rows: list[FloatArray], width: int) -> FloatArray:
+    if not rows:
+        return np.zeros((0, width))
+    return np.vstack(rows)
+
+
+def _series(rows: list[FloatArray], estimate: bool, what: str, bag: Path) -> StateSeries:
+    """Snapshots -> StateSeries.
+
+    Rows are /dcv/truth/state ``[t, X, Y, b0, bL, N, z.., w..]`` or, with ``estimate``,
+    /dcv/observer/state ``[t, X, Y, bL, N, n_delay, z.., w.., v..]``.
+    """
+    if estimate:
+        header, n_col, b_col = _NE, ESTIMATE_HEADER.index("N"), ESTIMATE_HEADER.index("bL")
+    else:
+        header, n_col = _NH, TRUTH_STATE_HEADER.index("N")
+        b_col = TRUTH_STATE_HEADER.index("bL")
+    n_nodes = {int(r[n_col]) + 1 for r in rows}
+    if len(n_nodes) != 1:
+        raise AnalysisError(f"bag {str(bag)!r}: {what} changes its grid size N: {sorted(n_nodes)}")
+    n1 = n_nodes.pop()
+    for r in rows:
+        _check_len(r, header + 2 * n1, what, bag)
+    arr = np.vstack([r[: header + 2 * n1] for r in rows])
+    return StateSeries(
+        t=arr[:, 0].copy(),
+        X=arr[:, 1].copy(),
+        Y=arr[:, 2].copy(),
+        bL=arr[:, b_col].copy(),
+        z=arr[:, header : header + n1].copy(),
+        w=arr[:, header + n1 : header + 2 * n1].copy(),
+    )
+
+
+def _check_len(data: FloatArray, need: int, topic: str, bag: Path) -> None:
+    if data.size < need:
+        raise AnalysisError(
+            f"bag {str(bag)!r}: a {topic} message holds {data.size} values, needs {need}"
+        )
+
+
+def load_run(
+    path: str | Path, *, progress: bool | None = None, stream: TextIO | None = None
+) -> Run:
+    """Read a bag into a :class:`Run`.
+
+    Parameters
+    ----------
+    path
+        Bag directory.
+    progress
+        Draw a progress bar on ``stream``; None: only on a terminal for long bags.
+    stream
+        Where the progress bar goes (stderr).
+
+    Raises
+    ------
+    AnalysisError
+        If the bag is missing, truncated or corrupt, or a message has the wrong shape.
+    """
+    from rosbags.rosbag2 import Reader
+
+    bag = Path(path)
+    info = _bag_metadata(bag)
+    stream = stream if stream is not None else sys.stderr
+    warnings: list[str] = []
+    if (bag / ACTIVE_DIR).exists():
+        warnings.append(
+            f"bag {str(bag)!r} was not closed cleanly; its unfinished last file is ignored"
+        )
+    custom = info.get("custom_data") or {}
+    length_m: float | None = None
+    try:
+        length_m = float(custom["model.L"]) if "model.L" in custom else None
+    except (TypeError, ValueError):
+        length_m = None
+
+    summary_rows: list[FloatArray] = []
+    force_t: list[float] = []
+    force_v: list[float] = []
+    truth_rows: list[FloatArray] = []
+    est_t: list[float] = []
+    est_head: list[FloatArray] = []
+    recent_est: deque[FloatArray] = deque(maxlen=16)
+    recent_truth: deque[FloatArray] = deque(maxlen=16)
+    pairs: list[tuple[FloatArray, FloatArray]] = []
+    n_summary = len(TRUTH_SUMMARY_LAYOUT)
+
+    def pair(est: FloatArray, truth: FloatArray) -> None:
+        pairs.append((est.copy(), truth))
+
+    try:
+        with Reader(bag) as reader:
+            counts = {c.topic: 0 for c in reader.connections}
+            total = reader.message_count
+            show = (
+                progress
+                if progress is not None
+                else (total > PROGRESS_MIN_MESSAGES and stream.isatty())
+            )
+            bar = Progress(total, stream, bool(show), f"reading {bag.name}")
+            topic = ""
+            for conn, _ts, raw in reader.messages():
+                topic = conn.topic
+                counts[topic] += 1
+                bar.update()
+                if topic == TRUTH.name:
+                    _label, data = wire.decode_float64_array(raw)
+                    _check_len(data, n_summary, topic, bag)
+                    summary_rows.append(data[:n_summary])
+                elif topic == FORCE.name:
+                    stamp, fx = wire.decode_wrench(raw)
+                    force_t.append(stamp / wire.NS_PER_S)
+                    force_v.append(fx)
+                elif topic == TRUTH_STATE.name:
+                    _label, data = wire.decode_float64_array(raw)
+                    _check_len(data, _NH, topic, bag)
+                    _check_len(data, _NH + 2 * (int(data[_N_TRUTH]) + 1), topic, bag)
+                    truth_rows.append(data)
+                    t = data[0]
+                    for est in recent_est:
+                        if abs(est[0] - t) < SAME_STEP_S:
+                            pair(est, data)
+                            break
+                    else:
+                        recent_truth.append(data)
+                elif topic == ESTIMATE.name:
+                    _label, data = wire.decode_float64_array(raw)
+                    _check_len(data, _NE, topic, bag)
+                    est_t.append(float(data[0]))
+                    est_head.append(data[1:4].copy())
+                    t = data[0]
+                    for tr in recent_truth:
+                        if abs(tr[0] - t) < SAME_STEP_S:
+                            pair(data, tr)
+                            recent_truth.remove(tr)
+                            break
+                    else:
+                        recent_est.append(data)
+            bar.finish()
+    except AnalysisError:
+        raise
+    except wire.WireError as exc:
+        raise AnalysisError(f"bag {str(bag)!r}: corrupt {topic} message: {exc}") from exc
+    except Exception as exc:  # rosbags ReaderError, struct.error, OSError ...
+        raise AnalysisError(
+            f"bag {str(bag)!r} cannot be read: {type(exc).__name__}: {exc}"
+        ) from exc
+
+    truth = _series(truth_rows, False, TRUTH_STATE.name, bag) if truth_rows else None
+    matched = matched_truth = None
+    if pairs:
+        est_rows = [e for e, _t in pairs]
+        n_nodes = {int(e[ESTIMATE_HEADER.index("N")]) + 1 for e in est_rows}
+        n_nodes |= {int(tr[TRUTH_STATE_HEADER.index("N")]) + 1 for _e, tr in pairs}
+        if len(n_nodes) == 1:
+            matched = _series(est_rows, True, ESTIMATE.name, bag)
+            matched_truth = _series([tr for _e, tr in pairs], False, TRUTH_STATE.name, bag)
+        else:
+            warnings.append("observer and plant grids differ; observer errors of z, w skipped")
+    return Run(
+        path=bag,
+        counts=counts,
+        summary=_stack(summary_rows, n_summary),
+        force_t=np.asarray(force_t, dtype=np.float64),
+        force=np.asarray(force_v, dtype=np.float64),
+        truth=truth,
+        estimate_t=np.asarray(est_t, dtype=np.float64),
+        estimate_head=_stack(est_head, 3),
+        matched=matched,
+        matched_truth=matched_truth,
+        length_m=length_m,
+        warnings=warnings,
+    )
+
+
+# --------------------------------------------------------------------------- metrics
+
+
+def energy_decay_rate(t: FloatArray, energy: FloatArray) -> float | None:
+    """lambda of the least-squares fit log E = log E0 - lambda t over the run's second half.
+
+    Samples with E <= 0 are left out; None if fewer than two remain.
+    """
+    if t.size < 2:
+        return None
+    half = t[0] + 0.5 * (t[-1] - t[0])
+    keep = (t >= half) & (energy > 0.0) & np.isfinite(energy)
+    if np.count_nonzero(keep) < 2:
+        return None
+    slope, _intercept = np.polyfit(t[keep], np.log(energy[keep]), 1)
+    return float(-slope)
+
+
+def _f(x: float | np.floating[Any] | None) -> float | None:
+    if x is None:
+        return None
+    v = float(x)
+    return v if math.isfinite(v) else None
+
+
+def observer_error_final(run: Run) -> tuple[float | None, float | None]:
+    """``(t, max |estimate - truth|)`` over X, Y, z, w at the last time both exist."""
+    if run.matched is None or run.matched_truth is None:
+        return None, None
+    e, tr = run.matched, run.matched_truth
+    i = -1
+    err = max(
+        abs(e.X[i] - tr.X[i]),
+        abs(e.Y[i] - tr.Y[i]),
+        float(np.max(np.abs(e.z[i] - tr.z[i]))),
+        float(np.max(np.abs(e.w[i] - tr.w[i]))),
+    )
+    return float(tr.t[i]), float(err)
+
+
+def summarize(run: Run) -> dict[str, Any]:
+    """The numbers of a run (the ``--json`` object).
+
+    Keys: ``bag``, ``t_end_s``, ``steps``, ``dt_s``, ``payload_displacement_final_m``,
+    ``payload_tolerance_m``, ``payload_within_tolerance``, ``crane_velocity_final_mps``,
+    ``payload_velocity_final_mps``, ``cable_energy_initial_J``, ``cable_energy_final_J``,
+    ``energy_decay_rate_per_s``, ``force_max_abs_N``, ``force_final_abs_N``,
+    ``observer_error_linf_final``, ``observer_error_time_s``, ``topics``.
+    Unavailable values are None (JSON null).
+
+    Raises
+    ------
+    AnalysisError
+        If the bag holds no /dcv/truth/summary message.
+    """
+    if run.summary.shape[0] == 0:
+        raise AnalysisError(f"bag {str(run.path)!r} holds no {TRUTH.name} message")
+    t = run.column("t")
+    energy = run.column("cable_energy")
+    b_l = run.column("payload_displacement")
+    if run.force.size:
+        force = run.force
+    else:  # no force topic (e.g. open loop without controller): the plant's record of U
+        force = run.column("force")
+    t_err, err = observer_error_final(run)
+    final_b = _f(b_l[-1])
+    return {
+        "bag": str(run.path),
+        "t_end_s": _f(t[-1]),
+        "steps": int(t.size),
+        "dt_s": _f(np.median(np.diff(t))) if t.size > 1 else None,
+        "payload_displacement_final_m": final_b,
+        "payload_tolerance_m": PAYLOAD_TOLERANCE_M,
+        "payload_within_tolerance": None
+        if final_b is None
+        else bool(abs(final_b) <= PAYLOAD_TOLERANCE_M),
+        "crane_velocity_final_mps": _f(run.column("crane_velocity")[-1]),
+        "payload_velocity_final_mps": _f(run.column("payload_velocity")[-1]),
+        "cable_energy_initial_J": _f(energy[0]),
+        "cable_energy_final_J": _f(energy[-1]),
+        "energy_decay_rate_per_s": _f(energy_decay_rate(t, energy)),
+        "force_max_abs_N": _f(np.max(np.abs(force))) if force.size else None,
+        "force_final_abs_N": _f(abs(force[-1])) if force.size else None,
+        "observer_error_linf_final": _f(err),
+        "observer_error_time_s": _f(t_err),
+        "topics": dict(run.counts),
+    }
+
+
+def resample_on_force(run: Run) -> FloatArray:
+    """Rows ``CSV_COLUMNS`` on the force's time base.
+
+    For every /dcv/crane/force message (time = its header stamp t_k), the truth
+    columns are those of the last /dcv/truth/summary sample with
+    ``t <= t_k + SAME_STEP_S``: the truth at the same step when both are logged
+    every step, a zero-order hold otherwise; NaN before the first truth sample.
+    Without force messages the truth summary's own time base and ``force``
+    column are used.
+    """
+    if run.summary.shape[0] == 0:
+        raise AnalysisError(f"bag {str(run.path)!r} holds no {TRUTH.name} message")
+    t_truth = run.column("t")
+    cols = [
+        run.column("crane_velocity"),
+        run.column("payload_velocity"),
+        run.column("payload_displacement"),
+        run.column("cable_energy"),
+    ]
+    if run.force.size == 0:
+        return np.column_stack([t_truth, *cols, run.column("force")])
+    order = np.argsort(t_truth, kind="stable")
+    t_sorted = t_truth[order]
+    idx = np.searchsorted(t_sorted, run.force_t + SAME_STEP_S, side="right") - 1
+    valid = idx >= 0
+    out = np.full((run.force_t.size, len(CSV_COLUMNS)), np.nan)
+    out[:, 0] = run.force_t
+    out[:, 5] = run.force
+    src = order[np.clip(idx, 0, None)]
+    for j, c in enumerate(cols, start=1):
+        out[valid, j] = c[src[valid]]
+    return out
+
+
+def write_csv(run: Run, path: str | Path) -> int:
+    """Write :func:`resample_on_force` to ``path``; returns the number of rows."""
+    rows = resample_on_force(run)
+    try:
+        np.savetxt(
+            path, rows, delimiter=",", header=",".join(CSV_COLUMNS), comments="", fmt="%.17g"
+        )
+    except OSError as exc:
+        raise AnalysisError(f"cannot write CSV {str(path)!r}: {exc}") from exc
+    return int(rows.shape[0])
+
+
+# --------------------------------------------------------------------------- plots
+
+
+def _runs_label(run: Run) -> str:
+    return run.path.name
+
+
+def _heatmap(
+    ax: Any, fig: Any, series: StateSeries, values: FloatArray, title: str, length_m: float | None
+) -> None:
+    top = length_m if length_m is not None else 1.0
+    t0, t1 = float(series.t[0]), float(series.t[-1])
+    if t1 <= t0:
+        t1 = t0 + 1e-9
+    vmax = float(np.nanmax(np.abs(values))) or 1.0
+    im = ax.imshow(
+        values.T,
+        origin="lower",
+        aspect="auto",
+        extent=(t0, t1, 0.0, top),
+        cmap="RdBu_r",
+        vmin=-vmax,
+        vmax=vmax,
+        interpolation="nearest",
+    )
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("depth x (m)" if length_m is not None else "x / L")
+    ax.set_title(title)
+    fig.colorbar(im, ax=ax, label="m/s")
+
+
+def write_plots(run: Run, directory: str | Path, *, other: Run | None = None) -> list[Path]:
+    """PNG figures of Section 6; with ``other``, both runs on the same axes.
+
+    Files: ``cable_energy.png``, ``payload_displacement.png`` (with the +-2.5 m
+    band), ``control_force.png``, ``crane_payload_velocity.png`` (X and Y),
+    ``z_w_heatmap.png`` (z and w over t and x, from /dcv/truth/state; also
+    ``z_w_heatmap_compare.png`` for ``other``), and when estimates exist
+    ``observer_errors.png`` (X, Y, ||z~||inf, ||w~||inf) and
+    ``observer_error_heatmap.png`` (z~, w~ at the truth-state times).
+
+    Raises
+    ------
+    AnalysisError
+        If the directory cannot be created or a run has no truth summary.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(directory)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise AnalysisError(f"cannot create plot directory {str(out)!r}: {exc}") from exc
+    runs = [r for r in (run, other) if r is not None]
+    for r in runs:
+        if r.summary.shape[0] == 0:
+            raise AnalysisError(f"bag {str(r.path)!r} holds no {TRUTH.name} message")
+    written: list[Path] = []
+
+    def save(fig: Any, name: str) -> None:
+        path = out / name
+        fig.tight_layout()
+        try:
+            fig.savefig(path, dpi=110)
+        except OSError as exc:
+            raise AnalysisError(f"cannot write figure {str(path)!r}: {exc}") from exc
+        finally:
+            plt.close(fig)
+        written.append(path)
+
+    def line(name: str, title: str, ylabel: str, series: str) -> Any:
+        fig, ax = plt.subplots(figsize=(7, 4))
+        for r in runs:
+            ax.plot(r.column("t"), r.column(series), label=_runs_label(r), lw=1.2)
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel(ylabel)
+        ax.set_title(title)
+        ax.grid(alpha=0.3)
+        return fig, ax
+
+    fig, ax = line(
+        "cable_energy.png",
+        "Cable transverse oscillation energy",
+        "rho/2 ||u_t||^2 + T0/2 ||u_x||^2 (J)",
+        "cable_energy",
+    )
+    ax.legend()
+    save(fig, "cable_energy.png")
+
+    fig, ax = line(
+        "payload_displacement.png", "Payload displacement b_L(t)", "b_L (m)", "payload_displacement"
+    )
+    ax.axhspan(
+        -PAYLOAD_TOLERANCE_M,
+        PAYLOAD_TOLERANCE_M,
+        color="tab:green",
+        alpha=0.12,
+        label="+-2.5 m tolerance",
+    )
+    for y in (-PAYLOAD_TOLERANCE_M, PAYLOAD_TOLERANCE_M):
+        ax.axhline(y, color="tab:green", ls="--", lw=0.8)
+    ax.legend()
+    save(fig, "payload_displacement.png")
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for r in runs:
+        if r.force.size:
+            ax.plot(r.force_t, r.force, label=_runs_label(r), lw=1.0)
+        else:
+            ax.plot(r.column("t"), r.column("force"), label=_runs_label(r), lw=1.0)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("U (N)")
+    ax.set_title("Control force U(t) at the crane")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    save(fig, "control_force.png")
+
+    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for r in runs:
+        axes[0].plot(r.column("t"), r.column("crane_velocity"), label=_runs_label(r), lw=1.0)
+        axes[1].plot(r.column("t"), r.column("payload_velocity"), label=_runs_label(r), lw=1.0)
+    axes[0].set_ylabel("X = b0' (m/s)")
+    axes[0].set_title("Crane velocity X(t) and payload velocity Y(t)")
+    axes[1].set_ylabel("Y = b_L' (m/s)")
+    axes[1].set_xlabel("t (s)")
+    for a in axes:
+        a.grid(alpha=0.3)
+        a.legend()
+    save(fig, "crane_payload_velocity.png")
+
+    heat: list[tuple[Run | None, str]] = [(run, "z_w_heatmap.png")]
+    heat.append((other, "z_w_heatmap_compare.png"))
+    for hr, name in heat:
+        if hr is None or hr.truth is None or hr.truth.t.size < 1:
+            continue
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+        _heatmap(axes[0], fig, hr.truth, hr.truth.z, f"z(x,t) {_runs_label(hr)}", hr.length_m)
+        _heatmap(axes[1], fig, hr.truth, hr.truth.w, f"w(x,t) {_runs_label(hr)}", hr.length_m)
+        save(fig, name)
+
+    with_est = [r for r in runs if r.estimate_t.size]
+    if with_est:
+        fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+        for r in with_est:
+            tx, ex = observer_scalar_errors(r)
+            axes[0].plot(tx, ex[:, 0], label=f"X^ - X {_runs_label(r)}", lw=1.0)
+            axes[0].plot(tx, ex[:, 1], label=f"Y^ - Y {_runs_label(r)}", lw=1.0)
+            if r.matched is not None and r.matched_truth is not None:
+                zt = np.max(np.abs(r.matched.z - r.matched_truth.z), axis=1)
+                wt = np.max(np.abs(r.matched.w - r.matched_truth.w), axis=1)
+                axes[1].semilogy(
+                    r.matched.t, np.maximum(zt, 1e-300), label=f"||z~|| {_runs_label(r)}"
+                )
+                axes[1].semilogy(
+                    r.matched.t, np.maximum(wt, 1e-300), label=f"||w~|| {_runs_label(r)}"
+                )
+        axes[0].set_ylabel("error (m/s)")
+        axes[0].set_title("Observer errors")
+        axes[1].set_ylabel("max over x (m/s)")
+        axes[1].set_xlabel("t (s)")
+        for a in axes:
+            a.grid(alpha=0.3)
+            if a.get_legend_handles_labels()[0]:
+                a.legend(fontsize=8)
+        save(fig, "observer_errors.png")
+        if run.matched is not None and run.matched_truth is not None:
+            fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+            _heatmap(
+                axes[0],
+                fig,
+                run.matched,
+                run.matched.z - run.matched_truth.z,
+                "observer error z^ - z",
+                run.length_m,
+            )
+            _heatmap(
+                axes[1],
+                fig,
+                run.matched,
+                run.matched.w - run.matched_truth.w,
+                "observer error w^ - w",
+                run.length_m,
+            )
+            save(fig, "observer_error_heatmap.png")
+    return written
+
+
+def observer_scalar_errors(run: Run) -> tuple[FloatArray, FloatArray]:
+    """Times and ``[X^ - X, Y^ - Y, bL^ - bL]`` where an estimate and a truth summary meet."""
+    if run.estimate_t.size == 0 or run.summary.shape[0] == 0:
+        return np.zeros(0), np.zeros((0, 3))
+    t_truth = run.column("t")
+    order = np.argsort(t_truth, kind="stable")
+    ts = t_truth[order]
+    idx = np.clip(np.searchsorted(ts, run.estimate_t), 0, ts.size - 1)
+    prev = np.clip(idx - 1, 0, ts.size - 1)
+    nearest = np.where(
+        np.abs(ts[prev] - run.estimate_t) < np.abs(ts[idx] - run.estimate_t), prev, idx
+    )
+    ok = np.abs(ts[nearest] - run.estimate_t) < SAME_STEP_S
+    rows = order[nearest[ok]]
+    truth = np.column_stack(
+        [
+            run.column("crane_velocity")[rows],
+            run.column("payload_velocity")[rows],
+            run.column("payload_displacement")[rows],
+        ]
+    )
+    return run.estimate_t[ok], run.estimate_head[ok] - truth
+
+
+# --------------------------------------------------------------------------- report
+
+
+_TABLE = (
+    ("t_end_s", "end time", "s"),
+    ("steps", "truth samples", ""),
+    ("payload_displacement_final_m", "payload displacement b_L(t_end)", "m"),
+    ("payload_within_tolerance", "within +-2.5 m tolerance", ""),
+    ("crane_velocity_final_mps", "crane velocity X(t_end)", "m/s"),
+    ("payload_velocity_final_mps", "payload velocity Y(t_end)", "m/s"),
+    ("cable_energy_initial_J", "cable energy E(0)", "J"),
+    ("cable_energy_final_J", "cable energy E(t_end)", "J"),
+    ("energy_decay_rate_per_s", "energy decay rate lambda (2nd half)", "1/s"),
+    ("force_max_abs_N", "max |U|", "N"),
+    ("force_final_abs_N", "|U(t_end)|", "N"),
+    ("observer_error_linf_final", "observer error max|.| (last)", ""),
+)
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "NO"
+    if isinstance(v, int):
+        return str(v)
+    return f"{v:.6g}"
+
+
+def format_table(summaries: Sequence[dict[str, Any]]) -> str:
+    """The terminal table of one or more summaries (one column per run)."""
+    names = [Path(s["bag"]).name for s in summaries]
+    rows = [("", "", *names)]
+    for key, label, unit in _TABLE:
+        rows.append((label, unit, *(_fmt(s.get(key)) for s in summaries)))
+    rows.append(("", "", *("" for _ in summaries)))
+    topics = sorted({k for s in summaries for k in s["topics"]})
+    for topic in topics:
+        rows.append((f"messages {topic}", "", *(str(s["topics"].get(topic, 0)) for s in summaries)))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    lines = []
+    for r in rows:
+        cells = [r[0].ljust(widths[0]), r[1].ljust(widths[1])]
+        cells += [c.rjust(w) for c, w in zip(r[2:], widths[2:], strict=True)]
+        lines.append("  ".join(cells).rstrip())
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- CLI
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argparse parser of ``dcv-analyze``."""
+    p = argparse.ArgumentParser(
+        prog="dcv-analyze",
+        description="Summarise, export and plot a recorded DCV run (rosbag2 MCAP bag).",
+    )
+    p.add_argument("bag", help="bag directory (holding metadata.yaml)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    p.add_argument("--csv", metavar="FILE", help="write the resampled time series to FILE")
+    p.add_argument("--plots", metavar="DIR", help="write PNG figures to DIR")
+    p.add_argument("--compare", metavar="BAG2", help="second run: reported and drawn alongside")
+    bar = p.add_mutually_exclusive_group()
+    bar.add_argument(
+        "--progress",
+        dest="progress",
+        action="store_true",
+        default=None,
+        help="always show the progress bar on stderr",
+    )
+    bar.add_argument(
+        "--no-progress", dest="progress", action="store_false", help="never show the progress bar"
+    )
+    return p
+
+
+def command(
+    argv: Sequence[str] | None = None, out: TextIO | None = None, err: TextIO | None = None
+) -> int:
+    """Run ``dcv-analyze``; returns 0, or 2 on a bad bag or output (message on ``err``)."""
+    out = out if out is not None else sys.stdout
+    err = err if err is not None else sys.stderr
+    args = build_parser().parse_args(argv)
+    try:
+        run = load_run(args.bag, progress=args.progress, stream=err)
+        other = load_run(args.compare, progress=args.progress, stream=err) if args.compare else None
+        for r in (run, other):
+            for w in r.warnings if r else []:
+                err.write(f"dcv-analyze: warning: {w}\n")
+        summary = summarize(run)
+        other_summary = summarize(other) if other is not None else None
+        if args.csv:
+            n = write_csv(run, args.csv)
+            err.write(f"dcv-analyze: wrote {n} rows to {args.csv}\n")
+        if args.plots:
+            files = write_plots(run, args.plots, other=other)
+            err.write(f"dcv-analyze: wrote {len(files)} figures to {args.plots}\n")
+    except AnalysisError as exc:
+        err.write(f"dcv-analyze: error: {exc}\n")
+        return 2
+    if args.json:
+        doc = dict(summary)
+        if other_summary is not None:
+            doc["compare"] = other_summary
+        out.write(json.dumps(doc, indent=2) + "\n")
+    else:
+        out.write(format_table([s for s in (summary, other_summary) if s is not None]) + "\n")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """Console entry point ``dcv-analyze``."""
+    sys.exit(command(argv))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,660 @@
+"""Output-feedback boundary control law of Wang & Krstic, Section 4 (ROS-free core).
+
+The law acts on the observer state (X^, z^, w^, Y^) on the characteristic grid.
+
+1. First transformation ``eq:contran1a``-``eq:contran1b`` (kernels from
+   :mod:`dcv_control.controller_kernels`): (z^, w^, Y^) -> (alpha, beta).
+2. Second transformation ``eq:contran2``::
+
+       Z^ = X^ + C0^+ [ int_0^1 Kbar1 alpha + int_0^1 Kbar2 beta + Kbar3 Y^ ],  C0^+ = 1/C0
+
+3. Target system (re-derived; ``eq:ta1``)::
+
+       dZ^/dt = Ahat0 Z^ + g(t) + B0 Ubar(t),   Ubar = U + F0 Z^
+       g = q1 C0^+ Kbar1(0) C0 Z^ + M_Y Y^ + int M_alpha alpha + int M_beta beta
+           + N1 alpha(1) + N2 beta(0)
+
+   with ``eq:N1``-``eq:MY`` except that A0 (not Ahat0) multiplies C0^+ Kbar in M_alpha,
+   M_beta, M_Y, and Ubar = U + F0 Z^ (the print has Ubar = U - F0 Z^, which with
+   Ahat0 = A0 - B0 F0 and F0 = 8.57e5 would feed back +F0 Z^ and destabilise Z^;
+   see docs/controller.md).
+4. Frequency-domain law ``eq:Us``/``eq:U`` in the scalar case: W0^+(s) C0 (sI - Ahat0)^-1
+   = (s - Ahat0)/(C0 B0) * C0/(s - Ahat0) = 1/B0 exactly, so::
+
+       U(t) = -F0 Z^(t) - (1/B0) (Omega * g)(t)
+
+   and the target ODE becomes dZ^/dt = Ahat0 Z^ + ((1 - Omega) * g)(t). g is evaluated
+   from the observer state at each step (equal to G(s) xi^(s) of ``eq:Gs`` for zero
+   initial data of the target system).
+5. Omega(s) = wc^2 / (s^2 + 2 zeta wc s + wc^2), realised exactly (zero-order hold on
+   g) at the grid step; the cut-off is chosen so that ``eq:w``,
+   |1 - Omega(jw)| < sqrt(w^2 + Ahat0^2) / (|C0| M_max) for all w, holds on a frequency
+   grid (the paper's ``eq:omrgac`` does not satisfy it: see :func:`check_eq_w`).
+
+Every step costs O(N): Z^ and g are linear functionals of the state, precomposed at
+start-up into weight vectors (four dot products of length N+1 plus a 2-state filter).
+
+Nothing here imports ROS.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from dcv_control.controller_kernels import (
+    ControllerKernels,
+    KernelError,
+    kernel_residuals,
+    solve_controller_kernels,
+)
+from dcv_control.grid import CharacteristicGrid
+from dcv_control.model import (
+    PAPER_GAINS,
+    Gains,
+    ModelError,
+    SandwichedSystem,
+    design_matrices,
+)
+
+FloatArray = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
+
+#: Tuned default gains: the paper's L0, L1, F0 with F1 = 0, valid for both payload signs
+#: (F1 must lie in (-51.58, 49.58) for Ahat1 to be Hurwitz under both signs). The paper's
+#: F1 = -2.9e6 makes the Kbar Volterra equations overflow (Kbar3 ~ 1e129 at N = 2028).
+TUNED_GAINS = Gains.scalar(L0=0.05, L1=0.1, F0=8.57e5, F1=0.0)
+#: The paper's Section 6 set (kept as a named preset; numerically unusable, see docs).
+PAPER_GAIN_PRESET = PAPER_GAINS
+#: Largest kernel relative residual accepted at start-up.
+KERNEL_RESIDUAL_LIMIT = 1.0e-4
+#: Default damping ratio of the second-order low-pass Omega(s).
+DEFAULT_ZETA = 1.0
+#: Safety factor applied to the smallest cut-off that satisfies eq:w.
+OMEGA_SAFETY = 1.5
+#: Default cut-off (rad/s): about 19 round-trip harmonics (spacing pi q1 = 1.55 rad/s for
+#: the DCV), a tenth of the Nyquist frequency at dt = 10 ms. Raised if eq:w needs more.
+DEFAULT_OMEGA_C = 30.0
+
+
+class ControllerError(ModelError):
+    """A controller argument or design quantity is outside the range the law supports."""
+
+
+class EstimateLike(Protocol):
+    """Anything with the observer/plant state: X, Y floats; z, w arrays of shape (N+1,)."""
+
+    @property
+    def X(self) -> float: ...
+
+    @property
+    def Y(self) -> float: ...
+
+    @property
+    def z(self) -> FloatArray: ...
+
+    @property
+    def w(self) -> FloatArray: ...
+
+
+def _scalar(a: FloatArray | float) -> float:
+    return float(np.asarray(a, dtype=np.float64).reshape(-1)[0])
+
+
+@dataclass(frozen=True)
+class TargetCoefficients:
+    """Coefficients of the target ODE ``eq:ta1`` (scalar case, as re-derived).
+
+    Attributes
+    ----------
+    x : (N+1,) nodes.
+    M_alpha, M_beta : (N+1,) weights of int alpha, int beta in g.
+    M_Y, N1, N2 : scalars of ``eq:N1``-``eq:MY``.
+    kz : q1 C0^+ Kbar1(0) C0, the coefficient of Z^ in g.
+    Ahat0, Ahat1 : closed-loop ODE matrices (1/s).
+    """
+
+    x: FloatArray
+    M_alpha: FloatArray
+    M_beta: FloatArray
+    M_Y: float
+    N1: float
+    N2: float
+    kz: float
+    Ahat0: float
+    Ahat1: float
+
+
+def target_coefficients(
+    system: SandwichedSystem, gains: Gains, kern: ControllerKernels
+) -> TargetCoefficients:
+    """M_alpha, M_beta, M_Y, N1, N2 (``eq:N1``-``eq:MY`` with A0 in place of Ahat0)."""
+    s = system
+    mats = design_matrices(s, gains)
+    A0, C0, E0 = _scalar(s.A0), _scalar(s.C0), _scalar(s.E0)
+    B1 = _scalar(s.B1)
+    Ah0, Ah1 = _scalar(mats.Ahat0), _scalar(mats.Ahat1)
+    ci = 1.0 / C0
+    h = 1.0 / kern.N
+    kb1p = np.gradient(kern.Kbar1, h, edge_order=2)
+    kb2p = np.gradient(kern.Kbar2, h, edge_order=2)
+    m_alpha = kern.Kbar4 + s.q1 * ci * kb1p - (A0 + s.c1) * ci * kern.Kbar1
+    m_beta = kern.Kbar5 - s.q2 * ci * kb2p - (A0 + s.c2) * ci * kern.Kbar2
+    m_y = ci * kern.Kbar3 * Ah1 + kern.Kbar6 - A0 * ci * kern.Kbar3
+    n1 = ci * kern.Kbar3 * B1 - s.q1 * ci * kern.Kbar1[-1] + s.q2 * ci * kern.Kbar2[-1] * s.q
+    n2 = E0 - s.q2 * ci * kern.Kbar2[0] + s.q1 * ci * kern.Kbar1[0] * s.p
+    return TargetCoefficients(
+        x=np.asarray(kern.x),
+        M_alpha=m_alpha,
+        M_beta=m_beta,
+        M_Y=float(m_y),
+        N1=float(n1),
+        N2=float(n2),
+        kz=float(s.q1 * ci * kern.Kbar1[0] * C0),
+        Ahat0=Ah0,
+        Ahat1=Ah1,
+    )
+
+
+def _trap(n_nodes: int, h: float) -> FloatArray:
+    w = np.full(n_nodes, h)
+    w[0] = w[-1] = 0.5 * h
+    return w
+
+
+def transfer_G(system: SandwichedSystem, tc: TargetCoefficients, omega: FloatArray) -> ComplexArray:
+    """G(j omega) of ``eq:Gs`` (scalar case), trapezoid quadrature of the integrals.
+
+    Parameters
+    ----------
+    system : coefficients (q1, q2, c1, c2, p, q, B1).
+    tc : target coefficients.
+    omega : (k,) angular frequencies (rad/s).
+
+    Returns
+    -------
+    (k,) complex G(j omega) (units of 1/s, it multiplies xi^ = C0 Z^).
+    """
+    s_ = system
+    sv = 1j * np.asarray(omega, dtype=np.float64)
+    y = tc.x
+    wq = _trap(y.size, 1.0 / (y.size - 1))
+    ea = np.exp(-(s_.c1 + sv) / s_.q1)  # e^{-(c1+s)/q1}
+    eb = np.exp(-(s_.c2 + sv) / s_.q2)
+    hs = 1.0 - s_.p * s_.q * ea * eb
+    B1 = _scalar(s_.B1)
+    ym = ea * tc.M_Y * B1 / (sv - tc.Ahat1)
+    out = np.empty(sv.size, dtype=np.complex128)
+    chunk = max(1, 4_000_000 // y.size)
+    for k0 in range(0, sv.size, chunk):
+        ss = sv[k0 : k0 + chunk, None]
+        phase_a = np.exp(-(s_.c1 + ss) * y[None, :] / s_.q1)
+        phase_b = np.exp(-(s_.c2 + ss) * (1.0 - y[None, :]) / s_.q2)
+        ia = phase_a @ (wq * tc.M_alpha)
+        ib = s_.q * ea[k0 : k0 + chunk] * (phase_b @ (wq * tc.M_beta))
+        out[k0 : k0 + chunk] = ia + ib
+    bracket = ym + out + tc.N1 * ea + tc.N2 * s_.q * eb * ea
+    return np.asarray(tc.kz + bracket / hs, dtype=np.complex128)
+
+
+@dataclass(frozen=True)
+class MmaxResult:
+    """M_max = sup |G(j omega)| and its convergence evidence.
+
+    Attributes
+    ----------
+    M_max : the sup on the finest grid (1/s).
+    omega_at_max : where it is attained (rad/s).
+    omega_max : upper end of the grid (rad/s).
+    n_points : number of grid points of the finest grid.
+    coarse : M_max on the grid with half the points (same range).
+    short : M_max on half the range (same spacing).
+    asymptote : sup over one period of the non-decaying part of G (omega -> infinity).
+    """
+
+    M_max: float
+    omega_at_max: float
+    omega_max: float
+    n_points: int
+    coarse: float
+    short: float
+    asymptote: float
+
+
+def compute_M_max(
+    system: SandwichedSystem,
+    tc: TargetCoefficients,
+    *,
+    periods: int = 40,
+    points_per_period: int = 400,
+) -> MmaxResult:
+    """sup |G(j omega)| on a uniform grid over ``periods`` periods of the round trip.
+
+    G is (for omega -> infinity) periodic with period 2 pi q1 q2 / (q1 + q2) (the
+    round-trip resonance of 1/h(s)) plus terms that decay like 1/omega; the grid
+    covers [0, periods * period] with ``points_per_period`` points per period. The
+    asymptote (non-decaying part) is evaluated separately over one period.
+    """
+    if periods < 2 or points_per_period < 8:
+        raise ControllerError(
+            f"periods = {periods} must be >= 2 and points_per_period = {points_per_period} >= 8"
+        )
+    s_ = system
+    period = 2.0 * math.pi / (1.0 / s_.q1 + 1.0 / s_.q2)
+    n = periods * points_per_period + 1
+    om = np.linspace(0.0, periods * period, n)
+    mag = np.abs(transfer_G(system, tc, om))
+    k = int(np.argmax(mag))
+    coarse = float(np.max(mag[::2]))
+    short = float(np.max(mag[: n // 2 + 1]))
+    # non-decaying part: kz + (N1 e_a + N2 q e_a e_b)/h
+    om1 = np.linspace(0.0, period, 4 * points_per_period + 1)
+    sv = 1j * om1
+    ea = np.exp(-(s_.c1 + sv) / s_.q1)
+    eb = np.exp(-(s_.c2 + sv) / s_.q2)
+    asym = tc.kz + (tc.N1 * ea + tc.N2 * s_.q * eb * ea) / (1.0 - s_.p * s_.q * ea * eb)
+    return MmaxResult(
+        M_max=float(mag[k]),
+        omega_at_max=float(om[k]),
+        omega_max=float(om[-1]),
+        n_points=n,
+        coarse=coarse,
+        short=short,
+        asymptote=float(np.max(np.abs(asym))),
+    )
+
+
+@dataclass(frozen=True)
+class LowPassSpec:
+    """Second-order low-pass Omega(s) = wc^2 / (s^2 + 2 zeta wc s + wc^2).
+
+    Attributes
+    ----------
+    omega_c : cut-off (rad/s); None: ``DEFAULT_OMEGA_C``, or, if eq:w fails there,
+        the smallest value on a geometric search that satisfies it times ``OMEGA_SAFETY``.
+    zeta : damping ratio (> 0).
+    """
+
+    omega_c: float | None = None
+    zeta: float = DEFAULT_ZETA
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.zeta) and self.zeta > 0.0):
+            raise ControllerError(f"filter zeta = {self.zeta!r} must be a positive number")
+        if self.omega_c is not None and not (math.isfinite(self.omega_c) and self.omega_c > 0.0):
+            raise ControllerError(f"filter omega_c = {self.omega_c!r} must be positive")
+
+
+def omega_response(omega: FloatArray, omega_c: float, zeta: float) -> ComplexArray:
+    """Omega(j omega) of the second-order low-pass."""
+    s = 1j * np.asarray(omega, dtype=np.float64)
+    return np.asarray(omega_c**2 / (s * s + 2.0 * zeta * omega_c * s + omega_c**2))
+
+
+@dataclass(frozen=True)
+class EqWCheck:
+    """eq:w on a frequency grid: margin = min over omega of rhs / |1 - Omega|.
+
+    Attributes
+    ----------
+    holds : margin > 1 on the grid.
+    margin : min rhs(omega) / |1 - Omega(j omega)| (> 1 means eq:w holds).
+    omega_worst : where the margin is smallest (rad/s).
+    omega_c, zeta : the filter.
+    """
+
+    holds: bool
+    margin: float
+    omega_worst: float
+    omega_c: float
+    zeta: float
+
+
+def check_eq_w(
+    M_max: float, Ahat0: float, C0: float, omega_c: float, zeta: float, n_points: int = 20001
+) -> EqWCheck:
+    """Check eq:w, |1 - Omega(jw)| < 1 / (M_max |C0 (jw - Ahat0)^-1|), on a log grid.
+
+    The grid spans [1e-6, 1e4] x max(omega_c, |Ahat0|, C0 M_max) rad/s. Above it
+    |1 - Omega| -> 1 and the right-hand side grows like w / (|C0| M_max), so the
+    condition cannot fail there.
+    """
+    top = max(omega_c, abs(Ahat0), abs(C0) * M_max)
+    om = np.geomspace(1.0e-6 * top, 1.0e4 * top, n_points)
+    rhs = np.sqrt(om**2 + Ahat0**2) / (abs(C0) * M_max)
+    lhs = np.abs(1.0 - omega_response(om, omega_c, zeta))
+    ratio = rhs / np.maximum(lhs, 1e-300)
+    k = int(np.argmin(ratio))
+    return EqWCheck(
+        holds=bool(ratio[k] > 1.0),
+        margin=float(ratio[k]),
+        omega_worst=float(om[k]),
+        omega_c=float(omega_c),
+        zeta=float(zeta),
+    )
+
+
+def paper_omega_c(M_max: float, Ahat0: float) -> float:
+    """eq:omrgac: wc = 2 M_max - d0/M0 - sqrt(T0 rho)/M0 - F0/M0 = 2 M_max + Ahat0."""
+    return 2.0 * M_max + Ahat0
+
+
+def smallest_omega_c(M_max: float, Ahat0: float, C0: float, zeta: float) -> float:
+    """Smallest cut-off (geometric search, ratio 1.02) with eq:w holding on the grid."""
+    wc = max(1e-6, 0.1 * abs(C0) * M_max)
+    for _ in range(2000):
+        if check_eq_w(M_max, Ahat0, C0, wc, zeta, n_points=4001).holds:
+            return wc
+        wc *= 1.02
+    raise ControllerError(f"no cut-off below {wc:.6g} rad/s satisfies eq:w (M_max = {M_max})")
+
+
+@dataclass
+class ControllerDiagnostics:
+    """Start-up figures and run-time counters of a :class:`Controller`."""
+
+    M_max: float
+    M_max_result: MmaxResult
+    omega_c: float
+    zeta: float
+    omega_c_paper: float
+    eq_w: EqWCheck
+    eq_w_paper: EqWCheck
+    kernel_solve_time: float
+    residuals: dict[str, float]
+    nyquist: float
+    nonfinite_count: int = 0
+    saturated_count: int = 0
+    steps: int = 0
+    extra: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class LinearFunctional:
+    """f(X, z, w, Y) = cX X + wz . z + ww . w + cY Y (the precomposed weights)."""
+
+    cX: float
+    wz: FloatArray
+    ww: FloatArray
+    cY: float
+
+    def __call__(self, X: float, z: FloatArray, w: FloatArray, Y: float) -> float:
+        return float(self.cX * X + self.cY * Y + self.wz @ z + self.ww @ w)
+
+
+def _transform_matrices(kern: ControllerKernels) -> tuple[FloatArray, ...]:
+    """Quadrature matrices T with (T v)_i = int_{x_i}^1 Kernel(x_i, y) v(y) dy (trapezoid)."""
+    N = kern.N
+    h = 1.0 / N
+    W = np.triu(np.full((N + 1, N + 1), h))
+    W[np.arange(N + 1), np.arange(N + 1)] = 0.5 * h
+    W[:, N] = 0.5 * h
+    W[N, N] = 0.0
+    return (W * kern.K3, W * kern.J3, W * kern.K2, W * kern.J2)
+
+
+def first_transformation(
+    kern: ControllerKernels, z: FloatArray, w: FloatArray, Y: float
+) -> tuple[FloatArray, FloatArray]:
+    """alpha, beta of ``eq:contran1a``-``eq:contran1b`` on the nodes (O(N^2), for checks)."""
+    TK3, TJ3, TK2, TJ2 = _transform_matrices(kern)
+    alpha = z - TK3 @ z - TJ3 @ w - kern.gamma * Y
+    beta = w - TK2 @ z - TJ2 @ w - kern.lam * Y
+    return alpha, beta
+
+
+def precompose(
+    system: SandwichedSystem, kern: ControllerKernels, tc: TargetCoefficients
+) -> tuple[LinearFunctional, LinearFunctional, LinearFunctional, LinearFunctional]:
+    """Weights of Z^ (eq:contran2), g (eq:ta1), alpha(1) and beta(0) as state functionals."""
+    N = kern.N
+    h = 1.0 / N
+    wq = _trap(N + 1, h)
+    C0 = _scalar(system.C0)
+    TK3, TJ3, TK2, TJ2 = _transform_matrices(kern)
+
+    def integral_of(ua: FloatArray, ub: FloatArray) -> tuple[FloatArray, FloatArray, float]:
+        """int ua alpha + int ub beta = az . z + aw . w + aY Y."""
+        va, vb = wq * ua, wq * ub
+        az = va - TK3.T @ va - TK2.T @ vb
+        aw = vb - TJ3.T @ va - TJ2.T @ vb
+        aY = -float(va @ kern.gamma) - float(vb @ kern.lam)
+        return az, aw, aY
+
+    zz, zw, zY = integral_of(np.asarray(kern.Kbar1), np.asarray(kern.Kbar2))
+    Zf = LinearFunctional(cX=1.0, wz=zz / C0, ww=zw / C0, cY=(zY + kern.Kbar3) / C0)
+    # alpha(1) = z(1) - gamma(1) Y ; beta(0) = w(0) - int K2(0,.) z - int J2(0,.) w - lam(0) Y
+    e_last = np.zeros(N + 1)
+    e_last[N] = 1.0
+    e_first = np.zeros(N + 1)
+    e_first[0] = 1.0
+    a1f = LinearFunctional(cX=0.0, wz=e_last, ww=np.zeros(N + 1), cY=-float(kern.gamma[N]))
+    b0f = LinearFunctional(cX=0.0, wz=-TK2[0].copy(), ww=e_first - TJ2[0], cY=-float(kern.lam[0]))
+    gz, gw, gY = integral_of(tc.M_alpha, tc.M_beta)
+    gf = LinearFunctional(
+        cX=tc.kz * Zf.cX,
+        wz=tc.kz * Zf.wz + gz + tc.N1 * a1f.wz + tc.N2 * b0f.wz,
+        ww=tc.kz * Zf.ww + gw + tc.N1 * a1f.ww + tc.N2 * b0f.ww,
+        cY=tc.kz * Zf.cY + gY + tc.M_Y + tc.N1 * a1f.cY + tc.N2 * b0f.cY,
+    )
+    for f in (Zf, gf, a1f, b0f):
+        f.wz.setflags(write=False)
+        f.ww.setflags(write=False)
+    return Zf, gf, a1f, b0f
+
+
+class Controller:
+    """The output-feedback law U = -F0 Z^ - (1/B0) (Omega * g), one call per grid step.
+
+    Parameters
+    ----------
+    system : sandwiched-system coefficients (n = m = 1, q1 = q2).
+    grid : characteristic grid (N cells, step dt).
+    gains : F0, F1 are used (L0, L1 are the observer's); must pass
+        :func:`dcv_control.model.design_matrices`.
+    filter : :class:`LowPassSpec` (default: second order, zeta = 1, cut-off
+        ``DEFAULT_OMEGA_C`` if eq:w holds there), or the string ``"none"`` for
+        Omega = 1 (the static law U = -F0 Z^ - g / B0).
+    saturation : optional |U| limit (N); the output is clipped and counted.
+    check_residuals : compute the kernel residuals at start-up and refuse the design if
+        any exceeds ``KERNEL_RESIDUAL_LIMIT`` (costs about 1.5 s at N = 2028; cached).
+
+    Raises
+    ------
+    GainError
+        If a gain makes Ahat0 or Ahat1 (or Abar0, Abar1) non-Hurwitz.
+    KernelError
+        If the kernels cannot be solved accurately (e.g. the paper's F1 = -2.9e6, whose
+        Kbar Volterra equations overflow).
+    ControllerError
+        For a bad filter or saturation argument.
+    """
+
+    def __init__(
+        self,
+        system: SandwichedSystem,
+        grid: CharacteristicGrid,
+        gains: Gains,
+        *,
+        filter: LowPassSpec | str | None = None,
+        saturation: float | None = None,
+        check_residuals: bool = True,
+    ) -> None:
+        mats = design_matrices(system, gains)
+        if saturation is not None and not (math.isfinite(saturation) and saturation > 0.0):
+            raise ControllerError(f"saturation = {saturation!r} must be a positive force (N)")
+        if not (math.isfinite(grid.dt) and grid.dt > 0.0):
+            raise ControllerError(f"grid.dt = {grid.dt!r} must be positive")
+        self.system = system
+        self.grid = grid
+        self.gains = gains
+        self.saturation = saturation
+        self.F0 = _scalar(gains.F0)
+        self.B0 = _scalar(system.B0)
+        t0 = time.perf_counter()
+        kern = solve_controller_kernels(system, gains, grid.N)
+        solve_time = time.perf_counter() - t0
+        arrays = (kern.Kbar1, kern.Kbar2, kern.Kbar4, kern.Kbar5, kern.gamma, kern.lam)
+        finite = all(bool(np.all(np.isfinite(a))) for a in arrays) and all(
+            math.isfinite(v) for v in (kern.Kbar3, kern.Kbar6)
+        )
+        residuals = _cached_residuals(kern) if (check_residuals and finite) else {}
+        worst = max(residuals.values()) if residuals else (0.0 if finite else math.inf)
+        if not finite or worst > KERNEL_RESIDUAL_LIMIT:
+            raise KernelError(
+                f"controller kernels for F1 = {_scalar(gains.F1):.6g} are not usable on "
+                f"N = {grid.N}: |Kbar3| = {abs(kern.Kbar3):.3g}, max|Kbar1| = "
+                f"{float(np.max(np.abs(kern.Kbar1))):.3g}, worst relative residual "
+                f"{worst:.3g} > {KERNEL_RESIDUAL_LIMIT:g} (the Volterra equations "
+                "eq:barK1-eq:barK2 grow like exp(max|kernel| y); use a moderate F1)"
+            )
+        self.kernels = kern
+        self.target = target_coefficients(system, gains, kern)
+        self.Zf, self.gf, self.alpha1f, self.beta0f = precompose(system, kern, self.target)
+        mres = compute_M_max(system, self.target)
+        Ah0 = _scalar(mats.Ahat0)
+        C0 = _scalar(system.C0)
+        wc_paper = paper_omega_c(mres.M_max, Ah0)
+        zeta_p = 1.0 / math.sqrt(2.0)
+        if wc_paper > 0.0:
+            eqw_paper = check_eq_w(mres.M_max, Ah0, C0, wc_paper, zeta_p)
+        else:  # eq:omrgac gives no valid cut-off
+            eqw_paper = EqWCheck(False, math.nan, math.nan, wc_paper, zeta_p)
+        if isinstance(filter, str):
+            if filter != "none":
+                raise ControllerError(f"filter = {filter!r} must be a LowPassSpec or 'none'")
+            spec: LowPassSpec | None = None
+        else:
+            spec = filter if filter is not None else LowPassSpec()
+        if spec is None:
+            wc, zeta = math.inf, 1.0
+            eqw = EqWCheck(True, math.inf, 0.0, math.inf, 1.0)
+            self._Ad = np.zeros((2, 2))
+            self._Bd = np.zeros(2)
+            self._direct = True
+        else:
+            zeta = spec.zeta
+            if spec.omega_c is not None:
+                wc = spec.omega_c
+            elif check_eq_w(mres.M_max, Ah0, C0, DEFAULT_OMEGA_C, zeta).holds:
+                wc = DEFAULT_OMEGA_C
+            else:
+                wc = OMEGA_SAFETY * smallest_omega_c(mres.M_max, Ah0, C0, zeta)
+            eqw = check_eq_w(mres.M_max, Ah0, C0, wc, zeta)
+            Af = np.array([[0.0, 1.0], [-(wc**2), -2.0 * zeta * wc]])
+            Bf = np.array([0.0, wc**2])
+            # exact zero-order-hold discretisation via the augmented exponential
+            aug = np.zeros((3, 3))
+            aug[:2, :2] = Af * grid.dt
+            aug[:2, 2] = Bf * grid.dt
+            ex = scipy.linalg.expm(aug)
+            self._Ad = ex[:2, :2].copy()
+            self._Bd = ex[:2, 2].copy()
+            self._direct = False
+        self._xf = np.zeros(2)
+        self.omega_c = wc
+        self.zeta = zeta
+        self.diagnostics = ControllerDiagnostics(
+            M_max=mres.M_max,
+            M_max_result=mres,
+            omega_c=wc,
+            zeta=zeta,
+            omega_c_paper=wc_paper,
+            eq_w=eqw,
+            eq_w_paper=eqw_paper,
+            kernel_solve_time=kern.solve_time,
+            residuals=residuals,
+            nyquist=math.pi / grid.dt,
+        )
+        self.diagnostics.extra["kernel_lookup_time"] = solve_time
+        self.last_g = 0.0
+        self.last_Z = 0.0
+
+    def reset(self) -> None:
+        """Zero the filter state and the counters."""
+        self._xf[:] = 0.0
+        self.diagnostics.nonfinite_count = 0
+        self.diagnostics.saturated_count = 0
+        self.diagnostics.steps = 0
+
+    def transformed(self, est: EstimateLike) -> tuple[float, float]:
+        """(Z^, g) of the state (no side effects)."""
+        X, Y = float(est.X), float(est.Y)
+        z = np.asarray(est.z, dtype=np.float64)
+        w = np.asarray(est.w, dtype=np.float64)
+        return self.Zf(X, z, w, Y), self.gf(X, z, w, Y)
+
+    def force(self, est: EstimateLike) -> float:
+        """U_k (N) from the state at t_k; advances the filter state by dt.
+
+        U_k = -F0 Z^_k - (1/B0) y_k with y_k the filter output at t_k (strictly proper:
+        it depends on g_{k-1}, g_{k-2}, ...), then x_f <- Ad x_f + Bd g_k. With
+        ``filter="none"`` y_k = g_k. Never returns a non-finite value: if U_k is not
+        finite, 0.0 is returned, the filter state is reset to zero and
+        ``diagnostics.nonfinite_count`` is incremented.
+
+        Raises
+        ------
+        ControllerError
+            If z or w does not have shape (N+1,).
+        """
+        n_nodes = self.grid.N + 1
+        z = np.asarray(est.z, dtype=np.float64)
+        w = np.asarray(est.w, dtype=np.float64)
+        if z.shape != (n_nodes,) or w.shape != (n_nodes,):
+            raise ControllerError(
+                f"estimate z, w must have shape ({n_nodes},), got {z.shape}, {w.shape}"
+            )
+        X, Y = float(est.X), float(est.Y)
+        Z = self.Zf(X, z, w, Y)
+        g = self.gf(X, z, w, Y)
+        self.last_g, self.last_Z = g, Z
+        if self._direct:
+            yk = g
+        else:
+            xf = self._xf
+            yk = float(xf[0])
+            x0 = self._Ad[0, 0] * xf[0] + self._Ad[0, 1] * xf[1] + self._Bd[0] * g
+            x1 = self._Ad[1, 0] * xf[0] + self._Ad[1, 1] * xf[1] + self._Bd[1] * g
+            xf[0], xf[1] = x0, x1
+        U = -self.F0 * Z - yk / self.B0
+        self.diagnostics.steps += 1
+        if not math.isfinite(U):
+            self.diagnostics.nonfinite_count += 1
+            self._xf[:] = 0.0
+            return 0.0
+        if self.saturation is not None and abs(U) > self.saturation:
+            self.diagnostics.saturated_count += 1
+            U = math.copysign(self.saturation, U)
+        return float(U)
+
+
+_RESIDUAL_CACHE: dict[object, dict[str, float]] = {}
+
+
+def _cached_residuals(kern: ControllerKernels) -> dict[str, float]:
+    hit = _RESIDUAL_CACHE.get(kern.key)
+    if hit is None:
+        hit = kernel_residuals(kern)
+        if len(_RESIDUAL_CACHE) > 16:
+            _RESIDUAL_CACHE.clear()
+        _RESIDUAL_CACHE[kern.key] = hit
+    return dict(hit)
+
+
+def best_target_rate(system: SandwichedSystem, gains: Gains) -> float:
+    """min(ODE rates, (c1/q1 + c2/q2 - ln|pq|) / (1/q1 + 1/q2)) (1/s): the target's decay."""
+    mats = design_matrices(system, gains)
+    ode = min(
+        -float(np.max(np.linalg.eigvals(mats.Ahat0).real)),
+        -float(np.max(np.linalg.eigvals(mats.Ahat1).real)),
+    )
+    s = system
+    pde = (s.c1 / s.q1 + s.c2 / s.q2 - math.log(abs(s.p * s.q))) / (1.0 / s.q1 + 1.0 / s.q2)
+    return min(ode, pde)

@@ -1,0 +1,76 @@
+"""The ``/dcv/observer/state`` array layout <-> an estimate object (no ROS import).
+
+Layout (msg_docs/topics.md): ``[t, X^, Y^, b_L^, N, n_delay, z^_0..z^_N, w^_0..w^_N,
+v^_0..v^_nd]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+HEADER = 6
+
+
+class EstimateLayoutError(ValueError):
+    """An array does not have the /dcv/observer/state layout."""
+
+
+@dataclass(frozen=True)
+class WireEstimate:
+    """An estimate as carried by /dcv/observer/state (what the controller needs)."""
+
+    t: float
+    X: float
+    Y: float
+    b_L_hat: float
+    z: FloatArray
+    w: FloatArray
+    v: FloatArray
+
+
+def estimate_vector(est: Any) -> FloatArray:
+    """Pack an estimate (attributes t, X, Y, b_L_hat, z, w, v) into the wire layout."""
+    z = np.asarray(est.z, dtype=np.float64)
+    w = np.asarray(est.w, dtype=np.float64)
+    v = np.asarray(est.v, dtype=np.float64)
+    head = np.array(
+        [est.t, est.X, est.Y, est.b_L_hat, float(z.size - 1), float(v.size - 1)], dtype=np.float64
+    )
+    return np.concatenate([head, z, w, v])
+
+
+def estimate_from_vector(data: FloatArray, *, n_cells: int, n_delay: int) -> WireEstimate:
+    """Unpack the wire layout; raise :class:`EstimateLayoutError` if sizes do not match.
+
+    Parameters
+    ----------
+    data : the Float64MultiArray data.
+    n_cells, n_delay : the receiver's grid (the array must have been made on the same grid).
+    """
+    arr = np.asarray(data, dtype=np.float64)
+    expected = HEADER + 2 * (n_cells + 1) + n_delay + 1
+    if arr.size != expected:
+        raise EstimateLayoutError(
+            f"/dcv/observer/state has {arr.size} entries, expected {expected} "
+            f"(N = {n_cells}, n_delay = {n_delay})"
+        )
+    if int(arr[4]) != n_cells or int(arr[5]) != n_delay:
+        raise EstimateLayoutError(
+            f"/dcv/observer/state grid N = {arr[4]:g}, n_delay = {arr[5]:g} does not match "
+            f"N = {n_cells}, n_delay = {n_delay}"
+        )
+    n1 = n_cells + 1
+    return WireEstimate(
+        t=float(arr[0]),
+        X=float(arr[1]),
+        Y=float(arr[2]),
+        b_L_hat=float(arr[3]),
+        z=arr[HEADER : HEADER + n1],
+        w=arr[HEADER + n1 : HEADER + 2 * n1],
+        v=arr[HEADER + 2 * n1 :],
+    )

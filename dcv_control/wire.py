@@ -1,0 +1,573 @@
+"""CDR bytes of every DCV topic, built and decoded without ROS.
+
+The offline runner writes bags through these builders; the ROS nodes serialise
+with ``rclpy.serialization.serialize_message`` and hand the recorder the same
+bytes. ``test/test_wire.py`` checks that the two agree byte for byte except in
+CDR alignment padding, which rclpy leaves uninitialised (garbage that changes
+from call to call) and these builders zero, as rosbags does; :func:`canonical`
+zeroes the padding of any message.
+
+Encoding is little-endian plain CDR (encapsulation header ``00 01 00 00``), the
+format rmw_fastrtps and rmw_cyclonedds put on the wire and rosbag2 records. The
+hot messages (Clock, Imu, WrenchStamped, Float64MultiArray) are packed with
+:mod:`struct` directly; DiagnosticArray and ParameterEvent go through the
+rosbags typestore (``Stores.ROS2_JAZZY``).
+
+Stamps are integer nanoseconds (``stamp_ns``); negative stamps (the delayed
+accelerometer before ``t = tau``) map to ``sec < 0`` with ``0 <= nanosec < 1e9``,
+as ``builtin_interfaces/Time`` does.
+
+Float64MultiArray labels
+------------------------
+Every array topic carries one ``MultiArrayDimension`` whose ``label`` names the
+layout (:data:`TRUTH_SUMMARY_LABEL`, :func:`truth_state_label`,
+:func:`estimate_label`), ``size = stride = len(data)``, ``data_offset = 0``.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import cache
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from dcv_control.topics import ESTIMATE_HEADER, TRUTH_STATE_HEADER, TRUTH_SUMMARY_LAYOUT
+
+FloatArray = NDArray[np.float64]
+
+#: CDR little-endian encapsulation header.
+CDR_HEADER = b"\x00\x01\x00\x00"
+NS_PER_S = 1_000_000_000
+
+#: Frame ids of topics.py.
+PAYLOAD_FRAME = "payload"
+CRANE_FRAME = "crane"
+
+#: Label of the one dimension of /dcv/truth/summary.
+TRUTH_SUMMARY_LABEL = ",".join(name for name, _unit in TRUTH_SUMMARY_LAYOUT)
+
+#: DiagnosticStatus levels.
+DIAG_OK, DIAG_WARN, DIAG_ERROR, DIAG_STALE = 0, 1, 2, 3
+
+#: rcl_interfaces/msg/ParameterType values.
+PARAMETER_NOT_SET = 0
+PARAMETER_BOOL = 1
+PARAMETER_INTEGER = 2
+PARAMETER_DOUBLE = 3
+PARAMETER_STRING = 4
+PARAMETER_BYTE_ARRAY = 5
+PARAMETER_BOOL_ARRAY = 6
+PARAMETER_INTEGER_ARRAY = 7
+PARAMETER_DOUBLE_ARRAY = 8
+PARAMETER_STRING_ARRAY = 9
+
+
+class WireError(ValueError):
+    """CDR bytes do not hold the message they should, or a builder got a bad value."""
+
+
+def truth_state_label(n_cells: int) -> str:
+    """Label of /dcv/truth/state for N cells: ``t,X,Y,b0,bL,N,z[N+1],w[N+1]``."""
+    return ",".join(TRUTH_STATE_HEADER) + f",z[{n_cells + 1}],w[{n_cells + 1}]"
+
+
+def estimate_label(n_cells: int, n_delay: int) -> str:
+    """Label of /dcv/observer/state: ``t,X,Y,bL,N,n_delay,z[N+1],w[N+1],v[nd+1]``."""
+    return ",".join(ESTIMATE_HEADER) + f",z[{n_cells + 1}],w[{n_cells + 1}],v[{n_delay + 1}]"
+
+
+# --------------------------------------------------------------------------- time
+
+
+def seconds_to_ns(t: float) -> int:
+    """Seconds (float) to integer nanoseconds, rounded to the nearest ns."""
+    if not math.isfinite(t):
+        raise WireError(f"time {t!r} s is not finite")
+    return round(t * NS_PER_S)
+
+
+def split_stamp(stamp_ns: int) -> tuple[int, int]:
+    """Integer ns -> ``(sec, nanosec)`` of builtin_interfaces/Time (floor division)."""
+    sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
+    if not -(2**31) <= sec < 2**31:
+        raise WireError(f"stamp {stamp_ns} ns does not fit builtin_interfaces/Time (int32 sec)")
+    return sec, nanosec
+
+
+def join_stamp(sec: int, nanosec: int) -> int:
+    """``(sec, nanosec)`` -> integer ns."""
+    return sec * NS_PER_S + nanosec
+
+
+# --------------------------------------------------------------------------- packing
+
+
+class _Packer:
+    """Append-only CDR encoder (alignment relative to the end of the 4-byte header)."""
+
+    __slots__ = ("buf",)
+
+    def __init__(self) -> None:
+        self.buf = bytearray(CDR_HEADER)
+
+    def align(self, n: int) -> None:
+        pad = (-(len(self.buf) - 4)) % n
+        if pad:
+            self.buf += b"\x00" * pad
+
+    def u32(self, v: int) -> None:
+        self.align(4)
+        self.buf += struct.pack("<I", v)
+
+    def stamp(self, stamp_ns: int) -> None:
+        self.align(4)
+        self.buf += struct.pack("<iI", *split_stamp(stamp_ns))
+
+    def string(self, s: str) -> None:
+        raw = s.encode()
+        self.u32(len(raw) + 1)
+        self.buf += raw + b"\x00"
+
+    def f64s(self, values: Sequence[float]) -> None:
+        self.align(8)
+        self.buf += struct.pack(f"<{len(values)}d", *values)
+
+
+def _header(p: _Packer, stamp_ns: int, frame_id: str) -> None:
+    p.stamp(stamp_ns)
+    p.string(frame_id)
+
+
+def clock(stamp_ns: int) -> bytes:
+    """rosgraph_msgs/msg/Clock for simulation time ``stamp_ns``."""
+    return CDR_HEADER + struct.pack("<iI", *split_stamp(stamp_ns))
+
+
+def _cov(first: float) -> list[float]:
+    return [float(first)] + [0.0] * 8
+
+
+def imu(
+    stamp_ns: int,
+    accel_x: float,
+    *,
+    accel_variance: float = 0.0,
+    frame_id: str = PAYLOAD_FRAME,
+) -> bytes:
+    """sensor_msgs/msg/Imu of the delayed payload accelerometer (topics.ACCEL).
+
+    Parameters
+    ----------
+    stamp_ns
+        When the sample was taken, ``t_k - tau`` (ns).
+    accel_x
+        ``b_L''(t_k - tau)`` in m/s^2, written to ``linear_acceleration.x``.
+    accel_variance
+        Noise variance (m^2/s^4), written to ``linear_acceleration_covariance[0]``.
+    frame_id
+        Header frame (``'payload'``).
+
+    Returns
+    -------
+    bytes
+        CDR bytes; orientation is the identity quaternion and
+        ``orientation_covariance[0] = angular_velocity_covariance[0] = -1`` (unused).
+    """
+    p = _Packer()
+    _header(p, stamp_ns, frame_id)
+    p.f64s(
+        [
+            *(0.0, 0.0, 0.0, 1.0),  # orientation (x, y, z, w)
+            *_cov(-1.0),
+            *(0.0, 0.0, 0.0),  # angular_velocity
+            *_cov(-1.0),
+            *(float(accel_x), 0.0, 0.0),
+            *_cov(accel_variance),
+        ]
+    )
+    return bytes(p.buf)
+
+
+def wrench(stamp_ns: int, force_x: float, *, frame_id: str = CRANE_FRAME) -> bytes:
+    """geometry_msgs/msg/WrenchStamped of the crane force U (N) in ``wrench.force.x``."""
+    p = _Packer()
+    _header(p, stamp_ns, frame_id)
+    p.f64s([float(force_x), 0.0, 0.0, 0.0, 0.0, 0.0])
+    return bytes(p.buf)
+
+
+def float64_array(data: ArrayLike, label: str = "") -> bytes:
+    """std_msgs/msg/Float64MultiArray: one dimension ``label`` of size = stride = len(data)."""
+    arr = np.ascontiguousarray(np.asarray(data, dtype="<f8").reshape(-1))
+    n = int(arr.size)
+    p = _Packer()
+    p.u32(1)  # layout.dim: one dimension
+    p.string(label)
+    p.u32(n)  # size
+    p.u32(n)  # stride
+    p.u32(0)  # data_offset
+    p.u32(n)
+    p.align(8)  # rmw_fastrtps aligns the float64 sequence even when it is empty
+    return bytes(p.buf) + arr.tobytes()
+
+
+def truth_summary(values: ArrayLike) -> bytes:
+    """/dcv/truth/summary from the values of TRUTH_SUMMARY_LAYOUT (in that order)."""
+    arr = np.asarray(values, dtype=np.float64).reshape(-1)
+    if arr.size != len(TRUTH_SUMMARY_LAYOUT):
+        raise WireError(
+            f"truth summary needs {len(TRUTH_SUMMARY_LAYOUT)} values "
+            f"({TRUTH_SUMMARY_LABEL}), got {arr.size}"
+        )
+    return float64_array(arr, TRUTH_SUMMARY_LABEL)
+
+
+def truth_state(
+    t: float,
+    X: float,
+    Y: float,
+    b0: float,
+    bL: float,
+    z: ArrayLike,
+    w: ArrayLike,
+) -> bytes:
+    """/dcv/truth/state: ``[t, X, Y, b0, bL, N, z_0..z_N, w_0..w_N]``."""
+    z_arr = np.asarray(z, dtype=np.float64).reshape(-1)
+    w_arr = np.asarray(w, dtype=np.float64).reshape(-1)
+    if z_arr.size != w_arr.size or z_arr.size < 2:
+        raise WireError(f"truth state: z has {z_arr.size} nodes, w has {w_arr.size}")
+    n = z_arr.size - 1
+    head = np.array([t, X, Y, b0, bL, float(n)])
+    return float64_array(np.concatenate([head, z_arr, w_arr]), truth_state_label(n))
+
+
+def estimate(
+    t: float,
+    X: float,
+    Y: float,
+    bL: float,
+    z: ArrayLike,
+    w: ArrayLike,
+    v: ArrayLike,
+) -> bytes:
+    """/dcv/observer/state: ``[t, X^, Y^, bL^, N, n_delay, z^.., w^.., v^_0..v^_nd]``."""
+    z_arr = np.asarray(z, dtype=np.float64).reshape(-1)
+    w_arr = np.asarray(w, dtype=np.float64).reshape(-1)
+    v_arr = np.asarray(v, dtype=np.float64).reshape(-1)
+    if z_arr.size != w_arr.size or z_arr.size < 2 or v_arr.size < 1:
+        raise WireError(f"estimate: z has {z_arr.size} nodes, w {w_arr.size}, v {v_arr.size}")
+    n, nd = z_arr.size - 1, v_arr.size - 1
+    head = np.array([t, X, Y, bL, float(n), float(nd)])
+    return float64_array(np.concatenate([head, z_arr, w_arr, v_arr]), estimate_label(n, nd))
+
+
+# --------------------------------------------------------------------------- typestore
+
+
+@cache
+def typestore() -> Any:
+    """The rosbags typestore of ROS 2 Jazzy (cached)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def _time(stamp_ns: int) -> Any:
+    sec, nanosec = split_stamp(stamp_ns)
+    return typestore().types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
+
+
+@dataclass(frozen=True)
+class DiagnosticStatus:
+    """One entry of /diagnostics: a node's level, message and counters."""
+
+    name: str
+    level: int = DIAG_OK
+    message: str = ""
+    hardware_id: str = ""
+    values: Mapping[str, str] | None = None
+
+
+def diagnostic_array(stamp_ns: int, statuses: Sequence[DiagnosticStatus]) -> bytes:
+    """diagnostic_msgs/msg/DiagnosticArray with one DiagnosticStatus per node."""
+    ts = typestore()
+    T = ts.types
+    status_msgs = []
+    for st in statuses:
+        if not 0 <= st.level <= 3:
+            raise WireError(f"diagnostic level {st.level} of {st.name!r} is not 0..3")
+        kvs = [
+            T["diagnostic_msgs/msg/KeyValue"](key=str(k), value=str(v))
+            for k, v in (st.values or {}).items()
+        ]
+        status_msgs.append(
+            T["diagnostic_msgs/msg/DiagnosticStatus"](
+                level=st.level,
+                name=st.name,
+                message=st.message,
+                hardware_id=st.hardware_id,
+                values=kvs,
+            )
+        )
+    msg = T["diagnostic_msgs/msg/DiagnosticArray"](
+        header=T["std_msgs/msg/Header"](stamp=_time(stamp_ns), frame_id=""),
+        status=status_msgs,
+    )
+    return bytes(ts.serialize_cdr(msg, "diagnostic_msgs/msg/DiagnosticArray"))
+
+
+ParameterScalar = bool | int | float | str
+ParameterInput = ParameterScalar | Sequence[Any] | None
+
+
+class _SizedPacker(_Packer):
+    """CDR encoder that also tracks rmw_fastrtps' serialised-size estimate.
+
+    rmw_fastrtps sizes its buffer with ``get_serialized_size``, which aligns an
+    *empty* sequence of 8-byte primitives to 8 although nothing is written; the
+    serialised message is that long, the tail left uninitialised. This packer
+    writes the same content and pads the tail with zeros to the same length.
+    """
+
+    __slots__ = ("est",)
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.est = 4
+
+    def align(self, n: int) -> None:
+        super().align(n)
+        self.est += (-(self.est - 4)) % n
+
+    def raw(self, data: bytes) -> None:
+        self.buf += data
+        self.est += len(data)
+
+    def u32(self, v: int) -> None:
+        self.align(4)
+        self.raw(struct.pack("<I", v))
+
+    def stamp(self, stamp_ns: int) -> None:
+        self.align(4)
+        self.raw(struct.pack("<iI", *split_stamp(stamp_ns)))
+
+    def string(self, s: str) -> None:
+        data = s.encode()
+        self.u32(len(data) + 1)
+        self.raw(data + b"\x00")
+
+    def seq8(self, fmt: str, values: Sequence[Any]) -> None:
+        """Sequence of 8-byte primitives (``q`` int64, ``d`` float64)."""
+        self.u32(len(values))
+        if values:
+            self.align(8)
+            self.raw(struct.pack(f"<{len(values)}{fmt}", *values))
+        else:
+            self.est += (-(self.est - 4)) % 8
+
+    def finish(self) -> bytes:
+        return bytes(self.buf) + b"\x00" * max(self.est - len(self.buf), 0)
+
+
+def _parameter_kind(name: str, value: ParameterInput) -> tuple[int, list[Any]]:
+    """ParameterType and the value as a list (scalars as a one-element list)."""
+    if value is None:
+        return PARAMETER_NOT_SET, []
+    if isinstance(value, bool):
+        return PARAMETER_BOOL, [value]
+    if isinstance(value, int):
+        return PARAMETER_INTEGER, [value]
+    if isinstance(value, float):
+        return PARAMETER_DOUBLE, [value]
+    if isinstance(value, str):
+        return PARAMETER_STRING, [value]
+    if isinstance(value, (bytes, bytearray)):
+        return PARAMETER_BYTE_ARRAY, list(value)
+    items = list(value)
+    if items and all(isinstance(x, bool) for x in items):
+        return PARAMETER_BOOL_ARRAY, items
+    if items and all(isinstance(x, int) and not isinstance(x, bool) for x in items):
+        return PARAMETER_INTEGER_ARRAY, items
+    if all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in items):
+        return PARAMETER_DOUBLE_ARRAY, [float(x) for x in items]
+    if all(isinstance(x, str) for x in items):
+        return PARAMETER_STRING_ARRAY, items
+    raise WireError(f"parameter {name!r}: unsupported value {value!r}")
+
+
+def _pack_parameter(p: _SizedPacker, name: str, value: ParameterInput) -> None:
+    kind, items = _parameter_kind(name, value)
+    p.string(name)
+    p.raw(bytes([kind, 1 if kind == PARAMETER_BOOL and items[0] else 0]))  # type, bool_value
+    p.align(8)
+    p.raw(struct.pack("<q", items[0] if kind == PARAMETER_INTEGER else 0))
+    p.raw(struct.pack("<d", items[0] if kind == PARAMETER_DOUBLE else 0.0))
+    p.string(items[0] if kind == PARAMETER_STRING else "")
+    byte_items = items if kind == PARAMETER_BYTE_ARRAY else []
+    p.u32(len(byte_items))
+    p.raw(bytes(byte_items))
+    bool_items = items if kind == PARAMETER_BOOL_ARRAY else []
+    p.u32(len(bool_items))
+    p.raw(bytes(1 if x else 0 for x in bool_items))
+    p.seq8("q", items if kind == PARAMETER_INTEGER_ARRAY else [])
+    p.seq8("d", items if kind == PARAMETER_DOUBLE_ARRAY else [])
+    string_items = items if kind == PARAMETER_STRING_ARRAY else []
+    p.u32(len(string_items))
+    for x in string_items:
+        p.string(x)
+
+
+def parameter_event(
+    stamp_ns: int,
+    node: str,
+    *,
+    new: Mapping[str, ParameterInput] | None = None,
+    changed: Mapping[str, ParameterInput] | None = None,
+    deleted: Sequence[str] = (),
+) -> bytes:
+    """rcl_interfaces/msg/ParameterEvent: declarations (``new``), changes, deletions of ``node``.
+
+    Values map to ParameterValue types: bool, int (int64), float (double), str,
+    bytes, and lists of bool, int, float or str. The length equals rclpy's,
+    including the zero tail rmw_fastrtps adds for empty int64/double arrays
+    (which rosbags' ``deserialize_cdr`` refuses as a size mismatch; :func:`decode`
+    accepts it).
+    """
+    p = _SizedPacker()
+    p.stamp(stamp_ns)
+    p.string(node)
+    for group in (new or {}, changed or {}, dict.fromkeys(deleted)):
+        p.u32(len(group))
+        for name, value in group.items():
+            _pack_parameter(p, name, value)
+    return p.finish()
+
+
+# --------------------------------------------------------------------------- decoding
+
+
+class _Reader:
+    """Minimal CDR cursor used by the fast decoders."""
+
+    __slots__ = ("data", "pos", "what")
+
+    def __init__(self, data: bytes | memoryview, what: str) -> None:
+        self.data = data
+        self.what = what
+        if len(data) < 4 or bytes(data[:2]) != b"\x00\x01":
+            raise WireError(f"{what}: not little-endian CDR (header {bytes(data[:4])!r})")
+        self.pos = 4
+
+    def align(self, n: int) -> None:
+        self.pos += (-(self.pos - 4)) % n
+
+    def take(self, n: int) -> int:
+        start = self.pos
+        self.pos += n
+        if self.pos > len(self.data):
+            raise WireError(
+                f"{self.what}: truncated at byte {start} ({len(self.data)} bytes, {n} more needed)"
+            )
+        return start
+
+    def u32(self) -> int:
+        self.align(4)
+        (v,) = struct.unpack_from("<I", self.data, self.take(4))
+        return int(v)
+
+    def stamp(self) -> int:
+        self.align(4)
+        sec, nanosec = struct.unpack_from("<iI", self.data, self.take(8))
+        return join_stamp(int(sec), int(nanosec))
+
+    def string(self) -> str:
+        n = self.u32()
+        start = self.take(n)
+        return bytes(self.data[start : start + max(n - 1, 0)]).decode()
+
+    def f64s(self, n: int) -> tuple[float, ...]:
+        self.align(8)
+        return struct.unpack_from(f"<{n}d", self.data, self.take(8 * n))
+
+
+def decode_clock(data: bytes | memoryview) -> int:
+    """Clock CDR -> simulation time (ns)."""
+    return _Reader(data, "rosgraph_msgs/msg/Clock").stamp()
+
+
+@dataclass(frozen=True)
+class ImuSample:
+    """Decoded accelerometer message."""
+
+    stamp_ns: int
+    frame_id: str
+    accel_x: float
+    accel_variance: float
+
+
+def decode_imu(data: bytes | memoryview) -> ImuSample:
+    """Imu CDR -> stamp, frame, linear_acceleration.x and its variance."""
+    r = _Reader(data, "sensor_msgs/msg/Imu")
+    stamp = r.stamp()
+    frame = r.string()
+    v = r.f64s(4 + 9 + 3 + 9 + 3 + 9)
+    return ImuSample(stamp, frame, v[25], v[28])
+
+
+def decode_wrench(data: bytes | memoryview) -> tuple[int, float]:
+    """WrenchStamped CDR -> ``(stamp_ns, force.x)``."""
+    r = _Reader(data, "geometry_msgs/msg/WrenchStamped")
+    stamp = r.stamp()
+    r.string()
+    return stamp, r.f64s(1)[0]
+
+
+def decode_float64_array(data: bytes | memoryview) -> tuple[str, FloatArray]:
+    """Float64MultiArray CDR -> ``(label of the first dimension, data)`` (a read-only view)."""
+    r = _Reader(data, "std_msgs/msg/Float64MultiArray")
+    ndim = r.u32()
+    label = ""
+    for i in range(ndim):
+        lab = r.string()
+        r.u32()
+        r.u32()
+        if i == 0:
+            label = lab
+    r.u32()  # data_offset
+    n = r.u32()
+    if n:
+        r.align(8)
+    start = min(r.pos, len(data)) if n == 0 else r.take(8 * n)
+    return label, np.frombuffer(data, dtype="<f8", count=n, offset=start)
+
+
+def canonical(msgtype: str, data: bytes | memoryview) -> bytes:
+    """Re-serialise ``data`` with zero alignment padding (rosbags' and these builders' bytes).
+
+    rclpy (rmw_fastrtps) leaves its alignment padding bytes uninitialised, so its
+    bytes equal these builders' everywhere except in the padding; ``canonical``
+    of rclpy's bytes equals the builders' bytes exactly.
+    """
+    ts = typestore()
+    return bytes(ts.serialize_cdr(decode(msgtype, data), msgtype))
+
+
+def decode(msgtype: str, data: bytes | memoryview) -> Any:
+    """Any message -> the rosbags typestore object (for inspection and tests)."""
+    ts = typestore()
+    raw = bytes(data)
+    if len(raw) < 4 or raw[:2] != b"\x00\x01":
+        raise WireError(f"{msgtype}: not little-endian CDR (header {raw[:4]!r})")
+    try:
+        msgdef = ts.get_msgdef(msgtype)
+        # like Typestore.deserialize_cdr, minus its check that at most 3 bytes are
+        # left over: rmw_fastrtps' messages may end in a longer uninitialised tail
+        message, _pos = msgdef.deserialize_cdr_le(raw[4:], 0, msgdef.cls, ts)
+    except Exception as exc:  # rosbags raises several types on bad bytes
+        raise WireError(f"{msgtype}: cannot deserialise {len(raw)} bytes: {exc}") from exc
+    return message

@@ -1,0 +1,417 @@
+"""Numerical DCV plant: crane - cable - payload (Wang & Krstic, Section 6), ROS-free.
+
+Physical model (``eq:5.1``-``eq:5.5``)::
+
+    M0 b0''  = -d0 b0' + T0 u_x(0,t) + U(t),           u(0,t) = b0(t)
+    rho u_tt = T0 u_xx - d_c u_t + f(x,t),              x in [0, L]
+    ML bL''  = -d_L bL' +/- T0 u_x(L,t) + f_L(t),       u(L,t) = bL(t)
+
+(``+`` as printed, ``payload_sign = "paper"``; ``-`` for the passive hanging cable), simulated
+in Riemann form (``eq:t11``-``eq:5.6b``): z = u_t - c u_x, w = u_t + c u_x, X = b0',
+Y = bL', on the normalised depth x / L in [0, 1] with the characteristic-grid scheme of
+:mod:`dcv_control.discretisation` (second order; exact transport).
+
+Kept along the run (node times t_k = k dt):
+
+- X, Y (m/s), b0, b_L (m) by the trapezoid rule on X, Y (second order);
+- u(x, t) (m) from u(x, 0) = linear between b0(0) and b_L(0) (zero for the paper's data)
+  and u_t = (z + w) / 2 by the trapezoid rule in time at every node (second order);
+- the payload acceleration Y'(t_k) = A1 Y + B1 z(1) + f_L-input (the exact right-hand side of
+  ``eq:5.4b`` at the node time, f_L in the chosen scale convention);
+- the accelerometer: :meth:`Plant.measurement` returns Y'(t_k - tau) with tau = n_delay dt,
+  from a ring buffer of whole steps, and 0.0 for t_k < tau (the paper: "y_out(t) = 0,
+  t in [0, tau) because the sensing signal has not been received"); optional Gaussian noise
+  (``sim.measurement_noise_std``, seeded by ``sim.noise_seed``) is drawn once per step and
+  added to the delayed value (not to the zeros before tau).
+
+Energy: cable (rho/8)(||w+z||^2 + ||w-z||^2) = (rho/4)(||z||^2 + ||w||^2) over the physical
+length (trapezoid in x), total = cable + M0 X^2/2 + ML Y^2/2. Without disturbance::
+
+    dE/dt = -d_c ||u_t||^2 - d0 X^2 - d_L Y^2 + U X + P_L,
+    P_L = 2 T0 u_x(L) Y for the paper sign, 0 for the passive sign,
+
+so E is a Lyapunov function for the passive sign only.
+
+Nothing here imports ROS.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dcv_control.config import Scenario
+from dcv_control.discretisation import SandwichState, StepCoefficients, sandwich_step_into
+from dcv_control.model import ModelError
+from dcv_plant_sim.disturbances import OceanDisturbance
+
+FloatArray = NDArray[np.float64]
+
+#: Largest allowed boundary-condition mismatch of an explicit initial state (relative).
+INITIAL_BC_TOLERANCE = 1.0e-9
+
+
+class PlantError(ModelError):
+    """A plant argument (initial state, force, step count) is invalid."""
+
+
+@dataclass(frozen=True)
+class PlantOutputs:
+    """Scalar snapshot of the plant at node time t_k.
+
+    Attributes
+    ----------
+    t : time (s).  k : step index.
+    X : crane velocity b0' (m/s).  Y : payload velocity bL' (m/s).
+    b0, b_L : crane and payload displacements (m).
+    payload_acceleration : Y'(t_k) (m/s^2 in the per_mass convention).
+    measurement : delayed (and possibly noisy) accelerometer reading at t_k.
+    current : surface current P(t_k) (m/s), nan without disturbance.
+    cable_energy : (rho/4)(||z||^2 + ||w||^2) over [0, L] (J).
+    total_energy : cable + M0 X^2/2 + ML Y^2/2 (J).
+    force : the force U (N) held over the last step (0 before the first step).
+    """
+
+    t: float
+    k: int
+    X: float
+    Y: float
+    b0: float
+    b_L: float
+    payload_acceleration: float
+    measurement: float
+    current: float
+    cable_energy: float
+    total_energy: float
+    force: float
+
+
+@dataclass(frozen=True)
+class PlantFullState:
+    """Full plant state at t_k (copies). Arrays (N+1,) on nodes x_j = j L / N (m)."""
+
+    t: float
+    k: int
+    X: float
+    Y: float
+    b0: float
+    b_L: float
+    z: FloatArray
+    w: FloatArray
+    u: FloatArray
+    depth: FloatArray
+
+
+def paper_initial_state(scenario: Scenario) -> SandwichState:
+    """z(x,0) = z_amp sin(pi x), w(x,0) = w_amp cos(pi x) on normalised x; X(0), Y(0) from the BCs.
+
+    X(0) = (z(0) - p w(0)) / C0 and Y(0) = (w(1) - q z(1)) / C1, so that
+    ``eq:x4`` and ``eq:x5`` hold at t = 0 (paper: X(0) = 2, Y(0) = -2).
+    """
+    system = scenario.system
+    grid = scenario.grid
+    x = np.linspace(0.0, 1.0, grid.N + 1)
+    z = scenario.initial.z_amplitude * np.sin(np.pi * x)
+    w = scenario.initial.w_amplitude * np.cos(np.pi * x)
+    z[0] = 0.0  # sin(0) exactly; sin(pi) is 1.2e-16, set it to the exact value too
+    z[-1] = 0.0
+    X0 = (z[0] - system.p * w[0]) / float(system.C0[0, 0])
+    Y0 = (w[-1] - system.q * z[-1]) / float(system.C1[0, 0])
+    return SandwichState(X=float(X0), Y=float(Y0), z=z, w=w)
+
+
+class Plant:
+    """The DCV plant on the characteristic grid.
+
+    Parameters
+    ----------
+    scenario : physical parameters, payload sign, delay, grid, disturbance, initial data, sim.
+    disturbance_enabled : override of ``scenario.disturbance.enabled`` (None: keep it).
+    disturbance_scale : override of ``scenario.disturbance.scale`` (None: keep it).
+    initial_state : explicit initial (X, Y, z, w); must satisfy ``eq:x4``, ``eq:x5`` to
+        ``INITIAL_BC_TOLERANCE``. Default: :func:`paper_initial_state`.
+    track_displacement : integrate the displacement field u(x,t) (one extra O(N) update
+        per step); b0 and b_L are always integrated.
+
+    Raises
+    ------
+    PlantError
+        If the initial state has wrong shapes or violates the boundary conditions.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        *,
+        disturbance_enabled: bool | None = None,
+        disturbance_scale: str | None = None,
+        initial_state: SandwichState | None = None,
+        track_displacement: bool = True,
+    ) -> None:
+        dist_cfg = scenario.disturbance
+        if disturbance_enabled is not None:
+            dist_cfg = replace(dist_cfg, enabled=bool(disturbance_enabled))
+        if disturbance_scale is not None:
+            dist_cfg = replace(dist_cfg, scale=disturbance_scale)
+        self.scenario = replace(scenario, disturbance=dist_cfg)
+        self.system = scenario.system
+        self.grid = scenario.grid
+        self.phys = scenario.physical
+        self.constants = scenario.constants
+        self.coefficients = StepCoefficients.from_system(self.system, self.grid)
+        N = self.grid.N
+        self.n_nodes = N + 1
+        self.dt = self.grid.dt
+        self.n_delay = self.grid.n_delay
+        self.depth = np.linspace(0.0, self.phys.L, N + 1)
+        self.track_displacement = track_displacement
+
+        state = initial_state if initial_state is not None else paper_initial_state(scenario)
+        self._check_initial(state)
+        self._state = SandwichState(
+            X=float(state.X),
+            Y=float(state.Y),
+            z=np.array(state.z, dtype=np.float64),
+            w=np.array(state.w, dtype=np.float64),
+        )
+        self._z_next = np.empty(N + 1)
+        self._w_next = np.empty(N + 1)
+        self._sigma = self._state.z + self._state.w
+        self._sigma_next = np.empty(N + 1)
+        self.t = 0.0
+        self.k = 0
+        self.b0 = float(scenario.initial.b0)
+        self.b_L = float(scenario.initial.bL)
+        x = np.linspace(0.0, 1.0, N + 1)
+        self.u = self.b0 + (self.b_L - self.b0) * x
+        self.last_force = 0.0
+
+        self._half_dt = 0.5 * self.dt
+        self.disturbance = OceanDisturbance(dist_cfg, self.phys, N, self.dt)
+        self._dist_on = self.disturbance.enabled
+        # cable sources at t_k and t_k+1, pre-weighted by dt/2 (sources_prescaled)
+        self._f_now = np.zeros(N + 1)
+        self._f_next = np.zeros(N + 1)
+        self._fL_now = 0.0
+        if self._dist_on:
+            P = self.disturbance.current.value
+            self.disturbance.cable_source_into(0.0, P, self._f_now, self._half_dt)
+            self._fL_now = self.disturbance.payload_input(P)
+
+        self._A1 = float(self.system.A1[0, 0])
+        self._B1 = float(self.system.B1[0, 0])
+        self._accel = self._payload_rhs()
+        self._ring = np.zeros(self.n_delay + 1)
+        self._ring[0] = self._accel
+        self._noise_std = float(scenario.sim.measurement_noise_std)
+        self._noise_rng = np.random.default_rng(scenario.sim.noise_seed)
+        self._noise = self._draw_noise()
+
+    # ------------------------------------------------------------------ set-up helpers
+    def _check_initial(self, state: SandwichState) -> None:
+        n = self.n_nodes
+        for name, arr in (("initial_state.z", state.z), ("initial_state.w", state.w)):
+            a = np.asarray(arr)
+            if a.shape != (n,):
+                raise PlantError(f"{name} has shape {a.shape}, expected ({n},)")
+            if not np.all(np.isfinite(a)):
+                raise PlantError(f"{name} must be finite")
+        s = self.system
+        z0 = s.p * state.w[0] + float(s.C0[0, 0]) * state.X
+        w1 = s.q * state.z[-1] + float(s.C1[0, 0]) * state.Y
+        scale = 1.0 + float(np.max(np.abs(state.z))) + float(np.max(np.abs(state.w)))
+        if abs(state.z[0] - z0) > INITIAL_BC_TOLERANCE * scale:
+            raise PlantError(
+                f"initial_state.z[0] = {state.z[0]!r} must equal p w(0) + C0 X = {z0!r} (eq:x4)"
+            )
+        if abs(state.w[-1] - w1) > INITIAL_BC_TOLERANCE * scale:
+            raise PlantError(
+                f"initial_state.w[-1] = {state.w[-1]!r} must equal q z(1) + C1 Y = {w1!r} (eq:x5)"
+            )
+
+    def _payload_rhs(self) -> float:
+        return self._A1 * self._state.Y + self._B1 * float(self._state.z[-1]) + self._fL_now
+
+    def _draw_noise(self) -> float:
+        if self._noise_std > 0.0:
+            return self._noise_std * float(self._noise_rng.standard_normal())
+        return 0.0
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, U: float) -> None:
+        """Advance one step t_k -> t_k + dt with the force U (N) held over the step."""
+        Uf = float(U)
+        if not math.isfinite(Uf):
+            raise PlantError(f"force U = {U!r} N must be finite")
+        st = self._state
+        co = self.coefficients
+        t_next = (self.k + 1) * self.dt
+        if self._dist_on:
+            dist = self.disturbance
+            P = dist.current.advance()
+            dist.cable_source_into(t_next, P, self._f_next, self._half_dt)
+            fL_next = dist.payload_input(P)
+            src = (self._f_now, self._f_next)
+            X_new, Y_new = sandwich_step_into(
+                st,
+                Uf,
+                co,
+                self._z_next,
+                self._w_next,
+                z_source=src,
+                w_source=src,
+                Y_input=(self._fL_now, fL_next),
+                sigma_in=self._sigma,
+                sigma_out=self._sigma_next,
+                sources_prescaled=True,
+            )
+            self._f_now, self._f_next = self._f_next, self._f_now
+            self._fL_now = fL_next
+        else:
+            X_new, Y_new = sandwich_step_into(
+                st,
+                Uf,
+                co,
+                self._z_next,
+                self._w_next,
+                sigma_in=self._sigma,
+                sigma_out=self._sigma_next,
+            )
+        half = 0.5 * self.dt
+        self.b0 += half * (st.X + X_new)
+        self.b_L += half * (st.Y + Y_new)
+        if self.track_displacement:
+            # u += dt/2 (u_t(t_k) + u_t(t_k+1)), u_t = sigma / 2
+            self._sigma += self._sigma_next
+            self._sigma *= 0.5 * half
+            self.u += self._sigma
+        z_old, w_old = st.z, st.w
+        st.z, st.w = self._z_next, self._w_next
+        self._z_next, self._w_next = z_old, w_old
+        st.X, st.Y = X_new, Y_new
+        self._sigma, self._sigma_next = self._sigma_next, self._sigma
+        self.k += 1
+        self.t = t_next
+        self.last_force = Uf
+        self._accel = self._payload_rhs()
+        self._ring[self.k % (self.n_delay + 1)] = self._accel
+        self._noise = self._draw_noise()
+
+    def run(self, n_steps: int, U: float = 0.0) -> None:
+        """``n_steps`` steps with a constant force U (N)."""
+        if n_steps < 0:
+            raise PlantError(f"n_steps = {n_steps} must be >= 0")
+        for _ in range(n_steps):
+            self.step(U)
+
+    # ------------------------------------------------------------------ outputs
+    @property
+    def X(self) -> float:
+        """Crane velocity b0'(t_k) (m/s)."""
+        return self._state.X
+
+    @property
+    def Y(self) -> float:
+        """Payload velocity bL'(t_k) (m/s)."""
+        return self._state.Y
+
+    @property
+    def z(self) -> FloatArray:
+        """z(x_j, t_k) (m/s), a view: copy it to keep it."""
+        return self._state.z
+
+    @property
+    def w(self) -> FloatArray:
+        """w(x_j, t_k) (m/s), a view: copy it to keep it."""
+        return self._state.w
+
+    @property
+    def payload_acceleration(self) -> float:
+        """Y'(t_k) = A1 Y + B1 z(1) + f_L-input: the exact right-hand side at the node time."""
+        return self._accel
+
+    @property
+    def current(self) -> float:
+        """Surface current P(t_k) (m/s); nan when the disturbance is off."""
+        return self.disturbance.current.value if self._dist_on else math.nan
+
+    def measurement(self) -> float:
+        """Accelerometer: Y'(t_k - tau) (+ noise), tau = n_delay dt; 0.0 while t_k < tau."""
+        if self.k < self.n_delay:
+            return 0.0
+        return float(self._ring[(self.k - self.n_delay) % (self.n_delay + 1)]) + self._noise
+
+    def _trapz(self, values: FloatArray) -> float:
+        """Trapezoid integral over the physical length of nodal values."""
+        dxp = self.phys.L / (self.n_nodes - 1)
+        return dxp * (float(np.sum(values)) - 0.5 * float(values[0] + values[-1]))
+
+    def cable_energy(self) -> float:
+        """(rho/8)(||w+z||^2 + ||w-z||^2) = (rho/4) int_0^L (z^2 + w^2) dx (J), trapezoid."""
+        z, w = self._state.z, self._state.w
+        dxp = self.phys.L / (self.n_nodes - 1)
+        ends = float(z[0]) ** 2 + float(w[0]) ** 2 + float(z[-1]) ** 2 + float(w[-1]) ** 2
+        s = float(np.dot(z, z)) + float(np.dot(w, w)) - 0.5 * ends
+        return 0.25 * self.phys.rho * dxp * s
+
+    def total_energy(self) -> float:
+        """Cable + M0 X^2/2 + ML Y^2/2 (J); a Lyapunov function for the passive sign."""
+        X, Y = self._state.X, self._state.Y
+        return self.cable_energy() + 0.5 * self.phys.M0 * X * X + 0.5 * self.phys.ML * Y * Y
+
+    def energy_rate(self, U: float) -> float:
+        """dE/dt without disturbance at t_k for force U (W).
+
+        ``-d_c ||u_t||^2 - d0 X^2 - d_L Y^2 + U X + P_L`` with ||u_t||^2 by the trapezoid
+        rule and P_L = 2 T0 u_x(L) Y (paper sign) or 0 (passive sign),
+        u_x(L) = (w(1) - z(1)) / (2 c).
+        """
+        ph = self.phys
+        sig = self._state.z + self._state.w
+        ut2 = self._trapz(0.25 * sig * sig)
+        X, Y = self._state.X, self._state.Y
+        rate = -ph.d_c * ut2 - ph.d0 * X * X - ph.d_L * Y * Y + float(U) * X
+        if self.system.payload_sign == "paper":
+            c = self.constants.wave_speed
+            ux_L = (float(self._state.w[-1]) - float(self._state.z[-1])) / (2.0 * c)
+            rate += 2.0 * self.constants.T0 * ux_L * Y
+        return rate
+
+    def outputs(self) -> PlantOutputs:
+        """Scalar snapshot at t_k."""
+        return PlantOutputs(
+            t=self.t,
+            k=self.k,
+            X=self._state.X,
+            Y=self._state.Y,
+            b0=self.b0,
+            b_L=self.b_L,
+            payload_acceleration=self._accel,
+            measurement=self.measurement(),
+            current=self.current,
+            cable_energy=self.cable_energy(),
+            total_energy=self.total_energy(),
+            force=self.last_force,
+        )
+
+    def full_state(self) -> PlantFullState:
+        """Full state at t_k (copies of z, w, u)."""
+        return PlantFullState(
+            t=self.t,
+            k=self.k,
+            X=self._state.X,
+            Y=self._state.Y,
+            b0=self.b0,
+            b_L=self.b_L,
+            z=self._state.z.copy(),
+            w=self._state.w.copy(),
+            u=self.u.copy(),
+            depth=self.depth.copy(),
+        )
+
+    def sandwich_state(self) -> SandwichState:
+        """The (X, Y, z, w) state at t_k as a :class:`SandwichState` (copies)."""
+        return self._state.copy()

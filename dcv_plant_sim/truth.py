@@ -1,0 +1,38 @@
+"""Ground-truth arrays of the plant in the layouts of :mod:`dcv_control.topics`."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dcv_plant_sim.plant import Plant
+
+FloatArray = NDArray[np.float64]
+
+
+def truth_summary_vector(plant: Plant, force: float) -> FloatArray:
+    """``/dcv/truth/summary``: [t, X, Y, b0, b_L, cable energy, b_L''(t_k), U].
+
+    ``force`` is the force held over the step that ended at t_k (0 N at k = 0).
+    """
+    return np.array(
+        [
+            plant.t,
+            plant.X,
+            plant.Y,
+            plant.b0,
+            plant.b_L,
+            plant.cable_energy(),
+            plant.payload_acceleration,
+            force,
+        ],
+        dtype=np.float64,
+    )
+
+
+def truth_state_vector(plant: Plant) -> FloatArray:
+    """``/dcv/truth/state``: [t, X, Y, b0, b_L, N, z_0..z_N, w_0..w_N]."""
+    head = np.array(
+        [plant.t, plant.X, plant.Y, plant.b0, plant.b_L, float(plant.grid.N)], dtype=np.float64
+    )
+    return np.concatenate([head, plant.z, plant.w])

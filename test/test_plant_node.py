@@ -1,0 +1,102 @@
+"""plant_sim node in lockstep (in-process, private context) reproduces the offline runner."""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from geometry_msgs.msg import WrenchStamped  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from dcv_control import topics  # noqa: E402
+from dcv_control.config import load_scenario  # noqa: E402
+from dcv_control.ros_io import force_msg, qos_of, time_of  # noqa: E402
+from dcv_plant_sim.plant_sim_node import PlantSimNode  # noqa: E402
+from dcv_plant_sim.runner import run_scenario  # noqa: E402
+
+CONSTANT_FORCE = 2.5e5
+
+
+class ConstantForceController(Node):
+    """Answers every /clock tick t_k with the force U = const stamped t_k (a test input)."""
+
+    def __init__(self, context: Context) -> None:
+        super().__init__("constant_force", context=context)
+        self.pub = self.create_publisher(WrenchStamped, topics.FORCE.name, qos_of(topics.FORCE))
+        self.create_subscription(Clock, topics.CLOCK.name, self.on_clock, qos_of(topics.CLOCK))
+        self.create_subscription(
+            Float64MultiArray, topics.TRUTH.name, self.on_truth, qos_of(topics.TRUTH)
+        )
+        # The plant only starts once the accelerometer has a subscriber.
+        self.create_subscription(
+            __import__("sensor_msgs.msg", fromlist=["Imu"]).Imu,
+            topics.ACCEL.name,
+            lambda m: None,
+            qos_of(topics.ACCEL),
+        )
+        self.truth: list[list[float]] = []
+
+    def on_clock(self, msg: Clock) -> None:
+        self.pub.publish(force_msg(CONSTANT_FORCE, time_of(msg.clock)))
+
+    def on_truth(self, msg: Float64MultiArray) -> None:
+        self.truth.append(list(msg.data))
+
+
+@pytest.fixture
+def ros_context() -> Context:
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ["ROS_DOMAIN_ID"] = str(40 + os.getpid() % 50)
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        yield ctx
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
+def test_lockstep_constant_force_matches_offline(ros_context: Context) -> None:
+    duration = 1.0
+    overrides = [
+        Parameter("sim.duration", value=duration),
+        Parameter("disturbance.enabled", value=True),
+    ]
+    plant_node = PlantSimNode(context=ros_context, parameter_overrides=overrides)
+    ctrl = ConstantForceController(ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(plant_node)
+    executor.add_node(ctrl)
+    deadline = time.monotonic() + 120.0
+    try:
+        while not plant_node.done and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        for _ in range(50):  # drain the last messages
+            executor.spin_once(timeout_sec=0.01)
+    finally:
+        executor.shutdown()
+        plant_node.destroy_node()
+        ctrl.destroy_node()
+    assert plant_node.done, "lockstep run did not finish"
+    assert plant_node.counts["timeouts"] == 0
+    scenario = load_scenario()
+    scenario = replace(scenario, sim=replace(scenario.sim, duration=duration))
+    offline = run_scenario(scenario, control="constant", constant_force=CONSTANT_FORCE)
+    ros = np.array(ctrl.truth)
+    n = offline.t.size
+    assert ros.shape[0] == n
+    np.testing.assert_allclose(ros[:, 0], offline.t, rtol=0, atol=1e-12)
+    for col, ref in ((1, offline.X), (2, offline.Y), (4, offline.b_L), (5, offline.cable_energy)):
+        scale = max(1.0, float(np.max(np.abs(ref))))
+        assert float(np.max(np.abs(ros[:, col] - ref))) <= 1e-12 * scale
+    assert np.all(ros[1:, 7] == CONSTANT_FORCE)

@@ -1,0 +1,51 @@
+"""The ROS system (3 processes, and composed) gives the offline runner's forces."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy")
+
+from dcv_control.analyze import load_run
+from dcv_control.config import load_params_file, scenario_from_params
+from dcv_control.system import run_system, write_run_params
+from dcv_plant_sim.runner import run_scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+DURATION = 0.3
+
+
+def _params(tmp_path: Path) -> Path:
+    # The default (tuned) gains; a short run with the per-mass disturbance on.
+    return write_run_params(
+        ROOT / "params" / "dcv_paper.yaml",
+        {"sim.duration": DURATION, "disturbance.scale": "per_mass"},
+        tmp_path,
+    )
+
+
+@pytest.mark.parametrize("mode", ["composed", "processes"])
+def test_ros_run_reproduces_offline_forces(mode: str, tmp_path: Path) -> None:
+    os.environ["ROS_DOMAIN_ID"] = str(60 + (os.getpid() + len(mode)) % 40)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    params = _params(tmp_path)
+    bag = tmp_path / "bag"
+    received = run_system(params, bag, mode=mode, timeout_s=300.0)
+    run = load_run(bag, progress=False)
+    scenario = scenario_from_params(load_params_file(params))
+    offline = run_scenario(scenario, control="paper")
+    n = offline.t.size - 1
+    assert run.force.size == n, f"recorded {run.force.size} forces, expected {n}"
+    assert received["/dcv/crane/force"] == n
+    assert run.counts["/dcv/crane/force"] == received["/dcv/crane/force"]
+    assert run.counts["/dcv/payload/accel"] == received["/dcv/payload/accel"] == n
+    scale = max(1.0, float(np.max(np.abs(offline.force))))
+    assert float(np.max(np.abs(run.force - offline.force[:n]))) <= 1e-9 * scale
+    bl = run.column("payload_displacement")
+    assert float(np.max(np.abs(bl - offline.b_L))) <= 1e-9 * max(1.0, float(np.max(np.abs(bl))))
+    assert replace(scenario.sim).mode == "lockstep"
