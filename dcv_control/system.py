@@ -18,6 +18,7 @@ end the summary (``dcv-analyze``) is printed and, with ``--plots``, figures are 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import signal
 import subprocess
@@ -262,7 +263,8 @@ def command(argv: Sequence[str] | None = None) -> int:
     except (ConfigError, ModelError, SystemRunError) as exc:
         print(f"dcv-run: {exc}", file=sys.stderr)
         return 2
-    print(f"dcv-run: recorded {args.out} in {wall:.1f} s wall; received per topic: {counts}")
+    print(f"dcv-run: recorded {args.out} in {wall:.1f} s wall")
+    print(f"received per topic: {json.dumps(counts)}")
     from dcv_control import analyze
 
     analyze_args = [str(args.out)]
@@ -274,3 +276,7 @@ def command(argv: Sequence[str] | None = None) -> int:
 def main() -> None:
     """Console script ``dcv-run``."""
     sys.exit(command())
+
+
+if __name__ == "__main__":
+    main()

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -35,7 +38,26 @@ def test_ros_run_reproduces_offline_forces(mode: str, tmp_path: Path) -> None:
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     params = _params(tmp_path)
     bag = tmp_path / "bag"
-    received = run_system(params, bag, mode=mode, timeout_s=300.0)
+    # dcv-run as a user starts it (a fresh process per run).
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dcv_control.system",
+            "--params",
+            str(params),
+            "--out",
+            str(bag),
+            "--mode",
+            mode,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    received = json.loads(out.stdout.split("received per topic: ", 1)[1].splitlines()[0])
     run = load_run(bag, progress=False)
     scenario = scenario_from_params(load_params_file(params))
     offline = run_scenario(scenario, control="paper")
