@@ -100,7 +100,7 @@ def test_amplitudes_of_both_conventions() -> None:
     assert a.payload_force == pytest.approx(1024.0)
     assert a.per_mass_payload_input == pytest.approx(1024.0 / 4.0e5)
     # at t = 0 with phase pi the surface nodes carry exactly -amplitude
-    dist = OceanDisturbance(DisturbanceConfig(), PHYS, 50, 1.0e-3)
+    dist = OceanDisturbance(DisturbanceConfig(scale="literal"), PHYS, 50, 1.0e-3)
     assert dist.cable_source(0.0, 2.0)[0] == pytest.approx(-a.literal_cable_source, rel=1e-15)
 
 

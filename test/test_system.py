@@ -16,7 +16,7 @@ pytest.importorskip("rclpy")
 
 from dcv_control.analyze import load_run
 from dcv_control.config import load_params_file, scenario_from_params
-from dcv_control.system import run_system, write_run_params
+from dcv_control.system import write_run_params
 from dcv_plant_sim.runner import run_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
