@@ -14,6 +14,7 @@ CONSOLE_SCRIPTS = [
     "dcv-run = dcv_control.system:main",
     "dcv-sim = dcv_plant_sim.runner:main",
     "dcv-analyze = dcv_control.analyze:main",
+    "dcv-replay = dcv_control.replay:main",
     "dcv-constants = dcv_control.constants_table:main",
 ]
 

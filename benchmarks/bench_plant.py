@@ -1,6 +1,8 @@
 """Plant benchmark: offline paper scenario (20 s, N = 2028) and cost per step against N.
 
-Run: ``.venv/bin/python benchmarks/bench_plant.py``. Prints wall times; asserts nothing.
+Run: ``.venv/bin/python benchmarks/bench_plant.py``. Prints wall times (best of 3 and the
+worst, the machine is shared); asserts nothing. Target: >= 50x real time with the
+disturbance on.
 """
 
 from __future__ import annotations
@@ -33,10 +35,11 @@ def paper_scenario() -> None:
     ):
         plant = Plant(sc, **kw)
         n = round(duration / plant.dt)
-        best = min(_time_run(Plant(sc, **kw), n) for _ in range(2))
+        walls = [_time_run(Plant(sc, **kw), n) for _ in range(3)]
+        best, worst = min(walls), max(walls)
         print(
             f"  {label:36s} {best:7.3f} s wall  real-time factor {duration / best:6.1f}x  "
-            f"{best / n * 1e6:6.2f} us/step"
+            f"{best / n * 1e6:6.2f} us/step  (worst of 3: {duration / worst:5.1f}x)"
         )
 
 

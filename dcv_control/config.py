@@ -198,7 +198,10 @@ _SECTIONS: dict[str, Any] = {
 #: Node-specific parameters (declared by one node, ignored by the scenario).
 NODE_PARAMETERS: dict[str, Any] = {
     "controller.saturation": 0.0,
+    "controller.filter_omega_c": 0.0,
     "observer.payload_velocity_at_start": -2.0,
+    "observer.accel_limit": 1000.0,
+    "observer.sample_timeout": 0.25,
 }
 
 
@@ -212,6 +215,10 @@ def known_parameter_names() -> list[str]:
 
 
 def _coerce(name: str, value: Any, default: Any) -> Any:
+    if value is None:
+        raise ConfigError(
+            f"parameter {name} has no value (write e.g. {name.split('.')[-1]}: {default!r})"
+        )
     if isinstance(default, bool):
         if not isinstance(value, bool):
             raise ConfigError(f"parameter {name} = {value!r} must be a bool")
@@ -353,3 +360,16 @@ def load_params_files(paths: ParamsPaths) -> dict[str, Any]:
 def load_scenario(path: ParamsPaths = None, **kwargs: Any) -> Scenario:
     """Read params file(s) (default: the installed ``dcv_paper.yaml``) into a :class:`Scenario`."""
     return scenario_from_params(load_params_files(path), **kwargs)
+
+
+def check_node_parameters(params: dict[str, Any]) -> dict[str, Any]:
+    """Type-check the node-specific parameters present in ``params`` (see NODE_PARAMETERS).
+
+    Returns them coerced (ints given for doubles become floats); raises ConfigError naming
+    the parameter on a wrong type, a missing value or a non-finite double.
+    """
+    return {
+        key: _coerce(key, params[key], default)
+        for key, default in NODE_PARAMETERS.items()
+        if key in params
+    }

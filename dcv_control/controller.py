@@ -605,24 +605,32 @@ class Controller:
             If z or w does not have shape (N+1,).
         """
         n_nodes = self.grid.N + 1
-        z = np.asarray(est.z, dtype=np.float64)
-        w = np.asarray(est.w, dtype=np.float64)
+        z = est.z
+        w = est.w
+        if type(z) is not np.ndarray or z.dtype != np.float64:
+            z = np.asarray(z, dtype=np.float64)
+        if type(w) is not np.ndarray or w.dtype != np.float64:
+            w = np.asarray(w, dtype=np.float64)
         if z.shape != (n_nodes,) or w.shape != (n_nodes,):
             raise ControllerError(
                 f"estimate z, w must have shape ({n_nodes},), got {z.shape}, {w.shape}"
             )
         X, Y = float(est.X), float(est.Y)
-        Z = self.Zf(X, z, w, Y)
-        g = self.gf(X, z, w, Y)
+        # the functionals Zf, gf inlined (same operations, same order)
+        Zf, gf = self.Zf, self.gf
+        Z = float(Zf.cX * X + Zf.cY * Y + Zf.wz @ z + Zf.ww @ w)
+        g = float(gf.cX * X + gf.cY * Y + gf.wz @ z + gf.ww @ w)
         self.last_g, self.last_Z = g, Z
         if self._direct:
             yk = g
         else:
             xf = self._xf
-            yk = float(xf[0])
-            x0 = self._Ad[0, 0] * xf[0] + self._Ad[0, 1] * xf[1] + self._Bd[0] * g
-            x1 = self._Ad[1, 0] * xf[0] + self._Ad[1, 1] * xf[1] + self._Bd[1] * g
-            xf[0], xf[1] = x0, x1
+            f0, f1 = xf.item(0), xf.item(1)
+            a00, a01, a10, a11 = self._Ad.ravel().tolist()
+            b0, b1 = self._Bd.tolist()
+            yk = f0
+            xf[0] = a00 * f0 + a01 * f1 + b0 * g
+            xf[1] = a10 * f0 + a11 * f1 + b1 * g
         U = -self.F0 * Z - yk / self.B0
         self.diagnostics.steps += 1
         if not math.isfinite(U):

@@ -82,10 +82,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dcv_control.discretisation import (
+    RowStepper,
     SandwichState,
     StepCoefficients,
     sandwich_step,
-    sandwich_step_into,
 )
 from dcv_control.grid import CharacteristicGrid
 from dcv_control.model import Gains, ModelError, SandwichedSystem, design_matrices
@@ -379,11 +379,26 @@ class Observer:
             prof.append(_flat(cur))
         self._P = np.array(prof)  # (4, 2N+4)
 
-        # --- state buffers: flat [X, Y, z, w] with z, w views for sandwich_step_into
-        self._xd = self._flat_buffers(initial)
-        self._xd_next = np.empty(2 * N + 4)
-        self._xp = self._flat_buffers(initial)
-        self._xp_next = np.empty(2 * N + 4)
+        # --- state: two buffers [x^d | x^p | v] (rows x = [X, Y, z, w], M = 2N+4 each, then
+        # the delay line v, s = k - nd .. k); advance() steps both rows of the current buffer
+        # into the other one (x^d one step ahead, for the next update) and shifts v
+        M = 2 * N + 4
+        self._M = M
+        self._bufs = (np.empty(2 * M + nd + 1), np.empty(2 * M + nd + 1))
+        self._rows = (self._bufs[0][: 2 * M].reshape(2, M), self._bufs[1][: 2 * M].reshape(2, M))
+        self._cur = 0
+        self._rows[0][0] = self._flat_buffers(initial)
+        self._rows[0][1] = self._rows[0][0]
+        self._bufs[0][2 * M :] = self._C1 * float(initial.Y)
+        # True once advance() has stepped x^d: row 0 of the current buffer is then
+        # M x^d_j + G U_j (its innovation not yet added) and x^d_j is row 0 of the other one
+        self._xd_pending = False
+        self._stepper = RowStepper(co, self._rows[0], self._rows[1], head=2)
+        # injection profiles of x^d, x^p and v in one (4, 2M + nd + 1) matrix
+        self._E = np.concatenate([self._D, self._P, self._G], axis=1)
+        self._D_zN = (float(self._D[0, N + 2]), float(self._D[1, N + 2]))
+        self._D_Y = (float(self._D[0, 1]), float(self._D[1, 1]))
+        self._Mi = tuple(float(m) for m in self._Minv.reshape(-1))
         self._c = np.zeros(4)
         self.k = 0
         self.j = -1  # delayed index of self._xd once the first sample has arrived
@@ -393,7 +408,6 @@ class Observer:
         self._a_prev = 0.0
         self._Bmeas = self.payload_position_at_start
         self._U = np.zeros(nd + 1)
-        self._v = np.full(nd + 1, self._C1 * float(initial.Y))  # s = k - nd .. k
         self._updated = False
         self.missing_samples = 0
         self._last = self._make_estimate()
@@ -411,34 +425,50 @@ class Observer:
         N = self.N
         return SandwichState(X=float(buf[0]), Y=float(buf[1]), z=buf[2 : N + 3], w=buf[N + 3 :])
 
-    def _step_into(self, src: FloatArray, dst: FloatArray, U: float) -> None:
-        N = self.N
-        X, Y = sandwich_step_into(
-            self._state_view(src), U, self.coefficients, dst[2 : N + 3], dst[N + 3 :]
-        )
-        dst[0] = X
-        dst[1] = Y
+    @property
+    def _xd(self) -> FloatArray:
+        """x^d_j = [X, Y, z, w] (a view)."""
+        row: FloatArray = self._rows[1 - self._cur if self._xd_pending else self._cur][0]
+        return row
 
-    def _b_L_hat(self) -> float:
+    @property
+    def _xp(self) -> FloatArray:
+        """x^p_k = [X, Y, z, w] (a view)."""
+        row: FloatArray = self._rows[self._cur][1]
+        return row
+
+    @property
+    def _v(self) -> FloatArray:
+        """Delay line v at s = k - nd .. k (a view)."""
+        return self._bufs[self._cur][2 * self._M :]
+
+    def _b_L_hat(self, v: FloatArray) -> float:
         nd = self.n_delay
         j0 = max(self.k - nd, 0)
-        seg = self._v[j0 - (self.k - nd) :]
+        seg = v[j0 - (self.k - nd) :]
         integral = 0.0
         if seg.size > 1:
-            integral = self.dt * (float(np.sum(seg)) - 0.5 * float(seg[0] + seg[-1])) / self._C1
+            integral = (
+                self.dt
+                * (float(np.add.reduce(seg)) - 0.5 * (seg.item(0) + seg.item(-1)))
+                / self._C1
+            )
         return self._Bmeas + integral
 
     def _make_estimate(self) -> Estimate:
         N = self.N
-        xp = self._xp
+        M = self._M
+        buf = self._bufs[self._cur]
+        zw = buf[M + 2 : 2 * M].copy()  # z^p, w^p in one copy
+        v = buf[2 * M :]
         return Estimate(
             t=self.k * self.dt,
-            X=float(xp[0]),
-            Y=float(xp[1]),
-            b_L_hat=self._b_L_hat(),
-            z=xp[2 : N + 3].copy(),
-            w=xp[N + 3 :].copy(),
-            v=self._v[::-1].copy(),
+            X=buf.item(M),
+            Y=buf.item(M + 1),
+            b_L_hat=self._b_L_hat(v),
+            z=zw[: N + 1],
+            w=zw[N + 1 :],
+            v=v[::-1].copy(),
             wave_speed=self.wave_speed,
         )
 
@@ -520,14 +550,12 @@ class Observer:
             self._eps_prev, self._ytil_prev = eps, ytil
             self.j = 0
             return
-        U_prev = float(self._U[(j - 1) % (self.n_delay + 1)])
-        self._step_into(self._xd, self._xd_next, U_prev)
-        c = self._c
-        c[0] = self._eps_prev
-        c[1] = self._ytil_prev
-        D = self._D
-        base_zN = float(self._xd_next[N + 2]) + c[0] * D[0, N + 2] + c[1] * D[1, N + 2]
-        base_Y = float(self._xd_next[1]) + c[0] * D[0, 1] + c[1] * D[1, 1]
+        # x^d was stepped to t_j by advance() (row 0 of the current buffer)
+        cur = self._cur
+        xdn = self._rows[cur][0]
+        c0, c1 = self._eps_prev, self._ytil_prev
+        base_zN = xdn.item(N + 2) + c0 * self._D_zN[0] + c1 * self._D_zN[1]
+        base_Y = xdn.item(1) + c0 * self._D_Y[0] + c1 * self._D_Y[1]
         Y_prev = self._Ymeas
         if a is None:
             # virtual sample: B1 z(1) + f_L estimated by B1 (z^(1) + eps_{j-1}) (the last
@@ -541,15 +569,18 @@ class Observer:
             )
         r1 = (a - A1 * Ym) / B1 - base_zN
         r2 = C1 * (Ym - base_Y)
-        Mi = self._Minv
-        eps = float(Mi[0, 0] * r1 + Mi[0, 1] * r2)
-        ytil = float(Mi[1, 0] * r1 + Mi[1, 1] * r2)
+        m00, m01, m10, m11 = self._Mi
+        eps = m00 * r1 + m01 * r2
+        ytil = m10 * r1 + m11 * r2
+        c = self._c
+        c[0] = c0
+        c[1] = c1
         c[2] = eps
         c[3] = ytil
-        self._xd_next += c @ D
-        self._xd, self._xd_next = self._xd_next, self._xd
-        self._xp += c @ self._P
-        self._v += c @ self._G
+        # x^d += c @ D, x^p += c @ P, v += c @ G in one product
+        buf = self._bufs[cur]
+        np.add(buf, c @ self._E, out=buf)
+        self._xd_pending = False
         self._Bmeas += 0.5 * self.dt * (Y_prev + Ym)
         self._Ymeas = Ym
         self._a_prev = a
@@ -569,14 +600,85 @@ class Observer:
         Uf = float(U)
         if not math.isfinite(Uf):
             raise ObserverError(f"force U = {U!r} N must be finite")
-        self._U[self.k % (self.n_delay + 1)] = Uf
-        self._step_into(self._xp, self._xp_next, Uf)
-        self._xp, self._xp_next = self._xp_next, self._xp
-        v = self._v
-        v[:-1] = v[1:]
-        v[-1] = self._C1 * float(self._xp[1])
-        self.k += 1
+        nd = self.n_delay
+        k = self.k
+        Us = self._U
+        Us[k % (nd + 1)] = Uf
+        cur = self._cur
+        nxt = 1 - cur
+        rs = self._stepper
+        src = self._rows[cur]
+        dst = self._rows[nxt]
+        Xp, Yp = rs.step(cur, 1, src.item(1, 0), src.item(1, 1), Uf)
+        dst[1, 0] = Xp
+        dst[1, 1] = Yp
+        if k >= nd:
+            # x^d_j -> M x^d_j + G U_j for the next update (j = k - nd, U_j = U[k + 1])
+            Xd, Yd = rs.step(cur, 0, src.item(0, 0), src.item(0, 1), Us.item((k + 1) % (nd + 1)))
+            dst[0, 0] = Xd
+            dst[0, 1] = Yd
+            self._xd_pending = True
+        else:
+            dst[0] = src[0]
+        M2 = 2 * self._M
+        v_src = self._bufs[cur]
+        v_dst = self._bufs[nxt]
+        v_dst[M2:-1] = v_src[M2 + 1 :]
+        v_dst[-1] = self._C1 * Yp
+        self._cur = nxt
+        self.k = k + 1
         self._updated = False
+
+    def with_gains(self, gains: Gains, *, kernels: ObserverKernels | None = None) -> Observer:
+        """A new observer with ``gains`` (L0, L1) that continues from this one's state.
+
+        Everything that depends on the gains (kernels, injections, propagated profiles) is
+        built anew; the state is taken over with :meth:`continue_from`. Call between two
+        steps (after :meth:`advance`, before :meth:`update`).
+
+        Raises
+        ------
+        dcv_control.model.GainError
+            If L0 or L1 makes Abar0 or Abar1 non-Hurwitz.
+        """
+        new = Observer(
+            self.system,
+            self.grid,
+            gains,
+            payload_velocity_at_start=self.payload_velocity_at_start,
+            payload_position_at_start=self.payload_position_at_start,
+            kernels=kernels,
+        )
+        new.continue_from(self)
+        return new
+
+    def continue_from(self, other: Observer) -> None:
+        """Take over ``other``'s state (same grid; the gains may differ): the delayed and
+        predicted estimates, delay line, force history, measured velocity/displacement,
+        last innovations and step counters. O(N); no kernel work.
+
+        Raises
+        ------
+        ObserverError
+            If the grids differ, or ``other`` is between :meth:`update` and :meth:`advance`.
+        """
+        if (other.N, other.n_delay, other.dt) != (self.N, self.n_delay, self.dt):
+            raise ObserverError("continue_from(): the observers have different grids")
+        if other._updated:
+            raise ObserverError("continue_from() called between update() and advance()")
+        for mine, theirs in zip(self._bufs, other._bufs, strict=True):
+            np.copyto(mine, theirs)
+        self._cur = other._cur
+        self._xd_pending = other._xd_pending
+        self._U = other._U.copy()
+        self.k, self.j = other.k, other.j
+        self._eps_prev, self._ytil_prev = other._eps_prev, other._ytil_prev
+        self._Ymeas, self._a_prev, self._Bmeas = other._Ymeas, other._a_prev, other._Bmeas
+        self.payload_velocity_at_start = other.payload_velocity_at_start
+        self.payload_position_at_start = other.payload_position_at_start
+        self.missing_samples = other.missing_samples
+        self._updated = False
+        self._last = other._last
 
 
 # ---------------------------------------------------------------------------- literal form

@@ -52,6 +52,7 @@ from dcv_control.config import (
 )
 from dcv_control.model import ModelError
 from dcv_control.recording import BagRecorder
+from dcv_control.replay import scenario_custom_data
 
 MESSAGE_CLASSES: dict[str, Any] = {
     "rosgraph_msgs/msg/Clock": Clock,
@@ -119,7 +120,7 @@ def resolve_executable(exe: str) -> Path:
 
     try:
         prefix = Path(get_package_prefix("dcv_crane"))
-    except PackageNotFoundError:
+    except (PackageNotFoundError, OSError):  # OSError: AMENT_PREFIX_PATH unset
         prefix = Path(__file__).resolve().parent.parent / "install" / "dcv_crane"
     path = prefix / "lib" / "dcv_crane" / exe
     if not (path.is_file() and os.access(path, os.X_OK)):
@@ -176,7 +177,8 @@ def run_system(
     os.environ.update({k: v for k, v in env.items() if k.startswith(("ROS_", "AMENT"))})
     context = Context()
     rclpy.init(context=context)
-    recorder = BagRecorder(out)
+    custom = scenario_custom_data(scenario, source="dcv-run", node_params=merged)
+    recorder = BagRecorder(out, custom_data=custom)  # the bag carries its scenario
     procs: list[subprocess.Popen[bytes]] = []
     executor = SingleThreadedExecutor(context=context)
     nodes: list[Node] = []

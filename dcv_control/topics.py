@@ -70,8 +70,13 @@ DIAGNOSTICS = TopicSpec(
     "/diagnostics",
     "diagnostic_msgs/msg/DiagnosticArray",
     depth=10,
-    rate="1 Hz of simulation time",
-    meaning="one DiagnosticStatus per node: level, message, counters as key/value",
+    rate="1 Hz of simulation time; also at a gain swap and at the first fault after an OK",
+    meaning=(
+        "one DiagnosticStatus per node (dcv/plant_sim, dcv/observer, dcv/controller): level "
+        "(WARN while a fault counter grew since the last report), message, key/value counts "
+        "(rejected/missing/stale samples, timeouts, non-finite forces), rates, kernel status "
+        "and solve time, swap_step (docs/faults.md)"
+    ),
 )
 PARAMETER_EVENTS = TopicSpec(
     "/parameter_events",

@@ -138,6 +138,31 @@ class OceanCurrent:
         self.k += 1
         return self.value
 
+    def peek(self, n: int) -> list[float]:
+        """The next ``n`` values P(t_{k+1}) .. P(t_{k+n}) without advancing the process.
+
+        The same numbers that ``n`` calls of :meth:`advance` will return: the standard
+        normals they need are drawn now if the current block is too short (the same stream,
+        drawn earlier).
+        """
+        if self._next + n > len(self._normals):
+            pending = self._normals[self._next :]
+            while len(pending) < n:
+                pending += self.rng.standard_normal(NORMAL_BLOCK).tolist()
+            self._normals = pending
+            self._next = 0
+        c = self.config
+        lo, hi = c.P_min, c.P_max
+        decay, step_std = self.decay, self.step_std
+        value = self.value
+        normals = self._normals
+        out = []
+        for xi in normals[self._next : self._next + n]:
+            raw = decay * value + step_std * xi
+            value = raw if lo <= raw <= hi else reflect_into(raw, lo, hi)
+            out.append(value)
+        return out
+
 
 def depth_profile(
     depth: FloatArray, length: float, full_depth: float, bottom_fraction: float
@@ -300,6 +325,47 @@ class OceanDisturbance:
         lo = out[nu:]
         np.multiply(self._lower_amp_profile2, weight * P * P, out=lo)
         lo *= self._cos_block.reshape(-1)[: self._n_lower]
+
+    def cable_source_rows_into(
+        self, t: FloatArray, P: FloatArray, out: FloatArray, weight: float = 1.0
+    ) -> None:
+        """:meth:`cable_source_into` for several (t_i, P_i) at once: row i of ``out``.
+
+        ``t`` and ``P`` have shape (B,), ``out`` (B, N+1). Row i is bit-for-bit the array
+        ``cable_source_into(t[i], P[i], row, weight)`` writes (the same operations,
+        vectorised over the rows; the plant evaluates its sources in blocks of steps).
+        """
+        if not self.config.enabled:
+            out.fill(0.0)
+            return
+        nu = self._n_upper
+        phase = self.config.phase
+        theta = self._omega * P * t
+        upper = weight * self._amp * P * P * np.cos(theta + phase)
+        out[:, :nu] = upper[:, None]
+        if self._n_lower == 0:
+            return
+        psi = theta * self._beta
+        start = theta * self._pr0 + phase
+        rows = t.shape[0]
+        n_blocks = self._a_index.shape[0]
+        ang_b = self._b_index[None, :] * psi[:, None]
+        ang_a = self._a_index[None, :] * (-psi)[:, None]
+        ang_a += start[:, None]
+        cs_b = np.empty((rows, 2, TRIG_BLOCK))
+        np.cos(ang_b, out=cs_b[:, 0])
+        np.sin(ang_b, out=cs_b[:, 1])
+        cs_a = np.empty((rows, n_blocks, 2))
+        np.cos(ang_a, out=cs_a[:, :, 0])
+        np.sin(ang_a, out=cs_a[:, :, 1])
+        cos_block = np.matmul(cs_a, cs_b).reshape(rows, -1)
+        scale = (weight * P * P).tolist()
+        prof2 = self._lower_amp_profile2
+        n_lower = self._n_lower
+        for i in range(rows):  # row by row: faster than the broadcast (same operations)
+            lo = out[i, nu:]
+            np.multiply(prof2, scale[i], out=lo)
+            np.multiply(lo, cos_block[i, :n_lower], out=lo)
 
     def cable_source(self, t: float, P: float) -> FloatArray:
         """The z_t / w_t source on the nodes (N+1,), units of z per second."""

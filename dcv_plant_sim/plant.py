@@ -44,7 +44,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dcv_control.config import Scenario
-from dcv_control.discretisation import SandwichState, StepCoefficients, sandwich_step_into
+from dcv_control.discretisation import RowStepper, SandwichState, StepCoefficients
 from dcv_control.model import ModelError
 from dcv_plant_sim.disturbances import OceanDisturbance
 
@@ -52,6 +52,8 @@ FloatArray = NDArray[np.float64]
 
 #: Largest allowed boundary-condition mismatch of an explicit initial state (relative).
 INITIAL_BC_TOLERANCE = 1.0e-9
+#: Number of steps whose cable sources are evaluated together (one vectorised block).
+SOURCE_BLOCK = 64
 
 
 class PlantError(ModelError):
@@ -171,16 +173,19 @@ class Plant:
 
         state = initial_state if initial_state is not None else paper_initial_state(scenario)
         self._check_initial(state)
-        self._state = SandwichState(
-            X=float(state.X),
-            Y=float(state.Y),
-            z=np.array(state.z, dtype=np.float64),
-            w=np.array(state.w, dtype=np.float64),
-        )
-        self._z_next = np.empty(N + 1)
-        self._w_next = np.empty(N + 1)
-        self._sigma = self._state.z + self._state.w
-        self._sigma_next = np.empty(N + 1)
+        # two state buffers [z | w] (the step writes one from the other) and the matching
+        # carried sigma = z + w buffers; the state's z, w are views of the current buffer
+        self._zw = (np.empty((1, 2 * (N + 1))), np.empty((1, 2 * (N + 1))))
+        self._sig = (np.empty((1, N + 1)), np.empty((1, N + 1)))
+        self._zw_views = tuple((b[0, : N + 1], b[0, N + 1 :]) for b in self._zw)
+        self._par = 0  # index of the buffer holding the state at t_k
+        z0, w0 = self._zw_views[0]
+        z0[:] = np.asarray(state.z, dtype=np.float64)
+        w0[:] = np.asarray(state.w, dtype=np.float64)
+        self._state = SandwichState(X=float(state.X), Y=float(state.Y), z=z0, w=w0)
+        np.add(z0, w0, out=self._sig[0][0])
+        self._stepper = RowStepper(self.coefficients, *self._zw, sigma=self._sig)
+        self._sig_rows = (self._sig[0][0], self._sig[1][0])
         self.t = 0.0
         self.k = 0
         self.b0 = float(scenario.initial.b0)
@@ -190,21 +195,27 @@ class Plant:
         self.last_force = 0.0
 
         self._half_dt = 0.5 * self.dt
+        self._quarter_dt = 0.5 * self._half_dt  # 0.5 * (0.5 * dt), as u is updated
         self.disturbance = OceanDisturbance(dist_cfg, self.phys, N, self.dt)
         self._dist_on = self.disturbance.enabled
-        # cable sources at t_k and t_k+1, pre-weighted by dt/2 (sources_prescaled)
-        self._f_now = np.zeros(N + 1)
-        self._f_next = np.zeros(N + 1)
+        # cable sources pre-weighted by dt/2 (sources_prescaled), evaluated in blocks of
+        # SOURCE_BLOCK steps: row 0 at t_k, rows 1.. at t_{k+1}, ...; the surface currents
+        # of a block are peeked from the process and checked against it at every step
+        self._src = np.zeros((SOURCE_BLOCK + 1, N + 1))
+        self._src_P: list[float] = []
+        self._src_i = 0  # f(t_k) is row _src_i
+        self._src_n = 0  # rows 1.._src_n are valid
         self._fL_now = 0.0
         if self._dist_on:
             P = self.disturbance.current.value
-            self.disturbance.cable_source_into(0.0, P, self._f_now, self._half_dt)
+            self.disturbance.cable_source_into(0.0, P, self._src[0], self._half_dt)
             self._fL_now = self.disturbance.payload_input(P)
 
         self._A1 = float(self.system.A1[0, 0])
         self._B1 = float(self.system.B1[0, 0])
         self._accel = self._payload_rhs()
         self._ring = np.zeros(self.n_delay + 1)
+        self._ring_len = self.n_delay + 1
         self._ring[0] = self._accel
         self._noise_std = float(scenario.sim.measurement_noise_std)
         self._noise_rng = np.random.default_rng(scenario.sim.noise_seed)
@@ -247,58 +258,63 @@ class Plant:
         if not math.isfinite(Uf):
             raise PlantError(f"force U = {U!r} N must be finite")
         st = self._state
-        co = self.coefficients
-        t_next = (self.k + 1) * self.dt
+        d = self._par
+        k1 = self.k + 1
+        t_next = k1 * self.dt
+        fL_now = self._fL_now
         if self._dist_on:
             dist = self.disturbance
+            i = self._src_i
+            if i >= self._src_n:
+                self._refill_sources()
+                i = 0
             P = dist.current.advance()
-            dist.cable_source_into(t_next, P, self._f_next, self._half_dt)
+            src = self._src
+            if P != self._src_P[i]:  # the process was changed from outside: evaluate here
+                dist.cable_source_into(t_next, P, src[i + 1], self._half_dt)
+                self._src_n = i + 1
             fL_next = dist.payload_input(P)
-            src = (self._f_now, self._f_next)
-            X_new, Y_new = sandwich_step_into(
-                st,
-                Uf,
-                co,
-                self._z_next,
-                self._w_next,
-                z_source=src,
-                w_source=src,
-                Y_input=(self._fL_now, fL_next),
-                sigma_in=self._sigma,
-                sigma_out=self._sigma_next,
-                sources_prescaled=True,
-            )
-            self._f_now, self._f_next = self._f_next, self._f_now
+            self._src_i = i + 1
             self._fL_now = fL_next
-        else:
-            X_new, Y_new = sandwich_step_into(
-                st,
-                Uf,
-                co,
-                self._z_next,
-                self._w_next,
-                sigma_in=self._sigma,
-                sigma_out=self._sigma_next,
+            X_new, Y_new = self._stepper.step(
+                d, 0, st.X, st.Y, Uf, fL_now, fL_next, src[i], src[i + 1]
             )
-        half = 0.5 * self.dt
+        else:
+            X_new, Y_new = self._stepper.step(d, 0, st.X, st.Y, Uf)
+        half = self._half_dt
         self.b0 += half * (st.X + X_new)
         self.b_L += half * (st.Y + Y_new)
         if self.track_displacement:
             # u += dt/2 (u_t(t_k) + u_t(t_k+1)), u_t = sigma / 2
-            self._sigma += self._sigma_next
-            self._sigma *= 0.5 * half
-            self.u += self._sigma
-        z_old, w_old = st.z, st.w
-        st.z, st.w = self._z_next, self._w_next
-        self._z_next, self._w_next = z_old, w_old
-        st.X, st.Y = X_new, Y_new
-        self._sigma, self._sigma_next = self._sigma_next, self._sigma
-        self.k += 1
+            sig = self._sig_rows[d]
+            np.add(sig, self._sig_rows[1 - d], sig)
+            np.multiply(sig, self._quarter_dt, sig)
+            np.add(self.u, sig, self.u)
+        d = 1 - d
+        self._par = d
+        z, st.w = self._zw_views[d]
+        st.z = z
+        st.X = X_new
+        st.Y = Y_new
+        self.k = k1
         self.t = t_next
         self.last_force = Uf
-        self._accel = self._payload_rhs()
-        self._ring[self.k % (self.n_delay + 1)] = self._accel
-        self._noise = self._draw_noise()
+        self._accel = accel = self._A1 * Y_new + self._B1 * z.item(-1) + self._fL_now
+        self._ring[k1 % self._ring_len] = accel
+        if self._noise_std > 0.0:
+            self._noise = self._draw_noise()
+
+    def _refill_sources(self) -> None:
+        """Evaluate the next block of prescaled cable sources (rows 1.. at t_{k+1}, ...)."""
+        src = self._src
+        if self._src_n > 0:
+            src[0] = src[self._src_n]
+        n = src.shape[0] - 1
+        self._src_P = self.disturbance.current.peek(n)
+        t: FloatArray = np.asarray((np.arange(1, n + 1) + self.k) * self.dt, dtype=np.float64)
+        self.disturbance.cable_source_rows_into(t, np.array(self._src_P), src[1:], self._half_dt)
+        self._src_i = 0
+        self._src_n = n
 
     def run(self, n_steps: int, U: float = 0.0) -> None:
         """``n_steps`` steps with a constant force U (N)."""

@@ -6,15 +6,21 @@ diagnostics; subscribes to the crane force (geometry_msgs/WrenchStamped). Modes
 
 - ``lockstep`` (default): step k+1 is computed only after the force stamped t_k arrived.
   If it does not arrive within ``sim.force_timeout`` wall seconds, a warning is logged,
-  the timeout is counted, and the last received force is held (zero-order hold; 0 N
-  before any force arrived). Deterministic: the same inputs give the same numbers as
-  the offline runner.
+  the timeout is counted, and the last applied force is held (zero-order hold; 0 N
+  before any force arrived); the run continues and picks the forces up again as soon as
+  the awaited one arrives in time. Deterministic: the same inputs give the same numbers
+  as the offline runner.
 - ``realtime``: a wall-clock timer at dt steps the plant with the latest force (ZOH).
 - ``open_loop``: no controller; the plant steps as fast as possible with U = 0.
 
 Each step k publishes, in this order: ``/clock`` = t_k, ``/dcv/truth/summary`` (and every
 ``sim.truth_decimation`` steps ``/dcv/truth/state``), then the accelerometer sample that
 arrives at t_k (stamp t_k - tau). The run ends after ``sim.duration``.
+
+Forces that are non-finite or for a step already taken (stale) are dropped and counted.
+``sim.force_timeout`` is the only live-tunable parameter; the others are read-only.
+``/diagnostics`` (1 Hz of simulation time): WARN while timeouts or dropped forces grew
+since the last report; counts, steps per wall second, the largest |force| applied.
 """
 
 from __future__ import annotations
@@ -25,18 +31,22 @@ from typing import Any
 
 import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.context import Context
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray
 
 from dcv_control import topics, wire
 from dcv_control.ros_io import (
+    RateMeter,
     array_msg,
     declare_scenario,
+    diagnostic_array,
     imu_msg,
     qos_of,
     run_node,
@@ -53,7 +63,8 @@ class PlantSimNode(Node):
 
     def __init__(self, *, context: Context | None = None, **node_kwargs: Any) -> None:
         super().__init__("plant_sim", context=context, **node_kwargs)
-        self.scenario = declare_scenario(self)
+        self.scenario = declare_scenario(self, ("sim.force_timeout",))
+        self.force_timeout = self.scenario.sim.force_timeout
         self.mode = self.scenario.sim.mode
         self.plant = Plant(self.scenario)
         self.grid = self.scenario.grid
@@ -61,6 +72,9 @@ class PlantSimNode(Node):
         self.last_force = 0.0
         self.pending: dict[int, float] = {}
         self.counts = {"timeouts": 0, "stale_forces": 0, "nonfinite_forces": 0, "steps": 0}
+        self._reported = dict(self.counts)
+        self.max_abs_force = 0.0
+        self.rate = RateMeter()
         self.done = False
         self._wait_started = 0.0
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK.name, qos_of(topics.CLOCK))
@@ -77,6 +91,7 @@ class PlantSimNode(Node):
         self.create_subscription(
             WrenchStamped, topics.FORCE.name, self.on_force, qos_of(topics.FORCE)
         )
+        self.add_on_set_parameters_callback(self.on_set_parameters)
         self.started = False
         period = self.grid.dt if self.mode == "realtime" else 0.001
         self.timer = self.create_timer(period, self.on_timer)
@@ -98,6 +113,13 @@ class PlantSimNode(Node):
         elif self.mode == "lockstep":
             self.advance_while_ready()
 
+    def on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """``sim.force_timeout`` may change on a running plant (range-checked by rclpy)."""
+        for p in params:
+            if p.name == "sim.force_timeout":
+                self.force_timeout = float(p.value)
+        return SetParametersResult(successful=True)
+
     def on_timer(self) -> None:
         """Start the run, pace realtime/open-loop steps, and watch the lockstep timeout."""
         if self.done:
@@ -115,10 +137,10 @@ class PlantSimNode(Node):
                 if self.done:
                     break
                 self.step_with(0.0)
-        elif time.monotonic() - self._wait_started > self.scenario.sim.force_timeout:
+        elif time.monotonic() - self._wait_started > self.force_timeout:
             self.counts["timeouts"] += 1
             self.get_logger().warning(
-                f"no force for step {self.plant.k} within {self.scenario.sim.force_timeout} s; "
+                f"no force for step {self.plant.k} within {self.force_timeout} s; "
                 f"holding the last force {self.last_force:.6g} N"
             )
             self.step_with(self.last_force)
@@ -142,8 +164,10 @@ class PlantSimNode(Node):
     def step_with(self, force: float) -> None:
         """Apply ``force`` over [t_k, t_k + dt), then publish step k+1's outputs."""
         self.last_force = force
+        self.max_abs_force = max(self.max_abs_force, abs(force))
         self.plant.step(force)
         self.counts["steps"] += 1
+        self.rate.tick()
         if self.plant.k >= self.n_steps:
             self.done = True
         self.publish_step()
@@ -167,18 +191,25 @@ class PlantSimNode(Node):
         self._wait_started = time.monotonic()
 
     def publish_diagnostics(self) -> None:
-        """One DiagnosticStatus with the counters."""
-        level = DiagnosticStatus.WARN if self.counts["timeouts"] else DiagnosticStatus.OK
-        status = DiagnosticStatus(
-            level=level,
-            name="dcv/plant_sim",
-            message=f"mode {self.mode}, step {self.plant.k}/{self.n_steps}",
-            hardware_id="sim",
-            values=[KeyValue(key=k, value=str(v)) for k, v in self.counts.items()],
+        """One DiagnosticStatus: WARN if timeouts or dropped forces grew since the last."""
+        grew = [
+            n
+            for n in ("timeouts", "stale_forces", "nonfinite_forces")
+            if self.counts[n] > self._reported[n]
+        ]
+        level = DiagnosticStatus.WARN if grew else DiagnosticStatus.OK
+        message = f"mode {self.mode}, step {self.plant.k}/{self.n_steps}"
+        if grew:
+            message += f"; new since last report: {', '.join(grew)}"
+        values = dict(self.counts) | {
+            "steps_per_wall_s": f"{self.rate.rate():.1f}",
+            "max_abs_force": f"{self.max_abs_force:.6g}",
+            "force_timeout_s": self.force_timeout,
+        }
+        self._reported = dict(self.counts)
+        self.pub_diag.publish(
+            diagnostic_array("dcv/plant_sim", level, message, values, self.plant.t)
         )
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = time_msg(self.plant.t)
-        self.pub_diag.publish(msg)
 
 
 def spin_until_done(node: PlantSimNode) -> None:

@@ -127,6 +127,7 @@ def run_scenario(
     constant_force: float = 0.0,
     progress: Callable[[float], None] | None = None,
     record_estimate_every: int | None = None,
+    custom_data: dict[str, str] | None = None,
 ) -> RunResult:
     """Run one scenario offline; record it to ``out`` (a new bag directory) if given.
 
@@ -139,6 +140,8 @@ def run_scenario(
     out : bag directory to create (refused if it exists).
     record_estimate_every : record /dcv/observer/state every this many steps (default
         ``scenario.sim.truth_decimation``); the full estimate is 33 kB per step.
+    custom_data : extra ``metadata.yaml`` custom_data entries; the bag always carries its
+        scenario there (:func:`dcv_control.replay.scenario_custom_data`).
     """
     if control not in ("off", "paper", "constant"):
         raise RunError(f"control = {control!r} must be 'off', 'paper' or 'constant'")
@@ -149,7 +152,8 @@ def run_scenario(
     n_steps = round(t_end / grid.dt)
     decim = scenario.sim.truth_decimation
     est_every = decim if record_estimate_every is None else int(record_estimate_every)
-    plant = Plant(scenario)
+    # u(x, t) is neither recorded nor returned: skip its per-step O(N) update
+    plant = Plant(scenario, track_displacement=False)
     observer, controller = build_controller(scenario, control, constant_force)
     recorder = None
     if out is not None:
@@ -158,7 +162,12 @@ def run_scenario(
         out_path = Path(out)
         if out_path.exists():
             raise RunError(f"output path {str(out_path)!r} exists; refusing to overwrite it")
-        recorder = BagRecorder(out_path)
+        from dcv_control.replay import scenario_custom_data
+
+        custom = scenario_custom_data(
+            scenario, control=control, constant_force=constant_force, source="dcv-sim"
+        )
+        recorder = BagRecorder(out_path, custom_data=custom | (custom_data or {}))
     shape = n_steps + 1
     t = np.empty(shape)
     X = np.empty(shape)

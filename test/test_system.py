@@ -60,7 +60,21 @@ def test_ros_run_reproduces_offline_forces(mode: str, tmp_path: Path) -> None:
     received = json.loads(out.stdout.split("received per topic: ", 1)[1].splitlines()[0])
     run = load_run(bag, progress=False)
     scenario = scenario_from_params(load_params_file(params))
-    offline = run_scenario(scenario, control="paper")
+    offline_bag = tmp_path / "offline_bag"
+    offline = run_scenario(scenario, control="paper", out=offline_bag)
+    ref = load_run(offline_bag, progress=False)
+    # The observer node and the offline core give the same estimates (recorded ones).
+    # (the node may add one prediction-only estimate after the plant's last sample)
+    n_est = ref.estimate_t.size
+    assert n_est > 0 and run.estimate_t.size in (n_est, n_est + 1)
+    np.testing.assert_array_equal(run.estimate_t[:n_est], ref.estimate_t)
+    est_scale = max(1.0, float(np.max(np.abs(ref.estimate_head))))
+    diff = np.abs(run.estimate_head[:n_est] - ref.estimate_head)
+    assert float(np.max(diff)) <= 1e-12 * est_scale
+    assert run.matched is not None and ref.matched is not None
+    for field in ("z", "w"):
+        a, b = getattr(run.matched, field)[:n_est], getattr(ref.matched, field)
+        assert float(np.max(np.abs(a - b))) <= 1e-12 * max(1.0, float(np.max(np.abs(b))))
     n = offline.t.size - 1
     assert run.force.size == n, f"recorded {run.force.size} forces, expected {n}"
     assert received["/dcv/crane/force"] == n

@@ -1,0 +1,90 @@
+"""Closed-loop benchmark: offline plant + observer + controller, 20 s paper scenario.
+
+Run: ``.venv/bin/python benchmarks/bench_closed_loop.py [--repeats 3]``. Prints the
+real-time factor of :func:`dcv_plant_sim.runner.run_scenario` (``control="paper"``, no
+recording) with and without the disturbance, and the cost per step of each part (plant,
+observer update + advance, controller) from a separately timed loop. Best of the repeats
+and the spread (the machine is shared: figures fluctuate). Asserts nothing. Targets: the
+closed loop >= 20x real time; observer <= 100 us, controller <= 50 us per step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+
+from dcv_control.config import Scenario, load_scenario
+from dcv_plant_sim.plant import Plant
+from dcv_plant_sim.runner import build_controller, run_scenario
+
+
+def _with_disturbance(sc: Scenario, enabled: bool) -> Scenario:
+    return dataclasses.replace(sc, disturbance=dataclasses.replace(sc.disturbance, enabled=enabled))
+
+
+def real_time_factor(sc: Scenario, repeats: int) -> None:
+    duration = sc.sim.duration
+    for label, enabled in (("disturbance on", True), ("disturbance off", False)):
+        s2 = _with_disturbance(sc, enabled)
+        walls = [run_scenario(s2, control="paper").wall_time_s for _ in range(repeats)]
+        best, worst = min(walls), max(walls)
+        print(
+            f"  {label:16s} best {best:6.3f} s wall  real-time factor {duration / best:5.1f}x"
+            f"  (spread {duration / worst:5.1f}x .. {duration / best:5.1f}x)"
+        )
+
+
+def per_part(sc: Scenario, repeats: int, n_steps: int) -> None:
+    print(f"  cost per step (best of {repeats} loops of {n_steps} steps, us):")
+    print(f"  {'':16s} {'plant':>8s} {'observer':>9s} {'controller':>11s} {'loop':>8s}")
+    for label, enabled in (("disturbance on", True), ("disturbance off", False)):
+        s2 = _with_disturbance(sc, enabled)
+        best: tuple[float, float, float, float] | None = None
+        for _ in range(repeats):
+            plant = Plant(s2, track_displacement=False)  # as run_scenario
+            obs, ctl = build_controller(s2, "paper")
+            pc = time.perf_counter_ns
+            tp = to = tc = 0
+            t_start = pc()
+            for _k in range(n_steps):
+                t0 = pc()
+                est = obs.update(plant.measurement())
+                t1 = pc()
+                U = ctl.force(est)
+                t2 = pc()
+                obs.advance(U)
+                t3 = pc()
+                plant.step(U)
+                t4 = pc()
+                to += (t1 - t0) + (t3 - t2)
+                tc += t2 - t1
+                tp += t4 - t3
+            total = pc() - t_start
+            r = (tp / n_steps / 1e3, to / n_steps / 1e3, tc / n_steps / 1e3, total / n_steps / 1e3)
+            if best is None or r[3] < best[3]:
+                best = r
+        assert best is not None
+        print(
+            f"  {label:16s} {best[0]:8.1f} {best[1]:9.1f} {best[2]:11.1f} {best[3]:8.1f}"
+            f"  (loop only: {1.0e6 * sc.grid.dt / best[3]:.1f}x real time)"
+        )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--steps", type=int, default=5000, help="steps of the per-part loop")
+    args = parser.parse_args()
+    sc = load_scenario(validate=False)
+    build_controller(sc, "paper")  # warm the kernel caches (start-up is not timed)
+    print(
+        f"closed loop, paper scenario: N = {sc.grid.N}, dt = {sc.grid.dt:.7g} s, "
+        f"{sc.sim.duration:g} s simulated, run_scenario(control='paper'), no recording"
+    )
+    real_time_factor(sc, args.repeats)
+    per_part(sc, args.repeats, args.steps)
+
+
+if __name__ == "__main__":
+    main()

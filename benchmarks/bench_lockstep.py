@@ -1,0 +1,167 @@
+"""Benchmarks of the loop through DDS (prints figures; not a test).
+
+1. Lockstep plant_sim (its own process, the installed executable) against an echo
+   controller in this process (answers each /clock t_k with a force stamped t_k):
+   steps per second.
+2. The 3-process lockstep loop (plant_sim, observer, controller executables): real-time
+   factor, measured on /clock between the first and the last step (start-up excluded).
+3. Realtime mode (plant paced by a wall timer at dt): measurement-to-force latency,
+   the wall time from receiving /dcv/payload/accel for step k to receiving
+   /dcv/crane/force for step k, both seen by this process: p50 / p99.
+
+Usage: ``.venv/bin/python benchmarks/bench_lockstep.py [--duration S]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import WrenchStamped
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu
+
+from dcv_control import topics
+from dcv_control.config import load_scenario
+from dcv_control.ros_io import force_msg, qos_of, time_of
+from dcv_control.system import _ros_env, resolve_executable, write_run_params
+
+ROOT = Path(__file__).resolve().parent.parent
+PARAMS = ROOT / "params" / "dcv_paper.yaml"
+
+
+class Probe(Node):
+    """Watches /clock, accel and force; optionally echoes a constant force for each tick."""
+
+    def __init__(self, context: Context, *, echo: bool) -> None:
+        super().__init__("bench_probe", context=context)
+        self.echo = echo
+        self.clock_wall: list[float] = []
+        self.accel_wall: dict[int, float] = {}
+        self.force_wall: dict[int, float] = {}
+        self.dt = load_scenario(PARAMS).grid.dt
+        self.tau = load_scenario(PARAMS).grid.tau
+        self.pub = self.create_publisher(WrenchStamped, topics.FORCE.name, qos_of(topics.FORCE))
+        self.create_subscription(Clock, topics.CLOCK.name, self.on_clock, qos_of(topics.CLOCK))
+        self.create_subscription(Imu, topics.ACCEL.name, self.on_accel, qos_of(topics.ACCEL))
+        self.create_subscription(
+            WrenchStamped, topics.FORCE.name, self.on_force, qos_of(topics.FORCE)
+        )
+
+    def on_clock(self, msg: Clock) -> None:
+        self.clock_wall.append(time.perf_counter())
+        if self.echo:
+            self.pub.publish(force_msg(1.0e5, time_of(msg.clock)))
+
+    def on_accel(self, msg: Imu) -> None:
+        k = round((time_of(msg.header.stamp) + self.tau) / self.dt)
+        self.accel_wall.setdefault(k, time.perf_counter())
+
+    def on_force(self, msg: WrenchStamped) -> None:
+        k = round(time_of(msg.header.stamp) / self.dt)
+        self.force_wall.setdefault(k, time.perf_counter())
+
+
+def _run(executables: list[str], overrides: dict[str, object], *, echo: bool, domain: int) -> Probe:
+    env = _ros_env()
+    env["ROS_DOMAIN_ID"] = str(domain)
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    work = Path(tempfile.mkdtemp(prefix="dcv-bench-"))
+    params = write_run_params(PARAMS, overrides, work)
+    ctx = Context()
+    rclpy.init(context=ctx)
+    probe = Probe(ctx, echo=echo)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(probe)
+    procs = [
+        subprocess.Popen(
+            [str(resolve_executable(e)), "--ros-args", "--params-file", str(params)], env=env
+        )
+        for e in executables
+    ]
+    try:
+        while procs[-1].poll() is None:
+            ex.spin_once(timeout_sec=0.01)
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.terminate()
+            p.wait(timeout=10)
+        ex.shutdown()
+        probe.destroy_node()
+        rclpy.shutdown(context=ctx)
+    return probe
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds per run")
+    args = parser.parse_args()
+    dur = args.duration
+    base = os.getpid() % 50 + 100
+
+    probe = _run(
+        ["plant_sim"],
+        {"sim.duration": dur, "sim.start_subscribers": 1},
+        echo=True,
+        domain=base,
+    )
+    walls = np.array(probe.clock_wall)
+    steps = walls.size - 1
+    rate = steps / (walls[-1] - walls[0])
+    print(
+        f"1. lockstep plant_sim <-> echo controller (2 processes): {steps} steps, "
+        f"{rate:.0f} steps/s, real-time factor {rate * probe.dt:.2f}"
+    )
+
+    probe = _run(
+        ["observer", "controller", "plant_sim"],
+        {"sim.duration": dur, "sim.start_subscribers": 1},
+        echo=False,
+        domain=base + 1,
+    )
+    walls = np.array(probe.clock_wall)
+    steps = walls.size - 1
+    rate = steps / (walls[-1] - walls[0])
+    print(
+        f"2. 3-process lockstep loop: {steps} steps in {walls[-1] - walls[0]:.2f} s wall, "
+        f"{rate:.0f} steps/s, real-time factor {rate * probe.dt:.2f} (target >= 1)"
+    )
+
+    probe = _run(
+        ["observer", "controller", "plant_sim"],
+        {"sim.duration": dur, "sim.mode": "realtime", "sim.start_subscribers": 1},
+        echo=False,
+        domain=base + 2,
+    )
+    lat = np.array(
+        [
+            probe.force_wall[k] - probe.accel_wall[k]
+            for k in probe.accel_wall
+            if k in probe.force_wall
+        ]
+    )
+    walls = np.array(probe.clock_wall)
+    achieved = (walls.size - 1) / (walls[-1] - walls[0]) if walls.size > 1 else float("nan")
+    print(
+        f"3. realtime mode: {lat.size} samples matched to forces, latency accel -> force "
+        f"p50 {1e3 * np.percentile(lat, 50):.3f} ms, p99 {1e3 * np.percentile(lat, 99):.3f} ms, "
+        f"max {1e3 * lat.max():.3f} ms; plant achieved {achieved:.0f} steps/s "
+        f"(nominal {1 / probe.dt:.0f})"
+    )
+
+
+if __name__ == "__main__":
+    main()
