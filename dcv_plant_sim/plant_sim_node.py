@@ -30,11 +30,11 @@ import time
 from typing import Any
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -93,7 +93,9 @@ class PlantSimNode(Node):
         )
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.started = False
-        period = self.grid.dt if self.mode == "realtime" else 0.001
+        # realtime: the pacing timer; open_loop: 100 steps per tick; lockstep: only the
+        # start-up check and the force timeout (steps are driven by on_force).
+        period = {"realtime": self.grid.dt, "open_loop": 0.001}.get(self.mode, 0.02)
         self.timer = self.create_timer(period, self.on_timer)
 
     # -- callbacks -------------------------------------------------------------------------
@@ -214,8 +216,13 @@ class PlantSimNode(Node):
 
 def spin_until_done(node: PlantSimNode) -> None:
     """Spin until the run's duration is reached (or shutdown)."""
-    while node.context.ok() and not node.done:
-        rclpy.spin_once(node, timeout_sec=0.1)
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while node.context.ok() and not node.done:
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        executor.remove_node(node)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -100,10 +100,11 @@ def run(bag: Path) -> dict[str, Any]:
                 bad = set_remote("controller", BAD_CONTROLLER)
                 results["bad"] = [(r.successful, r.reason) for r in bad]
                 results["bad_at_step"] = plant.plant.k
+                # the plant step when the first good set is sent: no swap can come before
+                results["set_at_step"] = plant.plant.k
                 good_obs = set_remote("observer", NEW_OBSERVER)
                 good_ctrl = set_remote("controller", NEW_CONTROLLER)
                 results["good"] = [r.successful for r in good_obs + good_ctrl]
-                results["set_at_step"] = plant.plant.k
         for _ in range(100):
             executor.spin_once(timeout_sec=0.01)
         results["done"] = plant.done
