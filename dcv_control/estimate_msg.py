@@ -44,6 +44,20 @@ def estimate_vector(est: Any) -> FloatArray:
     return np.concatenate([head, z, w, v])
 
 
+def physical_vector(est: Any, wave_speed: float) -> FloatArray:
+    """``/dcv/observer/physical``: [t, X^, Y^, b_L^, N, n_delay, u_t^.., u_x^.., v^..].
+
+    ``u_t = (z + w)/2`` (m/s) and ``u_x = (w - z)/(2 c)`` with ``c`` the wave speed (m/s).
+    """
+    z = np.asarray(est.z, dtype=np.float64)
+    w = np.asarray(est.w, dtype=np.float64)
+    v = np.asarray(est.v, dtype=np.float64)
+    head = np.array(
+        [est.t, est.X, est.Y, est.b_L_hat, float(z.size - 1), float(v.size - 1)], dtype=np.float64
+    )
+    return np.concatenate([head, 0.5 * (z + w), (w - z) / (2.0 * wave_speed), v])
+
+
 def estimate_from_vector(data: FloatArray, *, n_cells: int, n_delay: int) -> WireEstimate:
     """Unpack the wire layout; raise :class:`EstimateLayoutError` if sizes do not match.
 

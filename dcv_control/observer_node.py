@@ -52,7 +52,7 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray
 
 from dcv_control import topics, wire
-from dcv_control.estimate_msg import estimate_vector
+from dcv_control.estimate_msg import estimate_vector, physical_vector
 from dcv_control.model import Gains, ModelError, validate_design
 from dcv_control.observer import Observer, ObserverError
 from dcv_control.observer_kernels import solve_observer_kernels
@@ -134,6 +134,9 @@ class ObserverNode(Node):
         self.build: BackgroundBuild[Observer] = BackgroundBuild()
         self.pub = self.create_publisher(
             Float64MultiArray, topics.ESTIMATE.name, qos_of(topics.ESTIMATE)
+        )
+        self.pub_physical = self.create_publisher(
+            Float64MultiArray, topics.ESTIMATE_PHYSICAL.name, qos_of(topics.ESTIMATE_PHYSICAL)
         )
         self.pub_diag = self.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS.name, qos_of(topics.DIAGNOSTICS)
@@ -388,6 +391,9 @@ class ObserverNode(Node):
             array_msg(estimate_vector(est), wire.estimate_label(self.grid.N, self.grid.n_delay))
         )
         self.counts["published"] += 1
+        if self.k % self.scenario.sim.truth_decimation == 0:
+            vec = physical_vector(est, self.scenario.constants.wave_speed)
+            self.pub_physical.publish(array_msg(vec, "estimate_physical"))
         if self.k % max(1, round(1.0 / self.grid.dt)) == 0 or self.counts["published"] == 1:
             self.publish_diagnostics(float(est.t))
 

@@ -55,6 +55,12 @@ ESTIMATE = TopicSpec(
     "std_msgs/msg/Float64MultiArray",
     meaning="observer estimate at t_k, layout ESTIMATE_LAYOUT",
 )
+ESTIMATE_PHYSICAL = TopicSpec(
+    "/dcv/observer/physical",
+    "std_msgs/msg/Float64MultiArray",
+    rate="every sim.truth_decimation steps",
+    meaning="observer estimate in physical terms at t_k, layout ESTIMATE_PHYSICAL_HEADER",
+)
 TRUTH = TopicSpec(
     "/dcv/truth/summary",
     "std_msgs/msg/Float64MultiArray",
@@ -91,6 +97,7 @@ ALL_TOPICS: tuple[TopicSpec, ...] = (
     ACCEL,
     FORCE,
     ESTIMATE,
+    ESTIMATE_PHYSICAL,
     TRUTH,
     TRUTH_STATE,
     DIAGNOSTICS,
@@ -114,6 +121,11 @@ TRUTH_STATE_HEADER: tuple[str, ...] = ("t", "X", "Y", "b0", "bL", "N")
 
 #: /dcv/observer/state: [t, X^, Y^, b_L^, N, n_delay, z^_0..z^_N, w^_0..w^_N, v^_0..v^_nd]
 ESTIMATE_HEADER: tuple[str, ...] = ("t", "X", "Y", "bL", "N", "n_delay")
+
+
+#: /dcv/observer/physical: [t, X^, Y^, b_L^, N, n_delay, u_t^_0..u_t^_N, u_x^_0..u_x^_N,
+#: v^_0..v^_nd] (u_t in m/s, u_x dimensionless, v in m/s)
+ESTIMATE_PHYSICAL_HEADER: tuple[str, ...] = ("t", "X", "Y", "bL", "N", "n_delay")
 
 
 def truth_index(name: str) -> int:
@@ -174,6 +186,15 @@ def topics_markdown() -> str:
         "| 6 .. 6+N | z^(x_j), j = 0..N | m/s |",
         "| 7+N .. 7+2N | w^(x_j), j = 0..N | m/s |",
         "| 8+2N .. 8+2N+n_delay | v^(1 + i/n_delay) = C1 Y^(t - i dt), i = 0..n_delay | m/s |",
+        "",
+        "## `/dcv/observer/physical` (std_msgs/Float64MultiArray), every truth_decimation steps",
+        "",
+        "| index | content | unit |",
+        "|---|---|---|",
+        "| 0 .. 5 | t, X^ crane velocity, Y^ payload velocity, b_L^, N, n_delay | s, m/s, m/s, m |",
+        "| 6 .. 6+N | cable velocity u_t^(x_j) = (z^+w^)/2 at depth x_j = j L/N | m/s |",
+        "| 7+N .. 7+2N | cable slope u_x^(x_j) = (w^-z^)/(2c) | - |",
+        "| 8+2N .. 8+2N+n_delay | delay line v^(1 + i/n_delay) = C1 Y^(t - i dt) | m/s |",
         "",
         "Cable velocity and slope follow as u_t = (z+w)/2 and u_x = (w-z)/(2c).",
         "",

@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from dcv_control import topics, wire
 from dcv_control.config import ConfigError, Scenario, load_scenario
+from dcv_control.estimate_msg import physical_vector
 from dcv_control.model import ModelError
 from dcv_plant_sim.plant import Plant
 from dcv_plant_sim.truth import truth_state_vector, truth_summary_vector
@@ -178,6 +179,7 @@ def run_scenario(
     obs_err: list[float] = []
     counts = {"nonfinite_forces": 0}
     tau_ns = wire.seconds_to_ns(grid.tau)
+    wave_speed = scenario.constants.wave_speed
     last_force = 0.0
     start = time.perf_counter()
     try:
@@ -208,6 +210,13 @@ def run_scenario(
                         topics.ESTIMATE,
                         stamp,
                         wire.estimate(est.t, est.X, est.Y, est.b_L_hat, est.z, est.w, est.v),
+                    )
+                if recorder is not None and k % decim == 0:
+                    vec = physical_vector(est, wave_speed)
+                    recorder.write(
+                        topics.ESTIMATE_PHYSICAL,
+                        stamp,
+                        wire.float64_array(vec, "estimate_physical"),
                     )
             elif controller is not None:
                 U = float(controller)

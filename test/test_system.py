@@ -64,6 +64,8 @@ def test_ros_run_reproduces_offline_forces(mode: str, tmp_path: Path) -> None:
     offline = run_scenario(scenario, control="paper", out=offline_bag)
     ref = load_run(offline_bag, progress=False)
     # The observer node and the offline core give the same estimates (recorded ones).
+    phys = "/dcv/observer/physical"
+    assert run.counts[phys] == ref.counts[phys] == ref.counts["/dcv/truth/state"] - 1
     # (the node may add one prediction-only estimate after the plant's last sample)
     n_est = ref.estimate_t.size
     assert n_est > 0 and run.estimate_t.size in (n_est, n_est + 1)
