@@ -191,7 +191,11 @@ class Plant:
         self.b0 = float(scenario.initial.b0)
         self.b_L = float(scenario.initial.bL)
         x = np.linspace(0.0, 1.0, N + 1)
-        self.u = self.b0 + (self.b_L - self.b0) * x
+        self._u0 = self.b0 + (self.b_L - self.b0) * x
+        # u(x, t_k) = u(x, 0) + dt/4 (2 A_k - sigma_0 - sigma_k) with A_k = sum_{j<=k} sigma_j
+        # (the trapezoid rule on u_t = sigma/2), so a step costs one pass: A += sigma_{k+1}.
+        self._sigma0 = self._sig_rows[0].copy()
+        self._sigma_sum = self._sig_rows[0].copy()
         self.last_force = 0.0
 
         self._half_dt = 0.5 * self.dt
@@ -285,11 +289,7 @@ class Plant:
         self.b0 += half * (st.X + X_new)
         self.b_L += half * (st.Y + Y_new)
         if self.track_displacement:
-            # u += dt/2 (u_t(t_k) + u_t(t_k+1)), u_t = sigma / 2
-            sig = self._sig_rows[d]
-            np.add(sig, self._sig_rows[1 - d], sig)
-            np.multiply(sig, self._quarter_dt, sig)
-            np.add(self.u, sig, self.u)
+            np.add(self._sigma_sum, self._sig_rows[1 - d], self._sigma_sum)
         d = 1 - d
         self._par = d
         z, st.w = self._zw_views[d]
@@ -343,6 +343,23 @@ class Plant:
     def w(self) -> FloatArray:
         """w(x_j, t_k) (m/s), a view: copy it to keep it."""
         return self._state.w
+
+    @property
+    def u(self) -> FloatArray:
+        """Displacement field u(x_j, t_k) (m): u(x,0) plus the trapezoid integral of u_t.
+
+        Raises
+        ------
+        PlantError
+            If the plant was built with ``track_displacement=False``.
+        """
+        if not self.track_displacement:
+            raise PlantError("u(x,t) is not tracked: build the Plant with track_displacement=True")
+        sigma_k: FloatArray = self._sig_rows[self._par]
+        u: FloatArray = self._u0 + self._quarter_dt * (
+            2.0 * self._sigma_sum - self._sigma0 - sigma_k
+        )
+        return u
 
     @property
     def payload_acceleration(self) -> float:
@@ -424,7 +441,7 @@ class Plant:
             b_L=self.b_L,
             z=self._state.z.copy(),
             w=self._state.w.copy(),
-            u=self.u.copy(),
+            u=self.u if self.track_displacement else np.full(self.n_nodes, np.nan),
             depth=self.depth.copy(),
         )
 
