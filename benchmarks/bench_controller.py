@@ -67,6 +67,7 @@ def bench_kernels() -> None:
 
 def full_loop() -> None:
     from dcv_plant_sim.plant import Plant
+    from dcv_plant_sim.runner import feedback_step
 
     for sign in ("paper", "passive"):
         sc = replace(load_scenario(validate=False), payload_sign=sign, gains=TUNED_GAINS)
@@ -84,15 +85,7 @@ def full_loop() -> None:
             n = round(20.0 / sc.grid.dt)
             t0 = time.perf_counter()
             for _ in range(n):
-                if mode == "open":
-                    U = 0.0
-                elif obs is not None:
-                    est = obs.update(plant.measurement())
-                    U = ctrl.force(est)
-                    obs.advance(U)
-                else:
-                    U = ctrl.force(plant)
-                plant.step(U)
+                feedback_step(plant, None if mode == "open" else ctrl, obs)
             wall = time.perf_counter() - t0
             print(
                 f"{sign:7s} {mode:6s}: b_L(20 s) = {plant.b_L:+.3f} m (tolerance 2.5 m), "

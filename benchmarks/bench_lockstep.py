@@ -105,6 +105,13 @@ def _run(executables: list[str], overrides: dict[str, object], *, echo: bool, do
     return probe
 
 
+def _clock_rate(probe: Probe) -> tuple[int, float, float]:
+    """Steps, wall time between the first and the last /clock, and steps per wall second."""
+    walls = np.array(probe.clock_wall)
+    wall = float(walls[-1] - walls[0])
+    return walls.size - 1, wall, (walls.size - 1) / wall
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds per run")
@@ -118,9 +125,7 @@ def main() -> None:
         echo=True,
         domain=base,
     )
-    walls = np.array(probe.clock_wall)
-    steps = walls.size - 1
-    rate = steps / (walls[-1] - walls[0])
+    steps, wall, rate = _clock_rate(probe)
     print(
         f"1. lockstep plant_sim <-> echo controller (2 processes): {steps} steps, "
         f"{rate:.0f} steps/s, real-time factor {rate * probe.dt:.2f}"
@@ -132,11 +137,9 @@ def main() -> None:
         echo=False,
         domain=base + 1,
     )
-    walls = np.array(probe.clock_wall)
-    steps = walls.size - 1
-    rate = steps / (walls[-1] - walls[0])
+    steps, wall, rate = _clock_rate(probe)
     print(
-        f"2. 3-process lockstep loop: {steps} steps in {walls[-1] - walls[0]:.2f} s wall, "
+        f"2. 3-process lockstep loop: {steps} steps in {wall:.2f} s wall, "
         f"{rate:.0f} steps/s, real-time factor {rate * probe.dt:.2f} (target >= 1)"
     )
 

@@ -104,6 +104,24 @@ class RunResult:
         }
 
 
+def feedback_step(plant: Plant, controller: Any, observer: Any = None) -> float:
+    """One step of the loop without recording; returns the force U_k applied (N).
+
+    Output feedback when ``observer`` is given (the order of the module docstring),
+    otherwise full-state feedback ``controller.force(plant)`` (the plant exposes X, Y, z, w);
+    ``controller = None`` is the open loop (U = 0).
+    """
+    if controller is None:
+        U = 0.0
+    elif observer is not None:
+        U = float(controller.force(observer.update(plant.measurement())))
+        observer.advance(U)
+    else:
+        U = float(controller.force(plant))
+    plant.step(U)
+    return U
+
+
 def build_controller(scenario: Scenario, control: Control, constant_force: float = 0.0) -> Any:
     """The observer/controller pair for ``control`` (None, None for open loop)."""
     if control == "off":

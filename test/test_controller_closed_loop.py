@@ -12,6 +12,7 @@ import pytest
 from dcv_control.config import load_scenario
 from dcv_control.controller import TUNED_GAINS, Controller, best_target_rate
 from dcv_plant_sim.plant import Plant
+from dcv_plant_sim.runner import feedback_step
 
 DT = 0.01  # N = 203 characteristic grid (the default grid is exercised by the benchmark)
 T_END = 120.0
@@ -37,15 +38,7 @@ def _run(sign: str, mode: str) -> dict[str, float]:
     ts, norms, forces = np.empty(n), np.empty(n), np.empty(n)
     b_l20 = math.nan
     for k in range(n):
-        if mode == "open":
-            U = 0.0
-        elif obs is not None:
-            est = obs.update(plant.measurement())
-            U = ctrl.force(est)
-            obs.advance(U)
-        else:
-            U = ctrl.force(plant)
-        plant.step(U)
+        U = feedback_step(plant, None if mode == "open" else ctrl, obs)
         ts[k] = plant.t
         z, w = plant.z, plant.w
         norms[k] = math.sqrt(float(z @ z + w @ w) / grid.N + plant.X**2 + plant.Y**2)
