@@ -14,6 +14,7 @@ import argparse
 import dataclasses
 import time
 
+from dcv_control import jit
 from dcv_control.config import Scenario, load_scenario
 from dcv_plant_sim.plant import Plant
 from dcv_plant_sim.runner import build_controller, run_scenario
@@ -80,7 +81,8 @@ def main() -> None:
     build_controller(sc, "paper")  # warm the kernel caches (start-up is not timed)
     print(
         f"closed loop, paper scenario: N = {sc.grid.N}, dt = {sc.grid.dt:.7g} s, "
-        f"{sc.sim.duration:g} s simulated, run_scenario(control='paper'), no recording"
+        f"{sc.sim.duration:g} s simulated, run_scenario(control='paper'), no recording, "
+        f"compiled hot loops: {jit.AVAILABLE}"
     )
     real_time_factor(sc, args.repeats)
     per_part(sc, args.repeats, args.steps)

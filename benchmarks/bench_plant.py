@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 
+from dcv_control import jit
 from dcv_control.config import Scenario, SimConfig, load_scenario
 from dcv_control.discretisation import SandwichState, sandwich_step
 from dcv_plant_sim.plant import Plant
@@ -26,7 +27,10 @@ def _time_run(plant: Plant, n_steps: int) -> float:
 def paper_scenario() -> None:
     sc = load_scenario(validate=False)
     duration = sc.sim.duration
-    print(f"paper scenario: N = {sc.grid.N}, dt = {sc.grid.dt:.7g} s, {duration:g} s simulated")
+    print(
+        f"paper scenario: N = {sc.grid.N}, dt = {sc.grid.dt:.7g} s, {duration:g} s simulated, "
+        f"compiled hot loops: {jit.AVAILABLE} (DCV_NO_JIT=1 for the numpy path)"
+    )
     for label, kw in (
         ("disturbance off", {"disturbance_enabled": False}),
         ("disturbance on (literal)", {"disturbance_scale": "literal"}),

@@ -48,6 +48,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from dcv_control import characteristic_kernel
 from dcv_control.controller_kernels import (
     ControllerKernels,
     KernelError,
@@ -517,6 +518,11 @@ class Controller:
         self.kernels = kern
         self.target = target_coefficients(system, gains, kern)
         self.Zf, self.gf, self.alpha1f, self.beta0f = precompose(system, kern, self.target)
+        # the z and w weights of (Z^, g) stacked: one compiled pass per step (no BLAS threads)
+        self._Wz = np.ascontiguousarray(np.stack([self.Zf.wz, self.gf.wz]))
+        self._Ww = np.ascontiguousarray(np.stack([self.Zf.ww, self.gf.ww]))
+        self._compiled = characteristic_kernel.AVAILABLE
+        characteristic_kernel.warm_up()
         mres = compute_M_max(system, self.target)
         Ah0 = _scalar(mats.Ahat0)
         C0 = _scalar(system.C0)
@@ -558,6 +564,8 @@ class Controller:
             self._Bd = ex[:2, 2].copy()
             self._direct = False
         self._xf = np.zeros(2)
+        # the filter update x_f <- Ad x_f + Bd g as Python floats (one step is a few flops)
+        self._filter_coefficients = (*self._Ad.ravel().tolist(), *self._Bd.tolist())
         self.omega_c = wc
         self.zeta = zeta
         self.diagnostics = ControllerDiagnostics(
@@ -616,21 +624,25 @@ class Controller:
                 f"estimate z, w must have shape ({n_nodes},), got {z.shape}, {w.shape}"
             )
         X, Y = float(est.X), float(est.Y)
-        # the functionals Zf, gf inlined (same operations, same order)
+        # the functionals Zf, gf evaluated together (the same sums, grouped in two products)
         Zf, gf = self.Zf, self.gf
-        Z = float(Zf.cX * X + Zf.cY * Y + Zf.wz @ z + Zf.ww @ w)
-        g = float(gf.cX * X + gf.cY * Y + gf.wz @ z + gf.ww @ w)
+        if self._compiled:
+            Zs, gs = characteristic_kernel.weighted_sums(self._Wz, self._Ww, z, w)
+        else:
+            Zz, gz = (self._Wz @ z).tolist()
+            Zw, gw = (self._Ww @ w).tolist()
+            Zs, gs = Zz + Zw, gz + gw
+        Z = Zf.cX * X + Zf.cY * Y + Zs
+        g = gf.cX * X + gf.cY * Y + gs
         self.last_g, self.last_Z = g, Z
         if self._direct:
             yk = g
         else:
             xf = self._xf
-            f0, f1 = xf.item(0), xf.item(1)
-            a00, a01, a10, a11 = self._Ad.ravel().tolist()
-            b0, b1 = self._Bd.tolist()
+            f0, f1 = xf.tolist()
+            a00, a01, a10, a11, b0, b1 = self._filter_coefficients
             yk = f0
-            xf[0] = a00 * f0 + a01 * f1 + b0 * g
-            xf[1] = a10 * f0 + a11 * f1 + b1 * g
+            xf[:] = (a00 * f0 + a01 * f1 + b0 * g, a10 * f0 + a11 * f1 + b1 * g)
         U = -self.F0 * Z - yk / self.B0
         self.diagnostics.steps += 1
         if not math.isfinite(U):

@@ -66,8 +66,8 @@ the boundary condition at x = 1 at time t_{k+1}.
 Cost: O(N) per step, about 15 vectorised numpy operations plus scalar boundary algebra;
 :class:`StepCoefficients` holds every exponential so that the hot loop does no ``expm``.
 :class:`RowStepper` is the same step, bit for bit, for states kept as rows of two
-preallocated buffers (the plant, the observer): every view is built once, and the z and w
-halves (and several states) are treated in one numpy call each (about 8 calls per step).
+preallocated buffers (the plant, the observer): one call of the compiled loop of
+:mod:`dcv_control.characteristic_kernel` per row and step (one pass over the nodes).
 
 Nothing here imports ROS.
 """
@@ -80,6 +80,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from dcv_control import characteristic_kernel
 from dcv_control.grid import CharacteristicGrid
 from dcv_control.model import ModelError, SandwichedSystem
 
@@ -414,24 +415,18 @@ class RowStepper:
 
     The hot-loop form of the step used by the plant and the observer. Each of the buffers
     ``a`` and ``b`` has shape (r, head + 2 (N + 1)), C-contiguous; row i holds ``head``
-    leading entries (not touched), then z_0..z_N, then w_0..w_N. Every slice of a step
-    a -> b (direction 0) and b -> a (direction 1) is built once, every numpy call writes
-    into preallocated memory (no temporaries), and the implicit correction of the z and w
-    halves is one call on the contiguous range z'_1..w'_{N-1} (the two boundary entries in
-    between get ``- 0.0``, exact). The arithmetic is that of :func:`sandwich_step_into`,
-    element by element and in the same order, so the results are bit-for-bit identical.
-
-    A step of one row in direction d is :meth:`step`.
+    leading entries (not touched), then z_0..z_N, then w_0..w_N. A step a -> b
+    (direction 0) or b -> a (direction 1) of one row is one call of the compiled
+    :func:`dcv_control.characteristic_kernel.characteristic_step` on views built once; its
+    arithmetic is that of :func:`sandwich_step_into`, element by element and in the same
+    order, so the results are bit-for-bit identical. Without numba the step falls back to
+    :func:`sandwich_step_into` on the same views (same numbers, slower).
 
     Parameters
     ----------
     coeffs : step coefficients (N, a1, a2, boundary scalars).
     a, b : the two state buffers, float64, shape (r, head + 2 (N + 1)), C-contiguous.
     head : leading entries per row (e.g. 2 for a row [X, Y, z, w]).
-    sigma : ``None``: sigma = z + w is recomputed from the source at each step (as
-        ``sigma_in=None``). A pair (sa, sb) of (r, N+1) C-contiguous arrays: sigma carried
-        with the state (``sigma_in`` / ``sigma_out`` of :func:`sandwich_step_into`);
-        ``sa`` goes with ``a`` and ``sb`` with ``b``.
 
     Raises
     ------
@@ -440,89 +435,40 @@ class RowStepper:
     """
 
     def __init__(
-        self,
-        coeffs: StepCoefficients,
-        a: FloatArray,
-        b: FloatArray,
-        *,
-        head: int = 0,
-        sigma: tuple[FloatArray, FloatArray] | None = None,
+        self, coeffs: StepCoefficients, a: FloatArray, b: FloatArray, *, head: int = 0
     ) -> None:
         co = coeffs
         N = co.N
         n1 = N + 1
         width = head + 2 * n1
-        for arr in (a, b) + (sigma if sigma is not None else ()):
+        for arr in (a, b):
             if arr.dtype != np.float64 or not arr.flags.c_contiguous or arr.ndim != 2:
                 raise DiscretisationError("RowStepper buffers must be 2-D C-contiguous float64")
         if a.shape != b.shape or a.shape[1] != width:
             raise DiscretisationError(
                 f"RowStepper buffers have shapes {a.shape}, {b.shape}; expected (r, {width})"
             )
-        rows = int(a.shape[0])
-        if sigma is not None and (sigma[0].shape != (rows, n1) or sigma[1].shape != (rows, n1)):
-            raise DiscretisationError(f"RowStepper sigma buffers must have shape ({rows}, {n1})")
         self.coefficients = co
-        self.rows = rows
+        self.rows = int(a.shape[0])
         self.head = head
-        self.carried_sigma = sigma is not None
+        self.compiled = characteristic_kernel.AVAILABLE
+        characteristic_kernel.warm_up()
+        self._co = characteristic_kernel.kernel_coefficients(co)
         h = head
         bufs = (a, b)
-        scratch = np.empty((rows, n1))
-        self._tmp = np.zeros(2 * N)  # [a1 s'_1..s'_{N-1}, 0, 0, a2 s'_1..s'_{N-1}]
-        self._tmp_z = self._tmp[: N - 1]
-        self._tmp_w = self._tmp[N + 1 :]
-        # per direction d (source bufs[d], target bufs[1 - d]) and row i: tuples of views
-        self._views: list[list[tuple[FloatArray, ...]]] = []
-        for d in (0, 1):
-            src, dst = bufs[d], bufs[1 - d]
-            per_row: list[tuple[FloatArray, ...]] = []
-            for i in range(rows):
-                z = src[i, h : h + n1]
-                w = src[i, h + n1 :]
-                zo = dst[i, h : h + n1]
-                wo = dst[i, h + n1 :]
-                if sigma is not None:
-                    sig = sigma[d][i]
-                    si = sigma[1 - d][i, 1:N]
-                else:
-                    sig = scratch[i]
-                    si = scratch[i, 1:N]
-                per_row.append(
-                    (
-                        z,
-                        w,
-                        sig,
-                        sig[:-1],  # sigma_0..N-1
-                        sig[1:],  # sigma_1..N
-                        z[:-1],  # z_0..N-1
-                        w[1:],  # w_1..N
-                        zo[1:],  # r_z, targets 1..N
-                        wo[:-1],  # r_w, targets 0..N-1
-                        zo[1:N],  # interior z'
-                        wo[1:N],  # interior w'
-                        si,
-                        dst[i, h + 1 : h + 2 * N + 1],  # z'_1 .. w'_{N-1}, contiguous
-                    )
+        # per direction d (source bufs[d], target bufs[1 - d]) and row i: (z, w, z', w')
+        self._views: list[list[tuple[FloatArray, FloatArray, FloatArray, FloatArray]]] = [
+            [
+                (
+                    bufs[d][i, h : h + n1],
+                    bufs[d][i, h + n1 :],
+                    bufs[1 - d][i, h : h + n1],
+                    bufs[1 - d][i, h + n1 :],
                 )
-            self._views.append(per_row)
-        self._flat = (a.reshape(-1), b.reshape(-1))
-        self._sig_flat = (sigma[0].reshape(-1), sigma[1].reshape(-1)) if sigma is not None else None
-        # flat positions per row: z_N and w_0 (source: values, target: r_z(N), r_w(0))
-        self._pos = [(i * width + h + N, i * width + h + n1) for i in range(rows)]
-        self._sig_pos = [(i * n1, i * n1 + N) for i in range(rows)]
-        self._neg_a1 = -co.a1
-        self._neg_a2 = -co.a2
-        # boundary scalars; products of constants evaluated as in sandwich_step_into
-        self._bx = (
-            co.eA0, co.W0_0, co.E0, co.B0, co.W1_0, co.a2 * co.C0, co.det0,
-            co.W1_0 * co.E0, co.p, co.C0,
-        )  # fmt: skip
-        self._by = (
-            co.eA1, co.W0_1, co.B1, co.W1_1, co.a1 * co.C1, co.det1, co.W1_1 * co.B1,
-            co.q, co.C1,
-        )  # fmt: skip
-        self._a1_inj0 = co.a1 * 0.0  # a1 * w1_injection with no injection
+                for i in range(self.rows)
+            ]
+            for d in (0, 1)
+        ]
 
     def step(
         self,
@@ -535,6 +481,7 @@ class RowStepper:
         yi1: float = 0.0,
         s_now: FloatArray | None = None,
         s_next: FloatArray | None = None,
+        accumulate: FloatArray | None = None,
     ) -> tuple[float, float]:
         """One step of one row in direction d; returns (X', Y').
 
@@ -542,61 +489,43 @@ class RowStepper:
         ``(yi0, yi1)`` is the Y input rate at (t_k, t_{k+1}) (``Y_input``); ``s_now``,
         ``s_next`` are optional prescaled (times dt/2) node sources (N+1,) at t_k and
         t_{k+1}, the same for z and w (``z_source = w_source = (s_now, s_next)`` with
-        ``sources_prescaled``). No X input and no w(1) injection.
+        ``sources_prescaled``). No X input and no w(1) injection. ``accumulate`` (N+1,)
+        optionally receives ``+= z' + w'`` (a running sum of sigma).
         """
-        (z, w, sig, sig_lo, sig_hi, z_lo, w_hi, rz, rw, rzi, rwi, si, span) = self._views[d][row]
-        co = self.coefficients
-        add = np.add
-        mul = np.multiply
-        # 1. interior: explicit halves, sources, implicit 2x2 per node via sigma'
-        if co.uncoupled:
-            np.copyto(rz, z_lo)
-            np.copyto(rw, w_hi)
-        else:
-            if not self.carried_sigma:
-                add(z, w, sig)
-            mul(sig_lo, self._neg_a1, rz)
-            add(rz, z_lo, rz)
-            mul(sig_hi, self._neg_a2, rw)
-            add(rw, w_hi, rw)
+        z, w, zo, wo = self._views[d][row]
+        if self.compiled:
+            empty = characteristic_kernel.EMPTY
+            return characteristic_kernel.characteristic_step(
+                z,
+                w,
+                zo,
+                wo,
+                empty if s_now is None else s_now,
+                empty if s_next is None else s_next,
+                empty if accumulate is None else accumulate,
+                self._co,
+                X,
+                Y,
+                U,
+                yi0,
+                yi1,
+            )
+        src: tuple[FloatArray, FloatArray] | None = None
         if s_now is not None and s_next is not None:
-            add(rz, s_now[:-1], rz)
-            add(rz, s_next[1:], rz)
-            add(rw, s_now[1:], rw)
-            add(rw, s_next[:-1], rw)
-        if co.uncoupled:
-            if self.carried_sigma:
-                add(rzi, rwi, si)
-        else:
-            add(rzi, rwi, si)
-            mul(si, co.inv_det, si)
-            mul(si, co.a1, self._tmp_z)
-            mul(si, co.a2, self._tmp_w)
-            np.subtract(span, self._tmp, span)
-        # 2./3. ODEs coupled with the boundary nodes (as in sandwich_step_into, X input 0)
-        (eA0, W0_0, E0, B0, W1_0, a2C0, det0, W1E0, p, C0) = self._bx
-        (eA1, W0_1, B1, W1_1, a1C1, det1, W1B1, q, C1) = self._by
-        src = self._flat[d]
-        dst = self._flat[1 - d]
-        p_zN, p_w0 = self._pos[row]
-        bu = B0 * U
-        rX = eA0 * X + W0_0 * (E0 * src.item(p_w0) + bu + 0.0) + W1_0 * (bu + 0.0)
-        w0_new = (dst.item(p_w0) - a2C0 * rX) / det0
-        X_new = rX + W1E0 * w0_new
-        z0_new = p * w0_new + C0 * X_new
-        rY = eA1 * Y + W0_1 * (B1 * src.item(p_zN) + yi0) + W1_1 * yi1
-        zN_new = (dst.item(p_zN) - self._a1_inj0 - a1C1 * rY) / det1
-        Y_new = rY + W1B1 * zN_new
-        wN_new = q * zN_new + C1 * Y_new + 0.0
-        dst[p_w0] = w0_new
-        dst[p_zN - co.N] = z0_new
-        dst[p_zN] = zN_new
-        dst[p_w0 + co.N] = wN_new
-        if self._sig_flat is not None:
-            sg = self._sig_flat[1 - d]
-            s0, sN = self._sig_pos[row]
-            sg[s0] = z0_new + w0_new
-            sg[sN] = zN_new + wN_new
+            src = (s_now, s_next)
+        X_new, Y_new = sandwich_step_into(
+            SandwichState(X=X, Y=Y, z=z, w=w),
+            U,
+            self.coefficients,
+            zo,
+            wo,
+            z_source=src,
+            w_source=src,
+            Y_input=(yi0, yi1),
+            sources_prescaled=True,
+        )
+        if accumulate is not None:
+            accumulate += zo + wo
         return X_new, Y_new
 
 

@@ -81,6 +81,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dcv_control import characteristic_kernel
 from dcv_control.discretisation import (
     RowStepper,
     SandwichState,
@@ -105,9 +106,9 @@ class ObserverError(ModelError):
     """An observer argument (system/grid pair, initial estimate, sample, call order) is invalid."""
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Estimate:
-    """Observer estimate of the current-time state at t_k.
+    """Observer estimate of the current-time state at t_k (a snapshot: treat as read-only).
 
     Attributes
     ----------
@@ -384,18 +385,20 @@ class Observer:
         # into the other one (x^d one step ahead, for the next update) and shifts v
         M = 2 * N + 4
         self._M = M
-        self._bufs = (np.empty(2 * M + nd + 1), np.empty(2 * M + nd + 1))
+        self._v_end = 2 * M + nd + 1
+        self._bufs = (np.empty(self._v_end), np.empty(self._v_end))
         self._rows = (self._bufs[0][: 2 * M].reshape(2, M), self._bufs[1][: 2 * M].reshape(2, M))
         self._cur = 0
         self._rows[0][0] = self._flat_buffers(initial)
         self._rows[0][1] = self._rows[0][0]
-        self._bufs[0][2 * M :] = self._C1 * float(initial.Y)
+        self._bufs[0][2 * M : self._v_end] = self._C1 * float(initial.Y)
         # True once advance() has stepped x^d: row 0 of the current buffer is then
         # M x^d_j + G U_j (its innovation not yet added) and x^d_j is row 0 of the other one
         self._xd_pending = False
         self._stepper = RowStepper(co, self._rows[0], self._rows[1], head=2)
-        # injection profiles of x^d, x^p and v in one (4, 2M + nd + 1) matrix
-        self._E = np.concatenate([self._D, self._P, self._G], axis=1)
+        # injection profiles of x^d, x^p and v in one (4, 2M + nd + 1) matrix; the update
+        # buf += c @ E is one pass (compiled, characteristic_kernel.add_combination)
+        self._E = np.ascontiguousarray(np.concatenate([self._D, self._P, self._G], axis=1))
         self._D_zN = (float(self._D[0, N + 2]), float(self._D[1, N + 2]))
         self._D_Y = (float(self._D[0, 1]), float(self._D[1, 1]))
         self._Mi = tuple(float(m) for m in self._Minv.reshape(-1))
@@ -440,7 +443,7 @@ class Observer:
     @property
     def _v(self) -> FloatArray:
         """Delay line v at s = k - nd .. k (a view)."""
-        return self._bufs[self._cur][2 * self._M :]
+        return self._bufs[self._cur][2 * self._M : self._v_end]
 
     def _b_L_hat(self, v: FloatArray) -> float:
         nd = self.n_delay
@@ -460,7 +463,7 @@ class Observer:
         M = self._M
         buf = self._bufs[self._cur]
         zw = buf[M + 2 : 2 * M].copy()  # z^p, w^p in one copy
-        v = buf[2 * M :]
+        v = buf[2 * M : self._v_end]
         return Estimate(
             t=self.k * self.dt,
             X=buf.item(M),
@@ -579,7 +582,10 @@ class Observer:
         c[3] = ytil
         # x^d += c @ D, x^p += c @ P, v += c @ G in one product
         buf = self._bufs[cur]
-        np.add(buf, c @ self._E, out=buf)
+        if characteristic_kernel.AVAILABLE:
+            characteristic_kernel.add_combination(buf, self._E, c)
+        else:
+            np.add(buf, c @ self._E, out=buf)
         self._xd_pending = False
         self._Bmeas += 0.5 * self.dt * (Y_prev + Ym)
         self._Ymeas = Ym
@@ -618,13 +624,14 @@ class Observer:
             dst[0, 0] = Xd
             dst[0, 1] = Yd
             self._xd_pending = True
-        else:
-            dst[0] = src[0]
         M2 = 2 * self._M
+        ve = self._v_end
         v_src = self._bufs[cur]
         v_dst = self._bufs[nxt]
-        v_dst[M2:-1] = v_src[M2 + 1 :]
-        v_dst[-1] = self._C1 * Yp
+        if k < nd:
+            dst[0] = src[0]
+        v_dst[M2 : ve - 1] = v_src[M2 + 1 : ve]
+        v_dst[ve - 1] = self._C1 * Yp
         self._cur = nxt
         self.k = k + 1
         self._updated = False

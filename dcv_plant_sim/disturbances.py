@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from dcv_control import jit
 from dcv_control.config import DisturbanceConfig
 from dcv_control.model import ModelError, PhysicalParameters
 
@@ -57,6 +58,55 @@ SCALES: tuple[str, ...] = ("literal", "per_mass")
 NORMAL_BLOCK = 4096
 #: Block length of the angle-addition evaluation of the cosine in ``eq:fxt``.
 TRIG_BLOCK = 48
+
+
+def _lower_source_row(
+    out: FloatArray,
+    n_upper: int,
+    upper: float,
+    profile2: FloatArray,
+    scale: float,
+    alpha0: float,
+    psi: float,
+    cos_b: FloatArray,
+    sin_b: FloatArray,
+) -> None:
+    """One source row: ``out[:n_upper] = upper``, then on the lower nodes m = 0, 1, ...::
+
+        out[n_upper + m] = scale cos(alpha0 - psi m) profile2[m]
+
+    by angle addition over blocks m = B a + b (B = len(cos_b)): cos(alpha_a) cos(psi b)
+    + sin(alpha_a) sin(psi b), alpha_a = alpha0 - psi B a, both angle families by exact
+    rotations (two cosines and two sines per row; rounding grows by about one ulp per
+    rotation, B + n_blocks rotations in all).
+    """
+    for j in range(n_upper):
+        out[j] = upper
+    n_lower = profile2.shape[0]
+    if n_lower == 0:
+        return
+    B = cos_b.shape[0]
+    c1 = math.cos(psi)
+    s1 = math.sin(psi)
+    cos_b[0] = 1.0
+    sin_b[0] = 0.0
+    for b in range(1, B):
+        cos_b[b] = cos_b[b - 1] * c1 - sin_b[b - 1] * s1
+        sin_b[b] = sin_b[b - 1] * c1 + cos_b[b - 1] * s1
+    cB = math.cos(psi * B)
+    sB = math.sin(psi * B)
+    ca = math.cos(alpha0)
+    sa = math.sin(alpha0)
+    m = 0
+    while m < n_lower:
+        stop = min(B, n_lower - m)
+        for b in range(stop):
+            out[n_upper + m + b] = scale * (ca * cos_b[b] + sa * sin_b[b]) * profile2[m + b]
+        m += B
+        ca, sa = ca * cB + sa * sB, sa * cB - ca * sB
+
+
+_lower_source_row_compiled = jit.compiled(_lower_source_row)
 
 
 class DisturbanceError(ModelError):
@@ -137,31 +187,6 @@ class OceanCurrent:
         self.value = raw if lo <= raw <= hi else reflect_into(raw, lo, hi)
         self.k += 1
         return self.value
-
-    def peek(self, n: int) -> list[float]:
-        """The next ``n`` values P(t_{k+1}) .. P(t_{k+n}) without advancing the process.
-
-        The same numbers that ``n`` calls of :meth:`advance` will return: the standard
-        normals they need are drawn now if the current block is too short (the same stream,
-        drawn earlier).
-        """
-        if self._next + n > len(self._normals):
-            pending = self._normals[self._next :]
-            while len(pending) < n:
-                pending += self.rng.standard_normal(NORMAL_BLOCK).tolist()
-            self._normals = pending
-            self._next = 0
-        c = self.config
-        lo, hi = c.P_min, c.P_max
-        decay, step_std = self.decay, self.step_std
-        value = self.value
-        normals = self._normals
-        out = []
-        for xi in normals[self._next : self._next + n]:
-            raw = decay * value + step_std * xi
-            value = raw if lo <= raw <= hi else reflect_into(raw, lo, hi)
-            out.append(value)
-        return out
 
 
 def depth_profile(
@@ -266,16 +291,16 @@ class OceanDisturbance:
         self.cable_scale = 1.0 / phys.rho if per_mass else 1.0
         self.payload_scale = 1.0 / phys.ML if per_mass else 1.0
         # precomputed pieces of eq:fxt: the upper nodes (profile == 1) share one value; on the
-        # lower nodes the profile is affine in the node index, profile_j = pr0 - beta m,
-        # m = j - n_upper, so cos(theta profile_j + phase) = cos(A - psi m) is evaluated by
+        # lower nodes the profile is affine in the node index, profile_m = pr0 - beta m,
+        # m = j - n_upper, so cos(theta profile_m + phase) = cos(A - psi m) is evaluated by
         # angle addition over blocks m = TRIG_BLOCK a + b: cos(A - psi B a) cos(psi b)
-        # + sin(A - psi B a) sin(psi b), one (n_a, 2) @ (2, B) product per step.
+        # + sin(A - psi B a) sin(psi b), one (n_a, 2) @ (2, B) product per step (the
+        # amplitude folded into the (n_a, 2) factor), then one product with profile^2.
         self._n_upper = int(np.count_nonzero(self.profile == 1.0))
         lower = self.profile[self._n_upper :]
         self._n_lower = int(lower.shape[0])
-        amp = 0.5 * phys.rho_s * config.C_d * phys.R_D * config.A_D * self.cable_scale
-        self._amp = amp
-        self._lower_amp_profile2 = amp * lower**2
+        self._amp = 0.5 * phys.rho_s * config.C_d * phys.R_D * config.A_D * self.cable_scale
+        self._lower_profile2 = lower * lower
         self._omega = 4.0 * math.pi * config.S_t / phys.R_D
         if self._n_lower > 0:
             slope = (1.0 - config.bottom_fraction) / (phys.L - config.full_depth)
@@ -287,11 +312,13 @@ class OceanDisturbance:
         n_blocks = -(-self._n_lower // TRIG_BLOCK)
         self._b_index = np.arange(TRIG_BLOCK, dtype=np.float64)
         self._a_index = TRIG_BLOCK * np.arange(n_blocks, dtype=np.float64)
-        self._ang_b = np.empty(TRIG_BLOCK)
-        self._ang_a = np.empty(n_blocks)
-        self._cs_b = np.empty((2, TRIG_BLOCK))
-        self._cs_a = np.empty((n_blocks, 2))
-        self._cos_block = np.empty((n_blocks, TRIG_BLOCK))
+        self._cos_b = np.empty(TRIG_BLOCK)
+        self._sin_b = np.empty(TRIG_BLOCK)
+        # f_L input = payload_scale 0.5 C_d rho_s h_c D_c |P(L)| P(L), P(L) = profile(L) P
+        self._bottom = float(self.profile[-1])
+        self._payload_factor = self.payload_scale * payload_drag(1.0, config, phys)
+        if jit.AVAILABLE and config.enabled:  # compile (or load) the source loop now
+            self.cable_source_into(0.0, 0.0, np.zeros(n_cells + 1))
 
     @property
     def enabled(self) -> bool:
@@ -303,37 +330,39 @@ class OceanDisturbance:
 
         ``out`` has shape (N+1,); ``weight`` = dt/2 gives the pre-weighted source of
         :func:`dcv_control.discretisation.sandwich_step_into` (``sources_prescaled``).
+        Compiled (:mod:`dcv_control.jit`): the rotation form of :func:`_lower_source_row`;
+        otherwise one row of :meth:`cable_source_rows_into`. The two agree to rounding
+        (relative 1e-15 |theta|, tested), not bit for bit.
         """
-        if not self.config.enabled:
-            out.fill(0.0)
+        if not (jit.AVAILABLE and self.config.enabled):
+            self.cable_source_rows_into(
+                np.array([float(t)]), np.array([float(P)]), out.reshape(1, -1), weight
+            )
             return
-        nu = self._n_upper
         theta = self._omega * P * t
-        out[:nu] = weight * self._amp * P * P * math.cos(theta + self.config.phase)
-        if self._n_lower == 0:
-            return
-        psi = theta * self._beta
-        start = theta * self._pr0 + self.config.phase
-        np.multiply(self._b_index, psi, out=self._ang_b)
-        np.cos(self._ang_b, out=self._cs_b[0])
-        np.sin(self._ang_b, out=self._cs_b[1])
-        np.multiply(self._a_index, -psi, out=self._ang_a)
-        self._ang_a += start
-        np.cos(self._ang_a, out=self._cs_a[:, 0])
-        np.sin(self._ang_a, out=self._cs_a[:, 1])
-        np.matmul(self._cs_a, self._cs_b, out=self._cos_block)
-        lo = out[nu:]
-        np.multiply(self._lower_amp_profile2, weight * P * P, out=lo)
-        lo *= self._cos_block.reshape(-1)[: self._n_lower]
+        scale = weight * self._amp * P * P
+        phase = self.config.phase
+        _lower_source_row_compiled(
+            out,
+            self._n_upper,
+            scale * math.cos(theta + phase),
+            self._lower_profile2,
+            scale,
+            theta * self._pr0 + phase,
+            theta * self._beta,
+            self._cos_b,
+            self._sin_b,
+        )
 
     def cable_source_rows_into(
         self, t: FloatArray, P: FloatArray, out: FloatArray, weight: float = 1.0
     ) -> None:
-        """:meth:`cable_source_into` for several (t_i, P_i) at once: row i of ``out``.
+        """``weight`` x the z_t / w_t source for several (t_i, P_i) at once: row i of ``out``.
 
-        ``t`` and ``P`` have shape (B,), ``out`` (B, N+1). Row i is bit-for-bit the array
-        ``cable_source_into(t[i], P[i], row, weight)`` writes (the same operations,
-        vectorised over the rows; the plant evaluates its sources in blocks of steps).
+        ``t`` and ``P`` have shape (B,), ``out`` (B, N+1) (the plant evaluates its sources
+        in blocks of steps). Upper nodes: one value per row; lower nodes: the
+        angle-addition product described in ``__init__`` (relative difference from a direct
+        evaluation of ``eq:fxt`` below 1e-15 |theta|, tested).
         """
         if not self.config.enabled:
             out.fill(0.0)
@@ -341,31 +370,25 @@ class OceanDisturbance:
         nu = self._n_upper
         phase = self.config.phase
         theta = self._omega * P * t
-        upper = weight * self._amp * P * P * np.cos(theta + phase)
-        out[:, :nu] = upper[:, None]
+        scale = weight * self._amp * P * P
+        out[:, :nu] = (scale * np.cos(theta + phase))[:, None]
         if self._n_lower == 0:
             return
         psi = theta * self._beta
-        start = theta * self._pr0 + phase
         rows = t.shape[0]
         n_blocks = self._a_index.shape[0]
+        alpha = self._a_index[None, :] * (-psi)[:, None]
+        alpha += (theta * self._pr0 + phase)[:, None]
         ang_b = self._b_index[None, :] * psi[:, None]
-        ang_a = self._a_index[None, :] * (-psi)[:, None]
-        ang_a += start[:, None]
-        cs_b = np.empty((rows, 2, TRIG_BLOCK))
-        np.cos(ang_b, out=cs_b[:, 0])
-        np.sin(ang_b, out=cs_b[:, 1])
-        cs_a = np.empty((rows, n_blocks, 2))
-        np.cos(ang_a, out=cs_a[:, :, 0])
-        np.sin(ang_a, out=cs_a[:, :, 1])
-        cos_block = np.matmul(cs_a, cs_b).reshape(rows, -1)
-        scale = (weight * P * P).tolist()
-        prof2 = self._lower_amp_profile2
-        n_lower = self._n_lower
-        for i in range(rows):  # row by row: faster than the broadcast (same operations)
-            lo = out[i, nu:]
-            np.multiply(prof2, scale[i], out=lo)
-            np.multiply(lo, cos_block[i, :n_lower], out=lo)
+        trig_a = np.empty((rows, n_blocks, 2))
+        np.cos(alpha, out=trig_a[:, :, 0])
+        np.sin(alpha, out=trig_a[:, :, 1])
+        trig_a *= scale[:, None, None]
+        trig_b = np.empty((rows, 2, TRIG_BLOCK))
+        np.cos(ang_b, out=trig_b[:, 0])
+        np.sin(ang_b, out=trig_b[:, 1])
+        block = np.matmul(trig_a, trig_b).reshape(rows, -1)
+        np.multiply(block[:, : self._n_lower], self._lower_profile2, out=out[:, nu:])
 
     def cable_source(self, t: float, P: float) -> FloatArray:
         """The z_t / w_t source on the nodes (N+1,), units of z per second."""
@@ -377,5 +400,5 @@ class OceanDisturbance:
         """The Y' input (scaled f_L) for surface current P."""
         if not self.config.enabled:
             return 0.0
-        P_bottom = float(self.profile[-1]) * P
-        return self.payload_scale * payload_drag(P_bottom, self.config, self.phys)
+        P_bottom = self._bottom * P
+        return self._payload_factor * abs(P_bottom) * P_bottom

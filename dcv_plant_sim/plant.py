@@ -52,8 +52,6 @@ FloatArray = NDArray[np.float64]
 
 #: Largest allowed boundary-condition mismatch of an explicit initial state (relative).
 INITIAL_BC_TOLERANCE = 1.0e-9
-#: Number of steps whose cable sources are evaluated together (one vectorised block).
-SOURCE_BLOCK = 64
 
 
 class PlantError(ModelError):
@@ -173,19 +171,16 @@ class Plant:
 
         state = initial_state if initial_state is not None else paper_initial_state(scenario)
         self._check_initial(state)
-        # two state buffers [z | w] (the step writes one from the other) and the matching
-        # carried sigma = z + w buffers; the state's z, w are views of the current buffer
+        # two state buffers [z | w] (the step writes one from the other); the state's z, w
+        # are views of the current buffer
         self._zw = (np.empty((1, 2 * (N + 1))), np.empty((1, 2 * (N + 1))))
-        self._sig = (np.empty((1, N + 1)), np.empty((1, N + 1)))
         self._zw_views = tuple((b[0, : N + 1], b[0, N + 1 :]) for b in self._zw)
         self._par = 0  # index of the buffer holding the state at t_k
         z0, w0 = self._zw_views[0]
         z0[:] = np.asarray(state.z, dtype=np.float64)
         w0[:] = np.asarray(state.w, dtype=np.float64)
         self._state = SandwichState(X=float(state.X), Y=float(state.Y), z=z0, w=w0)
-        np.add(z0, w0, out=self._sig[0][0])
-        self._stepper = RowStepper(self.coefficients, *self._zw, sigma=self._sig)
-        self._sig_rows = (self._sig[0][0], self._sig[1][0])
+        self._stepper = RowStepper(self.coefficients, *self._zw)
         self.t = 0.0
         self.k = 0
         self.b0 = float(scenario.initial.b0)
@@ -193,22 +188,20 @@ class Plant:
         x = np.linspace(0.0, 1.0, N + 1)
         self._u0 = self.b0 + (self.b_L - self.b0) * x
         # u(x, t_k) = u(x, 0) + dt/4 (2 A_k - sigma_0 - sigma_k) with A_k = sum_{j<=k} sigma_j
-        # (the trapezoid rule on u_t = sigma/2), so a step costs one pass: A += sigma_{k+1}.
-        self._sigma0 = self._sig_rows[0].copy()
-        self._sigma_sum = self._sig_rows[0].copy()
+        # (the trapezoid rule on u_t = sigma/2): the step adds sigma_{k+1} to A in its pass
+        self._sigma0 = z0 + w0
+        self._sigma_sum = self._sigma0.copy()
+        self._accumulate = self._sigma_sum if track_displacement else None
         self.last_force = 0.0
 
         self._half_dt = 0.5 * self.dt
-        self._quarter_dt = 0.5 * self._half_dt  # 0.5 * (0.5 * dt), as u is updated
+        self._quarter_dt = 0.5 * self._half_dt
         self.disturbance = OceanDisturbance(dist_cfg, self.phys, N, self.dt)
         self._dist_on = self.disturbance.enabled
-        # cable sources pre-weighted by dt/2 (sources_prescaled), evaluated in blocks of
-        # SOURCE_BLOCK steps: row 0 at t_k, rows 1.. at t_{k+1}, ...; the surface currents
-        # of a block are peeked from the process and checked against it at every step
-        self._src = np.zeros((SOURCE_BLOCK + 1, N + 1))
-        self._src_P: list[float] = []
-        self._src_i = 0  # f(t_k) is row _src_i
-        self._src_n = 0  # rows 1.._src_n are valid
+        # cable sources pre-weighted by dt/2 (sources_prescaled) at t_k and t_{k+1}: two rows,
+        # the one at t_{k+1} evaluated at each step from the current P(t_{k+1})
+        self._src = np.zeros((2, N + 1))
+        self._src_now = 0  # the row holding f(t_k)
         self._fL_now = 0.0
         if self._dist_on:
             P = self.disturbance.current.value
@@ -268,28 +261,21 @@ class Plant:
         fL_now = self._fL_now
         if self._dist_on:
             dist = self.disturbance
-            i = self._src_i
-            if i >= self._src_n:
-                self._refill_sources()
-                i = 0
             P = dist.current.advance()
-            src = self._src
-            if P != self._src_P[i]:  # the process was changed from outside: evaluate here
-                dist.cable_source_into(t_next, P, src[i + 1], self._half_dt)
-                self._src_n = i + 1
+            i = self._src_now
+            s_now, s_next = self._src[i], self._src[1 - i]
+            dist.cable_source_into(t_next, P, s_next, self._half_dt)
             fL_next = dist.payload_input(P)
-            self._src_i = i + 1
+            self._src_now = 1 - i
             self._fL_now = fL_next
             X_new, Y_new = self._stepper.step(
-                d, 0, st.X, st.Y, Uf, fL_now, fL_next, src[i], src[i + 1]
+                d, 0, st.X, st.Y, Uf, fL_now, fL_next, s_now, s_next, self._accumulate
             )
         else:
-            X_new, Y_new = self._stepper.step(d, 0, st.X, st.Y, Uf)
+            X_new, Y_new = self._stepper.step(d, 0, st.X, st.Y, Uf, accumulate=self._accumulate)
         half = self._half_dt
         self.b0 += half * (st.X + X_new)
         self.b_L += half * (st.Y + Y_new)
-        if self.track_displacement:
-            np.add(self._sigma_sum, self._sig_rows[1 - d], self._sigma_sum)
         d = 1 - d
         self._par = d
         z, st.w = self._zw_views[d]
@@ -303,18 +289,6 @@ class Plant:
         self._ring[k1 % self._ring_len] = accel
         if self._noise_std > 0.0:
             self._noise = self._draw_noise()
-
-    def _refill_sources(self) -> None:
-        """Evaluate the next block of prescaled cable sources (rows 1.. at t_{k+1}, ...)."""
-        src = self._src
-        if self._src_n > 0:
-            src[0] = src[self._src_n]
-        n = src.shape[0] - 1
-        self._src_P = self.disturbance.current.peek(n)
-        t: FloatArray = np.asarray((np.arange(1, n + 1) + self.k) * self.dt, dtype=np.float64)
-        self.disturbance.cable_source_rows_into(t, np.array(self._src_P), src[1:], self._half_dt)
-        self._src_i = 0
-        self._src_n = n
 
     def run(self, n_steps: int, U: float = 0.0) -> None:
         """``n_steps`` steps with a constant force U (N)."""
@@ -355,7 +329,7 @@ class Plant:
         """
         if not self.track_displacement:
             raise PlantError("u(x,t) is not tracked: build the Plant with track_displacement=True")
-        sigma_k: FloatArray = self._sig_rows[self._par]
+        sigma_k: FloatArray = self._state.z + self._state.w
         u: FloatArray = self._u0 + self._quarter_dt * (
             2.0 * self._sigma_sum - self._sigma0 - sigma_k
         )
