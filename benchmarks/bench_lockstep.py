@@ -9,6 +9,13 @@
    the wall time from receiving /dcv/payload/accel for step k to receiving
    /dcv/crane/force for step k, both seen by this process: p50 / p99.
 
+The probe in this process subscribes only to the topics an item needs (/clock for 2;
+/clock and the accelerometer, whose subscriber the plant waits for, for 1; /clock, the
+accelerometer and the force for 3), receives them as CDR bytes and spins on
+the nodes' executor (:func:`dcv_control.ros_io.make_executor`), so that it takes as little
+of the machine's CPU from the loop it measures as possible. ``DCV_EXECUTOR=single`` runs
+the nodes and the probe on rclpy's SingleThreadedExecutor instead.
+
 Usage: ``.venv/bin/python benchmarks/bench_lockstep.py [--duration S]``
 """
 
@@ -25,14 +32,13 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import WrenchStamped
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 
-from dcv_control import topics
+from dcv_control import topics, wire
 from dcv_control.config import load_scenario
-from dcv_control.ros_io import force_msg, qos_of, time_of
+from dcv_control.ros_io import make_executor, qos_of, stamp_seconds
 from dcv_control.system import _ros_env, resolve_executable, write_run_params
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -40,9 +46,10 @@ PARAMS = ROOT / "params" / "dcv_paper.yaml"
 
 
 class Probe(Node):
-    """Watches /clock, accel and force; optionally echoes a constant force for each tick."""
+    """Watches /clock and the topics in ``watch`` ('accel', 'force'); optionally echoes a
+    constant force for each tick."""
 
-    def __init__(self, context: Context, *, echo: bool) -> None:
+    def __init__(self, context: Context, *, echo: bool, watch: tuple[str, ...]) -> None:
         super().__init__("bench_probe", context=context)
         self.echo = echo
         self.clock_wall: list[float] = []
@@ -51,27 +58,40 @@ class Probe(Node):
         self.dt = load_scenario(PARAMS).grid.dt
         self.tau = load_scenario(PARAMS).grid.tau
         self.pub = self.create_publisher(WrenchStamped, topics.FORCE.name, qos_of(topics.FORCE))
-        self.create_subscription(Clock, topics.CLOCK.name, self.on_clock, qos_of(topics.CLOCK))
-        self.create_subscription(Imu, topics.ACCEL.name, self.on_accel, qos_of(topics.ACCEL))
         self.create_subscription(
-            WrenchStamped, topics.FORCE.name, self.on_force, qos_of(topics.FORCE)
+            Clock, topics.CLOCK.name, self.on_clock, qos_of(topics.CLOCK), raw=True
         )
+        if "accel" in watch:
+            self.create_subscription(
+                Imu, topics.ACCEL.name, self.on_accel, qos_of(topics.ACCEL), raw=True
+            )
+        if "force" in watch:
+            self.create_subscription(
+                WrenchStamped, topics.FORCE.name, self.on_force, qos_of(topics.FORCE), raw=True
+            )
 
-    def on_clock(self, msg: Clock) -> None:
+    def on_clock(self, data: bytes) -> None:
         self.clock_wall.append(time.perf_counter())
         if self.echo:
-            self.pub.publish(force_msg(1.0e5, time_of(msg.clock)))
+            self.pub.publish(wire.wrench(wire.decode_clock(data), 1.0e5))
 
-    def on_accel(self, msg: Imu) -> None:
-        k = round((time_of(msg.header.stamp) + self.tau) / self.dt)
-        self.accel_wall.setdefault(k, time.perf_counter())
+    def on_accel(self, data: bytes) -> None:
+        t = stamp_seconds(wire.decode_imu(data).stamp_ns)
+        self.accel_wall.setdefault(round((t + self.tau) / self.dt), time.perf_counter())
 
-    def on_force(self, msg: WrenchStamped) -> None:
-        k = round(time_of(msg.header.stamp) / self.dt)
+    def on_force(self, data: bytes) -> None:
+        k = round(stamp_seconds(wire.decode_wrench(data)[0]) / self.dt)
         self.force_wall.setdefault(k, time.perf_counter())
 
 
-def _run(executables: list[str], overrides: dict[str, object], *, echo: bool, domain: int) -> Probe:
+def _run(
+    executables: list[str],
+    overrides: dict[str, object],
+    *,
+    echo: bool,
+    domain: int,
+    watch: tuple[str, ...] = (),
+) -> Probe:
     env = _ros_env()
     env["ROS_DOMAIN_ID"] = str(domain)
     os.environ["ROS_DOMAIN_ID"] = str(domain)
@@ -79,8 +99,8 @@ def _run(executables: list[str], overrides: dict[str, object], *, echo: bool, do
     params = write_run_params(PARAMS, overrides, work)
     ctx = Context()
     rclpy.init(context=ctx)
-    probe = Probe(ctx, echo=echo)
-    ex = SingleThreadedExecutor(context=ctx)
+    probe = Probe(ctx, echo=echo, watch=watch)
+    ex = make_executor(ctx)
     ex.add_node(probe)
     procs = [
         subprocess.Popen(
@@ -124,6 +144,7 @@ def main() -> None:
         {"sim.duration": dur, "sim.start_subscribers": 1},
         echo=True,
         domain=base,
+        watch=("accel",),
     )
     steps, wall, rate = _clock_rate(probe)
     print(
@@ -148,6 +169,7 @@ def main() -> None:
         {"sim.duration": dur, "sim.mode": "realtime", "sim.start_subscribers": 1},
         echo=False,
         domain=base + 2,
+        watch=("accel", "force"),
     )
     lat = np.array(
         [
@@ -158,6 +180,9 @@ def main() -> None:
     )
     walls = np.array(probe.clock_wall)
     achieved = (walls.size - 1) / (walls[-1] - walls[0]) if walls.size > 1 else float("nan")
+    if lat.size == 0:
+        print(f"3. realtime mode: no sample matched to a force; plant achieved {achieved:.0f}")
+        return
     print(
         f"3. realtime mode: {lat.size} samples matched to forces, latency accel -> force "
         f"p50 {1e3 * np.percentile(lat, 50):.3f} ms, p99 {1e3 * np.percentile(lat, 99):.3f} ms, "

@@ -19,6 +19,10 @@ controller in a background thread while the old one keeps controlling, and swaps
 before the force of a step (``swap_step`` in the log and ``/diagnostics``; the filter
 state is carried over). If the full-size kernel solve still fails, the parameters are set
 back to the running values.
+
+The estimate is received and the force published as CDR bytes (decoded and built by
+:mod:`dcv_control.wire`, the same bytes as rclpy's messages); the process spins on
+:func:`dcv_control.ros_io.spin_node`.
 """
 
 from __future__ import annotations
@@ -35,7 +39,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
-from dcv_control import topics
+from dcv_control import topics, wire
 from dcv_control.controller import (
     KERNEL_RESIDUAL_LIMIT,
     Controller,
@@ -48,11 +52,9 @@ from dcv_control.model import Gains, ModelError, design_matrices, validate_desig
 from dcv_control.ros_io import (
     BackgroundBuild,
     RateMeter,
-    array_of,
     declare_node_parameters,
     declare_scenario,
     diagnostic_array,
-    force_msg,
     qos_of,
     run_node,
     wants_help,
@@ -94,11 +96,15 @@ class ControllerNode(Node):
         self._reported = dict(self.counts)
         self.max_abs_force = 0.0
         self.rate = RateMeter()
-        self.queue: list[Float64MultiArray] = []
+        self.queue: list[bytes] = []
         # the estimate subscription before the force publisher: once the plant and the
         # observer see the force publisher, the subscription is already announced
         self.create_subscription(
-            Float64MultiArray, topics.ESTIMATE.name, self.on_estimate, qos_of(topics.ESTIMATE)
+            Float64MultiArray,
+            topics.ESTIMATE.name,
+            self.on_estimate,
+            qos_of(topics.ESTIMATE),
+            raw=True,
         )
         self.pub = self.create_publisher(WrenchStamped, topics.FORCE.name, qos_of(topics.FORCE))
         self.pub_diag = self.create_publisher(
@@ -121,9 +127,10 @@ class ControllerNode(Node):
         )
 
     # -- callbacks -------------------------------------------------------------------------
-    def on_estimate(self, msg: Float64MultiArray) -> None:
-        """Queue the estimate; forces go out once the force topic has a subscriber."""
-        self.queue.append(msg)
+    def on_estimate(self, data: bytes) -> None:
+        """Queue the estimate (Float64MultiArray CDR); forces go out once the force topic has
+        a subscriber."""
+        self.queue.append(data)
         self.flush()
 
     def tick(self) -> None:
@@ -228,13 +235,12 @@ class ControllerNode(Node):
         self.set_parameters([Parameter(n, value=v) for n, v in self.running_values().items()])
 
     # -- stepping --------------------------------------------------------------------------
-    def control_step(self, msg: Float64MultiArray) -> None:
-        """One control step: estimate -> force."""
+    def control_step(self, data: bytes) -> None:
+        """One control step: estimate (Float64MultiArray CDR) -> force."""
         try:
-            est = estimate_from_vector(
-                array_of(msg), n_cells=self.grid.N, n_delay=self.grid.n_delay
-            )
-        except EstimateLayoutError as exc:
+            _label, values = wire.decode_float64_array(data)
+            est = estimate_from_vector(values, n_cells=self.grid.N, n_delay=self.grid.n_delay)
+        except (EstimateLayoutError, wire.WireError) as exc:
             self.counts["bad_estimates"] += 1
             self.get_logger().error(str(exc))
             return
@@ -247,7 +253,7 @@ class ControllerNode(Node):
             return
         self.last_k = k
         self.maybe_swap(k)
-        self.pub.publish(force_msg(self.safe_force(est), est.t))
+        self.pub.publish(wire.wrench(wire.seconds_to_ns(est.t), self.safe_force(est)))
         self.counts["estimates"] += 1
         self.rate.tick()
         if self.counts["estimates"] % max(1, round(1.0 / self.grid.dt)) == 1:

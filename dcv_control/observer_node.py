@@ -31,6 +31,10 @@ Live tuning: ``gains.L0``, ``gains.L1`` are checked with the model's assumption 
 thread while the old gains keep running and is swapped in before the update of a step
 (``swap_step`` in the log and in ``/diagnostics``), carrying the estimate over
 (:meth:`Observer.with_gains`).
+
+Topics are received and published as CDR bytes (decoded and built by
+:mod:`dcv_control.wire`, the same bytes as rclpy's messages); the process spins on
+:func:`dcv_control.ros_io.spin_node`.
 """
 
 from __future__ import annotations
@@ -59,15 +63,15 @@ from dcv_control.observer_kernels import solve_observer_kernels
 from dcv_control.ros_io import (
     BackgroundBuild,
     RateMeter,
-    array_msg,
     declare_node_parameters,
     declare_scenario,
     diagnostic_array,
     qos_of,
     run_node,
-    time_of,
+    stamp_seconds,
     wants_help,
 )
+from dcv_control.wire import ImuSample
 
 #: Live-tunable parameters of this node (all others are read-only).
 TUNABLE = ("gains.L0", "gains.L1", "observer.accel_limit", "observer.sample_timeout")
@@ -141,11 +145,15 @@ class ObserverNode(Node):
         self.pub_diag = self.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS.name, qos_of(topics.DIAGNOSTICS)
         )
-        self.create_subscription(Imu, topics.ACCEL.name, self.on_accel, qos_of(topics.ACCEL))
         self.create_subscription(
-            WrenchStamped, topics.FORCE.name, self.on_force, qos_of(topics.FORCE)
+            Imu, topics.ACCEL.name, self.on_accel, qos_of(topics.ACCEL), raw=True
         )
-        self.create_subscription(Clock, topics.CLOCK.name, self.on_clock, qos_of(topics.CLOCK))
+        self.create_subscription(
+            WrenchStamped, topics.FORCE.name, self.on_force, qos_of(topics.FORCE), raw=True
+        )
+        self.create_subscription(
+            Clock, topics.CLOCK.name, self.on_clock, qos_of(topics.CLOCK), raw=True
+        )
         self.add_on_set_parameters_callback(self.on_set_parameters)
         timeout = float(self.options["observer.sample_timeout"])
         self.create_timer(min(0.01, max(0.001, timeout / 4.0)) if timeout > 0 else 0.01, self.tick)
@@ -165,16 +173,18 @@ class ObserverNode(Node):
         return round(t / self.grid.dt)
 
     # -- callbacks -------------------------------------------------------------------------
-    def on_clock(self, msg: Clock) -> None:
+    def on_clock(self, data: bytes) -> None:
         """The plant's current step (bounds *future* samples, starts the missing-sample wait)."""
-        k = self.step_of(time_of(msg.clock))
+        k = self.step_of(stamp_seconds(wire.decode_clock(data)))
         if k > self.clock_k:
             self.clock_k = k
             self._clock_wall = time.monotonic()
 
-    def on_accel(self, msg: Imu) -> None:
-        """Classify the sample, queue it under the step at which it arrives (stamp + tau)."""
-        k = self.step_of(time_of(msg.header.stamp) + self.grid.tau)
+    def on_accel(self, data: bytes) -> None:
+        """Classify the sample (Imu CDR), queue it under the step at which it arrives
+        (stamp + tau)."""
+        msg = wire.decode_imu(data)
+        k = self.step_of(stamp_seconds(msg.stamp_ns) + self.grid.tau)
         drop = self.drop_reason(k)
         if drop is not None:
             self.counts[drop] += 1
@@ -189,13 +199,15 @@ class ObserverNode(Node):
             self.warn_now()
         self.process()
 
-    def on_force(self, msg: WrenchStamped) -> None:
-        """Queue the applied force under its step (non-finite forces are counted, dropped)."""
-        k = self.step_of(time_of(msg.header.stamp))
-        if not math.isfinite(msg.wrench.force.x):
+    def on_force(self, data: bytes) -> None:
+        """Queue the applied force (WrenchStamped CDR) under its step (non-finite forces are
+        counted, dropped)."""
+        stamp_ns, force = wire.decode_wrench(data)
+        k = self.step_of(stamp_seconds(stamp_ns))
+        if not math.isfinite(force):
             self.counts["nonfinite_forces"] += 1
         elif k >= self.k:
-            self.forces[k] = float(msg.wrench.force.x)
+            self.forces[k] = force
         self.process()
 
     def tick(self) -> None:
@@ -250,10 +262,10 @@ class ObserverNode(Node):
             return "future"
         return None
 
-    def checked_sample(self, msg: Imu) -> float | None:
+    def checked_sample(self, msg: ImuSample) -> float | None:
         """The acceleration, or None (rejected) if non-finite, absurd or in a wrong frame."""
-        a = float(msg.linear_acceleration.x)
-        if msg.header.frame_id != wire.PAYLOAD_FRAME:
+        a = msg.accel_x
+        if msg.frame_id != wire.PAYLOAD_FRAME:
             self.counts["rejected_frame"] += 1
         elif math.isfinite(a) and abs(a) <= self.options["observer.accel_limit"]:
             return a
@@ -388,12 +400,14 @@ class ObserverNode(Node):
     def publish(self, est: Any) -> None:
         """Publish the estimate (and diagnostics once per simulated second)."""
         self.pub.publish(
-            array_msg(estimate_vector(est), wire.estimate_label(self.grid.N, self.grid.n_delay))
+            wire.float64_array(
+                estimate_vector(est), wire.estimate_label(self.grid.N, self.grid.n_delay)
+            )
         )
         self.counts["published"] += 1
         if self.k % self.scenario.sim.truth_decimation == 0:
             vec = physical_vector(est, self.scenario.constants.wave_speed)
-            self.pub_physical.publish(array_msg(vec, "estimate_physical"))
+            self.pub_physical.publish(wire.float64_array(vec, "estimate_physical"))
         if self.k % max(1, round(1.0 / self.grid.dt)) == 0 or self.counts["published"] == 1:
             self.publish_diagnostics(float(est.t))
 

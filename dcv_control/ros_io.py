@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import array
 import math
+import os
 import sys
 import threading
 import time
@@ -22,7 +23,9 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from numpy.typing import NDArray
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.context import Context
 from rclpy.exceptions import ParameterException
+from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import try_shutdown
@@ -105,6 +108,12 @@ def array_msg(values: FloatArray | Sequence[float], label: str) -> Float64MultiA
 def array_of(msg: Float64MultiArray) -> FloatArray:
     """Float64MultiArray -> numpy array."""
     return np.asarray(msg.data, dtype=np.float64)
+
+
+def stamp_seconds(stamp_ns: int) -> float:
+    """Integer ns of a decoded stamp -> seconds, exactly as :func:`time_of` computes them."""
+    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    return float(sec) + 1e-9 * float(nanosec)
 
 
 def params_file_from_argv(argv: Sequence[str]) -> str | None:
@@ -392,10 +401,49 @@ def wants_help(argv: Sequence[str]) -> bool:
     return "--help" in head or "-h" in head
 
 
+#: Environment variable choosing the executor of a node process: ``events`` (default) or
+#: ``single`` (rclpy's SingleThreadedExecutor, for comparison and debugging).
+EXECUTOR_ENV = "DCV_EXECUTOR"
+#: Longest a spin slice blocks (s): how soon shutdown or the end of the work is noticed.
+SPIN_SLICE_S = 0.1
+
+
+def make_executor(context: Context) -> Executor:
+    """The executor of a node process.
+
+    rclpy's EventsExecutor (``rclpy.experimental``) by default: ready entities are
+    queued by the middleware's event callbacks and dispatched from C++, where
+    SingleThreadedExecutor rebuilds and scans its wait set in Python for every callback
+    (about 0.2-0.3 ms of interpreter time each, the larger part of a lockstep step).
+    ``DCV_EXECUTOR=single`` selects SingleThreadedExecutor. Callbacks run one at a time
+    on the spinning thread either way.
+    """
+    if os.environ.get(EXECUTOR_ENV, "events") == "single":
+        return SingleThreadedExecutor(context=context)
+    from rclpy.experimental.events_executor import EventsExecutor
+
+    return EventsExecutor(context=context)
+
+
+def spin_node(node: Node, done: Callable[[], bool] | None = None) -> None:
+    """Spin ``node`` on :func:`make_executor` until shutdown (SIGINT/SIGTERM) or ``done()``.
+
+    Spins in slices of at most :data:`SPIN_SLICE_S` so that a shutdown from the signal
+    handler or the end of the work is seen even when no callback is due.
+    """
+    executor = make_executor(node.context)
+    executor.add_node(node)
+    try:
+        while node.context.ok() and not (done is not None and done()):
+            executor.spin_once(timeout_sec=SPIN_SLICE_S)
+    finally:
+        executor.shutdown()
+
+
 def run_node(node_factory: Any, argv: Sequence[str] | None = None, spin: Any = None) -> int:
     """Explicit init / spin / shutdown around a node; configuration errors exit 2.
 
-    ``spin(node)`` defaults to ``rclpy.spin``; it returns when the node's work is done.
+    ``spin(node)`` defaults to :func:`spin_node`; it returns when the node's work is done.
     """
     args = list(sys.argv if argv is None else argv)
     try:
@@ -411,7 +459,7 @@ def run_node(node_factory: Any, argv: Sequence[str] | None = None, spin: Any = N
         except (ValueError, ParameterException) as exc:
             print(f"{args[0] if args else 'node'}: {exc}", file=sys.stderr)
             return 2
-        (spin or rclpy.spin)(node)
+        (spin or spin_node)(node)
     except KeyboardInterrupt:
         pass
     except rclpy.executors.ExternalShutdownException:

@@ -8,6 +8,9 @@ Two ways to host the nodes:
   plus the recorder node in this process.
 - ``--mode composed``: the three nodes and the recorder in one process, one executor.
 
+The recorder (and in composed mode the nodes) spin on
+:func:`dcv_control.ros_io.make_executor`, like the node processes.
+
 Lockstep by default (``sim.mode`` in the params file). The recorder subscribes to every
 topic of :mod:`dcv_control.topics` (reliable, keep-all) and writes the raw CDR bytes with
 the latest ``/clock`` time as the bag timestamp; ``/dcv/observer/state`` (33 kB per step)
@@ -35,7 +38,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -53,6 +55,7 @@ from dcv_control.config import (
 from dcv_control.model import ModelError
 from dcv_control.recording import BagRecorder
 from dcv_control.replay import scenario_custom_data
+from dcv_control.ros_io import make_executor
 
 MESSAGE_CLASSES: dict[str, Any] = {
     "rosgraph_msgs/msg/Clock": Clock,
@@ -180,7 +183,7 @@ def run_system(
     custom = scenario_custom_data(scenario, source="dcv-run", node_params=merged)
     recorder = BagRecorder(out, custom_data=custom)  # the bag carries its scenario
     procs: list[subprocess.Popen[bytes]] = []
-    executor = SingleThreadedExecutor(context=context)
+    executor = make_executor(context)  # EventsExecutor unless DCV_EXECUTOR=single
     nodes: list[Node] = []
     try:
         rec = RecorderNode(recorder, estimate_every=scenario.sim.truth_decimation, context=context)

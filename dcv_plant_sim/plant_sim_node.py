@@ -13,9 +13,14 @@ diagnostics; subscribes to the crane force (geometry_msgs/WrenchStamped). Modes
 - ``realtime``: a wall-clock timer at dt steps the plant with the latest force (ZOH).
 - ``open_loop``: no controller; the plant steps as fast as possible with U = 0.
 
-Each step k publishes, in this order: ``/clock`` = t_k, ``/dcv/truth/summary`` (and every
-``sim.truth_decimation`` steps ``/dcv/truth/state``), then the accelerometer sample that
-arrives at t_k (stamp t_k - tau). The run ends after ``sim.duration``.
+Each step k publishes, in this order: ``/clock`` = t_k, the accelerometer sample that
+arrives at t_k (stamp t_k - tau), then ``/dcv/truth/summary`` (and every
+``sim.truth_decimation`` steps ``/dcv/truth/state``); the sample goes out right after the
+clock because the observer is waiting for it. The run ends after ``sim.duration``.
+
+The hot topics are published and received as CDR bytes built and decoded by
+:mod:`dcv_control.wire` (the same bytes rclpy would make, without the Python message
+objects); the node spins on :func:`dcv_control.ros_io.spin_node`.
 
 Forces that are non-finite or for a step already taken (stale) are dropped and counted.
 ``sim.force_timeout`` is the only live-tunable parameter; the others are read-only.
@@ -25,16 +30,15 @@ since the last report; counts, steps per wall second, the largest |force| applie
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from typing import Any
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -44,14 +48,12 @@ from std_msgs.msg import Float64MultiArray
 from dcv_control import topics, wire
 from dcv_control.ros_io import (
     RateMeter,
-    array_msg,
     declare_scenario,
     diagnostic_array,
-    imu_msg,
     qos_of,
     run_node,
-    time_msg,
-    time_of,
+    spin_node,
+    stamp_seconds,
     wants_help,
 )
 from dcv_plant_sim.plant import Plant
@@ -89,7 +91,7 @@ class PlantSimNode(Node):
             DiagnosticArray, topics.DIAGNOSTICS.name, qos_of(topics.DIAGNOSTICS)
         )
         self.create_subscription(
-            WrenchStamped, topics.FORCE.name, self.on_force, qos_of(topics.FORCE)
+            WrenchStamped, topics.FORCE.name, self.on_force, qos_of(topics.FORCE), raw=True
         )
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.started = False
@@ -99,11 +101,12 @@ class PlantSimNode(Node):
         self.timer = self.create_timer(period, self.on_timer)
 
     # -- callbacks -------------------------------------------------------------------------
-    def on_force(self, msg: WrenchStamped) -> None:
-        """Store a force by its step index; in lockstep, advance when it is the awaited one."""
-        k = round(time_of(msg.header.stamp) / self.grid.dt)
-        value = float(msg.wrench.force.x)
-        if not np.isfinite(value):
+    def on_force(self, data: bytes) -> None:
+        """Store a force (WrenchStamped CDR) by its step index; in lockstep, advance when it
+        is the awaited one."""
+        stamp_ns, value = wire.decode_wrench(data)
+        k = round(stamp_seconds(stamp_ns) / self.grid.dt)
+        if not math.isfinite(value):
             self.counts["nonfinite_forces"] += 1
             return
         if k < self.plant.k:
@@ -175,21 +178,25 @@ class PlantSimNode(Node):
         self.publish_step()
 
     def publish_step(self) -> None:
-        """Publish clock, truth and the delayed measurement of the current step."""
+        """Publish clock, the delayed measurement and truth of the current step (CDR bytes)."""
         k, t = self.plant.k, self.plant.t
-        self.pub_clock.publish(Clock(clock=time_msg(t)))
+        self.pub_clock.publish(wire.clock(wire.seconds_to_ns(t)))
+        if not self.done:
+            accel = self.plant.measurement()
+            self.pub_accel.publish(wire.imu(wire.seconds_to_ns(t - self.grid.tau), accel))
         self.pub_truth.publish(
-            array_msg(truth_summary_vector(self.plant, self.last_force), wire.TRUTH_SUMMARY_LABEL)
+            wire.float64_array(
+                truth_summary_vector(self.plant, self.last_force), wire.TRUTH_SUMMARY_LABEL
+            )
         )
         if k % self.scenario.sim.truth_decimation == 0:
             self.pub_state.publish(
-                array_msg(truth_state_vector(self.plant), wire.truth_state_label(self.grid.N))
+                wire.float64_array(
+                    truth_state_vector(self.plant), wire.truth_state_label(self.grid.N)
+                )
             )
         if k % max(1, round(1.0 / self.grid.dt)) == 0:
             self.publish_diagnostics()
-        if not self.done:
-            accel = self.plant.measurement()
-            self.pub_accel.publish(imu_msg(accel, t - self.grid.tau))
         self._wait_started = time.monotonic()
 
     def publish_diagnostics(self) -> None:
@@ -216,13 +223,7 @@ class PlantSimNode(Node):
 
 def spin_until_done(node: PlantSimNode) -> None:
     """Spin until the run's duration is reached (or shutdown)."""
-    executor = SingleThreadedExecutor(context=node.context)
-    executor.add_node(node)
-    try:
-        while node.context.ok() and not node.done:
-            executor.spin_once(timeout_sec=0.1)
-    finally:
-        executor.remove_node(node)
+    spin_node(node, lambda: node.done)
 
 
 def main(argv: list[str] | None = None) -> None:
