@@ -41,8 +41,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Protocol, TypeVar
 
 import numpy as np
 import scipy.linalg
@@ -523,7 +524,7 @@ class Controller:
         self._Ww = np.ascontiguousarray(np.stack([self.Zf.ww, self.gf.ww]))
         self._compiled = characteristic_kernel.AVAILABLE
         characteristic_kernel.warm_up()
-        mres = compute_M_max(system, self.target)
+        mres = _cached(_MMAX_CACHE, kern.key, lambda: compute_M_max(system, self.target))
         Ah0 = _scalar(mats.Ahat0)
         C0 = _scalar(system.C0)
         wc_paper = paper_omega_c(mres.M_max, Ah0)
@@ -656,15 +657,25 @@ class Controller:
 
 
 _RESIDUAL_CACHE: dict[object, dict[str, float]] = {}
+#: M_max (the frequency sweep of eq:Gs, about 2 s) per kernel key (system, gains, N).
+_MMAX_CACHE: dict[object, MmaxResult] = {}
+_CACHE_SIZE = 16
+T = TypeVar("T")
+
+
+def _cached(cache: dict[object, T], key: object, compute: Callable[[], T]) -> T:
+    """``cache[key]``, computed on a miss (the cache is cleared when it is full)."""
+    hit = cache.get(key)
+    if hit is None:
+        hit = compute()
+        if len(cache) >= _CACHE_SIZE:
+            cache.clear()
+        cache[key] = hit
+    return hit
 
 
 def _cached_residuals(kern: ControllerKernels) -> dict[str, float]:
-    hit = _RESIDUAL_CACHE.get(kern.key)
-    if hit is None:
-        hit = kernel_residuals(kern)
-        if len(_RESIDUAL_CACHE) > 16:
-            _RESIDUAL_CACHE.clear()
-        _RESIDUAL_CACHE[kern.key] = hit
+    hit: dict[str, float] = _cached(_RESIDUAL_CACHE, kern.key, lambda: kernel_residuals(kern))
     return dict(hit)
 
 

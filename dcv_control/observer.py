@@ -399,6 +399,8 @@ class Observer:
         # injection profiles of x^d, x^p and v in one (4, 2M + nd + 1) matrix; the update
         # buf += c @ E is one pass (compiled, characteristic_kernel.add_combination)
         self._E = np.ascontiguousarray(np.concatenate([self._D, self._P, self._G], axis=1))
+        self._v_weights = np.full(nd + 1, self.dt / self._C1)
+        self._v_weights[[0, -1]] *= 0.5
         self._D_zN = (float(self._D[0, N + 2]), float(self._D[1, N + 2]))
         self._D_Y = (float(self._D[0, 1]), float(self._D[1, 1]))
         self._Mi = tuple(float(m) for m in self._Minv.reshape(-1))
@@ -447,6 +449,8 @@ class Observer:
 
     def _b_L_hat(self, v: FloatArray) -> float:
         nd = self.n_delay
+        if self.k >= nd:  # the whole line: trapezoid weights dt / C1 (1/2, 1, ..., 1, 1/2)
+            return self._Bmeas + float(np.dot(self._v_weights, v))
         j0 = max(self.k - nd, 0)
         seg = v[j0 - (self.k - nd) :]
         integral = 0.0
