@@ -524,7 +524,9 @@ class Controller:
         self._Ww = np.ascontiguousarray(np.stack([self.Zf.ww, self.gf.ww]))
         self._compiled = characteristic_kernel.AVAILABLE
         characteristic_kernel.warm_up()
-        mres = _cached(_MMAX_CACHE, kern.key, lambda: compute_M_max(system, self.target))
+        mres = _cached(
+            _MMAX_CACHE, m_max_key(system, self.target), lambda: compute_M_max(system, self.target)
+        )
         Ah0 = _scalar(mats.Ahat0)
         C0 = _scalar(system.C0)
         wc_paper = paper_omega_c(mres.M_max, Ah0)
@@ -657,10 +659,20 @@ class Controller:
 
 
 _RESIDUAL_CACHE: dict[object, dict[str, float]] = {}
-#: M_max (the frequency sweep of eq:Gs, about 2 s) per kernel key (system, gains, N).
+#: M_max (the frequency sweep of eq:Gs, about 2 s) per :func:`m_max_key`.
 _MMAX_CACHE: dict[object, MmaxResult] = {}
 _CACHE_SIZE = 16
 T = TypeVar("T")
+
+
+def m_max_key(system: SandwichedSystem, tc: TargetCoefficients) -> tuple[object, ...]:
+    """Everything :func:`compute_M_max` reads: the PDE scalars, B1 and the target's
+    coefficients (the arrays by their bytes), so that equal keys give equal M_max."""
+    s = system
+    scalars = (s.q1, s.q2, s.c1, s.c2, s.p, s.q, _scalar(s.B1))
+    target = (tc.M_Y, tc.N1, tc.N2, tc.kz, tc.Ahat1)
+    arrays = tuple(np.ascontiguousarray(a).tobytes() for a in (tc.x, tc.M_alpha, tc.M_beta))
+    return (*scalars, *target, *arrays)
 
 
 def _cached(cache: dict[object, T], key: object, compute: Callable[[], T]) -> T:

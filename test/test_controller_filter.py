@@ -154,3 +154,19 @@ def test_filter_argument_validation() -> None:
         Controller(sc.system, sc.grid, TUNED_GAINS, filter="butter", check_residuals=False)
     with pytest.raises(ControllerError, match="saturation"):
         Controller(sc.system, sc.grid, TUNED_GAINS, saturation=-1.0, check_residuals=False)
+
+
+def test_cached_M_max_is_the_sweep_of_each_design() -> None:
+    """Controllers for different gains, signs and grids each carry the M_max of their own
+    target coefficients (the cache is keyed by everything the sweep reads)."""
+    for sign, gains, dt in (
+        ("paper", TUNED_GAINS, 0.01),
+        ("paper", Gains.scalar(0.05, 0.1, 8.57e5, -20.0), 0.01),
+        ("passive", TUNED_GAINS, 0.01),
+        ("paper", TUNED_GAINS, 0.005),
+    ):
+        sc = replace(_scenario(sign, dt), gains=gains)
+        for _ in range(2):  # the second build is served from the cache
+            ctl = Controller(sc.system, sc.grid, gains)
+            fresh = compute_M_max(sc.system, target_coefficients(sc.system, gains, ctl.kernels))
+            assert ctl.diagnostics.M_max == fresh.M_max
