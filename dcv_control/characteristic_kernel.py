@@ -68,7 +68,7 @@ def _characteristic_step(
     ----------
     z, w : (N+1,) state at t_k (m/s). zo, wo : (N+1,) outputs; must not alias z, w.
     s_now, s_next : (N+1,) node sources at t_k, t_{k+1} already weighted by dt/2, the same
-        for z and w; empty arrays (size 0) for no source.
+        for z and w; both empty arrays (size 0) for no source (checked by the caller).
     acc : (N+1,) array that receives ``acc += zo + wo`` (the running sum of sigma for the
         displacement field); an empty array for none.
     co : coefficient vector (module docstring). X, Y : ODE states at t_k.
@@ -80,8 +80,21 @@ def _characteristic_step(
     inv_det = co[2]
     na1 = -a1
     na2 = -a2
-    # explicit halves r_z (targets 1..N) into zo[1:], r_w (targets 0..N-1) into wo[:-1]
-    if s_now.shape[0] > 0:
+    # explicit halves r_z (targets 1..N) into zo[1:], r_w (targets 0..N-1) into wo[:-1];
+    # uncoupled (c1 = c2 = 0): a pure shift plus sources, no implicit solve (as the reference)
+    uncoupled = a1 == 0.0 and a2 == 0.0
+    has_source = s_now.shape[0] > 0
+    if uncoupled:
+        for j in range(1, N + 1):
+            zo[j] = z[j - 1]
+        for j in range(N):
+            wo[j] = w[j + 1]
+        if has_source:
+            for j in range(1, N + 1):
+                zo[j] = (zo[j] + s_now[j - 1]) + s_next[j]
+            for j in range(N):
+                wo[j] = (wo[j] + s_now[j + 1]) + s_next[j]
+    elif has_source:
         for j in range(1, N + 1):
             zl = z[j - 1]
             zo[j] = (((zl + w[j - 1]) * na1 + zl) + s_now[j - 1]) + s_next[j]
@@ -96,12 +109,13 @@ def _characteristic_step(
             wr = w[j + 1]
             wo[j] = (z[j + 1] + wr) * na2 + wr
     # implicit 2x2 per interior node via sigma' = (r_z + r_w) / (1 + a1 + a2)
-    for j in range(1, N):
-        rz = zo[j]
-        rw = wo[j]
-        si = (rz + rw) * inv_det
-        zo[j] = rz - a1 * si
-        wo[j] = rw - a2 * si
+    if not uncoupled:
+        for j in range(1, N):
+            rz = zo[j]
+            rw = wo[j]
+            si = (rz + rw) * inv_det
+            zo[j] = rz - a1 * si
+            wo[j] = rw - a2 * si
     # ODEs coupled with the boundary nodes (closed-form 2x2 solves)
     eA0 = co[3]
     W0_0 = co[4]
@@ -207,7 +221,5 @@ def warm_up() -> None:
     W = np.zeros((2, 3))
     readonly = np.zeros(3)
     readonly.flags.writeable = False
-    # estimates decoded from CDR bytes are read-only and, at offset 4 + 8k, unaligned
-    unaligned = np.frombuffer(bytes(8 * 3 + 4), dtype="<f8", count=3, offset=4)
-    for zw in (np.zeros(3), readonly, unaligned):
+    for zw in (np.zeros(3), readonly):  # estimates decoded from CDR bytes are read-only
         weighted_sums(W, W, zw, zw)

@@ -493,6 +493,14 @@ class RowStepper:
         optionally receives ``+= z' + w'`` (a running sum of sigma).
         """
         z, w, zo, wo = self._views[d][row]
+        n1 = z.shape[0]
+        if (s_now is None) != (s_next is None):
+            raise DiscretisationError("RowStepper.step: give both s_now and s_next, or neither")
+        for name, arr in (("s_now", s_now), ("s_next", s_next), ("accumulate", accumulate)):
+            if arr is not None and arr.shape != (n1,):
+                raise DiscretisationError(
+                    f"RowStepper.step: {name} has shape {arr.shape}, expected ({n1},)"
+                )
         if self.compiled:
             empty = characteristic_kernel.EMPTY
             return characteristic_kernel.characteristic_step(

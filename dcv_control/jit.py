@@ -31,9 +31,14 @@ AVAILABLE = _numba is not None
 def compiled(fn: F) -> F:
     """``numba.njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")(fn)``.
 
-    Without numba (or with ``DCV_NO_JIT``) ``fn`` is returned unchanged.
+    Without a writable cache location the function is compiled uncached (once per
+    process). Without numba (or with ``DCV_NO_JIT``) ``fn`` is returned unchanged.
     """
     if not AVAILABLE:
         return fn
-    jitted: F = _numba.njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")(fn)
+    options = {"nogil": True, "boundscheck": False, "error_model": "numpy"}
+    try:
+        jitted: F = _numba.njit(cache=True, **options)(fn)
+    except RuntimeError:  # no writable cache location (read-only install, no HOME)
+        jitted = _numba.njit(cache=False, **options)(fn)
     return jitted

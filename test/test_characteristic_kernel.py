@@ -23,6 +23,7 @@ import pytest
 from dcv_control import jit
 from dcv_control.config import Scenario, SimConfig, load_scenario
 from dcv_control.discretisation import (
+    DiscretisationError,
     RowStepper,
     SandwichState,
     StepCoefficients,
@@ -166,3 +167,41 @@ def test_numpy_fallback_gives_the_same_closed_loop() -> None:
     f1 = np.array(runs["1"]["forces"])
     assert np.max(np.abs(f0 - f1)) <= 1e-12 * np.max(np.abs(f0))
     assert runs["0"]["bL"] == pytest.approx(runs["1"]["bL"], rel=1e-12)
+
+
+def test_uncoupled_step_is_a_copy_to_the_sign_of_zero() -> None:
+    """c1 = c2 = 0: the compiled step shifts exactly like the reference (signed zeros, inf)."""
+    sc = Scenario(
+        physical=PhysicalParameters(d_c=0.0), sim=dataclasses.replace(SimConfig(), dt=4e-3)
+    )
+    co = StepCoefficients.from_system(sc.system, sc.grid)
+    n1 = co.N + 1
+    z = np.zeros(n1)
+    w = np.zeros(n1)
+    z[1::3] = -0.0
+    w[2::5] = -0.0
+    z[7] = np.inf
+    w[9] = -np.inf
+    zr, wr = np.empty(n1), np.empty(n1)
+    Xr, Yr = sandwich_step_into(SandwichState(X=0.0, Y=0.0, z=z, w=w), 0.0, co, zr, wr)
+    a = np.zeros((1, 2 * n1))
+    b = np.zeros((1, 2 * n1))
+    a[0, :n1], a[0, n1:] = z, w
+    X1, Y1 = RowStepper(co, a, b).step(0, 0, 0.0, 0.0, 0.0)
+    assert (X1, Y1) == (Xr, Yr)
+    for got, ref in ((b[0, :n1], zr), (b[0, n1:], wr)):
+        assert np.array_equal(got, ref)
+        assert np.array_equal(np.signbit(got), np.signbit(ref))
+
+
+def test_row_stepper_rejects_half_a_source_and_wrong_shapes() -> None:
+    sc = load_scenario(validate=False)
+    co = StepCoefficients.from_system(sc.system, sc.grid)
+    n1 = co.N + 1
+    stepper = RowStepper(co, np.zeros((1, 2 * n1)), np.zeros((1, 2 * n1)))
+    with pytest.raises(DiscretisationError, match="both s_now and s_next"):
+        stepper.step(0, 0, 0.0, 0.0, 0.0, s_now=np.zeros(n1))
+    with pytest.raises(DiscretisationError, match=r"s_next has shape \(3,\)"):
+        stepper.step(0, 0, 0.0, 0.0, 0.0, s_now=np.zeros(n1), s_next=np.zeros(3))
+    with pytest.raises(DiscretisationError, match="accumulate has shape"):
+        stepper.step(0, 0, 0.0, 0.0, 0.0, accumulate=np.zeros(n1 + 1))
