@@ -76,9 +76,9 @@ def _lower_source_row(
         out[n_upper + m] = scale cos(alpha0 - psi m) profile2[m]
 
     by angle addition over blocks m = B a + b (B = len(cos_b)): cos(alpha_a) cos(psi b)
-    + sin(alpha_a) sin(psi b), alpha_a = alpha0 - psi B a, both angle families by exact
-    rotations (two cosines and two sines per row; rounding grows by about one ulp per
-    rotation, B + n_blocks rotations in all).
+    + sin(alpha_a) sin(psi b), alpha_a = alpha0 - psi B a, both angle families by rotation
+    recurrences (three cosine/sine pairs per row: psi, psi B, alpha0; rounding grows by
+    about one ulp per rotation, B + n_blocks rotations in all).
     """
     for j in range(n_upper):
         out[j] = upper
