@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import statistics
 import time
 
 from dcv_control import jit
@@ -29,10 +30,11 @@ def real_time_factor(sc: Scenario, repeats: int) -> None:
     for label, enabled in (("disturbance on", True), ("disturbance off", False)):
         s2 = _with_disturbance(sc, enabled)
         walls = [run_scenario(s2, control="paper").wall_time_s for _ in range(repeats)]
-        best, worst = min(walls), max(walls)
+        best, worst, median = min(walls), max(walls), statistics.median(walls)
         print(
             f"  {label:16s} best {best:6.3f} s wall  real-time factor {duration / best:5.1f}x"
-            f"  (spread {duration / worst:5.1f}x .. {duration / best:5.1f}x)"
+            f"  (median {duration / median:5.1f}x, spread {duration / worst:5.1f}x .. "
+            f"{duration / best:5.1f}x)"
         )
 
 

@@ -359,9 +359,10 @@ class Plant:
     def cable_energy(self) -> float:
         """(rho/8)(||w+z||^2 + ||w-z||^2) = (rho/4) int_0^L (z^2 + w^2) dx (J), trapezoid."""
         z, w = self._state.z, self._state.w
+        zw = self._zw[self._par][0]  # [z | w], contiguous: one dot product
         dxp = self.phys.L / (self.n_nodes - 1)
-        ends = float(z[0]) ** 2 + float(w[0]) ** 2 + float(z[-1]) ** 2 + float(w[-1]) ** 2
-        s = float(np.dot(z, z)) + float(np.dot(w, w)) - 0.5 * ends
+        ends = z.item(0) ** 2 + w.item(0) ** 2 + z.item(-1) ** 2 + w.item(-1) ** 2
+        s = float(np.dot(zw, zw)) - 0.5 * ends
         return 0.25 * self.phys.rho * dxp * s
 
     def total_energy(self) -> float:
