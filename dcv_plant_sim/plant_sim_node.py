@@ -112,10 +112,10 @@ class PlantSimNode(Node):
         if k < self.plant.k:
             self.counts["stale_forces"] += 1
             return
-        self.pending[k] = value
-        if self.mode == "realtime":
+        if self.mode == "realtime":  # zero-order hold of the latest force (nothing queued)
             self.last_force = value
         elif self.mode == "lockstep":
+            self.pending[k] = value
             self.advance_while_ready()
 
     def on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:

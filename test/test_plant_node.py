@@ -100,3 +100,39 @@ def test_lockstep_constant_force_matches_offline(ros_context: Context) -> None:
         scale = max(1.0, float(np.max(np.abs(ref))))
         assert float(np.max(np.abs(ros[:, col] - ref))) <= 1e-12 * scale
     assert np.all(ros[1:, 7] == CONSTANT_FORCE)
+
+
+def test_realtime_mode_is_paced_and_holds_the_latest_force(ros_context: Context) -> None:
+    """realtime: a wall timer at dt steps the plant (it cannot run ahead of the wall clock),
+    each step applies the latest force received (zero-order hold, 0 N before the first),
+    and no force is queued."""
+    duration = 0.3
+    overrides = [Parameter("sim.duration", value=duration), Parameter("sim.mode", value="realtime")]
+    plant_node = PlantSimNode(context=ros_context, parameter_overrides=overrides)
+    ctrl = ConstantForceController(ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(plant_node)
+    executor.add_node(ctrl)
+    deadline = time.monotonic() + 120.0
+    started = None
+    try:
+        while not plant_node.done and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+            if started is None and plant_node.started:
+                started = time.monotonic()
+        wall = time.monotonic() - (started or time.monotonic())
+        for _ in range(50):
+            executor.spin_once(timeout_sec=0.01)
+    finally:
+        executor.shutdown()
+        plant_node.destroy_node()
+        ctrl.destroy_node()
+    assert plant_node.done, "realtime run did not finish"
+    n = round(duration / plant_node.grid.dt)
+    assert plant_node.counts["steps"] == n
+    assert wall >= 0.9 * n * plant_node.grid.dt  # paced by the wall clock, never faster
+    assert plant_node.pending == {}
+    applied = np.array(ctrl.truth)[1:, 7]  # the force held over each step
+    assert set(np.unique(applied)) <= {0.0, CONSTANT_FORCE}
+    first = int(np.argmax(applied == CONSTANT_FORCE))
+    assert applied[-1] == CONSTANT_FORCE and np.all(applied[first:] == CONSTANT_FORCE)
