@@ -493,34 +493,29 @@ class RowStepper:
         optionally receives ``+= z' + w'`` (a running sum of sigma).
         """
         z, w, zo, wo = self._views[d][row]
-        n1 = z.shape[0]
-        if (s_now is None) != (s_next is None):
-            raise DiscretisationError("RowStepper.step: give both s_now and s_next, or neither")
-        for name, arr in (("s_now", s_now), ("s_next", s_next), ("accumulate", accumulate)):
-            if arr is not None and arr.shape != (n1,):
-                raise DiscretisationError(
-                    f"RowStepper.step: {name} has shape {arr.shape}, expected ({n1},)"
-                )
+        shape = z.shape
+        empty = characteristic_kernel.EMPTY
+        if s_now is None or s_next is None:
+            if s_now is not s_next:
+                raise DiscretisationError("RowStepper.step: give both s_now and s_next, or neither")
+            sources = (empty, empty)
+        elif s_now.shape != shape:
+            raise self._shape_error("s_now", s_now.shape)
+        elif s_next.shape != shape:
+            raise self._shape_error("s_next", s_next.shape)
+        else:
+            sources = (s_now, s_next)
+        if accumulate is None:
+            acc = empty
+        elif accumulate.shape == shape:
+            acc = accumulate
+        else:
+            raise self._shape_error("accumulate", accumulate.shape)
         if self.compiled:
-            empty = characteristic_kernel.EMPTY
             return characteristic_kernel.characteristic_step(
-                z,
-                w,
-                zo,
-                wo,
-                empty if s_now is None else s_now,
-                empty if s_next is None else s_next,
-                empty if accumulate is None else accumulate,
-                self._co,
-                X,
-                Y,
-                U,
-                yi0,
-                yi1,
+                z, w, zo, wo, *sources, acc, self._co, X, Y, U, yi0, yi1
             )
-        src: tuple[FloatArray, FloatArray] | None = None
-        if s_now is not None and s_next is not None:
-            src = (s_now, s_next)
+        src = None if s_now is None else sources
         X_new, Y_new = sandwich_step_into(
             SandwichState(X=X, Y=Y, z=z, w=w),
             U,
@@ -535,6 +530,10 @@ class RowStepper:
         if accumulate is not None:
             accumulate += zo + wo
         return X_new, Y_new
+
+    def _shape_error(self, name: str, got: object) -> DiscretisationError:
+        n1 = self.coefficients.N + 1
+        return DiscretisationError(f"RowStepper.step: {name} has shape {got}, expected ({n1},)")
 
 
 def sandwich_step(
