@@ -66,27 +66,42 @@ def ros_context() -> Context:
         rclpy.shutdown(context=ctx)
 
 
-def test_lockstep_constant_force_matches_offline(ros_context: Context) -> None:
-    duration = 1.0
-    overrides = [
-        Parameter("sim.duration", value=duration),
-        Parameter("disturbance.enabled", value=True),
-    ]
-    plant_node = PlantSimNode(context=ros_context, parameter_overrides=overrides)
-    ctrl = ConstantForceController(ros_context)
-    executor = SingleThreadedExecutor(context=ros_context)
+def run_against_constant_force(
+    context: Context, overrides: list[Parameter]
+) -> tuple[PlantSimNode, ConstantForceController, float]:
+    """Spin a plant_sim node against :class:`ConstantForceController` until the run is done.
+
+    Returns the two (destroyed) nodes and the wall time from the plant's start to its end.
+    """
+    plant_node = PlantSimNode(context=context, parameter_overrides=overrides)
+    ctrl = ConstantForceController(context)
+    executor = SingleThreadedExecutor(context=context)
     executor.add_node(plant_node)
     executor.add_node(ctrl)
     deadline = time.monotonic() + 120.0
+    started = None
     try:
         while not plant_node.done and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
+            if started is None and plant_node.started:
+                started = time.monotonic()
+        wall = time.monotonic() - (started or time.monotonic())
         for _ in range(50):  # drain the last messages
             executor.spin_once(timeout_sec=0.01)
     finally:
         executor.shutdown()
         plant_node.destroy_node()
         ctrl.destroy_node()
+    return plant_node, ctrl, wall
+
+
+def test_lockstep_constant_force_matches_offline(ros_context: Context) -> None:
+    duration = 1.0
+    overrides = [
+        Parameter("sim.duration", value=duration),
+        Parameter("disturbance.enabled", value=True),
+    ]
+    plant_node, ctrl, _wall = run_against_constant_force(ros_context, overrides)
     assert plant_node.done, "lockstep run did not finish"
     assert plant_node.counts["timeouts"] == 0
     scenario = load_scenario()
@@ -108,25 +123,7 @@ def test_realtime_mode_is_paced_and_holds_the_latest_force(ros_context: Context)
     and no force is queued."""
     duration = 0.3
     overrides = [Parameter("sim.duration", value=duration), Parameter("sim.mode", value="realtime")]
-    plant_node = PlantSimNode(context=ros_context, parameter_overrides=overrides)
-    ctrl = ConstantForceController(ros_context)
-    executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(plant_node)
-    executor.add_node(ctrl)
-    deadline = time.monotonic() + 120.0
-    started = None
-    try:
-        while not plant_node.done and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-            if started is None and plant_node.started:
-                started = time.monotonic()
-        wall = time.monotonic() - (started or time.monotonic())
-        for _ in range(50):
-            executor.spin_once(timeout_sec=0.01)
-    finally:
-        executor.shutdown()
-        plant_node.destroy_node()
-        ctrl.destroy_node()
+    plant_node, ctrl, wall = run_against_constant_force(ros_context, overrides)
     assert plant_node.done, "realtime run did not finish"
     n = round(duration / plant_node.grid.dt)
     assert plant_node.counts["steps"] == n
