@@ -385,20 +385,19 @@ class Observer:
         # into the other one (x^d one step ahead, for the next update) and shifts v
         M = 2 * N + 4
         self._M = M
-        self._v_end = 2 * M + nd + 1
-        self._bufs = (np.empty(self._v_end), np.empty(self._v_end))
+        self._bufs = (np.empty(2 * M + nd + 1), np.empty(2 * M + nd + 1))
         self._rows = (self._bufs[0][: 2 * M].reshape(2, M), self._bufs[1][: 2 * M].reshape(2, M))
         self._cur = 0
         self._rows[0][0] = self._flat_buffers(initial)
         self._rows[0][1] = self._rows[0][0]
-        self._bufs[0][2 * M : self._v_end] = self._C1 * float(initial.Y)
+        self._bufs[0][2 * M :] = self._C1 * float(initial.Y)
         # True once advance() has stepped x^d: row 0 of the current buffer is then
         # M x^d_j + G U_j (its innovation not yet added) and x^d_j is row 0 of the other one
         self._xd_pending = False
         self._stepper = RowStepper(co, self._rows[0], self._rows[1], head=2)
         # injection profiles of x^d, x^p and v in one (4, 2M + nd + 1) matrix; the update
         # buf += c @ E is one pass (compiled, characteristic_kernel.add_combination)
-        self._E = np.ascontiguousarray(np.concatenate([self._D, self._P, self._G], axis=1))
+        self._E = np.concatenate([self._D, self._P, self._G], axis=1)
         self._v_weights = np.full(nd + 1, self.dt / self._C1)
         self._v_weights[[0, -1]] *= 0.5
         self._D_zN = (float(self._D[0, N + 2]), float(self._D[1, N + 2]))
@@ -445,7 +444,7 @@ class Observer:
     @property
     def _v(self) -> FloatArray:
         """Delay line v at s = k - nd .. k (a view)."""
-        return self._bufs[self._cur][2 * self._M : self._v_end]
+        return self._bufs[self._cur][2 * self._M :]
 
     def _b_L_hat(self, v: FloatArray) -> float:
         nd = self.n_delay
@@ -467,7 +466,7 @@ class Observer:
         M = self._M
         buf = self._bufs[self._cur]
         zw = buf[M + 2 : 2 * M].copy()  # z^p, w^p in one copy
-        v = buf[2 * M : self._v_end]
+        v = buf[2 * M :]
         return Estimate(
             t=self.k * self.dt,
             X=buf.item(M),
@@ -628,14 +627,13 @@ class Observer:
             dst[0, 0] = Xd
             dst[0, 1] = Yd
             self._xd_pending = True
+        else:
+            dst[0] = src[0]
         M2 = 2 * self._M
-        ve = self._v_end
         v_src = self._bufs[cur]
         v_dst = self._bufs[nxt]
-        if k < nd:
-            dst[0] = src[0]
-        v_dst[M2 : ve - 1] = v_src[M2 + 1 : ve]
-        v_dst[ve - 1] = self._C1 * Yp
+        v_dst[M2:-1] = v_src[M2 + 1 :]
+        v_dst[-1] = self._C1 * Yp
         self._cur = nxt
         self.k = k + 1
         self._updated = False

@@ -195,7 +195,7 @@ class Plant:
         self.last_force = 0.0
 
         self._half_dt = 0.5 * self.dt
-        self._quarter_dt = 0.5 * self._half_dt
+        self._quarter_dt = 0.5 * self._half_dt  # 0.5 * (0.5 * dt), as u is updated
         self.disturbance = OceanDisturbance(dist_cfg, self.phys, N, self.dt)
         self._dist_on = self.disturbance.enabled
         # cable sources pre-weighted by dt/2 (sources_prescaled) at t_k and t_{k+1}: two rows,
