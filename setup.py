@@ -8,14 +8,14 @@ PACKAGE = "dcv_crane"
 
 # Executables started by ``ros2 run dcv_crane <exe>`` (installed in lib/dcv_crane).
 CONSOLE_SCRIPTS = [
-    "plant_sim = dcv_plant_sim.plant_sim_node:main",
-    "observer = dcv_control.observer_node:main",
-    "controller = dcv_control.controller_node:main",
-    "dcv-run = dcv_control.system:main",
-    "dcv-sim = dcv_plant_sim.runner:main",
-    "dcv-analyze = dcv_control.analyze:main",
-    "dcv-replay = dcv_control.replay:main",
-    "dcv-constants = dcv_control.constants_table:main",
+    "plant_sim = dcv_plant_sim.ros.plant_sim_node:main",
+    "observer = dcv_control.ros.observer_node:main",
+    "controller = dcv_control.ros.controller_node:main",
+    "dcv-run = dcv_control.ros.system:main",
+    "dcv-sim = dcv_plant_sim.apps.runner:main",
+    "dcv-analyze = dcv_control.apps.analyze:main",
+    "dcv-replay = dcv_control.apps.replay:main",
+    "dcv-constants = dcv_control.apps.constants_table:main",
 ]
 
 setup(

@@ -23,11 +23,11 @@ from pathlib import Path
 
 import numpy as np
 
-from dcv_control import wire
-from dcv_control.analyze import command
-from dcv_control.config import load_scenario
-from dcv_control.recording import BagRecorder
-from dcv_control.topics import (
+from dcv_control.apps.analyze import command
+from dcv_control.core.config import load_scenario
+from dcv_control.io import wire
+from dcv_control.io.recording import BagRecorder
+from dcv_control.io.topics import (
     ACCEL,
     CLOCK,
     DIAGNOSTICS,
@@ -40,7 +40,7 @@ from dcv_control.topics import (
 
 def record(bag: Path, duration: float, decimation: int, estimate_every: int) -> int:
     """Record the run; returns the number of steps."""
-    from dcv_plant_sim.plant import Plant
+    from dcv_plant_sim.core.plant import Plant
 
     scenario = load_scenario()
     plant = Plant(scenario, disturbance_enabled=False)

@@ -14,9 +14,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from dcv_control.config import load_scenario
-from dcv_control.controller import TUNED_GAINS, Controller, best_target_rate
-from dcv_control.controller_kernels import clear_cache, solve_controller_kernels
+from dcv_control.core.config import load_scenario
+from dcv_control.core.controller import TUNED_GAINS, Controller, best_target_rate
+from dcv_control.core.controller_kernels import clear_cache, solve_controller_kernels
 
 
 def bench_step() -> None:
@@ -66,8 +66,8 @@ def bench_kernels() -> None:
 
 
 def full_loop() -> None:
-    from dcv_plant_sim.plant import Plant
-    from dcv_plant_sim.runner import feedback_step
+    from dcv_plant_sim.apps.runner import feedback_step
+    from dcv_plant_sim.core.plant import Plant
 
     for sign in ("paper", "passive"):
         sc = replace(load_scenario(validate=False), payload_sign=sign, gains=TUNED_GAINS)
@@ -77,7 +77,7 @@ def full_loop() -> None:
             obs = None
             if mode == "output":
                 try:
-                    from dcv_control.observer import Observer
+                    from dcv_control.core.observer import Observer
                 except ImportError:
                     continue
                 obs = Observer(sc.system, sc.grid, TUNED_GAINS)

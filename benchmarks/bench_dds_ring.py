@@ -1,7 +1,7 @@
 """The floor of a 3-process lockstep chain: a bare ring A -> B -> C -> A through DDS.
 
 Three processes (this script with a role), each on the package's executor
-(:func:`dcv_control.ros_io.make_executor`), pass one message around a ring and forward it
+(:func:`dcv_control.ros.ros_io.make_executor`), pass one message around a ring and forward it
 at once, without any other work: the round trips per second bound what a lockstep loop
 with three serial hops (plant -> observer -> controller -> plant) can reach on this
 machine with rclpy + Fast DDS, whatever the nodes compute. Payloads: the accelerometer
@@ -27,8 +27,8 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray
 
-from dcv_control import wire
-from dcv_control.ros_io import make_executor
+from dcv_control.io import wire
+from dcv_control.ros.ros_io import make_executor
 
 NEXT = {"a": "b", "b": "c", "c": "a"}
 PAYLOADS: dict[str, type] = {"imu": Imu, "estimate": Float64MultiArray}

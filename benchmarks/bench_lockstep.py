@@ -12,7 +12,7 @@
 The probe in this process subscribes only to the topics an item needs (/clock for 2;
 /clock and the accelerometer, whose subscriber the plant waits for, for 1; /clock, the
 accelerometer and the force for 3), receives them as CDR bytes and spins on
-the nodes' executor (:func:`dcv_control.ros_io.make_executor`), so that it takes as little
+the nodes' executor (:func:`dcv_control.ros.ros_io.make_executor`), so that it takes as little
 of the machine's CPU from the loop it measures as possible. ``DCV_EXECUTOR=single`` runs
 the nodes and the probe on rclpy's SingleThreadedExecutor instead.
 
@@ -36,10 +36,10 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 
-from dcv_control import topics, wire
-from dcv_control.config import load_scenario
-from dcv_control.ros_io import make_executor, qos_of, stamp_seconds
-from dcv_control.system import _ros_env, resolve_executable, write_run_params
+from dcv_control.core.config import load_scenario
+from dcv_control.io import topics, wire
+from dcv_control.ros.ros_io import make_executor, qos_of, stamp_seconds
+from dcv_control.ros.system import _ros_env, resolve_executable, write_run_params
 
 ROOT = Path(__file__).resolve().parent.parent
 PARAMS = ROOT / "params" / "dcv_paper.yaml"

@@ -9,9 +9,9 @@ from __future__ import annotations
 import dataclasses
 import time
 
-from dcv_control.config import default_params_path, load_scenario
-from dcv_control.observer import Observer
-from dcv_control.observer_kernels import solve_observer_kernels
+from dcv_control.core.config import default_params_path, load_scenario
+from dcv_control.core.observer import Observer
+from dcv_control.core.observer_kernels import solve_observer_kernels
 
 
 def main() -> None:

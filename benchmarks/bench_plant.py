@@ -12,10 +12,10 @@ import time
 
 import numpy as np
 
-from dcv_control import jit
-from dcv_control.config import Scenario, SimConfig, load_scenario
-from dcv_control.discretisation import SandwichState, sandwich_step
-from dcv_plant_sim.plant import Plant
+from dcv_control.core import jit
+from dcv_control.core.config import Scenario, SimConfig, load_scenario
+from dcv_control.core.discretisation import SandwichState, sandwich_step
+from dcv_plant_sim.core.plant import Plant
 
 
 def _time_run(plant: Plant, n_steps: int) -> float:

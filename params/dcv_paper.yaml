@@ -1,6 +1,6 @@
 # Wang & Krstic, Section 6: the DCV of Table 1, the paper's gains, disturbance and
 # simulation settings. ROS 2 parameter format: read by every node
-# (--ros-args --params-file) and by the offline core (dcv_control.config).
+# (--ros-args --params-file) and by the offline core (dcv_control.core.config).
 # Doubles are written as doubles (1.0, not 1).
 /**:
   ros__parameters:

@@ -13,11 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dcv_control import wire
-from dcv_control.analyze import CSV_COLUMNS, command, load_run, summarize
-from dcv_control.config import load_scenario
-from dcv_control.recording import BagRecorder
-from dcv_control.topics import ALL_TOPICS, CLOCK, ESTIMATE, FORCE, TRUTH, TRUTH_STATE
+from dcv_control.apps.analyze import CSV_COLUMNS, command, load_run, summarize
+from dcv_control.core.config import load_scenario
+from dcv_control.io import wire
+from dcv_control.io.recording import BagRecorder
+from dcv_control.io.topics import ALL_TOPICS, CLOCK, ESTIMATE, FORCE, TRUTH, TRUTH_STATE
 
 STEPS = 2500
 DECIMATION = 100
@@ -45,7 +45,7 @@ def _force(t: float) -> float:
 
 
 def record_plant_run(bag: Path, steps: int = STEPS) -> Truth:
-    from dcv_plant_sim.plant import Plant
+    from dcv_plant_sim.core.plant import Plant
 
     # the literal-scale disturbance makes the open-loop plant run away (b_L ~ 2.6 km at 3 s)
     plant = Plant(load_scenario(), disturbance_enabled=False)

@@ -20,17 +20,17 @@ import sys
 import numpy as np
 import pytest
 
-from dcv_control import jit
-from dcv_control.config import Scenario, SimConfig, load_scenario
-from dcv_control.discretisation import (
+from dcv_control.core import jit
+from dcv_control.core.config import Scenario, SimConfig, load_scenario
+from dcv_control.core.discretisation import (
     DiscretisationError,
     RowStepper,
     SandwichState,
     StepCoefficients,
     sandwich_step_into,
 )
-from dcv_control.model import PhysicalParameters
-from dcv_plant_sim.disturbances import OceanDisturbance, cable_drag
+from dcv_control.core.model import PhysicalParameters
+from dcv_plant_sim.core.disturbances import OceanDisturbance, cable_drag
 
 pytestmark = pytest.mark.skipif(not jit.AVAILABLE, reason="numba not available")
 
@@ -142,10 +142,10 @@ def test_rotation_source_matches_numpy_source_and_eq_fxt() -> None:
 
 _RUN = """
 import json, sys
-from dcv_control import jit
-from dcv_control.config import load_scenario
-from dcv_plant_sim.plant import Plant
-from dcv_plant_sim.runner import build_controller, feedback_step
+from dcv_control.core import jit
+from dcv_control.core.config import load_scenario
+from dcv_plant_sim.core.plant import Plant
+from dcv_plant_sim.apps.runner import build_controller, feedback_step
 sc = load_scenario(validate=False)
 plant = Plant(sc)
 obs, ctl = build_controller(sc, "paper")

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from dcv_control.config import (
+from dcv_control.apps.constants_table import constants_markdown
+from dcv_control.core.config import (
     ConfigError,
     default_params_path,
     load_params_file,
@@ -16,9 +17,8 @@ from dcv_control.config import (
     load_scenario,
     scenario_from_params,
 )
-from dcv_control.constants_table import constants_markdown
-from dcv_control.grid import characteristic_grid
-from dcv_control.model import ModelError
+from dcv_control.core.grid import characteristic_grid
+from dcv_control.core.model import ModelError
 
 ROOT = Path(__file__).resolve().parent.parent
 PARAMS = ROOT / "params" / "dcv_paper.yaml"
@@ -117,13 +117,11 @@ def test_core_imports_without_rclpy() -> None:
         "        if name == 'rclpy' or name.startswith('rclpy.'):\n"
         "            raise ImportError('rclpy blocked')\n"
         "sys.meta_path.insert(0, Block())\n"
-        "import dcv_control.model, dcv_control.config, dcv_control.grid, dcv_control.topics\n"
         "import importlib, pkgutil, dcv_control, dcv_plant_sim\n"
         "for pkg in (dcv_control, dcv_plant_sim):\n"
-        "    for m in pkgutil.iter_modules(pkg.__path__):\n"
-        "        if m.name.endswith('_node') or m.name in ('nodes', 'system', 'ros_io'):\n"
-        "            continue\n"
-        "        importlib.import_module(pkg.__name__ + '.' + m.name)\n"
+        "    for m in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + '.'):\n"
+        "        if '.ros' not in m.name:\n"
+        "            importlib.import_module(m.name)\n"
         "assert 'rclpy' not in sys.modules\n"
         "print('ok')\n"
     )
@@ -133,10 +131,10 @@ def test_core_imports_without_rclpy() -> None:
 
 
 def test_topics_doc_is_generated_from_code() -> None:
-    from dcv_control.topics import topics_markdown
+    from dcv_control.io.topics import topics_markdown
 
     committed = (ROOT / "msg_docs" / "topics.md").read_text()
     assert committed.strip() == topics_markdown().strip(), (
         "msg_docs/topics.md is stale: regenerate with "
-        "`python -m dcv_control.topics > msg_docs/topics.md`"
+        "`python -m dcv_control.io.topics > msg_docs/topics.md`"
     )

@@ -9,10 +9,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from dcv_control.config import load_scenario
-from dcv_control.controller import TUNED_GAINS, Controller, best_target_rate
-from dcv_plant_sim.plant import Plant
-from dcv_plant_sim.runner import feedback_step
+from dcv_control.core.config import load_scenario
+from dcv_control.core.controller import TUNED_GAINS, Controller, best_target_rate
+from dcv_plant_sim.apps.runner import feedback_step
+from dcv_plant_sim.core.plant import Plant
 
 DT = 0.01  # N = 203 characteristic grid (the default grid is exercised by the benchmark)
 T_END = 120.0
@@ -31,7 +31,7 @@ def _run(sign: str, mode: str) -> dict[str, float]:
     ctrl = Controller(system, grid, TUNED_GAINS, check_residuals=False)
     obs = None
     if mode == "output":
-        from dcv_control.observer import Observer
+        from dcv_control.core.observer import Observer
 
         obs = Observer(system, grid, TUNED_GAINS)
     n = round(T_END / grid.dt)
@@ -87,7 +87,7 @@ def test_full_state_feedback_decays_at_target_rate(sign: str) -> None:
 
 @pytest.mark.parametrize("sign", ["paper", "passive"])
 def test_output_feedback_decays(sign: str) -> None:
-    pytest.importorskip("dcv_control.observer")
+    pytest.importorskip("dcv_control.core.observer")
     res = _run(sign, "output")
     print(
         f"\noutput feedback ({sign} sign): rate {res['rate']:.4f} 1/s, best {res['best']:.4f}, "

@@ -8,8 +8,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from dcv_control.config import load_scenario
-from dcv_control.controller import (
+from dcv_control.core.config import load_scenario
+from dcv_control.core.controller import (
     DEFAULT_OMEGA_C,
     TUNED_GAINS,
     Controller,
@@ -22,8 +22,8 @@ from dcv_control.controller import (
     target_coefficients,
     transfer_G,
 )
-from dcv_control.controller_kernels import solve_controller_kernels
-from dcv_control.model import Gains, design_matrices
+from dcv_control.core.controller_kernels import solve_controller_kernels
+from dcv_control.core.model import Gains, design_matrices
 
 
 def _scenario(sign: str = "paper", dt: float = 0.01):  # type: ignore[no-untyped-def]

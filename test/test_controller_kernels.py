@@ -8,14 +8,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from dcv_control.config import load_scenario
-from dcv_control.controller import TUNED_GAINS, Controller
-from dcv_control.controller_kernels import (
+from dcv_control.core.config import load_scenario
+from dcv_control.core.controller import TUNED_GAINS, Controller
+from dcv_control.core.controller_kernels import (
     KernelError,
     kernel_residuals,
     solve_controller_kernels,
 )
-from dcv_control.model import PAPER_GAINS, GainError, Gains, SandwichedSystem
+from dcv_control.core.model import PAPER_GAINS, GainError, Gains, SandwichedSystem
 
 
 @pytest.fixture(scope="module")

@@ -15,16 +15,16 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from dcv_control.config import load_scenario
-from dcv_control.controller import (
+from dcv_control.core.config import load_scenario
+from dcv_control.core.controller import (
     Controller,
     first_transformation,
     precompose,
     target_coefficients,
 )
-from dcv_control.controller_kernels import _solve_volterra, _trap_weights
-from dcv_control.model import Gains
-from dcv_plant_sim.plant import Plant
+from dcv_control.core.controller_kernels import _solve_volterra, _trap_weights
+from dcv_control.core.model import Gains
+from dcv_plant_sim.core.plant import Plant
 
 GAINS = Gains.scalar(0.05, 0.1, 8.57e5, -20.0)
 

@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from dcv_control.estimate_msg import (
+from dcv_control.io.estimate_msg import (
     EstimateLayoutError,
     estimate_from_vector,
     estimate_vector,

@@ -58,11 +58,11 @@ def run_loop(scenario: str) -> dict[str, Any]:
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import Imu
 
-    from dcv_control import topics
-    from dcv_control.controller_node import ControllerNode
-    from dcv_control.observer_node import ObserverNode
-    from dcv_control.ros_io import qos_of, time_of
-    from dcv_plant_sim.plant_sim_node import PlantSimNode
+    from dcv_control.io import topics
+    from dcv_control.ros.controller_node import ControllerNode
+    from dcv_control.ros.observer_node import ObserverNode
+    from dcv_control.ros.ros_io import qos_of, time_of
+    from dcv_plant_sim.ros.plant_sim_node import PlantSimNode
 
     class Injector(Node):
         """Relays the plant's accelerometer and the forces to the plant through fault hooks,

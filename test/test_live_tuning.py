@@ -42,14 +42,14 @@ def run(bag: Path) -> dict[str, Any]:
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
 
-    from dcv_control.config import load_params_files, scenario_from_params
-    from dcv_control.controller import Controller
-    from dcv_control.controller_node import ControllerNode
-    from dcv_control.model import Gains
-    from dcv_control.observer_node import ObserverNode
-    from dcv_control.recording import BagRecorder
-    from dcv_control.system import RecorderNode
-    from dcv_plant_sim.plant_sim_node import PlantSimNode
+    from dcv_control.core.config import load_params_files, scenario_from_params
+    from dcv_control.core.controller import Controller
+    from dcv_control.core.model import Gains
+    from dcv_control.io.recording import BagRecorder
+    from dcv_control.ros.controller_node import ControllerNode
+    from dcv_control.ros.observer_node import ObserverNode
+    from dcv_control.ros.system import RecorderNode
+    from dcv_plant_sim.ros.plant_sim_node import PlantSimNode
 
     scenario = scenario_from_params(load_params_files(None) | PARAMS)
     g0 = scenario.gains.as_dict()
@@ -141,7 +141,7 @@ def read_bag(bag: Path) -> dict[str, Any]:
     from rclpy.serialization import deserialize_message
     from rosbags.rosbag2 import Reader
 
-    from dcv_control import wire
+    from dcv_control.io import wire
 
     forces: list[float] = []
     swaps: dict[str, int] = {}
@@ -166,9 +166,9 @@ def read_bag(bag: Path) -> dict[str, Any]:
 
 def offline(scenario: Any, obs_swap: Any, ctrl_swap: Any) -> list[float]:
     """The lockstep loop without ROS, with the gains swapped at the recorded steps."""
-    from dcv_control.controller import Controller
-    from dcv_control.observer import Observer
-    from dcv_plant_sim.plant import Plant
+    from dcv_control.core.controller import Controller
+    from dcv_control.core.observer import Observer
+    from dcv_plant_sim.core.plant import Plant
 
     n = round(scenario.sim.duration / scenario.grid.dt)
     plant = Plant(scenario)

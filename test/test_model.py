@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from dcv_control.model import (
+from dcv_control.core.model import (
     PAPER_GAINS,
     AssumptionError,
     GainError,

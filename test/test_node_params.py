@@ -21,8 +21,8 @@ rclpy = pytest.importorskip("rclpy")
 from rclpy.context import Context  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
-from dcv_control.controller_node import ControllerNode  # noqa: E402
-from dcv_control.observer_node import ObserverNode  # noqa: E402
+from dcv_control.ros.controller_node import ControllerNode  # noqa: E402
+from dcv_control.ros.observer_node import ObserverNode  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 OBSERVER_EXE = ROOT / "install" / "dcv_crane" / "lib" / "dcv_crane" / "observer"
@@ -97,7 +97,7 @@ def test_dcv_run_refuses_existing_bag(tmp_path: Path) -> None:
     out = tmp_path / "bag"
     out.mkdir()
     run = subprocess.run(
-        [sys.executable, "-m", "dcv_control.system", "--out", str(out), "--duration", "0.01"],
+        [sys.executable, "-m", "dcv_control.ros.system", "--out", str(out), "--duration", "0.01"],
         env=_env(),
         capture_output=True,
         text=True,

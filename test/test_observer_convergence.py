@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from dcv_control.config import default_params_path, load_scenario
-from dcv_control.model import GainError, Gains
-from dcv_control.observer import Estimate, Observer, ObserverError
-from dcv_plant_sim.plant import Plant
+from dcv_control.core.config import default_params_path, load_scenario
+from dcv_control.core.model import GainError, Gains
+from dcv_control.core.observer import Estimate, Observer, ObserverError
+from dcv_plant_sim.core.plant import Plant
 
 
 @pytest.fixture(scope="module")

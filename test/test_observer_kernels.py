@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from dcv_control.config import default_params_path, load_scenario
-from dcv_control.observer_kernels import (
+from dcv_control.core.config import default_params_path, load_scenario
+from dcv_control.core.observer_kernels import (
     KernelError,
     analytic_uncoupled_kernels,
     kernel_error_against,

@@ -13,10 +13,10 @@ import math
 import numpy as np
 import pytest
 
-from dcv_control.config import default_params_path, load_scenario
-from dcv_control.discretisation import SandwichState
-from dcv_control.observer import Observer, literal_sensor_end_map
-from dcv_plant_sim.plant import Plant
+from dcv_control.core.config import default_params_path, load_scenario
+from dcv_control.core.discretisation import SandwichState
+from dcv_control.core.observer import Observer, literal_sensor_end_map
+from dcv_plant_sim.core.plant import Plant
 
 
 def coarse_scenario(N: int, nd: int):  # type: ignore[no-untyped-def]

@@ -8,11 +8,11 @@ import math
 
 import numpy as np
 
-from dcv_control.config import DisturbanceConfig, Scenario, SimConfig
-from dcv_control.discretisation import SandwichState, sandwich_step
-from dcv_control.grid import characteristic_grid
-from dcv_control.model import SandwichedSystem
-from dcv_plant_sim.plant import Plant
+from dcv_control.core.config import DisturbanceConfig, Scenario, SimConfig
+from dcv_control.core.discretisation import SandwichState, sandwich_step
+from dcv_control.core.grid import characteristic_grid
+from dcv_control.core.model import SandwichedSystem
+from dcv_plant_sim.core.plant import Plant
 
 STEPS_MS = (4.0, 2.0, 1.0, 0.5)
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dcv_control.config import load_scenario
-from dcv_plant_sim.plant import Plant, PlantError
+from dcv_control.core.config import load_scenario
+from dcv_plant_sim.core.plant import Plant, PlantError
 
 
 def test_displacement_ends_are_crane_and_payload_positions() -> None:

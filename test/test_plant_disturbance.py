@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from dcv_control.config import DisturbanceConfig, Scenario, SimConfig
-from dcv_control.model import PhysicalParameters
-from dcv_plant_sim.disturbances import (
+from dcv_control.core.config import DisturbanceConfig, Scenario, SimConfig
+from dcv_control.core.model import PhysicalParameters
+from dcv_plant_sim.core.disturbances import (
     DisturbanceError,
     OceanCurrent,
     OceanDisturbance,
@@ -19,7 +19,7 @@ from dcv_plant_sim.disturbances import (
     payload_drag,
     reflect_into,
 )
-from dcv_plant_sim.plant import Plant
+from dcv_plant_sim.core.plant import Plant
 
 PHYS = PhysicalParameters()
 

@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from dcv_control.config import Scenario, SimConfig
-from dcv_control.model import PayloadSign, PhysicalParameters
-from dcv_plant_sim.plant import Plant
+from dcv_control.core.config import Scenario, SimConfig
+from dcv_control.core.model import PayloadSign, PhysicalParameters
+from dcv_plant_sim.core.plant import Plant
 
 
 def _plant(phys: PhysicalParameters, sign: PayloadSign, dt: float) -> Plant:
@@ -83,7 +83,7 @@ def test_late_time_energy_rate_equals_twice_the_slowest_root(
 ) -> None:
     """Open loop, Table 1: E(t) ~ exp(2 s1 t) with s1 the slowest root of the
     characteristic function (paper sign: s1 > 0, the plant is open-loop unstable)."""
-    from dcv_plant_sim.modes import characteristic_function, refine_root
+    from dcv_plant_sim.core.modes import characteristic_function, refine_root
 
     sc = Scenario(payload_sign=sign, tau=0.0, sim=dataclasses.replace(SimConfig(), dt=0.02))
     root, converged = refine_root(sc.system, complex(guess))

@@ -7,8 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from dcv_control.config import DisturbanceConfig, Scenario, SimConfig
-from dcv_plant_sim.plant import Plant
+from dcv_control.core.config import DisturbanceConfig, Scenario, SimConfig
+from dcv_plant_sim.core.plant import Plant
 
 
 def _scenario(noise_std: float = 0.0, seed: int = 2) -> Scenario:

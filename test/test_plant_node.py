@@ -19,11 +19,11 @@ from rclpy.parameter import Parameter  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
-from dcv_control import topics  # noqa: E402
-from dcv_control.config import load_scenario  # noqa: E402
-from dcv_control.ros_io import force_msg, qos_of, time_of  # noqa: E402
-from dcv_plant_sim.plant_sim_node import PlantSimNode  # noqa: E402
-from dcv_plant_sim.runner import run_scenario  # noqa: E402
+from dcv_control.core.config import load_scenario  # noqa: E402
+from dcv_control.io import topics  # noqa: E402
+from dcv_control.ros.ros_io import force_msg, qos_of, time_of  # noqa: E402
+from dcv_plant_sim.apps.runner import run_scenario  # noqa: E402
+from dcv_plant_sim.ros.plant_sim_node import PlantSimNode  # noqa: E402
 
 CONSTANT_FORCE = 2.5e5
 

@@ -8,15 +8,15 @@ import math
 import numpy as np
 import pytest
 
-from dcv_control.config import Scenario, SimConfig
-from dcv_control.discretisation import (
+from dcv_control.core.config import Scenario, SimConfig
+from dcv_control.core.discretisation import (
     DiscretisationError,
     SandwichState,
     StepCoefficients,
     sandwich_step,
 )
-from dcv_control.grid import characteristic_grid
-from dcv_control.model import PhysicalParameters
+from dcv_control.core.grid import characteristic_grid
+from dcv_control.core.model import PhysicalParameters
 
 UNDAMPED = PhysicalParameters(d_c=0.0)
 

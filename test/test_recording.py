@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 import yaml
 
-from dcv_control import wire
-from dcv_control.recording import ACTIVE_DIR, BagRecorder, RecordingError, read_counts
-from dcv_control.topics import (
+from dcv_control.io import wire
+from dcv_control.io.recording import ACTIVE_DIR, BagRecorder, RecordingError, read_counts
+from dcv_control.io.topics import (
     ACCEL,
     ALL_TOPICS,
     CLOCK,
@@ -156,9 +156,9 @@ CHILD = textwrap.dedent(
     """
     import sys, time
     sys.modules["rclpy"] = None  # the recorder must not need ROS
-    from dcv_control import wire
-    from dcv_control.recording import BagRecorder
-    from dcv_control.topics import CLOCK, FORCE, TRUTH
+    from dcv_control.io import wire
+    from dcv_control.io.recording import BagRecorder
+    from dcv_control.io.topics import CLOCK, FORCE, TRUTH
     import numpy as np
     MS = 1_000_000
     rec = BagRecorder(sys.argv[1])
@@ -213,7 +213,7 @@ def test_sigkill_mid_run_loses_at_most_last_second(tmp_path: Path) -> None:
     assert (bag / ACTIVE_DIR).is_dir()  # the unfinished file, ignored by readers
     import io
 
-    from dcv_control.analyze import command
+    from dcv_control.apps.analyze import command
 
     out, err = io.StringIO(), io.StringIO()
     assert command([str(bag), "--json"], out=out, err=err) == 0
@@ -223,7 +223,7 @@ def test_sigkill_mid_run_loses_at_most_last_second(tmp_path: Path) -> None:
 def test_recorder_imports_without_rclpy() -> None:
     code = (
         "import sys; sys.modules['rclpy'] = None\n"
-        "import dcv_control.recording, dcv_control.wire, dcv_control.analyze\n"
+        "import dcv_control.io.recording, dcv_control.io.wire, dcv_control.apps.analyze\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
 
@@ -231,9 +231,9 @@ def test_recorder_imports_without_rclpy() -> None:
 DEFERRED_CHILD = textwrap.dedent(
     """
     import os, signal, sys
-    from dcv_control import wire
-    from dcv_control.recording import BagRecorder
-    from dcv_control.topics import CLOCK
+    from dcv_control.io import wire
+    from dcv_control.io.recording import BagRecorder
+    from dcv_control.io.topics import CLOCK
     rec = BagRecorder(sys.argv[1])
     for k in range(1500):
         rec.write(CLOCK, k * 1_000_000, wire.clock(k * 1_000_000))
@@ -270,7 +270,7 @@ def test_rclpy_bytes_recorded_and_read_back(tmp_path: Path) -> None:
     from rclpy.serialization import serialize_message
     from std_msgs.msg import Float64MultiArray
 
-    from dcv_control.analyze import load_run
+    from dcv_control.apps.analyze import load_run
 
     bag = tmp_path / "ros"
     with BagRecorder(bag, handle_signals=False) as rec:

@@ -9,12 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dcv_control import wire
-from dcv_control.analyze import load_run
-from dcv_control.config import Scenario, known_parameter_names, load_scenario
-from dcv_control.model import ModelError
-from dcv_control.recording import BagRecorder, read_counts
-from dcv_control.replay import (
+from dcv_control.apps.analyze import load_run
+from dcv_control.apps.replay import (
     DEFAULT_TOLERANCE,
     ReplayError,
     command,
@@ -25,7 +21,11 @@ from dcv_control.replay import (
     scenario_custom_data,
     scenario_params,
 )
-from dcv_control.topics import ACCEL, CLOCK
+from dcv_control.core.config import Scenario, known_parameter_names, load_scenario
+from dcv_control.core.model import ModelError
+from dcv_control.io import wire
+from dcv_control.io.recording import BagRecorder, read_counts
+from dcv_control.io.topics import ACCEL, CLOCK
 
 #: A coarser grid than the default (N = 507 instead of 2028) keeps the test fast.
 DT = 0.004
@@ -43,7 +43,7 @@ class Recorded:
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory: pytest.TempPathFactory) -> Recorded:
-    from dcv_plant_sim.runner import run_scenario
+    from dcv_plant_sim.apps.runner import run_scenario
 
     base = load_scenario()
     scenario = replace(base, sim=replace(base.sim, dt=DT))
@@ -205,7 +205,7 @@ def test_bag_without_scenario(tmp_path: Path) -> None:
 def test_a_lost_force_message_is_bridged(recorded: Recorded, tmp_path: Path) -> None:
     from rosbags.rosbag2 import Reader
 
-    from dcv_control.topics import ALL_TOPICS, FORCE
+    from dcv_control.io.topics import ALL_TOPICS, FORCE
 
     lost = 150
     bag = tmp_path / "lost"

@@ -14,10 +14,10 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from dcv_control.analyze import load_run
-from dcv_control.config import load_params_file, scenario_from_params
-from dcv_control.system import write_run_params
-from dcv_plant_sim.runner import run_scenario
+from dcv_control.apps.analyze import load_run
+from dcv_control.core.config import load_params_file, scenario_from_params
+from dcv_control.ros.system import write_run_params
+from dcv_plant_sim.apps.runner import run_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 DURATION = 0.3
@@ -43,7 +43,7 @@ def test_ros_run_reproduces_offline_forces(mode: str, tmp_path: Path) -> None:
         [
             sys.executable,
             "-m",
-            "dcv_control.system",
+            "dcv_control.ros.system",
             "--params",
             str(params),
             "--out",

@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from dcv_control import wire
-from dcv_control.topics import ALL_TOPICS, TRUTH_SUMMARY_LAYOUT
+from dcv_control.io import wire
+from dcv_control.io.topics import ALL_TOPICS, TRUTH_SUMMARY_LAYOUT
 
 HAVE_RCLPY = importlib.util.find_spec("rclpy") is not None
 STAMPS = [0, 1, 999_999_999, 1_000_000_000, 20_001_087_922, -100_010_879]

@@ -6,7 +6,7 @@ Run from the repository root::
     .venv/bin/python tools/reproduce.py            # full study (~5-8 min wall on 2 cores)
     .venv/bin/python tools/reproduce.py --quick    # smoke run (< 1 min), written elsewhere
 
-The study uses the offline core only (:func:`dcv_plant_sim.runner.run_scenario`), with the
+The study uses the offline core only (:func:`dcv_plant_sim.apps.runner.run_scenario`), with the
 scenario of ``params/dcv_paper.yaml`` (tuned gains L0 = 0.05, L1 = 0.1, F0 = 8.57e5, F1 = 0,
 valid for both payload signs). Every run is a :class:`Case`; identical cases are run once.
 The runs are spread over a process pool (``--jobs``, default 2). The report and all its
@@ -119,7 +119,7 @@ _BASE: Any = None
 def _base_scenario(dt: float | None) -> Any:
     """The params-file scenario (cached per process), with ``sim.dt`` replaced if given."""
     global _BASE
-    from dcv_control.config import load_scenario
+    from dcv_control.core.config import load_scenario
 
     if _BASE is None:
         _BASE = load_scenario(PARAMS)
@@ -129,7 +129,7 @@ def _base_scenario(dt: float | None) -> Any:
 
 
 def scenario_for(case: Case) -> Any:
-    """The :class:`dcv_control.config.Scenario` of ``case``."""
+    """The :class:`dcv_control.core.config.Scenario` of ``case``."""
     base = _base_scenario(case.dt)
     dist = base.disturbance
     enabled = case.disturbance != "off"
@@ -146,7 +146,7 @@ def scenario_for(case: Case) -> Any:
 
 def simulate(case: Case, decimate: int = 5) -> Trace:
     """Run ``case`` with :func:`run_scenario` and keep every ``decimate``-th sample."""
-    from dcv_plant_sim.runner import run_scenario
+    from dcv_plant_sim.apps.runner import run_scenario
 
     start = time.process_time()
     res = run_scenario(scenario_for(case), control=case.control, duration=case.duration)  # type: ignore[arg-type]
@@ -452,8 +452,8 @@ def fitted_case(plan: Plan, a_fit: float, **kw: Any) -> Case:
 
 def paper_gain_check(plan: Plan) -> list[tuple[str, str]]:
     """Try the paper's gain set (F1 = -2.9e6) for each sign; the error each raises."""
-    from dcv_control.controller import Controller
-    from dcv_control.model import PAPER_GAINS
+    from dcv_control.core.controller import Controller
+    from dcv_control.core.model import PAPER_GAINS
 
     out = []
     for sign in SIGNS:

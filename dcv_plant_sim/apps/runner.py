@@ -2,7 +2,7 @@
 
 ``dcv-sim`` runs one scenario and writes the same recorded output as the ROS run: a
 rosbag2 directory with MCAP storage holding the same topics and layouts
-(:mod:`dcv_control.topics`). The loop per step k is exactly the one the ROS nodes run
+(:mod:`dcv_control.io.topics`). The loop per step k is exactly the one the ROS nodes run
 in lockstep::
 
     a_k = plant.measurement()          # accelerometer sample arriving at t_k (stamp t_k - tau)
@@ -29,12 +29,12 @@ from typing import Any, Literal, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from dcv_control import topics, wire
-from dcv_control.config import ConfigError, Scenario, load_scenario
-from dcv_control.estimate_msg import physical_vector
-from dcv_control.model import ModelError
-from dcv_plant_sim.plant import Plant
-from dcv_plant_sim.truth import truth_state_vector, truth_summary_vector
+from dcv_control.core.config import ConfigError, Scenario, load_scenario
+from dcv_control.core.model import ModelError
+from dcv_control.io import topics, wire
+from dcv_control.io.estimate_msg import physical_vector
+from dcv_plant_sim.core.plant import Plant
+from dcv_plant_sim.core.truth import truth_state_vector, truth_summary_vector
 
 FloatArray = NDArray[np.float64]
 Control = Literal["off", "paper", "constant"]
@@ -128,8 +128,8 @@ def build_controller(scenario: Scenario, control: Control, constant_force: float
         return None, None
     if control == "constant":
         return None, constant_force
-    from dcv_control.controller import Controller
-    from dcv_control.observer import Observer
+    from dcv_control.core.controller import Controller
+    from dcv_control.core.observer import Observer
 
     system, grid = scenario.system, scenario.grid
     observer = Observer(system, grid, scenario.gains)
@@ -160,7 +160,7 @@ def run_scenario(
     record_estimate_every : record /dcv/observer/state every this many steps (default
         ``scenario.sim.truth_decimation``); the full estimate is 33 kB per step.
     custom_data : extra ``metadata.yaml`` custom_data entries; the bag always carries its
-        scenario there (:func:`dcv_control.replay.scenario_custom_data`).
+        scenario there (:func:`dcv_control.apps.replay.scenario_custom_data`).
     """
     if control not in ("off", "paper", "constant"):
         raise RunError(f"control = {control!r} must be 'off', 'paper' or 'constant'")
@@ -176,12 +176,12 @@ def run_scenario(
     observer, controller = build_controller(scenario, control, constant_force)
     recorder = None
     if out is not None:
-        from dcv_control.recording import BagRecorder
+        from dcv_control.io.recording import BagRecorder
 
         out_path = Path(out)
         if out_path.exists():
             raise RunError(f"output path {str(out_path)!r} exists; refusing to overwrite it")
-        from dcv_control.replay import scenario_custom_data
+        from dcv_control.apps.replay import scenario_custom_data
 
         custom = scenario_custom_data(
             scenario, control=control, constant_force=constant_force, source="dcv-sim"
@@ -309,7 +309,7 @@ def _scenario_for(args: argparse.Namespace) -> Scenario:
     scenario = replace(scenario, disturbance=dist)
     if args.payload_sign is not None:
         scenario = replace(scenario, payload_sign=args.payload_sign)
-    from dcv_control.config import check_scenario
+    from dcv_control.core.config import check_scenario
 
     check_scenario(scenario, validate_gains=args.control == "paper")
     return scenario

@@ -32,7 +32,7 @@ from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from dcv_control.config import (
+from dcv_control.core.config import (
     NODE_PARAMETERS,
     ConfigError,
     Scenario,
@@ -42,7 +42,7 @@ from dcv_control.config import (
     load_params_file,
     scenario_from_params,
 )
-from dcv_control.topics import TopicSpec
+from dcv_control.io.topics import TopicSpec
 
 FloatArray = NDArray[np.float64]
 

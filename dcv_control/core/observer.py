@@ -81,16 +81,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dcv_control import characteristic_kernel
-from dcv_control.discretisation import (
+from dcv_control.core import characteristic_kernel
+from dcv_control.core.discretisation import (
     RowStepper,
     SandwichState,
     StepCoefficients,
     sandwich_step,
 )
-from dcv_control.grid import CharacteristicGrid
-from dcv_control.model import Gains, ModelError, SandwichedSystem, design_matrices
-from dcv_control.observer_kernels import ObserverKernels, solve_observer_kernels
+from dcv_control.core.grid import CharacteristicGrid
+from dcv_control.core.model import Gains, ModelError, SandwichedSystem, design_matrices
+from dcv_control.core.observer_kernels import ObserverKernels, solve_observer_kernels
 
 FloatArray = NDArray[np.float64]
 
@@ -262,7 +262,7 @@ class Observer:
     system : sandwiched-system coefficients (n = m = 1, q1 = q2), tau = grid.tau.
     grid : the characteristic grid shared with the plant (q1 dt = 1/N).
     gains : observer gains L0, L1 (F0, F1 unused); checked with
-        :func:`dcv_control.model.design_matrices` (Abar0, Abar1 Hurwitz).
+        :func:`dcv_control.core.model.design_matrices` (Abar0, Abar1 Hurwitz).
     payload_velocity_at_start : Y(0) (m/s), the initial value of the velocity integrated
         from the accelerometer (paper: -2 m/s). Independent of the initial estimate.
     payload_position_at_start : b_L(0) (m), start of the displacement estimate.
@@ -273,7 +273,7 @@ class Observer:
     ------
     ObserverError
         Wrong shapes, non-finite values, tau inconsistent with the grid.
-    dcv_control.model.GainError
+    dcv_control.core.model.GainError
         If L0 or L1 makes Abar0 or Abar1 non-Hurwitz.
     """
 
@@ -647,7 +647,7 @@ class Observer:
 
         Raises
         ------
-        dcv_control.model.GainError
+        dcv_control.core.model.GainError
             If L0 or L1 makes Abar0 or Abar1 non-Hurwitz.
         """
         new = Observer(

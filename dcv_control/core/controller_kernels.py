@@ -50,7 +50,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import simpson
 
-from dcv_control.model import Gains, ModelError, SandwichedSystem
+from dcv_control.core.model import Gains, ModelError, SandwichedSystem
 
 FloatArray = NDArray[np.float64]
 

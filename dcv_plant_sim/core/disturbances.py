@@ -48,9 +48,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from dcv_control import jit
-from dcv_control.config import DisturbanceConfig
-from dcv_control.model import ModelError, PhysicalParameters
+from dcv_control.core import jit
+from dcv_control.core.config import DisturbanceConfig
+from dcv_control.core.model import ModelError, PhysicalParameters
 
 FloatArray = NDArray[np.float64]
 SCALES: tuple[str, ...] = ("literal", "per_mass")
@@ -329,8 +329,8 @@ class OceanDisturbance:
         """Write ``weight`` x the z_t / w_t source (scaled f(d_j, t)) on the nodes into ``out``.
 
         ``out`` has shape (N+1,); ``weight`` = dt/2 gives the pre-weighted source of
-        :func:`dcv_control.discretisation.sandwich_step_into` (``sources_prescaled``).
-        Compiled (:mod:`dcv_control.jit`): the rotation form of :func:`_lower_source_row`;
+        :func:`dcv_control.core.discretisation.sandwich_step_into` (``sources_prescaled``).
+        Compiled (:mod:`dcv_control.core.jit`): the rotation form of :func:`_lower_source_row`;
         otherwise one row of :meth:`cable_source_rows_into`. The two agree to rounding
         (relative 1e-15 |theta|, tested), not bit for bit.
         """

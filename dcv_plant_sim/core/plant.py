@@ -9,7 +9,7 @@ Physical model (``eq:5.1``-``eq:5.5``)::
 (``+`` as printed, ``payload_sign = "paper"``; ``-`` for the passive hanging cable), simulated
 in Riemann form (``eq:t11``-``eq:5.6b``): z = u_t - c u_x, w = u_t + c u_x, X = b0',
 Y = bL', on the normalised depth x / L in [0, 1] with the characteristic-grid scheme of
-:mod:`dcv_control.discretisation` (second order; exact transport).
+:mod:`dcv_control.core.discretisation` (second order; exact transport).
 
 Kept along the run (node times t_k = k dt):
 
@@ -43,10 +43,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from dcv_control.config import Scenario
-from dcv_control.discretisation import RowStepper, SandwichState, StepCoefficients
-from dcv_control.model import ModelError
-from dcv_plant_sim.disturbances import OceanDisturbance
+from dcv_control.core.config import Scenario
+from dcv_control.core.discretisation import RowStepper, SandwichState, StepCoefficients
+from dcv_control.core.model import ModelError
+from dcv_plant_sim.core.disturbances import OceanDisturbance
 
 FloatArray = NDArray[np.float64]
 

@@ -17,8 +17,8 @@ from typing import Any
 
 import yaml
 
-from dcv_control.grid import CharacteristicGrid, characteristic_grid
-from dcv_control.model import (
+from dcv_control.core.grid import CharacteristicGrid, characteristic_grid
+from dcv_control.core.model import (
     PAYLOAD_SIGNS,
     DerivedConstants,
     Gains,
@@ -61,7 +61,7 @@ class ConfigError(ValueError):
 
 def default_params_path() -> Path:
     """The installed ``share/dcv_crane/params/dcv_paper.yaml``, else the source tree's copy."""
-    here = Path(__file__).resolve().parent.parent / "params" / PARAMS_FILENAME
+    here = Path(__file__).resolve().parents[2] / "params" / PARAMS_FILENAME
     if here.is_file():
         return here
     try:

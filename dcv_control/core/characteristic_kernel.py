@@ -1,10 +1,10 @@
 """Compiled hot loop of the characteristic-grid step (numba), bit-identical to the numpy one.
 
-:func:`characteristic_step` is :func:`dcv_control.discretisation.sandwich_step_into` for the
+:func:`characteristic_step` is :func:`dcv_control.core.discretisation.sandwich_step_into` for the
 arguments the plant and the observer use in their loops (sources ``z_source = w_source``
 as prescaled pairs, a Y input pair, no X input, no w(1) injection), written as one pass
 over the nodes instead of about fifteen numpy calls. Every floating-point operation is the
-one of :func:`~dcv_control.discretisation.sandwich_step_into`, in the same order, with no
+one of :func:`~dcv_control.core.discretisation.sandwich_step_into`, in the same order, with no
 fast-math (no reassociation, no fused multiply-add), so the results are bit-for-bit equal
 (``test/test_characteristic_kernel.py``).
 
@@ -14,7 +14,7 @@ Coefficient vector ``co`` (float64, length :data:`N_COEFFICIENTS`, from
     [a1, a2, inv_det, eA0, W0_0, E0, B0, W1_0, a2 C0, det0, W1_0 E0, p, C0,
      eA1, W0_1, B1, W1_1, a1 C1, det1, W1_1 B1, q, C1]
 
-If numba cannot be imported (or ``DCV_NO_JIT`` is set, see :mod:`dcv_control.jit`),
+If numba cannot be imported (or ``DCV_NO_JIT`` is set, see :mod:`dcv_control.core.jit`),
 :data:`AVAILABLE` is False and callers use the numpy step.
 Nothing here imports ROS.
 """
@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dcv_control import jit
+from dcv_control.core import jit
 
 FloatArray = NDArray[np.float64]
 
@@ -206,7 +206,7 @@ EMPTY = np.empty(0, dtype=np.float64)
 def warm_up() -> None:
     """Compile (or load from the on-disk cache) the kernels of this module now.
 
-    Called once when a :class:`~dcv_control.discretisation.RowStepper` is built, so that
+    Called once when a :class:`~dcv_control.core.discretisation.RowStepper` is built, so that
     the first step of a node in a lockstep loop does not wait for the compiler. Uses the
     argument types of every later call (1-D C-contiguous float64 arrays, floats).
     """

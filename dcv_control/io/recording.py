@@ -4,7 +4,7 @@ A bag is a directory ``NAME/`` holding ``metadata.yaml`` and the MCAP files
 ``NAME_0.mcap``, ``NAME_1.mcap``, ... (a rosbag2 *split* bag, as
 ``ros2 bag record --max-bag-duration`` makes). Every file is written by
 ``rosbags.rosbag2.Writer`` with ``StoragePlugin.MCAP``: ros2msg schemas embedded,
-``cdr`` serialisation, the offered QoS of each :class:`~dcv_control.topics.TopicSpec`
+``cdr`` serialisation, the offered QoS of each :class:`~dcv_control.io.topics.TopicSpec`
 in the channel metadata and in ``metadata.yaml``.
 
 Surviving a kill
@@ -49,8 +49,8 @@ from typing import Any, Literal
 
 import yaml
 
-from dcv_control.topics import ALL_TOPICS, TopicSpec
-from dcv_control.wire import NS_PER_S, typestore
+from dcv_control.io.topics import ALL_TOPICS, TopicSpec
+from dcv_control.io.wire import NS_PER_S, typestore
 
 #: Default split period (ns of message time): a kill loses at most this much.
 DEFAULT_SPLIT_NS = NS_PER_S
@@ -181,8 +181,8 @@ class BagRecorder:
 
     Examples
     --------
-    >>> from dcv_control import wire
-    >>> from dcv_control.topics import CLOCK
+    >>> from dcv_control.io import wire
+    >>> from dcv_control.io.topics import CLOCK
     >>> with BagRecorder("/tmp/run1") as bag:  # doctest: +SKIP
     ...     bag.write(CLOCK, 1_000_000, wire.clock(1_000_000))
     """
@@ -264,7 +264,7 @@ class BagRecorder:
             Log time of the message (ns, >= 0), e.g. the simulation time t_k.
         cdr_bytes
             Serialised message (``rclpy.serialization.serialize_message`` or
-            :mod:`dcv_control.wire`).
+            :mod:`dcv_control.io.wire`).
 
         Raises
         ------

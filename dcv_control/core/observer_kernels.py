@@ -51,7 +51,7 @@ import scipy.linalg
 import scipy.signal
 from numpy.typing import NDArray
 
-from dcv_control.model import ModelError, SandwichedSystem
+from dcv_control.core.model import ModelError, SandwichedSystem
 
 FloatArray = NDArray[np.float64]
 

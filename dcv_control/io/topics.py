@@ -141,7 +141,8 @@ def topics_markdown() -> str:
     lines = [
         "# Topics of the DCV crane system",
         "",
-        "Generated from `dcv_control/topics.py` by `python -m dcv_control.topics`; do not edit.",
+        "Generated from `dcv_control/io/topics.py` by `python -m dcv_control.io.topics`;"
+        " do not edit.",
         "All stamps are simulation time (`/clock`, `use_sim_time`). Units SI.",
         "",
         "| topic | type | QoS | rate | meaning |",

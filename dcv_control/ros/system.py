@@ -9,10 +9,10 @@ Two ways to host the nodes:
 - ``--mode composed``: the three nodes and the recorder in one process, one executor.
 
 The recorder (and in composed mode the nodes) spin on
-:func:`dcv_control.ros_io.make_executor`, like the node processes.
+:func:`dcv_control.ros.ros_io.make_executor`, like the node processes.
 
 Lockstep by default (``sim.mode`` in the params file). The recorder subscribes to every
-topic of :mod:`dcv_control.topics` (reliable, keep-all) and writes the raw CDR bytes with
+topic of :mod:`dcv_control.io.topics` (reliable, keep-all) and writes the raw CDR bytes with
 the latest ``/clock`` time as the bag timestamp; ``/dcv/observer/state`` (33 kB per step)
 is recorded every ``sim.truth_decimation``-th message, like the offline runner. At the
 end the summary (``dcv-analyze``) is printed and, with ``--plots``, figures are written.
@@ -44,18 +44,18 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray
 
-from dcv_control import topics, wire
-from dcv_control.config import (
+from dcv_control.apps.replay import scenario_custom_data
+from dcv_control.core.config import (
     ConfigError,
     ParamsPaths,
     load_params_file,
     load_params_files,
     scenario_from_params,
 )
-from dcv_control.model import ModelError
-from dcv_control.recording import BagRecorder
-from dcv_control.replay import scenario_custom_data
-from dcv_control.ros_io import make_executor
+from dcv_control.core.model import ModelError
+from dcv_control.io import topics, wire
+from dcv_control.io.recording import BagRecorder
+from dcv_control.ros.ros_io import make_executor
 
 MESSAGE_CLASSES: dict[str, Any] = {
     "rosgraph_msgs/msg/Clock": Clock,
@@ -124,7 +124,7 @@ def resolve_executable(exe: str) -> Path:
     try:
         prefix = Path(get_package_prefix("dcv_crane"))
     except (PackageNotFoundError, OSError):  # OSError: AMENT_PREFIX_PATH unset
-        prefix = Path(__file__).resolve().parent.parent / "install" / "dcv_crane"
+        prefix = Path(__file__).resolve().parents[2] / "install" / "dcv_crane"
     path = prefix / "lib" / "dcv_crane" / exe
     if not (path.is_file() and os.access(path, os.X_OK)):
         raise SystemRunError(f"executable {exe!r} not found at {path}: run tools/setup.sh")
@@ -133,7 +133,7 @@ def resolve_executable(exe: str) -> Path:
 
 def _ros_env() -> dict[str, str]:
     env = dict(os.environ)
-    install = Path(__file__).resolve().parent.parent / "install" / "dcv_crane"
+    install = Path(__file__).resolve().parents[2] / "install" / "dcv_crane"
     if install.is_dir():
         paths = [p for p in env.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
         if str(install) not in paths:
@@ -193,9 +193,9 @@ def run_system(
         if mode == "composed":
             from rclpy.parameter import Parameter
 
-            from dcv_control.controller_node import ControllerNode
-            from dcv_control.observer_node import ObserverNode
-            from dcv_plant_sim.plant_sim_node import PlantSimNode
+            from dcv_control.ros.controller_node import ControllerNode
+            from dcv_control.ros.observer_node import ObserverNode
+            from dcv_plant_sim.ros.plant_sim_node import PlantSimNode
 
             flat = load_params_file(run_params)
             plist = [Parameter(k, value=v) for k, v in flat.items()]
@@ -270,7 +270,7 @@ def command(argv: Sequence[str] | None = None) -> int:
         return 2
     print(f"dcv-run: recorded {args.out} in {wall:.1f} s wall")
     print(f"received per topic: {json.dumps(counts)}")
-    from dcv_control import analyze
+    from dcv_control.apps import analyze
 
     analyze_args = [str(args.out)]
     if args.plots is not None:

@@ -1,6 +1,6 @@
 """``dcv-analyze BAG``: offline analysis of a recorded DCV run (no ROS needed).
 
-Reads a rosbag2 bag directory (MCAP, as :mod:`dcv_control.recording` writes it)
+Reads a rosbag2 bag directory (MCAP, as :mod:`dcv_control.io.recording` writes it)
 and reports the figures of Section 6 of Wang & Krstic:
 
 * a summary table (default), or ``--json``: one JSON object (see :func:`summarize`);
@@ -31,9 +31,9 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
-from dcv_control import wire
-from dcv_control.recording import ACTIVE_DIR
-from dcv_control.topics import (
+from dcv_control.io import wire
+from dcv_control.io.recording import ACTIVE_DIR
+from dcv_control.io.topics import (
     ESTIMATE,
     ESTIMATE_HEADER,
     FORCE,

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dcv_control.topics import ESTIMATE_HEADER, TRUTH_STATE_HEADER, TRUTH_SUMMARY_LAYOUT
+from dcv_control.io.topics import ESTIMATE_HEADER, TRUTH_STATE_HEADER, TRUTH_SUMMARY_LAYOUT
 
 FloatArray = NDArray[np.float64]
 

@@ -5,7 +5,7 @@ A bag recorded by ``dcv-sim`` or ``dcv-run`` holds the measurement stream
 a_k) and the force stream ``/dcv/crane/force`` (geometry_msgs/WrenchStamped, stamp t_k,
 ``force.x`` = U_k), and its scenario: the flattened parameters in ``metadata.yaml``
 ``custom_data`` (see :func:`scenario_custom_data`). ``dcv-replay`` runs a fresh
-:class:`~dcv_control.observer.Observer` and :class:`~dcv_control.controller.Controller`
+:class:`~dcv_control.core.observer.Observer` and :class:`~dcv_control.core.controller.Controller`
 on that data, with the recorded parameters (the forces are then reproduced; the maximum
 absolute and relative differences are reported) or with changed ones
 (``--set L1=0.2``, ``--set F0=9e5``, ``--params FILE``): "what would this controller
@@ -34,7 +34,7 @@ tau, N) must stay as recorded: the samples are on it.
 
 **Closed-loop replay** (``--closed-loop``). The plant is re-simulated from the bag's
 scenario with the (changed) parameters by the offline runner
-(:func:`dcv_plant_sim.runner.run_scenario`, same loop, same numbers), for the
+(:func:`dcv_plant_sim.apps.runner.run_scenario`, same loop, same numbers), for the
 recorded number of steps; U'_k is the new closed loop's force. Its response (b_L, cable
 energy) is in the result. Any parameter may change here, including the grid.
 
@@ -73,14 +73,14 @@ from typing import Any, Literal, cast
 import numpy as np
 from numpy.typing import NDArray
 
-from dcv_control import topics, wire
-from dcv_control.config import (
+from dcv_control.core.config import (
     NODE_PARAMETERS,
     Scenario,
     known_parameter_names,
     load_params_files,
     scenario_from_params,
 )
+from dcv_control.io import topics, wire
 
 FloatArray = NDArray[np.float64]
 ObserverInput = Literal["recorded", "replayed"]
@@ -109,7 +109,7 @@ class ReplayError(ValueError):
 
 def scenario_params(scenario: Scenario) -> dict[str, Any]:
     """The flattened (dotted) parameters of ``scenario``: every name of
-    :func:`~dcv_control.config.known_parameter_names`, as ``scenario_from_params`` reads them.
+    :func:`~dcv_control.core.config.known_parameter_names`, as ``scenario_from_params`` reads them.
     """
     out: dict[str, Any] = {f"model.{k}": v for k, v in vars(scenario.physical).items()}
     out["model.payload_sign"] = scenario.payload_sign
@@ -288,7 +288,7 @@ class RecordedStreams:
 
 def read_custom_data(bag: str | os.PathLike[str]) -> dict[str, Any]:
     """``custom_data`` of a bag's ``metadata.yaml`` (checked like ``dcv-analyze`` does)."""
-    from dcv_control.analyze import AnalysisError, _bag_metadata
+    from dcv_control.apps.analyze import AnalysisError, _bag_metadata
 
     try:
         info = _bag_metadata(Path(bag))
@@ -551,7 +551,7 @@ def replay(
     ------
     ReplayError
         Bad bag, option, ``--set`` entry, or existing ``out``.
-    dcv_control.config.ConfigError, dcv_control.model.ModelError
+    dcv_control.core.config.ConfigError, dcv_control.core.model.ModelError
         If the replayed parameters fail the scenario or model checks (same messages as
         the params files get, e.g. ``gains rejected: L1 = -0.3 must exceed ...``).
     """
@@ -681,8 +681,8 @@ def _replay_open_loop(
     observer_input: ObserverInput,
     out: Path | None,
 ) -> tuple[RecordedStreams, FloatArray, dict[str, Any]]:
-    from dcv_control.controller import Controller
-    from dcv_control.observer import Observer
+    from dcv_control.core.controller import Controller
+    from dcv_control.core.observer import Observer
 
     streams = read_streams(bag, scenario)
     system, grid, gains = scenario.system, scenario.grid, scenario.gains
@@ -731,7 +731,7 @@ def _write_open_loop_bag(
     """Copy ``bag`` to ``out`` in order, the force and estimate streams replaced."""
     from rosbags.rosbag2 import Reader
 
-    from dcv_control.recording import BagRecorder
+    from dcv_control.io.recording import BagRecorder
 
     specs = {t.name: t for t in topics.ALL_TOPICS}
     dt = scenario.grid.dt
@@ -768,7 +768,7 @@ def _replay_closed_loop(
     constant_force: float,
     out: Path | None,
 ) -> tuple[RecordedStreams, FloatArray, dict[str, Any]]:
-    from dcv_plant_sim.runner import Control, run_scenario
+    from dcv_plant_sim.apps.runner import Control, run_scenario
 
     streams = read_streams(bag, rec_scenario)
     K = streams.force.size

@@ -1,11 +1,11 @@
-"""Ground-truth arrays of the plant in the layouts of :mod:`dcv_control.topics`."""
+"""Ground-truth arrays of the plant in the layouts of :mod:`dcv_control.io.topics`."""
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
 
-from dcv_plant_sim.plant import Plant
+from dcv_plant_sim.core.plant import Plant
 
 FloatArray = NDArray[np.float64]
 

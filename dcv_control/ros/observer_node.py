@@ -33,8 +33,8 @@ thread while the old gains keep running and is swapped in before the update of a
 (:meth:`Observer.with_gains`).
 
 Topics are received and published as CDR bytes (decoded and built by
-:mod:`dcv_control.wire`, the same bytes as rclpy's messages); the process spins on
-:func:`dcv_control.ros_io.spin_node`.
+:mod:`dcv_control.io.wire`, the same bytes as rclpy's messages); the process spins on
+:func:`dcv_control.ros.ros_io.spin_node`.
 """
 
 from __future__ import annotations
@@ -55,12 +55,13 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray
 
-from dcv_control import topics, wire
-from dcv_control.estimate_msg import estimate_vector, physical_vector
-from dcv_control.model import Gains, ModelError, validate_design
-from dcv_control.observer import Observer, ObserverError
-from dcv_control.observer_kernels import solve_observer_kernels
-from dcv_control.ros_io import (
+from dcv_control.core.model import Gains, ModelError, validate_design
+from dcv_control.core.observer import Observer, ObserverError
+from dcv_control.core.observer_kernels import solve_observer_kernels
+from dcv_control.io import topics, wire
+from dcv_control.io.estimate_msg import estimate_vector, physical_vector
+from dcv_control.io.wire import ImuSample
+from dcv_control.ros.ros_io import (
     BackgroundBuild,
     RateMeter,
     declare_node_parameters,
@@ -71,7 +72,6 @@ from dcv_control.ros_io import (
     stamp_seconds,
     wants_help,
 )
-from dcv_control.wire import ImuSample
 
 #: Live-tunable parameters of this node (all others are read-only).
 TUNABLE = ("gains.L0", "gains.L1", "observer.accel_limit", "observer.sample_timeout")

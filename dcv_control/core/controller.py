@@ -3,7 +3,7 @@
 The law acts on the observer state (X^, z^, w^, Y^) on the characteristic grid.
 
 1. First transformation ``eq:contran1a``-``eq:contran1b`` (kernels from
-   :mod:`dcv_control.controller_kernels`): (z^, w^, Y^) -> (alpha, beta).
+   :mod:`dcv_control.core.controller_kernels`): (z^, w^, Y^) -> (alpha, beta).
 2. Second transformation ``eq:contran2``::
 
        Z^ = X^ + C0^+ [ int_0^1 Kbar1 alpha + int_0^1 Kbar2 beta + Kbar3 Y^ ],  C0^+ = 1/C0
@@ -49,15 +49,15 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from dcv_control import characteristic_kernel
-from dcv_control.controller_kernels import (
+from dcv_control.core import characteristic_kernel
+from dcv_control.core.controller_kernels import (
     ControllerKernels,
     KernelError,
     kernel_residuals,
     solve_controller_kernels,
 )
-from dcv_control.grid import CharacteristicGrid
-from dcv_control.model import (
+from dcv_control.core.grid import CharacteristicGrid
+from dcv_control.core.model import (
     PAPER_GAINS,
     Gains,
     ModelError,
@@ -459,7 +459,7 @@ class Controller:
     system : sandwiched-system coefficients (n = m = 1, q1 = q2).
     grid : characteristic grid (N cells, step dt).
     gains : F0, F1 are used (L0, L1 are the observer's); must pass
-        :func:`dcv_control.model.design_matrices`.
+        :func:`dcv_control.core.model.design_matrices`.
     filter : :class:`LowPassSpec` (default: second order, zeta = 1, cut-off
         ``DEFAULT_OMEGA_C`` if eq:w holds there), or the string ``"none"`` for
         Omega = 1 (the static law U = -F0 Z^ - g / B0).

@@ -21,8 +21,8 @@ state is carried over). If the full-size kernel solve still fails, the parameter
 back to the running values.
 
 The estimate is received and the force published as CDR bytes (decoded and built by
-:mod:`dcv_control.wire`, the same bytes as rclpy's messages); the process spins on
-:func:`dcv_control.ros_io.spin_node`.
+:mod:`dcv_control.io.wire`, the same bytes as rclpy's messages); the process spins on
+:func:`dcv_control.ros.ros_io.spin_node`.
 """
 
 from __future__ import annotations
@@ -39,17 +39,17 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
-from dcv_control import topics, wire
-from dcv_control.controller import (
+from dcv_control.core.controller import (
     KERNEL_RESIDUAL_LIMIT,
     Controller,
     LowPassSpec,
     check_eq_w,
 )
-from dcv_control.controller_kernels import kernel_residuals, solve_controller_kernels
-from dcv_control.estimate_msg import EstimateLayoutError, estimate_from_vector
-from dcv_control.model import Gains, ModelError, design_matrices, validate_design
-from dcv_control.ros_io import (
+from dcv_control.core.controller_kernels import kernel_residuals, solve_controller_kernels
+from dcv_control.core.model import Gains, ModelError, design_matrices, validate_design
+from dcv_control.io import topics, wire
+from dcv_control.io.estimate_msg import EstimateLayoutError, estimate_from_vector
+from dcv_control.ros.ros_io import (
     BackgroundBuild,
     RateMeter,
     declare_node_parameters,

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from dcv_control.model import ModelError
+from dcv_control.core.model import ModelError
 
 #: Largest allowed relative difference between the requested and the effective delay.
 DELAY_RELATIVE_TOLERANCE = 1.0e-3

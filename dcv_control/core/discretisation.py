@@ -13,7 +13,7 @@ x in [0, 1], scalar case n = m = 1::
 Grid
 ----
 Nodes x_j = j / N, j = 0..N, step dt with q1 dt = q2 dt = dx = 1/N
-(:class:`dcv_control.grid.CharacteristicGrid`). Along a characteristic z moves right and
+(:class:`dcv_control.core.grid.CharacteristicGrid`). Along a characteristic z moves right and
 w moves left by exactly one node per step, so transport is exact (no numerical diffusion).
 
 Scheme (one step t_k -> t_{k+1} = t_k + dt, U held constant over the step)
@@ -67,7 +67,7 @@ Cost: O(N) per step, about 15 vectorised numpy operations plus scalar boundary a
 :class:`StepCoefficients` holds every exponential so that the hot loop does no ``expm``.
 :class:`RowStepper` is the same step, bit for bit, for states kept as rows of two
 preallocated buffers (the plant, the observer): one call of the compiled loop of
-:mod:`dcv_control.characteristic_kernel` per row and step (one pass over the nodes).
+:mod:`dcv_control.core.characteristic_kernel` per row and step (one pass over the nodes).
 
 Nothing here imports ROS.
 """
@@ -80,9 +80,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from dcv_control import characteristic_kernel
-from dcv_control.grid import CharacteristicGrid
-from dcv_control.model import ModelError, SandwichedSystem
+from dcv_control.core import characteristic_kernel
+from dcv_control.core.grid import CharacteristicGrid
+from dcv_control.core.model import ModelError, SandwichedSystem
 
 FloatArray = NDArray[np.float64]
 #: A source on the nodes: one (N+1,) array held over the step, or a pair (at t_k, at t_{k+1}).
@@ -417,7 +417,7 @@ class RowStepper:
     ``a`` and ``b`` has shape (r, head + 2 (N + 1)), C-contiguous; row i holds ``head``
     leading entries (not touched), then z_0..z_N, then w_0..w_N. A step a -> b
     (direction 0) or b -> a (direction 1) of one row is one call of the compiled
-    :func:`dcv_control.characteristic_kernel.characteristic_step` on views built once; its
+    :func:`dcv_control.core.characteristic_kernel.characteristic_step` on views built once; its
     arithmetic is that of :func:`sandwich_step_into`, element by element and in the same
     order, so the results are bit-for-bit identical. Without numba the step falls back to
     :func:`sandwich_step_into` on the same views (same numbers, slower).

@@ -19,8 +19,8 @@ arrives at t_k (stamp t_k - tau), then ``/dcv/truth/summary`` (and every
 clock because the observer is waiting for it. The run ends after ``sim.duration``.
 
 The hot topics are published and received as CDR bytes built and decoded by
-:mod:`dcv_control.wire` (the same bytes rclpy would make, without the Python message
-objects); the node spins on :func:`dcv_control.ros_io.spin_node`.
+:mod:`dcv_control.io.wire` (the same bytes rclpy would make, without the Python message
+objects); the node spins on :func:`dcv_control.ros.ros_io.spin_node`.
 
 Forces that are non-finite or for a step already taken (stale) are dropped and counted.
 ``sim.force_timeout`` is the only live-tunable parameter; the others are read-only.
@@ -45,8 +45,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray
 
-from dcv_control import topics, wire
-from dcv_control.ros_io import (
+from dcv_control.io import topics, wire
+from dcv_control.ros.ros_io import (
     RateMeter,
     declare_scenario,
     diagnostic_array,
@@ -56,8 +56,8 @@ from dcv_control.ros_io import (
     stamp_seconds,
     wants_help,
 )
-from dcv_plant_sim.plant import Plant
-from dcv_plant_sim.truth import truth_state_vector, truth_summary_vector
+from dcv_plant_sim.core.plant import Plant
+from dcv_plant_sim.core.truth import truth_state_vector, truth_summary_vector
 
 
 class PlantSimNode(Node):

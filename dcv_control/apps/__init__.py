@@ -1,0 +1,1 @@
+"""dcv_control.apps: see docs/architecture.md."""

@@ -1,0 +1,1 @@
+"""dcv_control.core: see docs/architecture.md."""

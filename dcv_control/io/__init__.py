@@ -1,0 +1,1 @@
+"""dcv_control.io: see docs/architecture.md."""

@@ -1,0 +1,1 @@
+"""dcv_control.ros: see docs/architecture.md."""

@@ -1,0 +1,1 @@
+"""dcv_plant_sim.apps: see docs/architecture.md."""

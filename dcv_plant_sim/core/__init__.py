@@ -1,0 +1,1 @@
+"""dcv_plant_sim.core: see docs/architecture.md."""

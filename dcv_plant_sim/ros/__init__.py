@@ -1,0 +1,1 @@
+"""dcv_plant_sim.ros: see docs/architecture.md."""
