@@ -17,7 +17,7 @@ import time
 
 from dcv_control.core import jit
 from dcv_control.core.config import Scenario, load_scenario
-from dcv_plant_sim.apps.runner import build_controller, run_scenario
+from dcv_plant_sim.apps.runner import build_loop, run_scenario
 from dcv_plant_sim.core.plant import Plant
 
 
@@ -46,7 +46,9 @@ def per_part(sc: Scenario, repeats: int, n_steps: int) -> None:
         best: tuple[float, float, float, float] | None = None
         for _ in range(repeats):
             plant = Plant(s2, track_displacement=False)  # as run_scenario
-            obs, ctl = build_controller(s2, "paper")
+            loop = build_loop(s2)
+            obs, ctl = loop.observer, loop.law
+            assert obs is not None
             pc = time.perf_counter_ns
             tp = to = tc = 0
             t_start = pc()
@@ -80,7 +82,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=5000, help="steps of the per-part loop")
     args = parser.parse_args()
     sc = load_scenario(validate=False)
-    build_controller(sc, "paper")  # warm the kernel caches (start-up is not timed)
+    build_loop(sc)  # warm the kernel caches (start-up is not timed)
     print(
         f"closed loop, paper scenario: N = {sc.grid.N}, dt = {sc.grid.dt:.7g} s, "
         f"{sc.sim.duration:g} s simulated, run_scenario(control='paper'), no recording, "

@@ -66,26 +66,25 @@ def bench_kernels() -> None:
 
 
 def full_loop() -> None:
+    from dcv_control.core.laws import make_law
+    from dcv_control.core.loop import ClosedLoop
+    from dcv_control.core.observer import Observer
     from dcv_plant_sim.apps.runner import feedback_step
     from dcv_plant_sim.core.plant import Plant
 
     for sign in ("paper", "passive"):
         sc = replace(load_scenario(validate=False), payload_sign=sign, gains=TUNED_GAINS)
-        ctrl = Controller(sc.system, sc.grid, TUNED_GAINS, check_residuals=False)
+        law = make_law("paper", sc.law_context())
         for mode in ("open", "full", "output"):
             plant = Plant(sc, disturbance_enabled=False)
-            obs = None
+            loop = None
             if mode == "output":
-                try:
-                    from dcv_control.core.observer import Observer
-                except ImportError:
-                    continue
-                obs = Observer(sc.system, sc.grid, TUNED_GAINS)
-            ctrl.reset()
+                loop = ClosedLoop(law, Observer(sc.system, sc.grid, TUNED_GAINS))
+            law.reset()
             n = round(20.0 / sc.grid.dt)
             t0 = time.perf_counter()
             for _ in range(n):
-                feedback_step(plant, None if mode == "open" else ctrl, obs)
+                feedback_step(plant, None if mode == "open" else law, loop)
             wall = time.perf_counter() - t0
             print(
                 f"{sign:7s} {mode:6s}: b_L(20 s) = {plant.b_L:+.3f} m (tolerance 2.5 m), "

@@ -29,6 +29,10 @@
       L1: 0.1            # observer gain at the payload ODE (1/s)
       F0: 8.57e5         # controller gain on Z^ (N s/m)
       F1: 0.0            # controller gain on Y^ (-), valid for both signs in (-51.58, 49.58)
+    controller:
+      law: paper         # the crane force law: paper (the paper's, default) | off | constant
+      saturation: 0.0    # |U| <= saturation (N); 0 = off
+      filter_omega_c: 0.0  # paper law: cut-off of the low-pass Omega (rad/s); 0 = automatic
     disturbance:
       enabled: true
       scale: per_mass    # per_mass: f/rho (eq:5.3) | literal: f added to z_t, w_t as printed (eq:x2-x3)

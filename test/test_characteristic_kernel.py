@@ -145,11 +145,11 @@ import json, sys
 from dcv_control.core import jit
 from dcv_control.core.config import load_scenario
 from dcv_plant_sim.core.plant import Plant
-from dcv_plant_sim.apps.runner import build_controller, feedback_step
+from dcv_plant_sim.apps.runner import build_loop, feedback_step
 sc = load_scenario(validate=False)
 plant = Plant(sc)
-obs, ctl = build_controller(sc, "paper")
-forces = [feedback_step(plant, ctl, obs) for _ in range(int(sys.argv[1]))]
+loop = build_loop(sc)
+forces = [feedback_step(plant, None, loop) for _ in range(int(sys.argv[1]))]
 print(json.dumps({"jit": jit.AVAILABLE, "forces": forces, "bL": plant.b_L}))
 """
 

@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 from dcv_control.core.config import load_scenario
-from dcv_control.core.controller import TUNED_GAINS, Controller, best_target_rate
+from dcv_control.core.controller import TUNED_GAINS, best_target_rate
+from dcv_control.core.laws import make_law
+from dcv_control.core.loop import ClosedLoop
 from dcv_plant_sim.apps.runner import feedback_step
 from dcv_plant_sim.core.plant import Plant
 
@@ -28,17 +30,17 @@ def _run(sign: str, mode: str) -> dict[str, float]:
     sc = _scenario(sign)
     system, grid = sc.system, sc.grid
     plant = Plant(sc, disturbance_enabled=False)
-    ctrl = Controller(system, grid, TUNED_GAINS, check_residuals=False)
-    obs = None
+    law = make_law("paper", sc.law_context())
+    loop = None
     if mode == "output":
         from dcv_control.core.observer import Observer
 
-        obs = Observer(system, grid, TUNED_GAINS)
+        loop = ClosedLoop(law, Observer(system, grid, TUNED_GAINS))
     n = round(T_END / grid.dt)
     ts, norms, forces = np.empty(n), np.empty(n), np.empty(n)
     b_l20 = math.nan
     for k in range(n):
-        U = feedback_step(plant, None if mode == "open" else ctrl, obs)
+        U = feedback_step(plant, None if mode == "open" else law, loop)
         ts[k] = plant.t
         z, w = plant.z, plant.w
         norms[k] = math.sqrt(float(z @ z + w @ w) / grid.N + plant.X**2 + plant.Y**2)
@@ -62,7 +64,7 @@ def _run(sign: str, mode: str) -> dict[str, float]:
         "norm_end": float(norms[-1]),
         "U_max": float(forces.max()),
         "U_end": float(forces[-win:].max()),
-        "nonfinite": float(ctrl.diagnostics.nonfinite_count),
+        "nonfinite": float(law.diagnostics()["nonfinite_forces"]),
     }
 
 

@@ -201,13 +201,13 @@ def run_loop(scenario: str) -> dict[str, Any]:
         for _ in range(50):
             executor.spin_once(timeout_sec=0.01)
         if scenario == "force_loss_restart":
-            restart["k0"] = observer.k0
+            restart["k0"] = observer.seq.k0
         result = {
             "done": plant.done,
             "wall_s": wall,
             "dt": grid.dt,
             "plant_counts": dict(plant.counts),
-            "observer_counts": dict(observer.counts),
+            "observer_counts": observer.all_counts(),
             "controller_counts": dict(controller.counts),
             "forces": inj.forces,
             "truth": {str(k): v for k, v in inj.truth.items()},

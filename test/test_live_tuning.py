@@ -108,8 +108,8 @@ def run(bag: Path) -> dict[str, Any]:
         for _ in range(100):
             executor.spin_once(timeout_sec=0.01)
         results["done"] = plant.done
-        results["node_swap_steps"] = [obs.swap_step, ctrl.swap_step]
-        results["controller_gains"] = ctrl.controller.gains.as_dict()
+        results["node_swap_steps"] = [obs.tuning.swap_step, ctrl.tuning.swap_step]
+        results["controller_gains"] = ctrl.law.context.gains.as_dict()
         results["observer_gains"] = obs.gains.as_dict()
     finally:
         recorder.close()

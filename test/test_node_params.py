@@ -147,10 +147,10 @@ def test_descriptors_and_live_sets_on_observer(context: Context) -> None:
         assert "L1 = -0.3 must exceed" in r.reason and "Abar1" in r.reason
         assert node.gains.as_dict() == before
         assert node.get_parameter("gains.L1").value == before["L1"]
-        assert not node.build.running
+        assert not node.tuning.build.running
         (r,) = node.set_parameters([Parameter("gains.L1", value=0.2)])
         assert r.successful
-        assert node.build.running or node.build.status == "ready"
+        assert node.tuning.build.running or node.tuning.build.status == "ready"
     finally:
         node.destroy_node()
 
@@ -160,12 +160,12 @@ def test_controller_rejects_non_hurwitz_gain(context: Context) -> None:
     try:
         assert not node.describe_parameter("gains.F1").read_only
         assert node.describe_parameter("model.M0").read_only
-        before = node.controller.gains.as_dict()
+        before = node.law.context.gains.as_dict()
         (r,) = node.set_parameters([Parameter("gains.F1", value=60.0)])
         assert not r.successful and "F1 = 60" in r.reason, r.reason
         (r,) = node.set_parameters([Parameter("controller.filter_omega_c", value=-1.0)])
         assert not r.successful and "controller.filter_omega_c out of range" in r.reason
-        assert node.controller.gains.as_dict() == before
-        assert not node.build.running
+        assert node.law.context.gains.as_dict() == before
+        assert not node.tuning.build.running
     finally:
         node.destroy_node()

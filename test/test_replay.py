@@ -23,6 +23,7 @@ from dcv_control.apps.replay import (
 )
 from dcv_control.core.config import Scenario, known_parameter_names, load_scenario
 from dcv_control.core.model import ModelError
+from dcv_control.core.schema import scope_names
 from dcv_control.io import wire
 from dcv_control.io.recording import BagRecorder, read_counts
 from dcv_control.io.topics import ACCEL, CLOCK
@@ -57,7 +58,8 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> Recorded:
 def test_bag_carries_its_scenario(recorded: Recorded) -> None:
     params = params_from_custom_data(read_custom_data(recorded.bag), str(recorded.bag))
     assert params is not None
-    assert set(params) == set(known_parameter_names())
+    # the scenario-scope parameters and the law's (controller scope)
+    assert set(params) == set(known_parameter_names()) | set(scope_names("controller"))
     assert params == scenario_params(recorded.scenario)
     assert params["sim.dt"] == DT
 

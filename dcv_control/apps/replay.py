@@ -68,142 +68,45 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal, cast
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from dcv_control.core.config import (
-    NODE_PARAMETERS,
     Scenario,
-    known_parameter_names,
     load_params_files,
     scenario_from_params,
 )
+from dcv_control.core.laws import DEFAULT_LAW, law_class, law_names
+from dcv_control.core.loop import ClosedLoop
 from dcv_control.io import topics, wire
+from dcv_control.io.scenario_record import (
+    CONSTANT_FORCE_KEY,
+    CONTROL_KEY,
+    SCENARIO_FORMAT_KEY,
+    ScenarioRecordError,
+    encode_value,
+    parameter_defaults,
+    params_from_custom_data,
+    parse_value,
+    scenario_custom_data,
+    scenario_params,
+)
 
 FloatArray = NDArray[np.float64]
 ObserverInput = Literal["recorded", "replayed"]
 
 #: Acceptance of a replay with the recorded parameters: max |U' - U| / max |U|.
 DEFAULT_TOLERANCE = 1.0e-9
-#: custom_data key that marks a bag carrying its scenario (value: format version).
-SCENARIO_FORMAT_KEY = "dcv.scenario_format"
-SCENARIO_FORMAT = "1"
-#: custom_data keys beside the parameters.
-CONTROL_KEY = "dcv.control"
-CONSTANT_FORCE_KEY = "dcv.constant_force"
-SOURCE_KEY = "dcv.source"
 #: Short names accepted by ``--set`` besides the dotted parameter names.
 GAIN_ALIASES = {name: f"gains.{name}" for name in ("L0", "L1", "F0", "F1")}
 #: Parameters that define the grid the recorded samples are on (fixed in open loop).
 _GRID_FIELDS = ("N", "dt", "n_delay")
 
 
-class ReplayError(ValueError):
+class ReplayError(ScenarioRecordError):
     """A replay could not be set up: bad bag, option, ``--set`` entry or output path."""
-
-
-# --------------------------------------------------------------------------- scenario <-> bag
-
-
-def scenario_params(scenario: Scenario) -> dict[str, Any]:
-    """The flattened (dotted) parameters of ``scenario``: every name of
-    :func:`~dcv_control.core.config.known_parameter_names`, as ``scenario_from_params`` reads them.
-    """
-    out: dict[str, Any] = {f"model.{k}": v for k, v in vars(scenario.physical).items()}
-    out["model.payload_sign"] = scenario.payload_sign
-    out["delay.tau"] = scenario.tau
-    out.update({f"gains.{k}": v for k, v in scenario.gains.as_dict().items()})
-    for section in ("disturbance", "initial", "sim"):
-        out.update({f"{section}.{k}": v for k, v in vars(getattr(scenario, section)).items()})
-    return out
-
-
-def parameter_defaults() -> dict[str, Any]:
-    """Default value (and so type) of every parameter a bag or ``--set`` may name."""
-    return scenario_params(Scenario()) | dict(NODE_PARAMETERS)
-
-
-def _encode(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value)  # shortest repr: float(repr(x)) == x exactly
-    return str(value)
-
-
-def scenario_custom_data(
-    scenario: Scenario,
-    *,
-    control: str = "paper",
-    constant_force: float = 0.0,
-    source: str = "",
-    node_params: Mapping[str, Any] | None = None,
-) -> dict[str, str]:
-    """``custom_data`` that lets a bag carry its scenario (``BagRecorder(custom_data=...)``).
-
-    One entry per flattened parameter (``"gains.L1": "0.1"``; doubles as their shortest
-    exact ``repr``, bools ``true``/``false``), the node parameters given in
-    ``node_params`` (e.g. ``controller.saturation``), and ``dcv.scenario_format``,
-    ``dcv.control`` (``paper``/``off``/``constant``), ``dcv.constant_force``,
-    ``dcv.source`` (the recording program).
-    """
-    data = {k: _encode(v) for k, v in scenario_params(scenario).items()}
-    for k, v in (node_params or {}).items():
-        if k in NODE_PARAMETERS:
-            data[k] = _encode(float(v))
-    data[SCENARIO_FORMAT_KEY] = SCENARIO_FORMAT
-    data[CONTROL_KEY] = str(control)
-    data[CONSTANT_FORCE_KEY] = _encode(float(constant_force))
-    if source:
-        data[SOURCE_KEY] = source
-    return data
-
-
-def _parse_value(name: str, text: str, default: Any, where: str) -> Any:
-    """``text`` as the type of ``default`` (bool, int, double, string)."""
-    if isinstance(default, bool):
-        low = text.strip().lower()
-        if low not in ("true", "false"):
-            raise ReplayError(f"{where}: value {text!r} of {name} must be true or false")
-        return low == "true"
-    if isinstance(default, int):
-        try:
-            return int(text.strip())
-        except ValueError:
-            raise ReplayError(f"{where}: value {text!r} of {name} must be an integer") from None
-    if isinstance(default, float):
-        try:
-            value = float(text.strip())
-        except ValueError:
-            raise ReplayError(f"{where}: value {text!r} of {name} must be a number") from None
-        if not math.isfinite(value):
-            raise ReplayError(f"{where}: value {text!r} of {name} must be finite")
-        return value
-    return text
-
-
-def params_from_custom_data(custom: Mapping[str, Any], bag: str = "") -> dict[str, Any] | None:
-    """The flattened parameters a bag's ``custom_data`` carries; None if it carries none.
-
-    Raises
-    ------
-    ReplayError
-        If the scenario is marked present but a parameter is missing or malformed.
-    """
-    if SCENARIO_FORMAT_KEY not in custom:
-        return None
-    where = f"bag {bag!r} custom_data"
-    defaults = parameter_defaults()
-    missing = [name for name in known_parameter_names() if name not in custom]
-    if missing:
-        raise ReplayError(f"{where} lacks the scenario parameters {', '.join(missing)}")
-    return {
-        key: _parse_value(key, str(text), defaults[key], where)
-        for key, text in custom.items()
-        if key in defaults
-    }
 
 
 def resolve_name(name: str) -> str:
@@ -258,8 +161,11 @@ def parse_set(entries: Sequence[str] | Mapping[str, Any]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name, value in items:
         key = resolve_name(name)
-        text = value if isinstance(value, str) else _encode(value)
-        out[key] = _parse_value(key, text, defaults[key], f"--set {name}={text}")
+        text = value if isinstance(value, str) else encode_value(value)
+        try:
+            out[key] = parse_value(key, text, defaults[key], f"--set {name}={text}")
+        except ScenarioRecordError as exc:
+            raise ReplayError(str(exc)) from None
     return out
 
 
@@ -517,9 +423,119 @@ def _diff(rec: FloatArray, rep: FloatArray) -> tuple[float, float]:
     return abs_diff, 0.0 if abs_diff == 0.0 else math.inf
 
 
-def _saturation(params: Mapping[str, Any]) -> float | None:
-    sat = float(params.get("controller.saturation", 0.0))
-    return sat if sat > 0.0 else None
+@dataclass
+class _Plan:
+    """What a replay runs: the recorded and the replayed scenario, and what changed."""
+
+    path: Path
+    custom: dict[str, Any]
+    recorded_control: str
+    recorded: dict[str, Any] | None
+    rec_scenario: Scenario | None
+    scenario: Scenario
+    changed: dict[str, tuple[Any, Any]]
+    source: str
+    expect: bool
+
+
+def _recorded_control(custom: Mapping[str, Any], path: Path) -> tuple[str, float]:
+    """The recorded law (``dcv.control``) and constant force of a bag's custom_data."""
+    control = str(custom.get(CONTROL_KEY, DEFAULT_LAW))
+    if control not in law_names():
+        known = ", ".join(law_names())
+        raise ReplayError(
+            f"bag {str(path)!r} custom_data {CONTROL_KEY} = {control!r} is not a known law "
+            f"({known})"
+        )
+    constant_force = parse_value(
+        CONSTANT_FORCE_KEY, str(custom.get(CONSTANT_FORCE_KEY, "0.0")), 0.0, f"bag {str(path)!r}"
+    )
+    return control, float(constant_force)
+
+
+def _plan(
+    path: Path,
+    set_values: Sequence[str] | Mapping[str, Any],
+    params: Sequence[str | os.PathLike[str]] | None,
+) -> _Plan:
+    """Read the bag's scenario, layer ``params`` and ``set_values`` over it."""
+    overrides = parse_set(set_values)
+    custom = read_custom_data(path)
+    try:
+        recorded = params_from_custom_data(custom, str(path))
+    except ScenarioRecordError as exc:
+        raise ReplayError(str(exc)) from None
+    control, constant_force = _recorded_control(custom, path)
+    if recorded is None and not params:
+        raise ReplayError(
+            f"bag {str(path)!r} carries no scenario (custom_data has no "
+            f"{SCENARIO_FORMAT_KEY!r}); give it with --params FILE"
+        )
+    if recorded is not None:  # bags of format 1 name the law only in dcv.control
+        recorded = {"controller.law": control, "constant.force": constant_force} | recorded
+    merged: dict[str, Any] = dict(recorded or {})
+    if params:
+        merged.update(load_params_files(list(params)))
+    merged.update(overrides)
+    source = "bag" if recorded is not None else "files"
+    if recorded is not None and params:
+        source = "bag+files"
+    # the scenario of the recorded run defines the grid the samples are on
+    rec_scenario = scenario_from_params(recorded, validate=False) if recorded else None
+    scenario = scenario_from_params(merged)
+    effective = scenario_params(scenario)
+    if recorded is not None:
+        changed = {
+            k: (recorded.get(k), v) for k, v in sorted(effective.items()) if recorded.get(k) != v
+        }
+    else:  # nothing recorded to compare with: list what --set gave
+        changed = {k: (None, effective.get(k, v)) for k, v in sorted(overrides.items())}
+    expect = recorded is not None and not changed
+    return _Plan(path, custom, control, recorded, rec_scenario, scenario, changed, source, expect)
+
+
+def _check_recorded_grid(plan: _Plan) -> None:
+    """Open loop: the samples are on the recorded grid, so it must not change."""
+    if plan.rec_scenario is None:
+        return
+    g0, g1 = plan.rec_scenario.grid, plan.scenario.grid
+    for name in _GRID_FIELDS:
+        if getattr(g0, name) != getattr(g1, name):
+            names = ", ".join(sorted(plan.changed)) or "--params"
+            raise ReplayError(
+                f"open-loop replay needs the recorded grid, but {names} changes "
+                f"grid.{name} from {getattr(g0, name)} to {getattr(g1, name)}; "
+                "use --closed-loop to re-simulate the plant"
+            )
+
+
+def _verdict(
+    plan: _Plan, rec: FloatArray, rep: FloatArray, expect: bool, tolerance: float
+) -> tuple[bool, str, float, float]:
+    """(ok, message, max |U' - U|, relative difference) of a replay."""
+    abs_diff, rel = _diff(rec, rep)
+    finite = bool(np.all(np.isfinite(rep)))
+    ok = finite and (not expect or rel <= tolerance)
+    if not finite:
+        message = "non-finite replayed forces"
+    elif expect:
+        message = (
+            f"recorded forces reproduced (relative difference {rel:.3g} <= {tolerance:g})"
+            if ok
+            else f"recorded forces NOT reproduced: relative difference {rel:.3g} > {tolerance:g}"
+        )
+    else:
+        changes = plan.changed.items()
+        what = ", ".join(f"{k} = {b!r}" for k, (_a, b) in changes) or "the given scenario"
+        message = f"what-if ({what}): max |U' - U| = {abs_diff:.6g} N (relative {rel:.3g})"
+    return ok, message, abs_diff, rel
+
+
+def _is_replay_of_replay(custom: Mapping[str, Any]) -> bool:
+    return (
+        custom.get("dcv.replay.mode") == "open-loop"
+        and custom.get("dcv.replay.observer_input") == "recorded"
+    )
 
 
 def replay(
@@ -556,7 +572,6 @@ def replay(
         the params files get, e.g. ``gains rejected: L1 = -0.3 must exceed ...``).
     """
     start = time.perf_counter()
-    path = Path(bag)
     if observer_input not in ("recorded", "replayed"):
         raise ReplayError(f"observer_input = {observer_input!r} must be 'recorded' or 'replayed'")
     if not (math.isfinite(tolerance) and tolerance >= 0.0):
@@ -564,130 +579,66 @@ def replay(
     out_path = Path(out) if out is not None else None
     if out_path is not None and out_path.exists():
         raise ReplayError(f"output path {str(out_path)!r} exists; refusing to overwrite it")
-    overrides = parse_set(set_values)
-    custom = read_custom_data(path)
-    recorded = params_from_custom_data(custom, str(path))
-    control = str(custom.get(CONTROL_KEY, "paper"))
-    if control not in ("paper", "off", "constant"):
-        raise ReplayError(f"bag {str(path)!r} custom_data {CONTROL_KEY} = {control!r} is unknown")
-    constant_force = _parse_value(
-        CONSTANT_FORCE_KEY, str(custom.get(CONSTANT_FORCE_KEY, "0.0")), 0.0, f"bag {str(path)!r}"
-    )
-    if recorded is None and not params:
-        raise ReplayError(
-            f"bag {str(path)!r} carries no scenario (custom_data has no "
-            f"{SCENARIO_FORMAT_KEY!r}); give it with --params FILE"
-        )
-    merged: dict[str, Any] = dict(recorded or {})
-    if params:
-        merged.update(load_params_files(list(params)))
-    merged.update(overrides)
-    source = "bag" if recorded is not None else "files"
-    if recorded is not None and params:
-        source = "bag+files"
-    # the scenario of the recorded run defines the grid the samples are on
-    rec_scenario = scenario_from_params(recorded, validate=False) if recorded else None
-    validate = not closed_loop or control == "paper"
-    scenario = scenario_from_params(merged, validate=validate)
-    effective = scenario_params(scenario) | {k: merged[k] for k in NODE_PARAMETERS if k in merged}
-    if recorded is not None:
-        changed = {
-            k: (recorded.get(k), v) for k, v in sorted(effective.items()) if recorded.get(k) != v
-        }
-    else:  # nothing recorded to compare with: list what --set gave
-        changed = {k: (None, effective.get(k, v)) for k, v in sorted(overrides.items())}
-    expect = recorded is not None and not changed
+    plan = _plan(Path(bag), set_values, params)
+    expect = plan.expect
     if closed_loop:
-        if _saturation(effective) is not None:
-            raise ReplayError(
-                "controller.saturation is not supported by --closed-loop (the offline runner "
-                "has no saturation); replay open-loop instead"
-            )
-        result = _replay_closed_loop(
-            path, scenario, rec_scenario or scenario, control, constant_force, out_path
-        )
+        streams, rep, extra = _replay_closed_loop(plan, out_path)
     else:
-        if rec_scenario is not None:
-            g0, g1 = rec_scenario.grid, scenario.grid
-            for name in _GRID_FIELDS:
-                if getattr(g0, name) != getattr(g1, name):
-                    names = ", ".join(sorted(changed)) or "--params"
-                    raise ReplayError(
-                        f"open-loop replay needs the recorded grid, but {names} changes "
-                        f"grid.{name} from {getattr(g0, name)} to {getattr(g1, name)}; "
-                        "use --closed-loop to re-simulate the plant"
-                    )
-        result = _replay_open_loop(path, scenario, effective, observer_input, out_path)
-        expect = expect and control == "paper"
-    if (
-        custom.get("dcv.replay.mode") == "open-loop"
-        and custom.get("dcv.replay.observer_input") == "recorded"
-    ):
+        _check_recorded_grid(plan)
+        streams, rep, extra = _replay_open_loop(plan, observer_input, out_path)
+        expect = expect and law_class(plan.scenario.law).needs_estimate
+    if _is_replay_of_replay(plan.custom):
         # its forces are U'_k, but its measurements were made under the source bag's U_k
         expect = False
-        result[0].warnings.append(
-            "this bag is an open-loop replay with observer input 'recorded': its forces did "
-            f"not drive its measurements; replay {custom.get('dcv.replay.bag')!r} instead"
-        )
-    streams, rep, extra = result
-    rec = streams.force
-    abs_diff, rel = _diff(rec, rep)
-    finite = bool(np.all(np.isfinite(rep)))
-    ok = finite and (not expect or rel <= tolerance)
-    if not finite:
-        message = "non-finite replayed forces"
-    elif expect:
-        message = (
-            f"recorded forces reproduced (relative difference {rel:.3g} <= {tolerance:g})"
-            if ok
-            else f"recorded forces NOT reproduced: relative difference {rel:.3g} > {tolerance:g}"
-        )
-    else:
-        what = ", ".join(f"{k} = {b!r}" for k, (_a, b) in changed.items()) or "the given scenario"
-        message = f"what-if ({what}): max |U' - U| = {abs_diff:.6g} N (relative {rel:.3g})"
-    if not expect and recorded is not None and control != "paper":
         streams.warnings.append(
-            f"the bag was recorded with control {control!r}: its forces are not a controller's"
+            "this bag is an open-loop replay with observer input 'recorded': its forces did "
+            f"not drive its measurements; replay {plan.custom.get('dcv.replay.bag')!r} instead"
         )
-    n = rec.size
+    ok, message, abs_diff, rel = _verdict(plan, streams.force, rep, expect, tolerance)
+    if not expect and plan.recorded is not None and plan.recorded_control != "paper":
+        streams.warnings.append(
+            f"the bag was recorded with control {plan.recorded_control!r}: its forces are not "
+            "the paper controller's"
+        )
     return ReplayResult(
         status=0 if ok else 1,
         message=message,
         mode="closed-loop" if closed_loop else "open-loop",
         observer_input=None if closed_loop else observer_input,
-        bag=path,
+        bag=plan.path,
         out=out_path,
-        overrides=changed,
+        overrides=plan.changed,
         expect_reproduction=expect,
         tolerance=tolerance,
-        t=np.arange(n, dtype=np.float64) * scenario.grid.dt,
+        t=np.arange(streams.force.size, dtype=np.float64) * plan.scenario.grid.dt,
         accel=streams.accel,
-        recorded_force=rec,
+        recorded_force=streams.force,
         replayed_force=rep,
         max_abs_diff=abs_diff,
         rel_diff=rel,
-        recorded_control=control,
-        params_source=source,
+        recorded_control=plan.recorded_control,
+        params_source=plan.source,
         wall_time_s=time.perf_counter() - start,
         warnings=streams.warnings,
         **extra,
     )
 
 
-def _replay_open_loop(
-    bag: Path,
-    scenario: Scenario,
-    effective: Mapping[str, Any],
-    observer_input: ObserverInput,
-    out: Path | None,
-) -> tuple[RecordedStreams, FloatArray, dict[str, Any]]:
-    from dcv_control.core.controller import Controller
-    from dcv_control.core.observer import Observer
+def _open_loop_law(plan: _Plan) -> Scenario:
+    """The scenario whose law the open-loop replay runs: the replayed law, or the paper law
+    for a bag whose law reads no estimate (off, constant): what the controller would do."""
+    scenario = plan.scenario
+    if law_class(scenario.law).needs_estimate:
+        return scenario
+    return scenario.with_law(DEFAULT_LAW)
 
-    streams = read_streams(bag, scenario)
-    system, grid, gains = scenario.system, scenario.grid, scenario.gains
-    observer = Observer(system, grid, gains)
-    controller = Controller(system, grid, gains, saturation=_saturation(effective))
+
+def _replay_open_loop(
+    plan: _Plan, observer_input: ObserverInput, out: Path | None
+) -> tuple[RecordedStreams, FloatArray, dict[str, Any]]:
+    scenario = _open_loop_law(plan)
+    streams = read_streams(plan.path, scenario)
+    loop = ClosedLoop.for_law(scenario.law, scenario.law_context())
     K = streams.accel.size
     rep = np.empty(K)
     est_X, est_Y, est_bL = np.empty(K), np.empty(K), np.empty(K)
@@ -695,26 +646,23 @@ def _replay_open_loop(
     use_recorded = observer_input == "recorded"
     accel, rec = streams.accel, streams.force
     for k in range(K):
-        est = observer.update(float(accel[k]))
-        U = float(controller.force(est))
-        if not math.isfinite(U):  # the controller returns 0.0 instead; kept as the runner does
-            U = 0.0
+        U = loop.command(float(accel[k]))
         U_rec = float(rec[k])
-        observer.advance(U_rec if use_recorded and math.isfinite(U_rec) else U)
+        loop.apply(U_rec if use_recorded and math.isfinite(U_rec) else U)
         rep[k] = U
+        est = loop.estimate
+        assert est is not None  # the law reads an estimate (_open_loop_law)
         est_X[k], est_Y[k], est_bL[k] = est.X, est.Y, est.b_L_hat
         if out is not None and k in streams.estimate_steps:
             est_bytes[k] = wire.estimate(est.t, est.X, est.Y, est.b_L_hat, est.z, est.w, est.v)
     if out is not None:
-        custom = scenario_custom_data(
-            scenario, control="paper", source="dcv-replay", node_params=effective
-        )
+        custom = scenario_custom_data(scenario, source="dcv-replay")
         custom |= {
-            "dcv.replay.bag": str(bag),
+            "dcv.replay.bag": str(plan.path),
             "dcv.replay.mode": "open-loop",
             "dcv.replay.observer_input": observer_input,
         }
-        _write_open_loop_bag(bag, out, scenario, streams, rep, est_bytes, custom)
+        _write_open_loop_bag(plan.path, out, scenario, streams, rep, est_bytes, custom)
     extra = {"estimate_X": est_X, "estimate_Y": est_Y, "estimate_bL": est_bL}
     return streams, rep, extra
 
@@ -761,30 +709,19 @@ def _write_open_loop_bag(
 
 
 def _replay_closed_loop(
-    bag: Path,
-    scenario: Scenario,
-    rec_scenario: Scenario,
-    control: str,
-    constant_force: float,
-    out: Path | None,
+    plan: _Plan, out: Path | None
 ) -> tuple[RecordedStreams, FloatArray, dict[str, Any]]:
-    from dcv_plant_sim.apps.runner import Control, run_scenario
+    from dcv_plant_sim.apps.runner import run_scenario
 
-    streams = read_streams(bag, rec_scenario)
+    streams = read_streams(plan.path, plan.rec_scenario or plan.scenario)
     K = streams.force.size
     custom = {
-        "dcv.replay.bag": str(bag),
+        "dcv.replay.bag": str(plan.path),
         "dcv.replay.mode": "closed-loop",
         "dcv.source": "dcv-replay",
     }
-    run = run_scenario(
-        scenario,
-        control=cast(Control, control),
-        duration=K * scenario.grid.dt,
-        out=out,
-        constant_force=constant_force,
-        custom_data=custom,
-    )
+    scenario = plan.scenario
+    run = run_scenario(scenario, duration=K * scenario.grid.dt, out=out, custom_data=custom)
     rep = np.asarray(run.force[:K], dtype=np.float64)
     if rep.size != K:
         raise ReplayError(

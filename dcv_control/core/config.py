@@ -8,18 +8,20 @@ core. Nested keys are flattened to the dotted names ROS uses (``gains.L1``).
 from __future__ import annotations
 
 import difflib
-import math
 import os
 import re
-from dataclasses import dataclass, field, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
+from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import yaml
 
 from dcv_control.core.grid import CharacteristicGrid, characteristic_grid
+from dcv_control.core.laws import LawContext
 from dcv_control.core.model import (
-    PAYLOAD_SIGNS,
+    DEFAULT_GAINS,
     DerivedConstants,
     Gains,
     ModelError,
@@ -30,6 +32,33 @@ from dcv_control.core.model import (
     sandwiched_system,
     validate_design,
 )
+from dcv_control.core.parameters import ConfigError, ParameterValue, Scope, coerce
+from dcv_control.core.schema import (
+    SCHEMA,
+    DisturbanceConfig,
+    InitialConfig,
+    SimConfig,
+    defaults,
+    scope_names,
+)
+
+__all__ = [
+    "NODE_PARAMETERS",
+    "ConfigError",
+    "DisturbanceConfig",
+    "InitialConfig",
+    "ParamsPaths",
+    "Scenario",
+    "SimConfig",
+    "check_node_parameters",
+    "check_scenario",
+    "default_params_path",
+    "known_parameter_names",
+    "load_params_file",
+    "load_params_files",
+    "load_scenario",
+    "scenario_from_params",
+]
 
 PARAMS_FILENAME = "dcv_paper.yaml"
 
@@ -53,10 +82,6 @@ _ParamsLoader.add_implicit_resolver(
     ),
     list("-+0123456789."),
 )
-
-
-class ConfigError(ValueError):
-    """A parameter file is missing, malformed, or holds a wrong or unknown key."""
 
 
 def default_params_path() -> Path:
@@ -116,128 +141,84 @@ def load_params_file(path: str | os.PathLike[str]) -> dict[str, Any]:
     return merged
 
 
-@dataclass(frozen=True)
-class DisturbanceConfig:
-    """Ocean-current disturbance (Section 6.1.3, ``eq:fxt``, ``eq:fL``)."""
-
-    enabled: bool = True
-    scale: str = "per_mass"
-    P_min: float = 1.6
-    P_max: float = 2.4
-    P0: float = 2.0
-    mu: float = 0.0
-    noise_std: float = 0.1
-    C_d: float = 1.0
-    A_D: float = 400.0
-    S_t: float = 0.2
-    phase: float = math.pi
-    full_depth: float = 300.0
-    bottom_fraction: float = 0.1
-    seed: int = 1
-
-
-@dataclass(frozen=True)
-class InitialConfig:
-    """Initial data (Section 6.3.1): z = a_z sin(pi x/L), w = a_w cos(pi x/L), u = 0."""
-
-    z_amplitude: float = 4.0
-    w_amplitude: float = 4.0
-    b0: float = 0.0
-    bL: float = 0.0
-
-
-@dataclass(frozen=True)
-class SimConfig:
-    """Simulation settings."""
-
-    dt: float = 1.0e-3
-    duration: float = 20.0
-    mode: str = "lockstep"
-    force_timeout: float = 0.5
-    truth_decimation: int = 100
-    start_subscribers: int = 1
-    measurement_noise_std: float = 0.0
-    noise_seed: int = 2
+_DEFAULT_SIGN = cast(PayloadSign, SCHEMA["model.payload_sign"].default)
+_DEFAULT_TAU = float(SCHEMA["delay.tau"].default)
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """Everything one run needs, validated."""
+    """Everything one run needs, validated.
+
+    ``controller`` holds the ``controller``-scope parameters (``controller.law``,
+    ``controller.saturation``, each law's own) by dotted name. The derived constants, the
+    grid and the system are computed once per scenario (cached) and handed down.
+    """
 
     physical: PhysicalParameters = field(default_factory=PhysicalParameters)
-    payload_sign: PayloadSign = "paper"
-    tau: float = 0.1
-    gains: Gains = field(default_factory=lambda: Gains.scalar(0.05, 0.1, 8.57e5, 0.0))
+    payload_sign: PayloadSign = _DEFAULT_SIGN
+    tau: float = _DEFAULT_TAU
+    gains: Gains = DEFAULT_GAINS
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     initial: InitialConfig = field(default_factory=InitialConfig)
     sim: SimConfig = field(default_factory=SimConfig)
+    controller: Mapping[str, ParameterValue] = field(default_factory=lambda: defaults("controller"))
 
-    @property
+    @cached_property
     def constants(self) -> DerivedConstants:
         """Derived constants of Table 1."""
         return derived_constants(self.physical)
 
-    @property
+    @cached_property
     def grid(self) -> CharacteristicGrid:
         """The characteristic grid (dx = c dt) the plant, observer and controller share."""
         return characteristic_grid(self.constants.travel_time, self.sim.dt, self.tau)
 
-    @property
+    @cached_property
     def system(self) -> SandwichedSystem:
         """Sandwiched-system coefficients with the grid's effective delay."""
         return sandwiched_system(self.physical, self.grid.tau, self.payload_sign)
 
+    @property
+    def law(self) -> str:
+        """The ``controller.law`` of this scenario."""
+        return str(self.controller["controller.law"])
 
-_SECTIONS: dict[str, Any] = {
-    "disturbance": DisturbanceConfig,
-    "initial": InitialConfig,
-    "sim": SimConfig,
-}
+    def law_context(self) -> LawContext:
+        """What the scenario's law is designed from (:class:`LawContext`)."""
+        return LawContext(self.system, self.grid, self.gains, self.controller)
+
+    def with_law(self, law: str, values: Mapping[str, ParameterValue] | None = None) -> Scenario:
+        """The same scenario with ``controller.law = law`` and other ``controller``-scope
+        ``values`` (dotted names), checked by the schema (ConfigError naming them)."""
+        merged = dict(self.controller) | dict(values or {}) | {"controller.law": law}
+        return replace(self, controller=check_node_parameters(merged, scope="controller"))
 
 
-#: Node-specific parameters (declared by one node, ignored by the scenario).
-NODE_PARAMETERS: dict[str, Any] = {
-    "controller.saturation": 0.0,
-    "controller.filter_omega_c": 0.0,
-    "observer.payload_velocity_at_start": -2.0,
-    "observer.accel_limit": 1000.0,
-    "observer.sample_timeout": 0.25,
-}
+#: Node-specific parameters (the ``observer`` and ``controller`` scopes): name -> default.
+NODE_PARAMETERS: dict[str, ParameterValue] = defaults("observer", "controller")
 
 
 def known_parameter_names() -> list[str]:
-    """Every dotted scenario parameter name a params file may hold."""
-    names = [f"model.{f}" for f in PhysicalParameters.__dataclass_fields__]
-    names += ["model.payload_sign", "delay.tau", "gains.L0", "gains.L1", "gains.F0", "gains.F1"]
-    for section, cls in _SECTIONS.items():
-        names += [f"{section}.{f}" for f in cls.__dataclass_fields__]
-    return names
+    """Every dotted scenario-scope parameter name a params file may hold."""
+    return scope_names("scenario")
 
 
-def _coerce(name: str, value: Any, default: Any) -> Any:
-    if value is None:
-        raise ConfigError(
-            f"parameter {name} has no value (write e.g. {name.split('.')[-1]}: {default!r})"
-        )
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise ConfigError(f"parameter {name} = {value!r} must be a bool")
-        return value
-    if isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"parameter {name} = {value!r} must be an integer")
-        return value
-    if isinstance(default, float):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"parameter {name} = {value!r} must be a double")
-        if not math.isfinite(float(value)):
-            raise ConfigError(f"parameter {name} = {value!r} must be finite")
-        return float(value)
-    if isinstance(default, str):
-        if not isinstance(value, str):
-            raise ConfigError(f"parameter {name} = {value!r} must be a string")
-        return value
-    raise ConfigError(f"parameter {name}: unsupported type {type(value).__name__}")
+def _check_known(params: Mapping[str, Any]) -> None:
+    for key in params:
+        if key not in SCHEMA:
+            close = difflib.get_close_matches(key, list(SCHEMA), n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ConfigError(f"unknown parameter {key!r}{hint}")
+
+
+def _section(prefix: str, cls: Any, params: Mapping[str, Any]) -> Any:
+    """The dataclass ``cls`` with the ``prefix.*`` values of ``params`` (schema-checked)."""
+    kw = {}
+    for f in fields(cls):
+        key = f"{prefix}.{f.name}"
+        if key in params:
+            kw[f.name] = coerce(SCHEMA[key], params[key])
+    return cls(**kw)
 
 
 def scenario_from_params(
@@ -245,51 +226,27 @@ def scenario_from_params(
 ) -> Scenario:
     """Build and validate a :class:`Scenario` from flattened parameters.
 
-    Unknown keys raise :class:`ConfigError` (with the closest known name), unless
-    ``allow_unknown``. Model and gain problems raise :class:`ModelError`.
+    Every value is checked against :data:`~dcv_control.core.schema.SCHEMA` (type, static
+    range, choices). Unknown keys raise :class:`ConfigError` (with the closest known name),
+    unless ``allow_unknown``. Model and gain problems raise :class:`ModelError`.
     """
-    known = known_parameter_names() + list(NODE_PARAMETERS)
     if not allow_unknown:
-        for key in params:
-            if key not in known:
-                close = difflib.get_close_matches(key, known, n=1)
-                hint = f"; did you mean {close[0]!r}?" if close else ""
-                raise ConfigError(f"unknown parameter {key!r}{hint}")
-    base = Scenario()
-    phys_kw = {}
-    for f, default in vars(base.physical).items():
-        key = f"model.{f}"
-        if key in params:
-            phys_kw[f] = _coerce(key, params[key], default)
-    physical = PhysicalParameters(**phys_kw)
-    sign = params.get("model.payload_sign", base.payload_sign)
-    if sign not in PAYLOAD_SIGNS:
-        raise ConfigError(f"parameter model.payload_sign = {sign!r} must be one of {PAYLOAD_SIGNS}")
-    tau = _coerce("delay.tau", params.get("delay.tau", base.tau), 0.0)
-    g = base.gains.as_dict()
-    for k in g:
-        key = f"gains.{k}"
-        if key in params:
-            g[k] = _coerce(key, params[key], 0.0)
-    sections: dict[str, Any] = {}
-    for section, cls in _SECTIONS.items():
-        default_obj = cls()
-        kw = {}
-        for f, default in vars(default_obj).items():
-            key = f"{section}.{f}"
-            if key in params:
-                kw[f] = _coerce(key, params[key], default)
-        sections[section] = replace(default_obj, **kw)
+        _check_known(params)
+    sign = coerce(SCHEMA["model.payload_sign"], params.get("model.payload_sign", "paper"))
+    tau = coerce(SCHEMA["delay.tau"], params.get("delay.tau", SCHEMA["delay.tau"].default))
+    g = {k: float(coerce(SCHEMA[f"gains.{k}"], params.get(f"gains.{k}", v)))
+         for k, v in DEFAULT_GAINS.as_dict().items()}  # fmt: skip
     scenario = Scenario(
-        physical=physical,
-        payload_sign=sign,
-        tau=tau,
+        physical=_section("model", PhysicalParameters, params),
+        payload_sign=cast(PayloadSign, sign),
+        tau=float(tau),
         gains=Gains.scalar(**g),
-        disturbance=sections["disturbance"],
-        initial=sections["initial"],
-        sim=sections["sim"],
+        disturbance=_section("disturbance", DisturbanceConfig, params),
+        initial=_section("initial", InitialConfig, params),
+        sim=_section("sim", SimConfig, params),
+        controller=check_node_parameters(params, scope="controller"),
     )
-    check_scenario(scenario, validate_gains=validate)
+    check_scenario(scenario, validate_gains=validate and scenario.law == "paper")
     return scenario
 
 
@@ -362,14 +319,18 @@ def load_scenario(path: ParamsPaths = None, **kwargs: Any) -> Scenario:
     return scenario_from_params(load_params_files(path), **kwargs)
 
 
-def check_node_parameters(params: dict[str, Any]) -> dict[str, Any]:
-    """Type-check the node-specific parameters present in ``params`` (see NODE_PARAMETERS).
+def check_node_parameters(
+    params: Mapping[str, Any], *, scope: Scope | None = None
+) -> dict[str, ParameterValue]:
+    """The node-scope parameters (``observer``, ``controller``, or one ``scope``) checked
+    against the schema, with the defaults of those not in ``params``.
 
-    Returns them coerced (ints given for doubles become floats); raises ConfigError naming
-    the parameter on a wrong type, a missing value or a non-finite double.
+    Raises ConfigError naming the parameter on a wrong type, a missing value, a bound or
+    an unknown choice (e.g. ``controller.law``, naming the known laws).
     """
-    return {
-        key: _coerce(key, params[key], default)
-        for key, default in NODE_PARAMETERS.items()
-        if key in params
-    }
+    scopes: tuple[Scope, ...] = (scope,) if scope is not None else ("observer", "controller")
+    out = defaults(*scopes)
+    for key in out:
+        if key in params:
+            out[key] = coerce(SCHEMA[key], params[key])
+    return out

@@ -43,7 +43,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Protocol, TypeVar
+from typing import TypeVar
 
 import numpy as np
 import scipy.linalg
@@ -52,14 +52,16 @@ from numpy.typing import NDArray
 from dcv_control.core import characteristic_kernel
 from dcv_control.core.controller_kernels import (
     ControllerKernels,
-    KernelError,
     kernel_residuals,
     solve_controller_kernels,
 )
+from dcv_control.core.estimate import EstimateLike
 from dcv_control.core.grid import CharacteristicGrid
 from dcv_control.core.model import (
+    DEFAULT_GAINS,
     PAPER_GAINS,
     Gains,
+    KernelError,
     ModelError,
     SandwichedSystem,
     design_matrices,
@@ -68,10 +70,8 @@ from dcv_control.core.model import (
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
 
-#: Tuned default gains: the paper's L0, L1, F0 with F1 = 0, valid for both payload signs
-#: (F1 must lie in (-51.58, 49.58) for Ahat1 to be Hurwitz under both signs). The paper's
-#: F1 = -2.9e6 makes the Kbar Volterra equations overflow (Kbar3 ~ 1e129 at N = 2028).
-TUNED_GAINS = Gains.scalar(L0=0.05, L1=0.1, F0=8.57e5, F1=0.0)
+#: The default gains (:data:`dcv_control.core.model.DEFAULT_GAINS`).
+TUNED_GAINS = DEFAULT_GAINS
 #: The paper's Section 6 set (kept as a named preset; numerically unusable, see docs).
 PAPER_GAIN_PRESET = PAPER_GAINS
 #: Largest kernel relative residual accepted at start-up.
@@ -87,22 +87,6 @@ DEFAULT_OMEGA_C = 30.0
 
 class ControllerError(ModelError):
     """A controller argument or design quantity is outside the range the law supports."""
-
-
-class EstimateLike(Protocol):
-    """Anything with the observer/plant state: X, Y floats; z, w arrays of shape (N+1,)."""
-
-    @property
-    def X(self) -> float: ...
-
-    @property
-    def Y(self) -> float: ...
-
-    @property
-    def z(self) -> FloatArray: ...
-
-    @property
-    def w(self) -> FloatArray: ...
 
 
 def _scalar(a: FloatArray | float) -> float:

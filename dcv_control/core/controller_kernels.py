@@ -50,7 +50,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import simpson
 
-from dcv_control.core.model import Gains, ModelError, SandwichedSystem
+from dcv_control.core.model import Gains, KernelError, SandwichedSystem
 
 FloatArray = NDArray[np.float64]
 
@@ -60,10 +60,6 @@ SPEED_RELATIVE_TOLERANCE = 1.0e-12
 MIN_CELLS = 4
 #: Largest number of cells the solver accepts (four (N+1)^2 float64 arrays).
 MAX_CELLS = 20000
-
-
-class KernelError(ModelError):
-    """The system, gains or grid size are outside what the kernel solver supports."""
 
 
 @dataclass(frozen=True)

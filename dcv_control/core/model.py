@@ -37,6 +37,11 @@ class ModelError(ValueError):
     """A model parameter or gain is outside the range the design allows."""
 
 
+class KernelError(ModelError):
+    """The system, gains or grid size are outside what a kernel solver supports, or its
+    kernels are not accurate enough (observer and controller kernels alike)."""
+
+
 class AssumptionError(ModelError):
     """One of the paper's Assumptions 1-4 does not hold."""
 
@@ -284,6 +289,16 @@ class Gains:
 
 #: The gains of the paper's Section 6 (L0 = 0.05, L1 = 0.1, F0 = 8.57e5, F1 = -2.9e6).
 PAPER_GAINS = Gains.scalar(L0=0.05, L1=0.1, F0=8.57e5, F1=-2.9e6)
+#: Default gains: the paper's L0, L1, F0 with F1 = 0, valid for both payload signs (F1 must
+#: lie in (-51.58, 49.58) for Ahat1 to be Hurwitz under both signs). The paper's
+#: F1 = -2.9e6 makes the Kbar Volterra equations overflow (Kbar3 ~ 1e129 at N = 2028).
+DEFAULT_GAINS = Gains.scalar(L0=0.05, L1=0.1, F0=8.57e5, F1=0.0)
+#: Y(0) of the paper's Section 6.3.1 (m/s): where the observer's integrated payload
+#: velocity starts.
+PAPER_PAYLOAD_VELOCITY_AT_START = -2.0
+#: The paper's task: the payload within this distance of the target at the end (m;
+#: the permissible placement tolerance of How 2011, Section 6 of the paper).
+PAYLOAD_TOLERANCE_M = 2.5
 
 
 @dataclass(frozen=True)

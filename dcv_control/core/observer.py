@@ -89,17 +89,23 @@ from dcv_control.core.discretisation import (
     sandwich_step,
 )
 from dcv_control.core.grid import CharacteristicGrid
-from dcv_control.core.model import Gains, ModelError, SandwichedSystem, design_matrices
+from dcv_control.core.model import (
+    PAPER_PAYLOAD_VELOCITY_AT_START,
+    Gains,
+    ModelError,
+    SandwichedSystem,
+    design_matrices,
+)
 from dcv_control.core.observer_kernels import ObserverKernels, solve_observer_kernels
 
 FloatArray = NDArray[np.float64]
 
 #: The paper's initial payload velocity Y(0) = (z(1,0) + w(1,0)) / 2 = -2 m/s (Section 6.3.1).
-PAPER_PAYLOAD_VELOCITY_AT_START = -2.0
 #: Largest allowed relative mismatch between system.tau and grid.tau.
 TAU_RELATIVE_TOLERANCE = 1.0e-9
 #: Number of fixed header entries of :meth:`Estimate.as_array`.
-ESTIMATE_HEADER = 4
+#: Scalars before z in :meth:`Estimate.as_array` (t, X, Y, b_L^).
+ESTIMATE_SCALARS = 4
 
 
 class ObserverError(ModelError):
@@ -169,13 +175,13 @@ class Estimate:
         arr = np.asarray(data, dtype=np.float64).reshape(-1)
         if not (math.isfinite(wave_speed) and wave_speed > 0.0):
             raise ObserverError(f"wave_speed = {wave_speed!r} m/s must be positive")
-        nv = arr.size - ESTIMATE_HEADER - 2 * (N + 1)
+        nv = arr.size - ESTIMATE_SCALARS - 2 * (N + 1)
         if N < 1 or nv < 1:
             raise ObserverError(
                 f"estimate array of length {arr.size} is too short for N = {N} "
-                f"(needs at least {ESTIMATE_HEADER + 2 * (N + 1) + 1})"
+                f"(needs at least {ESTIMATE_SCALARS + 2 * (N + 1) + 1})"
             )
-        o = ESTIMATE_HEADER
+        o = ESTIMATE_SCALARS
         return cls(
             t=float(arr[0]),
             X=float(arr[1]),
@@ -254,6 +260,37 @@ def _flat(s: SandwichState) -> FloatArray:
     return np.concatenate([[s.X, s.Y], s.z, s.w])
 
 
+def _check_arguments(
+    system: SandwichedSystem, grid: CharacteristicGrid, velocity: float, position: float
+) -> None:
+    """The delay on the grid, and finite start values (ObserverError naming them)."""
+    if abs(system.tau - grid.tau) > TAU_RELATIVE_TOLERANCE * max(grid.tau, 1e-300):
+        raise ObserverError(
+            f"system.tau = {system.tau!r} s must equal the grid's effective delay "
+            f"grid.tau = {grid.tau!r} s (n_delay = {grid.n_delay} steps)"
+        )
+    if grid.n_delay < 1:
+        raise ObserverError(f"grid.n_delay = {grid.n_delay} must be at least 1 step")
+    for name, value in (
+        ("payload_velocity_at_start", velocity),
+        ("payload_position_at_start", position),
+    ):
+        if not math.isfinite(float(value)):
+            raise ObserverError(f"{name} = {value!r} must be finite")
+
+
+def _check_initial(initial: SandwichState, N: int) -> None:
+    """Shapes (N+1,) and finite values of an initial estimate."""
+    for name, arr in (("initial.z", initial.z), ("initial.w", initial.w)):
+        a = np.asarray(arr)
+        if a.shape != (N + 1,):
+            raise ObserverError(f"{name} has shape {a.shape}, expected ({N + 1},)")
+        if not np.all(np.isfinite(a)):
+            raise ObserverError(f"{name} must be finite")
+    if not (math.isfinite(initial.X) and math.isfinite(initial.Y)):
+        raise ObserverError("initial.X and initial.Y must be finite")
+
+
 class Observer:
     """Causal delay-compensated observer (see the module docstring for the realisation).
 
@@ -288,61 +325,45 @@ class Observer:
         initial: SandwichState | None = None,
         kernels: ObserverKernels | None = None,
     ) -> None:
-        if abs(system.tau - grid.tau) > TAU_RELATIVE_TOLERANCE * max(grid.tau, 1e-300):
-            raise ObserverError(
-                f"system.tau = {system.tau!r} s must equal the grid's effective delay "
-                f"grid.tau = {grid.tau!r} s (n_delay = {grid.n_delay} steps)"
-            )
-        if grid.n_delay < 1:
-            raise ObserverError(f"grid.n_delay = {grid.n_delay} must be at least 1 step")
-        for name, value in (
-            ("payload_velocity_at_start", payload_velocity_at_start),
-            ("payload_position_at_start", payload_position_at_start),
-        ):
-            if not math.isfinite(float(value)):
-                raise ObserverError(f"{name} = {value!r} must be finite")
+        _check_arguments(system, grid, payload_velocity_at_start, payload_position_at_start)
         self.design = design_matrices(system, gains)
         self.coefficients = StepCoefficients.from_system(system, grid)
-        co = self.coefficients
         self.system = system
         self.grid = grid
         self.gains = gains
-        N = grid.N
-        self.N = N
-        nd = grid.n_delay
-        self.n_delay = nd
+        self.N = grid.N
+        self.n_delay = grid.n_delay
         self.dt = grid.dt
         if kernels is None:
-            kernels = solve_observer_kernels(system, gains.L0, N)
-        if kernels.N != N:
-            raise ObserverError(f"kernels.N = {kernels.N} must equal grid.N = {N}")
+            kernels = solve_observer_kernels(system, gains.L0, grid.N)
+        if kernels.N != grid.N:
+            raise ObserverError(f"kernels.N = {kernels.N} must equal grid.N = {grid.N}")
         self.kernels = kernels
         self.injections = injection_gains(system, gains, kernels)
-        inj = self.injections
         self.wave_speed = float(system.q1 * system.length)
         self._A1 = float(system.A1[0, 0])
         self._B1 = float(system.B1[0, 0])
         self._C1 = float(system.C1[0, 0])
         self.payload_velocity_at_start = float(payload_velocity_at_start)
         self.payload_position_at_start = float(payload_position_at_start)
-
         if initial is None:
-            initial = _zero_state(N)
-        for name, arr in (("initial.z", initial.z), ("initial.w", initial.w)):
-            a = np.asarray(arr)
-            if a.shape != (N + 1,):
-                raise ObserverError(f"{name} has shape {a.shape}, expected ({N + 1},)")
-            if not np.all(np.isfinite(a)):
-                raise ObserverError(f"{name} must be finite")
-        if not (math.isfinite(initial.X) and math.isfinite(initial.Y)):
-            raise ObserverError("initial.X and initial.Y must be finite")
+            initial = _zero_state(grid.N)
+        _check_initial(initial, grid.N)
+        resp = self._unit_responses()
+        self._innovation_solve(resp)
+        self._propagate_profiles(resp)
+        self._init_buffers(initial)
+        self._init_state()
 
-        # --- unit responses of one step (zero state, U = 0): old half (t_{j-1}) and new half
+    def _unit_responses(self) -> list[SandwichState]:
+        """Unit responses of one step (zero state, U = 0): old half (t_{j-1}) and new half
+        of the injections h1..h4 and gamma1; sets ``_D`` (4, 2N+4): [X, Y, z, w]."""
+        N, inj, co = self.N, self.injections, self.coefficients
         zero = _zero_state(N)
         zeros = np.zeros(N + 1)
 
         def step(**kw: Any) -> SandwichState:
-            return sandwich_step(zero, 0.0, system, grid, coefficients=co, **kw)
+            return sandwich_step(zero, 0.0, self.system, self.grid, coefficients=co, **kw)
 
         resp = [
             step(z_source=(inj.h2, zeros), w_source=(inj.h3, zeros), X_input=(inj.h1, 0.0)),
@@ -355,8 +376,12 @@ class Observer:
             ),
             step(Y_input=(0.0, inj.gamma1), w1_injection=inj.h4_y),
         ]
-        self._D = np.array([_flat(r) for r in resp])  # (4, 2N+4): [X, Y, z, w]
-        # new-half responses at z(1) and Y, for the implicit innovation solve
+        self._D = np.array([_flat(r) for r in resp])
+        return resp
+
+    def _innovation_solve(self, resp: list[SandwichState]) -> None:
+        """New-half responses at z(1) and Y: the 2x2 implicit innovation system, inverted."""
+        N = self.N
         s_eps, s_y = resp[2], resp[3]
         self._S_zN = (float(s_eps.z[N]), float(s_y.z[N]))
         self._S_Y = (s_eps.Y, s_y.Y)
@@ -368,21 +393,27 @@ class Observer:
         if not (math.isfinite(det) and abs(det) > 1e-12):
             raise ObserverError(f"innovation system is singular (det = {det!r})")
         self._Minv = np.array([[m22, -m12], [-m21, m11]]) / det
-        # --- the profiles propagated n_delay steps ahead, and their C1 Y traces
+
+    def _propagate_profiles(self, resp: list[SandwichState]) -> None:
+        """The unit responses propagated n_delay steps ahead (``_P``) and their C1 Y traces
+        (``_G``)."""
+        nd, co = self.n_delay, self.coefficients
         self._G = np.empty((4, nd + 1))
         prof = []
         for r, st in enumerate(resp):
             cur = st
             self._G[r, 0] = self._C1 * cur.Y
             for m in range(1, nd + 1):
-                cur = sandwich_step(cur, 0.0, system, grid, coefficients=co)
+                cur = sandwich_step(cur, 0.0, self.system, self.grid, coefficients=co)
                 self._G[r, m] = self._C1 * cur.Y
             prof.append(_flat(cur))
         self._P = np.array(prof)  # (4, 2N+4)
 
-        # --- state: two buffers [x^d | x^p | v] (rows x = [X, Y, z, w], M = 2N+4 each, then
-        # the delay line v, s = k - nd .. k); advance() steps both rows of the current buffer
-        # into the other one (x^d one step ahead, for the next update) and shifts v
+    def _init_buffers(self, initial: SandwichState) -> None:
+        """Two buffers [x^d | x^p | v] (rows x = [X, Y, z, w], M = 2N+4 each, then the delay
+        line v, s = k - nd .. k); advance() steps both rows of the current buffer into the
+        other one (x^d one step ahead, for the next update) and shifts v."""
+        N, nd = self.N, self.n_delay
         M = 2 * N + 4
         self._M = M
         self._bufs = (np.empty(2 * M + nd + 1), np.empty(2 * M + nd + 1))
@@ -394,7 +425,7 @@ class Observer:
         # True once advance() has stepped x^d: row 0 of the current buffer is then
         # M x^d_j + G U_j (its innovation not yet added) and x^d_j is row 0 of the other one
         self._xd_pending = False
-        self._stepper = RowStepper(co, self._rows[0], self._rows[1], head=2)
+        self._stepper = RowStepper(self.coefficients, self._rows[0], self._rows[1], head=2)
         # injection profiles of x^d, x^p and v in one (4, 2M + nd + 1) matrix; the update
         # buf += c @ E is one pass (compiled, characteristic_kernel.add_combination)
         self._E = np.concatenate([self._D, self._P, self._G], axis=1)
@@ -403,6 +434,9 @@ class Observer:
         self._D_zN = (float(self._D[0, N + 2]), float(self._D[1, N + 2]))
         self._D_Y = (float(self._D[0, 1]), float(self._D[1, 1]))
         self._Mi = tuple(float(m) for m in self._Minv.reshape(-1))
+
+    def _init_state(self) -> None:
+        """Step counters, innovations, the measured velocity and position, the force line."""
         self._c = np.zeros(4)
         self.k = 0
         self.j = -1  # delayed index of self._xd once the first sample has arrived
@@ -411,7 +445,7 @@ class Observer:
         self._Ymeas = self.payload_velocity_at_start
         self._a_prev = 0.0
         self._Bmeas = self.payload_position_at_start
-        self._U = np.zeros(nd + 1)
+        self._U = np.zeros(self.n_delay + 1)
         self._updated = False
         self.missing_samples = 0
         self._last = self._make_estimate()

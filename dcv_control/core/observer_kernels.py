@@ -51,7 +51,7 @@ import scipy.linalg
 import scipy.signal
 from numpy.typing import NDArray
 
-from dcv_control.core.model import ModelError, SandwichedSystem
+from dcv_control.core.model import KernelError, SandwichedSystem
 
 FloatArray = NDArray[np.float64]
 
@@ -61,10 +61,6 @@ SPEED_RELATIVE_TOLERANCE = 1.0e-12
 MAX_CELLS = 16384
 #: Number of solved kernel sets kept by the cache.
 CACHE_SIZE = 6
-
-
-class KernelError(ModelError):
-    """The kernel equations cannot be solved for these coefficients or this grid."""
 
 
 @dataclass(frozen=True)

@@ -1,9 +1,12 @@
-"""``controller`` node: observer state -> crane force (the paper's law).
+"""``controller`` node: observer state -> crane force (the law of ``controller.law``).
 
 Subscribes to ``/dcv/observer/state``; publishes ``/dcv/crane/force``
 (geometry_msgs/WrenchStamped, wrench.force.x in N, stamp = the estimate's time t_k)
-once per estimate, and ``/diagnostics``. Optional saturation ``controller.saturation``
-(N, 0 = off) and filter cut-off ``controller.filter_omega_c`` (rad/s, 0 = automatic).
+once per estimate, and ``/diagnostics``. The law is chosen at start-up by the read-only
+parameter ``controller.law`` (``paper``, the default, or any registered law; an unknown
+name is refused at start-up naming the known ones). Optional saturation
+``controller.saturation`` (N, 0 = off); the paper law's filter cut-off
+``controller.filter_omega_c`` (rad/s, 0 = automatic).
 
 Bad input never produces a bad force: an estimate with the wrong layout is dropped
 (``bad_estimates``); one for a step already answered is dropped (``stale_estimates``,
@@ -11,14 +14,15 @@ so a duplicate or out-of-order estimate never gives a second force for a step); 
 non-finite force is logged, counted, and replaced by the safe value 0 N (no crane force;
 the plant is then open loop for that step).
 
-Live tuning: ``gains.L0``, ``gains.L1``, ``gains.F0``, ``gains.F1`` (all four enter the
-target system and the kernels), ``controller.filter_omega_c`` and
-``controller.saturation``. A change is checked with the model's assumption checks and
-a coarse kernel solve (rejected with their message); an accepted set builds the new
-controller in a background thread while the old one keeps controlling, and swaps it in
-before the force of a step (``swap_step`` in the log and ``/diagnostics``; the filter
-state is carried over). If the full-size kernel solve still fails, the parameters are set
-back to the running values.
+Live tuning (:class:`~dcv_control.ros.ros_io.LiveTuning`): the law's tunable parameters
+(paper law: ``gains.L0``, ``gains.L1``, ``gains.F0``, ``gains.F1``, all four enter the
+target system and the kernels, and ``controller.filter_omega_c``) and
+``controller.saturation``. A change is checked with the law's screen (paper law: the
+model's assumption checks and a coarse kernel solve; rejected with their message); an
+accepted set builds the new law in a background thread while the old one keeps
+controlling, and swaps it in before the force of a step (``swap_step`` in the log and
+``/diagnostics``; the law's state, e.g. the filter, is carried over). If the full-size
+build still fails, the parameters are set back to the running values.
 
 The estimate is received and the force published as CDR bytes (decoded and built by
 :mod:`dcv_control.io.wire`, the same bytes as rclpy's messages); the process spins on
@@ -39,51 +43,49 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
-from dcv_control.core.controller import (
-    KERNEL_RESIDUAL_LIMIT,
-    Controller,
-    LowPassSpec,
-    check_eq_w,
-)
-from dcv_control.core.controller_kernels import kernel_residuals, solve_controller_kernels
-from dcv_control.core.model import Gains, ModelError, design_matrices, validate_design
+from dcv_control.core.laws import ControlLaw, LawContext, law_class, make_law
+from dcv_control.core.laws.paper import PaperLaw
+from dcv_control.core.model import Gains
+from dcv_control.core.parameters import ParameterValue
+from dcv_control.core.schema import scope_names
 from dcv_control.io import topics, wire
 from dcv_control.io.estimate_msg import EstimateLayoutError, estimate_from_vector
 from dcv_control.ros.ros_io import (
-    BackgroundBuild,
+    LiveTuning,
     RateMeter,
     declare_node_parameters,
     declare_scenario,
-    diagnostic_array,
+    diagnostics_msg,
     qos_of,
     run_node,
+    tunable_on,
     wants_help,
 )
 
 #: Published instead of a non-finite force (N).
 SAFE_FORCE = 0.0
 GAIN_NAMES = ("gains.L0", "gains.L1", "gains.F0", "gains.F1")
-FILTER_NAMES = ("controller.filter_omega_c", "controller.saturation")
-#: Live-tunable parameters of this node (all others are read-only).
-TUNABLE = GAIN_NAMES + FILTER_NAMES
-#: Cells of the quick kernel solve that screens a live gain change (about 0.1 s).
-SCREEN_CELLS = 256
 WARN_COUNTS = ("nonfinite_forces", "bad_estimates", "stale_estimates", "errors")
 
 
 class ControllerNode(Node):
-    """The output-feedback boundary controller as a ROS node (see module docstring)."""
+    """The crane force law (``controller.law``) as a ROS node (see module docstring)."""
 
     def __init__(self, *, context: Context | None = None, **node_kwargs: Any) -> None:
         super().__init__("controller", context=context, **node_kwargs)
-        self.scenario = declare_scenario(self, TUNABLE)
-        self.options = declare_node_parameters(self, FILTER_NAMES, TUNABLE)
+        self.scenario = declare_scenario(self, tunable_on("controller"))
+        self.values = declare_node_parameters(
+            self, scope_names("controller"), tunable_on("controller")
+        )
         self.grid = self.scenario.grid
-        self.controller = self.make_controller(self.scenario.gains, self.options)
-        self.kernel_status = "ok"
-        self.kernel_solve_s = float(self.controller.diagnostics.kernel_solve_time)
-        self.build: BackgroundBuild[Controller] = BackgroundBuild()
-        self.swap_step: int | None = None
+        self.law_name = str(self.values["controller.law"])
+        #: Parameters of this law a running node accepts changes of.
+        self.tunable = (*law_class(self.law_name).tunable_names(), "controller.saturation")
+        self.law = self.make_law(self.running_values(self.scenario.gains, self.values))
+        self.tuning: LiveTuning[ControlLaw] = LiveTuning(
+            self, self.running_values(self.scenario.gains, self.values)
+        )
+        self.tuning.solve_s = float(self.law.diagnostics().get("kernel_solve_s", 0.0))
         self.last_k: int | None = None
         self.counts = {
             "estimates": 0,
@@ -91,7 +93,6 @@ class ControllerNode(Node):
             "bad_estimates": 0,
             "stale_estimates": 0,
             "errors": 0,
-            "swaps": 0,
         }
         self._reported = dict(self.counts)
         self.max_abs_force = 0.0
@@ -110,21 +111,38 @@ class ControllerNode(Node):
         self.pub_diag = self.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS.name, qos_of(topics.DIAGNOSTICS)
         )
-        self.requested = self.running_values()  # the latest accepted values
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.create_timer(0.01, self.tick)
 
-    def make_controller(self, gains: Gains, options: dict[str, Any]) -> Controller:
-        """The controller for ``gains`` with the filter cut-off and saturation options."""
-        wc = float(options["controller.filter_omega_c"])
-        sat = float(options["controller.saturation"])
-        return Controller(
-            self.scenario.system,
-            self.grid,
-            gains,
-            filter=LowPassSpec(omega_c=wc) if wc > 0.0 else None,
-            saturation=sat if sat > 0.0 else None,
+    def running_values(
+        self, gains: Gains, values: dict[str, ParameterValue]
+    ) -> dict[str, ParameterValue]:
+        """The tunable values of a design: the paper's gains and the law's parameters."""
+        out: dict[str, ParameterValue] = dict(
+            zip(GAIN_NAMES, gains.as_dict().values(), strict=True)
         )
+        out |= {n: values[n] for n in self.tunable if n in values}
+        return {n: out[n] for n in self.tunable}
+
+    def law_context(self, wanted: dict[str, ParameterValue]) -> LawContext:
+        """The law's design inputs for the tunable values ``wanted``."""
+        gains = self.scenario.gains
+        if all(n in wanted for n in GAIN_NAMES):
+            gains = Gains.scalar(*(float(wanted[n]) for n in GAIN_NAMES))
+        values = dict(self.values) | {n: v for n, v in wanted.items() if n in self.values}
+        return LawContext(self.scenario.system, self.grid, gains, values)
+
+    def make_law(self, wanted: dict[str, ParameterValue]) -> ControlLaw:
+        """The law of this node designed for ``wanted`` (the expensive part)."""
+        return make_law(self.law_name, self.law_context(wanted))
+
+    def screen(self, wanted: dict[str, ParameterValue]) -> None:
+        """Cheap checks of a live change (raise with the model's or the law's message)."""
+        law_class(self.law_name).screen(self.law_context(wanted))
+        wc = wanted.get("controller.filter_omega_c", 0.0)
+        running = self.tuning.running.get("controller.filter_omega_c")
+        if isinstance(self.law, PaperLaw) and float(wc) > 0.0 and wc != running:
+            self.law.check_filter(float(wc))
 
     # -- callbacks -------------------------------------------------------------------------
     def on_estimate(self, data: bytes) -> None:
@@ -135,9 +153,8 @@ class ControllerNode(Node):
 
     def tick(self) -> None:
         """Timer: failed background builds, queued estimates."""
-        failed = self.build.take_failure()
-        if failed is not None:
-            self.revert(*failed)
+        if self.tuning.check_failure():
+            self.counts["errors"] += 1
         self.flush()
 
     def flush(self) -> None:
@@ -147,92 +164,19 @@ class ControllerNode(Node):
 
     def on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Validate a live change; start the background rebuild (see module docstring)."""
-        changes = {p.name: p.value for p in params if p.name in TUNABLE}
-        if not changes:
-            return SetParametersResult(successful=True)
-        wanted = self.requested | {k: float(v) for k, v in changes.items()}
-        if wanted == self.requested:
-            return SetParametersResult(successful=True)
-        try:
-            gains = self.screen(wanted)
-        except ModelError as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
-        self.requested = wanted
-        options = {k: wanted[k] for k in FILTER_NAMES}
-        self.build.start(lambda: self.make_controller(gains, options), wanted)
-        self.kernel_status = "solving"
-        self.get_logger().info(f"{changes} accepted; building the controller in the background")
-        return SetParametersResult(successful=True)
-
-    # -- live tuning -----------------------------------------------------------------------
-    def running_values(self) -> dict[str, float]:
-        """The tunable values the running controller was built with."""
-        g = self.controller.gains.as_dict()
-        out = {f"gains.{k}": float(v) for k, v in g.items()}
-        wc = float(self.options["controller.filter_omega_c"])
-        out["controller.filter_omega_c"] = wc
-        out["controller.saturation"] = float(self.options["controller.saturation"])
-        return out
-
-    def screen(self, wanted: dict[str, float]) -> Gains:
-        """Model checks of a change (raises ModelError with the model's message)."""
-        gains = Gains.scalar(*(wanted[n] for n in GAIN_NAMES))
-        try:
-            validate_design(self.scenario.system, gains)
-        except ModelError as exc:
-            raise ModelError(f"gains rejected: {exc}") from exc
-        kern = solve_controller_kernels(self.scenario.system, gains, SCREEN_CELLS)
-        worst = max(kernel_residuals(kern).values())
-        if not (math.isfinite(worst) and worst <= KERNEL_RESIDUAL_LIMIT):
-            raise ModelError(
-                f"gains rejected: controller kernels for F1 = {wanted['gains.F1']:.6g} are not "
-                f"usable (relative residual {worst:.3g} > {KERNEL_RESIDUAL_LIMIT:g} on a "
-                f"{SCREEN_CELLS}-cell solve; use a moderate F1)"
-            )
-        wc = wanted["controller.filter_omega_c"]
-        if wc > 0.0 and wc != self.running_values()["controller.filter_omega_c"]:
-            mats = design_matrices(self.scenario.system, gains)
-            m_max = self.controller.diagnostics.M_max
-            eqw = check_eq_w(
-                m_max,
-                float(mats.Ahat0[0, 0]),
-                float(self.scenario.system.C0[0, 0]),
-                wc,
-                self.controller.zeta,
-            )
-            if not eqw.holds:
-                raise ModelError(
-                    f"controller.filter_omega_c = {wc} rad/s violates eq:w (margin "
-                    f"{eqw.margin:.3g} < 1 at {eqw.omega_worst:.3g} rad/s, M_max = {m_max:.4g})"
-                )
-        return gains
+        changes = {p.name: p.value for p in params if p.name in self.tunable}
+        changes = {n: float(v) for n, v in changes.items()}
+        return self.tuning.request(changes, self.screen, self.make_law)
 
     def maybe_swap(self, k: int) -> None:
-        """Before the force of step k: swap in a finished controller (filter state kept)."""
-        built = self.build.take()
-        if built is None:
+        """Before the force of step k: swap in a finished law (its state carried over)."""
+        new = self.tuning.take(k, self.grid.dt)
+        if new is None:
             return
-        new = built.design
-        new._xf[:] = self.controller._xf  # carry the low-pass state over (output continuity)
-        self.controller = new
-        self.options = {n: built.label[n] for n in FILTER_NAMES}
-        self.swap_step = k
-        self.counts["swaps"] += 1
-        self.kernel_status = "ok"
-        self.kernel_solve_s = built.solve_s
-        self.get_logger().info(
-            f"controller {built.label} swapped in at step {k} (t = {k * self.grid.dt:.6f} s; "
-            f"built in {built.solve_s:.3f} s)"
-        )
+        new.carry_state_from(self.law)
+        self.law = new
+        self.values |= {n: v for n, v in self.tuning.running.items() if n in self.values}
         self.publish_diagnostics(k * self.grid.dt)
-
-    def revert(self, label: dict[str, float], message: str) -> None:
-        """A background build failed: keep the running controller, set the parameters back."""
-        self.kernel_status = f"failed: {message}"
-        self.counts["errors"] += 1
-        self.get_logger().error(f"{label} rejected by the kernel solver: {message}")
-        self.requested = self.running_values()
-        self.set_parameters([Parameter(n, value=v) for n, v in self.running_values().items()])
 
     # -- stepping --------------------------------------------------------------------------
     def control_step(self, data: bytes) -> None:
@@ -261,14 +205,14 @@ class ControllerNode(Node):
 
     def safe_force(self, est: Any) -> float:
         """The law's force, or SAFE_FORCE (counted, logged) if it is not finite."""
+        before = int(self.law.diagnostics()["nonfinite_forces"])
         try:
-            force = float(self.controller.force(est))
-        except ModelError as exc:  # not reachable with a checked layout; never crash
+            force = float(self.law.force(est))
+        except ValueError as exc:  # not reachable with a checked layout; never crash
             self.counts["errors"] += 1
             self.get_logger().error(str(exc))
             force = math.nan
-        if not math.isfinite(force) or self.controller.diagnostics.nonfinite_count:
-            self.controller.diagnostics.nonfinite_count = 0
+        if not math.isfinite(force) or int(self.law.diagnostics()["nonfinite_forces"]) > before:
             self.counts["nonfinite_forces"] += 1
             self.get_logger().error(
                 f"non-finite force at t = {est.t:.6f} s; sending {SAFE_FORCE} N"
@@ -280,24 +224,20 @@ class ControllerNode(Node):
     def publish_diagnostics(self, t: float) -> None:
         """Counters, rates and the controller's design figures."""
         grew = [n for n in WARN_COUNTS if self.counts[n] > self._reported[n]]
-        failed = self.kernel_status.startswith("failed")
+        failed = self.tuning.status.startswith("failed")
         level = DiagnosticStatus.WARN if (grew or failed) else DiagnosticStatus.OK
         message = "ok" if not grew else f"new since last report: {', '.join(grew)}"
-        d = self.controller.diagnostics
         values: dict[str, Any] = dict(self.counts)
-        values.update(self.running_values())
+        values.update(self.tuning.running)
+        law = {k: v for k, v in self.law.diagnostics().items() if k != "kernel_solve_s"}
+        values.update(law)
+        values.update(self.tuning.values())
         values.update(
             estimates_per_wall_s=f"{self.rate.rate():.1f}",
             max_abs_force=f"{self.max_abs_force:.6g}",
-            M_max=d.M_max,
-            omega_c=d.omega_c,
-            eq_w_holds=d.eq_w.holds,
-            kernel_status=self.kernel_status,
-            kernel_solve_s=f"{self.kernel_solve_s:.3f}",
-            swap_step=self.swap_step if self.swap_step is not None else "",
         )
         self._reported = dict(self.counts)
-        self.pub_diag.publish(diagnostic_array("dcv/controller", level, message, values, t))
+        self.pub_diag.publish(diagnostics_msg("dcv/controller", level, message, values, t))
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -22,26 +22,32 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from numpy.typing import NDArray
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.context import Context
 from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from dcv_control.core.config import (
-    NODE_PARAMETERS,
     ConfigError,
     Scenario,
     check_node_parameters,
-    default_params_path,
     known_parameter_names,
     load_params_file,
     scenario_from_params,
 )
+from dcv_control.core.parameters import ParameterValue
+from dcv_control.core.schema import SCHEMA
 from dcv_control.io.topics import TopicSpec
 
 FloatArray = NDArray[np.float64]
@@ -142,101 +148,38 @@ def check_params_file(argv: Sequence[str]) -> None:
 
 def check_ros_types(params: dict[str, Any]) -> None:
     """ROS parameters are typed: an integer given for a double parameter is an error."""
-    defaults = _scenario_defaults() | NODE_PARAMETERS
     for key, value in params.items():
-        default = defaults.get(key)
-        if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+        spec = SCHEMA.get(key)
+        if (
+            spec is not None
+            and spec.kind == "double"
+            and isinstance(value, int)
+            and not isinstance(value, bool)
+        ):
             raise ConfigError(
                 f"parameter {key} = {value!r} must be a double: write {value}.0 "
                 "(ROS 2 parameters are typed)"
             )
 
 
-_INF = math.inf
-_POS = (0.0, _INF)  # > 0 is checked by the model; the static range is [0, inf]
-_SEED = (0, 2**31 - 1)
-
-#: name -> (description with units, static range or None). Dynamic bounds (Hurwitz
-#: conditions, grid consistency) are checked by the model, not by the descriptor.
-PARAMETER_SPECS: dict[str, tuple[str, tuple[float, float] | tuple[int, int] | None]] = {
-    "model.L": ("cable length (m)", _POS),
-    "model.R_D": ("cable diameter (m)", _POS),
-    "model.E": ("cable Young's modulus (N/m^2), unused by the linear model", _POS),
-    "model.rho": ("cable linear density (kg/m)", _POS),
-    "model.M0": ("crane mass (kg)", _POS),
-    "model.ML": ("payload mass (kg)", _POS),
-    "model.g": ("gravity (m/s^2)", _POS),
-    "model.d_c": ("cable damping (N s/m^2)", _POS),
-    "model.h_c": ("payload height (m)", _POS),
-    "model.D_c": ("payload diameter (m)", _POS),
-    "model.d_L": ("payload damping (N s/m)", _POS),
-    "model.d0": ("crane damping (N s/m)", _POS),
-    "model.rho_s": ("seawater density (kg/m^3)", _POS),
-    "model.payload_sign": ("payload boundary sign: 'paper' (+T0 u_x(L)) or 'passive' (-)", None),
-    "delay.tau": ("acoustic sensor delay (s); a whole number of grid steps", _POS),
-    "gains.L0": ("observer gain at the crane ODE, Abar0 = A0 - L0 C0 (1/s)", None),
-    "gains.L1": ("observer gain at the payload ODE, Abar1 = A1 - L1 C1 (1/s)", None),
-    "gains.F0": ("controller gain on Z^, Ahat0 = A0 - B0 F0 (N s/m)", None),
-    "gains.F1": ("controller gain on Y^, Ahat1 = A1 - B1 F1 (-)", None),
-    "disturbance.enabled": ("ocean-current disturbance on/off (-)", None),
-    "disturbance.scale": ("'per_mass' (f/rho, eq:5.3) or 'literal' (f added as printed)", None),
-    "disturbance.P_min": ("lower bound of the surface current speed (m/s)", None),
-    "disturbance.P_max": ("upper bound of the surface current speed (m/s)", None),
-    "disturbance.P0": ("initial surface current speed (m/s)", None),
-    "disturbance.mu": ("Gauss-Markov rate (1/s)", _POS),
-    "disturbance.noise_std": ("Gauss-Markov white-noise intensity (m/s^1.5)", _POS),
-    "disturbance.C_d": ("drag coefficient (-)", _POS),
-    "disturbance.A_D": ("amplitude of the oscillating drag (-)", _POS),
-    "disturbance.S_t": ("Strouhal number (-)", _POS),
-    "disturbance.phase": ("phase angle of the oscillating drag (rad)", None),
-    "disturbance.full_depth": ("depth down to which the current is P(t) (m)", _POS),
-    "disturbance.bottom_fraction": ("P(L, t) = bottom_fraction P(t) (-)", (0.0, 1.0)),
-    "disturbance.seed": ("disturbance random seed (-)", _SEED),
-    "initial.z_amplitude": ("z(x, 0) = z_amplitude sin(pi x / L) (m/s)", None),
-    "initial.w_amplitude": ("w(x, 0) = w_amplitude cos(pi x / L) (m/s)", None),
-    "initial.b0": ("initial crane displacement (m)", None),
-    "initial.bL": ("initial payload displacement (m)", None),
-    "sim.dt": ("nominal time step (s); the grid uses dt = L/(N c), N = round(L/(c dt))", _POS),
-    "sim.duration": ("run length (s of simulation time)", _POS),
-    "sim.mode": ("'lockstep', 'realtime' or 'open_loop'", None),
-    "sim.force_timeout": (
-        "lockstep wait for the force of a step before holding the last force (wall s)",
-        (1.0e-3, 3600.0),
-    ),
-    "sim.truth_decimation": ("full-state ground truth every this many steps (-)", (1, 10**9)),
-    "sim.start_subscribers": ("step 0 waits for this many accelerometer subscribers", (0, 1000)),
-    "sim.measurement_noise_std": ("accelerometer noise standard deviation (m/s^2)", _POS),
-    "sim.noise_seed": ("accelerometer noise random seed (-)", _SEED),
-    "controller.saturation": ("force saturation |U| <= value (N); 0 = off", _POS),
-    "controller.filter_omega_c": (
-        "cut-off of the low-pass Omega (rad/s); 0 = automatic (30 rad/s if eq:w holds)",
-        _POS,
-    ),
-    "observer.payload_velocity_at_start": (
-        "Y(0), start of the velocity integrated from the accelerometer (m/s); a restarted "
-        "observer (first sample after step 0) starts from 0 m/s",
-        None,
-    ),
-    "observer.accel_limit": (
-        "|accelerometer| above this is physically absurd and rejected (m/s^2)",
-        (1.0e-6, _INF),
-    ),
-    "observer.sample_timeout": (
-        "wait for the sample of a step after /clock reached it before predicting without "
-        "it (wall s); 0 = wait for a later sample or the step's force",
-        (0.0, 3600.0),
-    ),
-}
+def tunable_on(node_name: str) -> tuple[str, ...]:
+    """The parameters the schema marks live-tunable on ``node_name``."""
+    return tuple(n for n, spec in SCHEMA.items() if node_name in spec.tunable)
 
 
 def parameter_descriptor(name: str, *, read_only: bool) -> ParameterDescriptor:
-    """The descriptor of a DCV parameter: description with units, static range, read_only."""
-    text, bounds = PARAMETER_SPECS.get(name, (name, None))
+    """The descriptor of a DCV parameter from the schema: description with units, static
+    range (or the allowed strings), read_only."""
+    spec = SCHEMA[name]
+    text = spec.description + (f" ({spec.unit})" if spec.unit != "-" else "")
+    if spec.choices is not None:
+        text += f"; one of {', '.join(spec.choices)}"
     desc = ParameterDescriptor(description=text, read_only=read_only)
-    if bounds is not None:
-        lo, hi = bounds
-        if isinstance(lo, int) and isinstance(hi, int):
-            desc.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
+    if spec.bounds is not None:
+        lo, hi = spec.bounds
+        if spec.kind == "integer":
+            hi_int = 2**63 - 1 if math.isinf(hi) else int(hi)
+            desc.integer_range = [IntegerRange(from_value=int(lo), to_value=hi_int, step=1)]
         else:
             desc.floating_point_range = [
                 FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)
@@ -249,27 +192,31 @@ def declare_scenario(node: Node, tunable: Sequence[str] = ()) -> Scenario:
 
     Each parameter gets a :func:`parameter_descriptor`; those not in ``tunable`` are
     read-only (a change on a running node makes no sense for it: model, grid, delay).
-    Values come from ``--params-file`` overrides; defaults are those of the installed
-    ``params/dcv_paper.yaml``, so a node started without a params file runs the same
+    Values come from ``--params-file`` overrides; defaults are the schema's (the values of
+    ``params/dcv_paper.yaml``), so a node started without a params file runs the same
     scenario as the offline runner's default.
     """
-    defaults = _scenario_defaults()
     values: dict[str, Any] = {}
     for name in known_parameter_names():
         desc = parameter_descriptor(name, read_only=name not in tunable)
-        values[name] = node.declare_parameter(name, defaults[name], desc).value
+        values[name] = node.declare_parameter(name, SCHEMA[name].default, desc).value
     return scenario_from_params(values)
 
 
 def declare_node_parameters(
     node: Node, names: Sequence[str], tunable: Sequence[str] = ()
 ) -> dict[str, Any]:
-    """Declare node-specific parameters (defaults: :data:`NODE_PARAMETERS`); their values."""
+    """Declare node-specific parameters (defaults: the schema's); their checked values.
+
+    Raises ConfigError naming a parameter of the wrong type, out of range, or (for
+    ``controller.law``) not a registered law, listing the known ones.
+    """
     out: dict[str, Any] = {}
     for name in names:
         desc = parameter_descriptor(name, read_only=name not in tunable)
-        out[name] = node.declare_parameter(name, NODE_PARAMETERS[name], desc).value
-    return check_node_parameters(out)
+        out[name] = node.declare_parameter(name, SCHEMA[name].default, desc).value
+    checked = check_node_parameters(out)
+    return {name: checked[name] for name in names}
 
 
 T = TypeVar("T")
@@ -280,7 +227,7 @@ class Built(Generic[T]):
     """A design built in the background: the object, what it was built for, its solve time."""
 
     design: T
-    label: dict[str, float]
+    label: dict[str, Any]
     solve_s: float
 
 
@@ -292,11 +239,11 @@ class BackgroundBuild(Generic[T]):
         self._lock = threading.Lock()
         self._generation = 0
         self._ready: Built[T] | None = None
-        self._failed: tuple[dict[str, float], str] | None = None
+        self._failed: tuple[dict[str, Any], str] | None = None
         self.status = "idle"
         self.running = False
 
-    def start(self, build: Callable[[], T], label: dict[str, float]) -> None:
+    def start(self, build: Callable[[], T], label: dict[str, Any]) -> None:
         """Run ``build()`` in a daemon thread."""
         with self._lock:
             self._generation += 1
@@ -330,14 +277,99 @@ class BackgroundBuild(Generic[T]):
             ready, self._ready = self._ready, None
             return ready
 
-    def take_failure(self) -> tuple[dict[str, float], str] | None:
+    def take_failure(self) -> tuple[dict[str, Any], str] | None:
         """(label, message) of a failed build, once."""
         with self._lock:
             failed, self._failed = self._failed, None
             return failed
 
 
-def diagnostic_array(
+class LiveTuning(Generic[T]):
+    """Live tuning of a node's design, shared by the observer and the controller.
+
+    A change of the tunable parameters is screened (cheap model checks; rejected with
+    their message), then the new design is built in the background while the running one
+    keeps working, swapped in between two steps (:meth:`take`), or, if the full build
+    fails, the parameters are set back to the running values (:meth:`check_failure`).
+
+    Parameters
+    ----------
+    node : the node whose parameters these are (for logging and the revert).
+    running : the tunable values the running design was built with.
+    """
+
+    def __init__(self, node: Node, running: dict[str, ParameterValue]) -> None:
+        self.node = node
+        self.running = dict(running)
+        self.requested = dict(running)
+        self.build: BackgroundBuild[T] = BackgroundBuild()
+        self.status = "ok"
+        self.solve_s = 0.0
+        self.swap_step: int | None = None
+        self.swaps = 0
+        self.errors = 0
+
+    def request(
+        self,
+        changes: dict[str, ParameterValue],
+        screen: Callable[[dict[str, ParameterValue]], None],
+        make: Callable[[dict[str, ParameterValue]], T],
+    ) -> SetParametersResult:
+        """Accept or reject ``changes``; start the build of the accepted set."""
+        wanted = self.requested | changes
+        if not changes or wanted == self.requested:
+            return SetParametersResult(successful=True)
+        try:
+            screen(wanted)
+        except ValueError as exc:  # ModelError, LawError, ConfigError
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.requested = wanted
+        self.build.start(lambda: make(wanted), wanted)
+        self.status = "solving"
+        self.node.get_logger().info(f"{changes} accepted; building the design in the background")
+        return SetParametersResult(successful=True)
+
+    def take(self, k: int, dt: float) -> T | None:
+        """Before step k: the finished design, once (None while none is ready)."""
+        built = self.build.take()
+        if built is None:
+            return None
+        self.running = dict(built.label)
+        self.swap_step = k
+        self.swaps += 1
+        self.status = "ok"
+        self.solve_s = built.solve_s
+        self.node.get_logger().info(
+            f"{built.label} swapped in at step {k} (t = {k * dt:.6f} s; built in "
+            f"{built.solve_s:.3f} s)"
+        )
+        return built.design
+
+    def check_failure(self) -> bool:
+        """A background build failed: keep the running design, set the parameters back.
+        Returns True if that happened."""
+        failed = self.build.take_failure()
+        if failed is None:
+            return False
+        label, message = failed
+        self.status = f"failed: {message}"
+        self.errors += 1
+        self.node.get_logger().error(f"{label} rejected by the design: {message}")
+        self.requested = dict(self.running)
+        self.node.set_parameters([Parameter(n, value=v) for n, v in self.running.items()])
+        return True
+
+    def values(self) -> dict[str, Any]:
+        """Figures for ``/diagnostics``."""
+        return {
+            "kernel_status": self.status,
+            "kernel_solve_s": f"{self.solve_s:.3f}",
+            "swap_step": self.swap_step if self.swap_step is not None else "",
+            "swaps": self.swaps,
+        }
+
+
+def diagnostics_msg(
     name: str, level: int, message: str, values: dict[str, Any], stamp: float
 ) -> DiagnosticArray:
     """One DiagnosticStatus (hardware_id 'sim') with the values as strings, stamped ``stamp``."""
@@ -370,23 +402,6 @@ class RateMeter:
         r = self._n / max(now - self._t0, 1e-9)
         self._n, self._t0 = 0, now
         return r
-
-
-def _scenario_defaults() -> dict[str, Any]:
-    defaults = _dataclass_defaults()
-    defaults.update(load_params_file(default_params_path()))
-    return defaults
-
-
-def _dataclass_defaults() -> dict[str, Any]:
-    s = Scenario()
-    out: dict[str, Any] = {f"model.{k}": v for k, v in vars(s.physical).items()}
-    out["model.payload_sign"] = s.payload_sign
-    out["delay.tau"] = s.tau
-    out.update({f"gains.{k}": v for k, v in s.gains.as_dict().items()})
-    for section in ("disturbance", "initial", "sim"):
-        out.update({f"{section}.{k}": v for k, v in vars(getattr(s, section)).items()})
-    return out
 
 
 def finite_or_none(value: float) -> float | None:

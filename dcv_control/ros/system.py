@@ -44,7 +44,6 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray
 
-from dcv_control.apps.replay import scenario_custom_data
 from dcv_control.core.config import (
     ConfigError,
     ParamsPaths,
@@ -55,6 +54,7 @@ from dcv_control.core.config import (
 from dcv_control.core.model import ModelError
 from dcv_control.io import topics, wire
 from dcv_control.io.recording import BagRecorder
+from dcv_control.io.scenario_record import scenario_custom_data
 from dcv_control.ros.ros_io import make_executor
 
 MESSAGE_CLASSES: dict[str, Any] = {

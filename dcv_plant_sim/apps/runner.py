@@ -6,12 +6,11 @@ rosbag2 directory with MCAP storage holding the same topics and layouts
 in lockstep::
 
     a_k = plant.measurement()          # accelerometer sample arriving at t_k (stamp t_k - tau)
-    est = observer.update(a_k)         # estimate at t_k
-    U_k = controller.force(est)        # crane force held over [t_k, t_k + dt)
-    observer.advance(U_k)
-    plant.step(U_k)
+    U_k = loop.step(a_k)               # observer.update, law.force, observer.advance
+    plant.step(U_k)                    # crane force held over [t_k, t_k + dt)
 
-so the ROS path and this path give the same numbers for the same inputs.
+(:class:`dcv_control.core.loop.ClosedLoop`, the one closed-loop step), so the ROS path and
+this path give the same numbers for the same inputs.
 """
 
 from __future__ import annotations
@@ -24,43 +23,37 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Literal, Protocol
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from dcv_control.core.config import ConfigError, Scenario, load_scenario
-from dcv_control.core.model import ModelError
+from dcv_control.core.config import ConfigError, Scenario, check_scenario, load_scenario
+from dcv_control.core.laws import DEFAULT_LAW, ControlLaw, law_names
+from dcv_control.core.loop import ClosedLoop
+from dcv_control.core.model import PAYLOAD_TOLERANCE_M, ModelError
+from dcv_control.core.observer import Estimate
 from dcv_control.io import topics, wire
 from dcv_control.io.estimate_msg import physical_vector
 from dcv_plant_sim.core.plant import Plant
 from dcv_plant_sim.core.truth import truth_state_vector, truth_summary_vector
 
+__all__ = [
+    "RunError",
+    "RunResult",
+    "StepRecorder",
+    "build_loop",
+    "command",
+    "feedback_step",
+    "run_scenario",
+    "with_control",
+]
+
 FloatArray = NDArray[np.float64]
-Control = Literal["off", "paper", "constant"]
 
 
 class RunError(ValueError):
     """A run could not be set up (bad option or output path)."""
-
-
-class EstimateLike(Protocol):
-    """What the controller reads and the recorder writes of an estimate."""
-
-    t: float
-    X: float
-    Y: float
-    z: FloatArray
-    w: FloatArray
-    v: FloatArray
-
-
-class LoopObserver(Protocol):
-    """Observer interface used by the loop."""
-
-    def update(self, accel: float | None) -> Any: ...
-
-    def advance(self, U: float) -> None: ...
 
 
 @dataclass
@@ -83,15 +76,17 @@ class RunResult:
     wall_time_s: float
     bag: Path | None = None
     counts: dict[str, int] = field(default_factory=dict)
+    control_law: str = DEFAULT_LAW
 
     def summary(self) -> dict[str, Any]:
         """Headline numbers (JSON-serialisable)."""
         return {
             "status": self.status,
             "message": self.message,
+            "control_law": self.control_law,
             "t_end_s": float(self.t[-1]),
             "payload_displacement_final_m": float(self.b_L[-1]),
-            "payload_tolerance_m": 2.5,
+            "payload_tolerance_m": PAYLOAD_TOLERANCE_M,
             "cable_energy_initial_J": float(self.cable_energy[0]),
             "cable_energy_final_J": float(self.cable_energy[-1]),
             "force_max_abs_N": float(np.max(np.abs(self.force))),
@@ -104,46 +99,69 @@ class RunResult:
         }
 
 
-def feedback_step(plant: Plant, controller: Any, observer: Any = None) -> float:
+def feedback_step(plant: Plant, law: ControlLaw | None, loop: ClosedLoop | None = None) -> float:
     """One step of the loop without recording; returns the force U_k applied (N).
 
-    Output feedback when ``observer`` is given (the order of the module docstring),
-    otherwise full-state feedback ``controller.force(plant)`` (the plant exposes X, Y, z, w);
-    ``controller = None`` is the open loop (U = 0).
+    Output feedback through ``loop`` when given (:class:`ClosedLoop`: observer + law),
+    otherwise full-state feedback ``law.force(plant)`` (the plant exposes X, Y, z, w);
+    both None is the open loop (U = 0).
     """
-    if controller is None:
-        U = 0.0
-    elif observer is not None:
-        U = float(controller.force(observer.update(plant.measurement())))
-        observer.advance(U)
+    if loop is not None:
+        U = loop.step(plant.measurement())
+    elif law is not None:
+        U = float(law.force(plant))
     else:
-        U = float(controller.force(plant))
+        U = 0.0
     plant.step(U)
     return U
 
 
-def build_controller(scenario: Scenario, control: Control, constant_force: float = 0.0) -> Any:
-    """The observer/controller pair for ``control`` (None, None for open loop)."""
-    if control == "off":
-        return None, None
-    if control == "constant":
-        return None, constant_force
-    from dcv_control.core.controller import Controller
-    from dcv_control.core.observer import Observer
+def with_control(
+    scenario: Scenario, control: str | None, constant_force: float | None = None
+) -> Scenario:
+    """``scenario`` with ``controller.law = control`` (None: keep the scenario's law) and,
+    for ``constant``, ``constant.force = constant_force``."""
+    values: dict[str, Any] = {}
+    if constant_force is not None:
+        values["constant.force"] = float(constant_force)
+    if control is None and not values:
+        return scenario
+    try:
+        return scenario.with_law(control or scenario.law, values)
+    except ConfigError as exc:
+        raise RunError(str(exc)) from None
 
-    system, grid = scenario.system, scenario.grid
-    observer = Observer(system, grid, scenario.gains)
-    controller = Controller(system, grid, scenario.gains)
-    return observer, controller
+
+def build_loop(scenario: Scenario) -> ClosedLoop:
+    """The scenario's law (``controller.law``) and, if it reads an estimate, its observer."""
+    return ClosedLoop.for_law(scenario.law, scenario.law_context())
+
+
+def _step_count(scenario: Scenario, duration: float | None) -> int:
+    t_end = scenario.sim.duration if duration is None else float(duration)
+    if not (math.isfinite(t_end) and t_end > 0.0):
+        raise RunError(f"duration = {t_end!r} s must be positive")
+    return round(t_end / scenario.grid.dt)
+
+
+def _open_recorder(
+    out: str | Path | None, scenario: Scenario, n_steps: int, extra: dict[str, str] | None
+) -> StepRecorder | None:
+    if out is None:
+        return None
+    out_path = Path(out)
+    if out_path.exists():
+        raise RunError(f"output path {str(out_path)!r} exists; refusing to overwrite it")
+    return StepRecorder(out_path, scenario, n_steps, extra)
 
 
 def run_scenario(
     scenario: Scenario,
     *,
-    control: Control = "paper",
+    control: str | None = None,
     duration: float | None = None,
     out: str | Path | None = None,
-    constant_force: float = 0.0,
+    constant_force: float | None = None,
     progress: Callable[[float], None] | None = None,
     record_estimate_every: int | None = None,
     custom_data: dict[str, str] | None = None,
@@ -152,132 +170,174 @@ def run_scenario(
 
     Parameters
     ----------
-    scenario : validated scenario (gains, disturbance, initial data, sim settings).
-    control : ``"paper"`` (the paper's observer + controller), ``"off"`` (U = 0) or
-        ``"constant"`` (U = ``constant_force`` N; a test input).
+    scenario : validated scenario (gains, law, disturbance, initial data, sim settings).
+    control : a registered law name (``paper``, ``off``, ``constant``, ...;
+        :func:`dcv_control.core.laws.law_names`), overriding the scenario's
+        ``controller.law``; None keeps it.
     duration : run length in s (default ``scenario.sim.duration``).
     out : bag directory to create (refused if it exists).
+    constant_force : ``constant.force`` (N) for the ``constant`` law (a test input).
     record_estimate_every : record /dcv/observer/state every this many steps (default
         ``scenario.sim.truth_decimation``); the full estimate is 33 kB per step.
     custom_data : extra ``metadata.yaml`` custom_data entries; the bag always carries its
-        scenario there (:func:`dcv_control.apps.replay.scenario_custom_data`).
+        scenario there (:func:`dcv_control.io.scenario_record.scenario_custom_data`).
     """
-    if control not in ("off", "paper", "constant"):
-        raise RunError(f"control = {control!r} must be 'off', 'paper' or 'constant'")
-    grid = scenario.grid
-    t_end = scenario.sim.duration if duration is None else float(duration)
-    if not (math.isfinite(t_end) and t_end > 0.0):
-        raise RunError(f"duration = {t_end!r} s must be positive")
-    n_steps = round(t_end / grid.dt)
-    decim = scenario.sim.truth_decimation
-    est_every = decim if record_estimate_every is None else int(record_estimate_every)
+    scenario = with_control(scenario, control, constant_force)
+    n_steps = _step_count(scenario, duration)
     # u(x, t) is neither recorded nor returned: skip its per-step O(N) update
     plant = Plant(scenario, track_displacement=False)
-    observer, controller = build_controller(scenario, control, constant_force)
-    recorder = None
-    if out is not None:
-        from dcv_control.io.recording import BagRecorder
-
-        out_path = Path(out)
-        if out_path.exists():
-            raise RunError(f"output path {str(out_path)!r} exists; refusing to overwrite it")
-        from dcv_control.apps.replay import scenario_custom_data
-
-        custom = scenario_custom_data(
-            scenario, control=control, constant_force=constant_force, source="dcv-sim"
-        )
-        recorder = BagRecorder(out_path, custom_data=custom | (custom_data or {}))
-    shape = n_steps + 1
-    t = np.empty(shape)
-    X = np.empty(shape)
-    Y = np.empty(shape)
-    bL = np.empty(shape)
-    energy = np.empty(shape)
-    force = np.zeros(shape)
-    obs_err: list[float] = []
-    counts = {"nonfinite_forces": 0}
-    tau_ns = wire.seconds_to_ns(grid.tau)
-    wave_speed = scenario.constants.wave_speed
-    last_force = 0.0
+    loop = build_loop(scenario)
+    recorder = _open_recorder(out, scenario, n_steps, custom_data)
+    if recorder is not None and record_estimate_every is not None:
+        recorder.estimate_every = int(record_estimate_every)
+    series = _Series(n_steps + 1)
     start = time.perf_counter()
     try:
-        for k in range(shape):
-            t[k], X[k], Y[k], bL[k] = plant.t, plant.X, plant.Y, plant.b_L
-            energy[k] = plant.cable_energy()
-            stamp = wire.seconds_to_ns(plant.t)
-            if recorder is not None:
-                recorder.write(topics.CLOCK, stamp, wire.clock(stamp))
-                summary = truth_summary_vector(plant, last_force)
-                recorder.write(topics.TRUTH, stamp, wire.truth_summary(summary))
-                if k % decim == 0:
-                    state = truth_state_vector(plant)
-                    recorder.write(topics.TRUTH_STATE, stamp, _truth_state_bytes(state))
-            if k == n_steps:
-                force[k] = last_force
-                break
-            accel = plant.measurement()
-            if recorder is not None:
-                recorder.write(topics.ACCEL, stamp, wire.imu(stamp - tau_ns, accel))
-            if observer is not None:
-                est = observer.update(accel)
-                U = float(controller.force(est))
-                if k % decim == 0:
-                    obs_err.append(_estimate_error(est, plant))
-                if recorder is not None and k % est_every == 0:
-                    recorder.write(
-                        topics.ESTIMATE,
-                        stamp,
-                        wire.estimate(est.t, est.X, est.Y, est.b_L_hat, est.z, est.w, est.v),
-                    )
-                if recorder is not None and k % decim == 0:
-                    vec = physical_vector(est, wave_speed)
-                    recorder.write(
-                        topics.ESTIMATE_PHYSICAL,
-                        stamp,
-                        wire.float64_array(vec, "estimate_physical"),
-                    )
-            elif controller is not None:
-                U = float(controller)
-            else:
-                U = 0.0
-            if not math.isfinite(U):
-                counts["nonfinite_forces"] += 1
-                U = 0.0
-            if recorder is not None:
-                recorder.write(topics.FORCE, stamp, wire.wrench(stamp, U))
-            if observer is not None:
-                observer.advance(U)
-            plant.step(U)
-            force[k] = U
-            last_force = U
-            if progress is not None and k % 1000 == 0:
-                progress(k / n_steps)
-            if recorder is not None and k % round(1.0 / grid.dt) == 0:
-                status = wire.DiagnosticStatus(
-                    name="dcv/offline_runner",
-                    message=f"control {control}, step {k}/{n_steps}",
-                    values={k2: str(v) for k2, v in counts.items()},
-                )
-                recorder.write(topics.DIAGNOSTICS, stamp, wire.diagnostic_array(stamp, [status]))
+        _run_steps(plant, loop, n_steps, series, recorder, progress)
     finally:
         wall = time.perf_counter() - start
         if recorder is not None:
             recorder.close()
-    finite = bool(np.all(np.isfinite(energy)) and np.all(np.isfinite(force)))
-    return RunResult(
-        status=0 if finite else 1,
-        message="ok" if finite else "non-finite values in the run",
-        t=t,
-        X=X,
-        Y=Y,
-        b_L=bL,
-        cable_energy=energy,
-        force=force,
-        observer_error=np.asarray(obs_err),
-        wall_time_s=wall,
-        bag=Path(out) if out is not None else None,
-        counts=counts | ({} if recorder is None else {"recorded": sum(recorder.counts.values())}),
-    )
+    counts = {"nonfinite_forces": loop.counts.nonfinite_forces}
+    if recorder is not None:
+        counts["recorded"] = recorder.recorded()
+    return series.result(wall, Path(out) if out is not None else None, counts, scenario.law)
+
+
+def _run_steps(
+    plant: Plant,
+    loop: ClosedLoop,
+    n_steps: int,
+    series: _Series,
+    recorder: StepRecorder | None,
+    progress: Callable[[float], None] | None,
+) -> None:
+    """The loop of the module docstring for k = 0..n_steps (the last sample has no step)."""
+    decim = plant.scenario.sim.truth_decimation
+    last_force = 0.0
+    for k in range(n_steps + 1):
+        series.sample(k, plant)
+        if recorder is not None:
+            recorder.truth(k, plant, last_force)
+        if k == n_steps:
+            series.force[k] = last_force
+            break
+        accel = plant.measurement()
+        U = loop.step(accel)
+        est = loop.estimate
+        if est is not None and k % decim == 0:
+            series.observer_error.append(_estimate_error(est, plant))
+        if recorder is not None:
+            recorder.step(k, plant.t, accel, est, U, loop)
+        plant.step(U)
+        series.force[k] = last_force = U
+        if progress is not None and k % 1000 == 0:
+            progress(k / n_steps)
+
+
+class _Series:
+    """The per-step time series of a run."""
+
+    def __init__(self, shape: int) -> None:
+        self.t = np.empty(shape)
+        self.X = np.empty(shape)
+        self.Y = np.empty(shape)
+        self.b_L = np.empty(shape)
+        self.energy = np.empty(shape)
+        self.force = np.zeros(shape)
+        self.observer_error: list[float] = []
+
+    def sample(self, k: int, plant: Plant) -> None:
+        self.t[k], self.X[k], self.Y[k], self.b_L[k] = plant.t, plant.X, plant.Y, plant.b_L
+        self.energy[k] = plant.cable_energy()
+
+    def result(self, wall: float, bag: Path | None, counts: dict[str, int], law: str) -> RunResult:
+        finite = bool(np.all(np.isfinite(self.energy)) and np.all(np.isfinite(self.force)))
+        return RunResult(
+            status=0 if finite else 1,
+            message="ok" if finite else "non-finite values in the run",
+            t=self.t,
+            X=self.X,
+            Y=self.Y,
+            b_L=self.b_L,
+            cable_energy=self.energy,
+            force=self.force,
+            observer_error=np.asarray(self.observer_error),
+            wall_time_s=wall,
+            bag=bag,
+            counts=counts,
+            control_law=law,
+        )
+
+
+class StepRecorder:
+    """Writes one offline run to a bag: the topics and layouts of the ROS run."""
+
+    def __init__(
+        self, out: Path, scenario: Scenario, n_steps: int, extra: dict[str, str] | None
+    ) -> None:
+        from dcv_control.io.recording import BagRecorder
+        from dcv_control.io.scenario_record import scenario_custom_data
+
+        custom = scenario_custom_data(scenario, source="dcv-sim")
+        self.bag = BagRecorder(out, custom_data=custom | (extra or {}))
+        self.scenario = scenario
+        self.decim = scenario.sim.truth_decimation
+        self.estimate_every = self.decim
+        self.tau_ns = wire.seconds_to_ns(scenario.grid.tau)
+        self.steps_per_s = round(1.0 / scenario.grid.dt)
+        self.n_steps = n_steps
+
+    def truth(self, k: int, plant: Plant, last_force: float) -> None:
+        """/clock, the truth summary and (decimated) the full truth at t_k."""
+        stamp = wire.seconds_to_ns(plant.t)
+        self.bag.write(topics.CLOCK, stamp, wire.clock(stamp))
+        summary = truth_summary_vector(plant, last_force)
+        self.bag.write(topics.TRUTH, stamp, wire.truth_summary(summary))
+        if k % self.decim == 0:
+            state = truth_state_vector(plant)
+            self.bag.write(topics.TRUTH_STATE, stamp, _truth_state_bytes(state))
+
+    def step(
+        self,
+        k: int,
+        t: float,
+        accel: float,
+        est: Estimate | None,
+        U: float,
+        loop: ClosedLoop,
+    ) -> None:
+        """The sample, the estimate (decimated), the force and (every 1 s) diagnostics."""
+        stamp = wire.seconds_to_ns(t)
+        self.bag.write(topics.ACCEL, stamp, wire.imu(stamp - self.tau_ns, accel))
+        if est is not None:
+            self._estimate(k, stamp, est)
+        self.bag.write(topics.FORCE, stamp, wire.wrench(stamp, U))
+        if k % self.steps_per_s == 0:
+            counts = {"nonfinite_forces": loop.counts.nonfinite_forces}
+            status = wire.DiagnosticStatus(
+                name="dcv/offline_runner",
+                message=f"control {loop.law.name}, step {k}/{self.n_steps}",
+                values={k2: str(v) for k2, v in counts.items()},
+            )
+            self.bag.write(topics.DIAGNOSTICS, stamp, wire.diagnostic_array(stamp, [status]))
+
+    def _estimate(self, k: int, stamp: int, est: Estimate) -> None:
+        if k % self.estimate_every == 0:
+            data = wire.estimate(est.t, est.X, est.Y, est.b_L_hat, est.z, est.w, est.v)
+            self.bag.write(topics.ESTIMATE, stamp, data)
+        if k % self.decim == 0:
+            vec = physical_vector(est, self.scenario.constants.wave_speed)
+            data = wire.float64_array(vec, "estimate_physical")
+            self.bag.write(topics.ESTIMATE_PHYSICAL, stamp, data)
+
+    def recorded(self) -> int:
+        """Messages written so far."""
+        return sum(self.bag.counts.values())
+
+    def close(self) -> None:
+        """Finish the bag (metadata.yaml)."""
+        self.bag.close()
 
 
 def _truth_state_bytes(state: FloatArray) -> bytes:
@@ -287,7 +347,7 @@ def _truth_state_bytes(state: FloatArray) -> bytes:
     )
 
 
-def _estimate_error(est: Any, plant: Plant) -> float:
+def _estimate_error(est: Estimate, plant: Plant) -> float:
     """Sup-norm of the estimate error over X, Y, z, w at the same node time."""
     return float(
         max(
@@ -309,9 +369,8 @@ def _scenario_for(args: argparse.Namespace) -> Scenario:
     scenario = replace(scenario, disturbance=dist)
     if args.payload_sign is not None:
         scenario = replace(scenario, payload_sign=args.payload_sign)
-    from dcv_control.core.config import check_scenario
-
-    check_scenario(scenario, validate_gains=args.control == "paper")
+    scenario = with_control(scenario, args.control)
+    check_scenario(scenario, validate_gains=scenario.law == "paper")
     return scenario
 
 
@@ -327,7 +386,12 @@ def command(argv: Sequence[str] | None = None) -> int:
         help="ROS parameter YAML; repeat to layer files (default: installed dcv_paper.yaml)",
     )
     parser.add_argument("--duration", type=float, help="run length in s (default: sim.duration)")
-    parser.add_argument("--control", choices=["off", "paper"], default="paper")
+    parser.add_argument(
+        "--control",
+        choices=law_names(),
+        default=None,
+        help="the control law (default: controller.law of the params, paper)",
+    )
     parser.add_argument(
         "--disturbance",
         choices=["off", "paper", "literal", "per_mass"],
@@ -343,7 +407,6 @@ def command(argv: Sequence[str] | None = None) -> int:
         scenario = _scenario_for(args)
         result = run_scenario(
             scenario,
-            control=args.control,
             duration=args.duration,
             out=args.out,
             progress=_progress_bar if sys.stderr.isatty() else None,

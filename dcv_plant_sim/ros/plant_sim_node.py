@@ -49,7 +49,7 @@ from dcv_control.io import topics, wire
 from dcv_control.ros.ros_io import (
     RateMeter,
     declare_scenario,
-    diagnostic_array,
+    diagnostics_msg,
     qos_of,
     run_node,
     spin_node,
@@ -217,7 +217,7 @@ class PlantSimNode(Node):
         }
         self._reported = dict(self.counts)
         self.pub_diag.publish(
-            diagnostic_array("dcv/plant_sim", level, message, values, self.plant.t)
+            diagnostics_msg("dcv/plant_sim", level, message, values, self.plant.t)
         )
 
 

@@ -1,0 +1,140 @@
+"""The control-law seam: the base class every crane force law derives from.
+
+A law maps a state estimate at node time t_k to the crane force U_k (N) held over
+[t_k, t_k + dt). It is built once per design (kernels, weights: the expensive part) from a
+:class:`LawContext`, and then costs O(N) per :meth:`ControlLaw.force` call.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import ClassVar
+
+from dcv_control.core.estimate import EstimateLike
+from dcv_control.core.grid import CharacteristicGrid
+from dcv_control.core.model import Gains, ModelError, SandwichedSystem
+from dcv_control.core.parameters import ParameterSpec, ParameterValue
+
+__all__ = ["SAFE_FORCE", "ControlLaw", "LawContext", "LawError"]
+
+#: The force sent instead of a non-finite one (N): no crane force for that step.
+SAFE_FORCE = 0.0
+
+
+class LawError(ModelError):
+    """A control law cannot be built or run: unknown name, bad parameter, bad estimate."""
+
+
+@dataclass(frozen=True)
+class LawContext:
+    """What a law is designed from, built once and handed down.
+
+    Parameters
+    ----------
+    system : sandwiched-system coefficients the law (and the observer) assume.
+    grid : characteristic grid of the estimate (N cells, step dt).
+    gains : the observer's L0, L1 and the paper law's F0, F1.
+    values : every ``controller``-scope parameter by dotted name (``controller.saturation``,
+        the law's own parameters), checked against the schema.
+    """
+
+    system: SandwichedSystem
+    grid: CharacteristicGrid
+    gains: Gains
+    values: Mapping[str, ParameterValue]
+
+    def value(self, name: str) -> float:
+        """A numeric parameter as a float (``LawError`` if it is absent)."""
+        if name not in self.values:
+            raise LawError(f"parameter {name} is not set for this law")
+        return float(self.values[name])
+
+
+class ControlLaw(ABC):
+    """Base class of the crane force laws (the pattern of scipy's ``OdeSolver``).
+
+    To add a law:
+
+    1. Write one module in ``dcv_control/core/laws/`` with a subclass that sets
+       :attr:`name` (the ``controller.law`` value), :attr:`parameters` (its own
+       :class:`~dcv_control.core.parameters.ParameterSpec`, prefixed by the law's name,
+       e.g. ``positioning.q_b``; ``tunable=("controller",)`` for live-tunable ones) and
+       implements ``__init__(context)`` (the design: validate, solve, precompose weight
+       vectors) and :meth:`force` (O(N), never non-finite: return :data:`SAFE_FORCE` and
+       count it instead).
+    2. Add the class to ``LAWS`` in ``dcv_control/core/laws/__init__.py``. The schema, the
+       nodes (``controller.law``), ``dcv-sim --control``, ``dcv-replay`` and the docs pick
+       it up from there.
+    3. Test it: its design (eigenvalues, residuals), the closed loop through
+       :class:`~dcv_control.core.loop.ClosedLoop`, and its parameter errors.
+
+    Override :meth:`reset`, :meth:`diagnostics`, :meth:`design_key`, :meth:`screen` and
+    :meth:`carry_state_from` when the defaults do not fit.
+    """
+
+    #: The ``controller.law`` value that selects this law.
+    name: ClassVar[str]
+    #: The law's own parameters (``controller.saturation`` and ``controller.law`` are
+    #: common to all laws and live in the schema).
+    parameters: ClassVar[tuple[ParameterSpec, ...]] = ()
+    #: Whether the law reads a state estimate (False: the loop runs no observer for it).
+    needs_estimate: ClassVar[bool] = True
+
+    def __init__(self, context: LawContext) -> None:
+        self.context = context
+        saturation = context.value("controller.saturation")
+        if not (math.isfinite(saturation) and saturation >= 0.0):
+            raise LawError(f"controller.saturation = {saturation!r} must be >= 0 N (0 = off)")
+        #: |U| limit (N), or None for no limit.
+        self.saturation = saturation if saturation > 0.0 else None
+        self.steps = 0
+        self.saturated_count = 0
+        self.nonfinite_count = 0
+
+    @abstractmethod
+    def force(self, est: EstimateLike) -> float:
+        """U_k (N) from the estimate at t_k; advances the law's internal state by dt."""
+
+    def limit(self, U: float) -> float:
+        """Count the step; ``SAFE_FORCE`` for a non-finite ``U``; clip to the saturation."""
+        self.steps += 1
+        if not math.isfinite(U):
+            self.nonfinite_count += 1
+            return SAFE_FORCE
+        sat = self.saturation
+        if sat is not None and abs(U) > sat:
+            self.saturated_count += 1
+            return math.copysign(sat, U)
+        return float(U)
+
+    def reset(self) -> None:
+        """Zero the internal state (filters, integrators) and the counters."""
+        self.steps = self.saturated_count = self.nonfinite_count = 0
+
+    def diagnostics(self) -> dict[str, ParameterValue]:
+        """Figures for ``/diagnostics`` and summaries (name -> value)."""
+        return {
+            "law": self.name,
+            "steps": self.steps,
+            "saturated_steps": self.saturated_count,
+            "nonfinite_forces": self.nonfinite_count,
+        }
+
+    @classmethod
+    def tunable_names(cls) -> tuple[str, ...]:
+        """The law's parameters a running controller node accepts changes of."""
+        return tuple(p.name for p in cls.parameters if "controller" in p.tunable)
+
+    @classmethod
+    def screen(cls, context: LawContext) -> None:
+        """Cheap checks of a live change before the background build (raise LawError or
+        ModelError naming the parameter). Default: none."""
+        return None
+
+    def carry_state_from(self, other: ControlLaw) -> None:
+        """Take over the internal state of the law this one replaces (live swap). Default:
+        nothing to carry."""
+        return None

@@ -1,0 +1,117 @@
+"""The one closed-loop step, shared by ``dcv-sim``, ``dcv-replay``, the nodes' cores and the
+reproduction study.
+
+Per grid step k (the order every path runs, offline and over DDS in lockstep)::
+
+    a_k  = plant.measurement()        # accelerometer sample arriving at t_k (from t_k - tau)
+    est  = observer.update(a_k)       # estimate at t_k (delay compensated)
+    U_k  = law.force(est)             # crane force held over [t_k, t_k + dt)
+    observer.advance(U_k)             # the observer's input is the force actually applied
+    plant.step(U_k)
+
+:class:`ClosedLoop` is the middle three lines; the plant (or the recorded samples of a bag)
+supplies ``a_k`` and takes ``U_k``. Nothing here imports ROS or the plant.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dcv_control.core.estimate import EstimateLike, FloatArray
+from dcv_control.core.laws import SAFE_FORCE, ControlLaw, LawContext, make_law
+from dcv_control.core.model import PAPER_PAYLOAD_VELOCITY_AT_START
+from dcv_control.core.observer import Estimate, Observer
+
+__all__ = ["NO_ESTIMATE", "ClosedLoop", "LoopCounts"]
+
+
+@dataclass
+class LoopCounts:
+    """Events of the loop: steps, and forces replaced by ``SAFE_FORCE``."""
+
+    steps: int = 0
+    nonfinite_forces: int = 0
+
+
+@dataclass(frozen=True)
+class _NoEstimate:
+    """What a law that reads no estimate is given: zero state, no cable nodes."""
+
+    X: float = 0.0
+    Y: float = 0.0
+    z: FloatArray = field(default_factory=lambda: np.zeros(0))
+    w: FloatArray = field(default_factory=lambda: np.zeros(0))
+
+
+#: The estimate passed to laws with ``needs_estimate`` False.
+NO_ESTIMATE = _NoEstimate()
+
+
+class ClosedLoop:
+    """Observer + law: one accelerometer sample in, one crane force out.
+
+    Parameters
+    ----------
+    law : the force law (:func:`dcv_control.core.laws.make_law`).
+    observer : the observer feeding the law; None for a law that reads no estimate
+        (``law.needs_estimate`` False: the open loop, a constant input).
+    """
+
+    def __init__(self, law: ControlLaw, observer: Observer | None) -> None:
+        if law.needs_estimate and observer is None:
+            raise ValueError(f"law {law.name!r} reads an estimate: an observer is required")
+        self.law = law
+        self.observer = observer
+        self.counts = LoopCounts()
+        #: The estimate of the last step (None without an observer).
+        self.estimate: Estimate | None = None
+
+    @classmethod
+    def for_law(
+        cls,
+        name: str,
+        context: LawContext,
+        *,
+        payload_velocity_at_start: float = PAPER_PAYLOAD_VELOCITY_AT_START,
+    ) -> ClosedLoop:
+        """Design the law ``name`` and, if it reads an estimate, its observer (which starts
+        its integrated payload velocity at ``payload_velocity_at_start``, m/s)."""
+        law = make_law(name, context)
+        observer = None
+        if law.needs_estimate:
+            observer = Observer(
+                context.system,
+                context.grid,
+                context.gains,
+                payload_velocity_at_start=payload_velocity_at_start,
+            )
+        return cls(law, observer)
+
+    def command(self, accel: float | None) -> float:
+        """U_k (N, always finite) for the sample ``accel`` arriving at t_k (None: missing).
+
+        Follow it by :meth:`apply` with the force that was actually applied over the step.
+        """
+        est: EstimateLike = NO_ESTIMATE
+        if self.observer is not None:
+            est = self.estimate = self.observer.update(accel)
+        U = float(self.law.force(est))
+        if not math.isfinite(U):
+            self.counts.nonfinite_forces += 1
+            U = SAFE_FORCE
+        self.counts.steps += 1
+        return U
+
+    def apply(self, U: float) -> None:
+        """The force (N) actually held over [t_k, t_{k+1}): the observer's input."""
+        if self.observer is not None:
+            self.observer.advance(U)
+
+    def step(self, accel: float | None) -> float:
+        """:meth:`command` then :meth:`apply` of the same force; returns U_k (N)."""
+        U = self.command(accel)
+        self.apply(U)
+        return U

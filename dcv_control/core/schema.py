@@ -1,0 +1,299 @@
+"""The parameter schema: every parameter of the package, each default stated once.
+
+:data:`SCHEMA` maps each dotted ROS name to its
+:class:`~dcv_control.core.parameters.ParameterSpec` (type, default, unit, static range,
+scope, live-tunable nodes, description). Loading and validation
+(:mod:`dcv_control.core.config`), the nodes' parameter descriptors and tunable sets
+(``dcv_control.ros.ros_io``) and ``docs/parameters.md`` (:func:`parameters_markdown`) are all
+derived from it.
+
+Where the defaults are stated: Table 1 in :class:`~dcv_control.core.model.PhysicalParameters`,
+the gains in :data:`~dcv_control.core.model.DEFAULT_GAINS`, the sections in the dataclasses
+below, each law's parameters in its module (:mod:`dcv_control.core.laws`), the rest in
+:data:`_OTHER`. ``params/dcv_paper.yaml`` writes the same values (a test checks it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Any
+
+from dcv_control.core.laws import DEFAULT_LAW, law_names, law_parameters
+from dcv_control.core.model import (
+    DEFAULT_GAINS,
+    PAPER_PAYLOAD_VELOCITY_AT_START,
+    PAYLOAD_SIGNS,
+    PhysicalParameters,
+)
+from dcv_control.core.parameters import ParameterSpec, ParameterValue, Scope
+
+__all__ = [
+    "SCHEMA",
+    "DisturbanceConfig",
+    "InitialConfig",
+    "SimConfig",
+    "defaults",
+    "parameters_markdown",
+    "scope_names",
+]
+
+INF = math.inf
+_POS = (0.0, INF)  # > 0 is checked by the model; the static range is [0, inf]
+_SEED = (0, 2**31 - 1)
+_ANY = (-INF, INF)
+
+
+@dataclass(frozen=True)
+class DisturbanceConfig:
+    """Ocean-current disturbance (Section 6.1.3, ``eq:fxt``, ``eq:fL``)."""
+
+    enabled: bool = True
+    scale: str = "per_mass"
+    P_min: float = 1.6
+    P_max: float = 2.4
+    P0: float = 2.0
+    mu: float = 0.0
+    noise_std: float = 0.1
+    C_d: float = 1.0
+    A_D: float = 400.0
+    S_t: float = 0.2
+    phase: float = math.pi
+    full_depth: float = 300.0
+    bottom_fraction: float = 0.1
+    seed: int = 1
+
+
+@dataclass(frozen=True)
+class InitialConfig:
+    """Initial data (Section 6.3.1): z = a_z sin(pi x/L), w = a_w cos(pi x/L), u = 0."""
+
+    z_amplitude: float = 4.0
+    w_amplitude: float = 4.0
+    b0: float = 0.0
+    bL: float = 0.0
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Simulation settings."""
+
+    dt: float = 1.0e-3
+    duration: float = 20.0
+    mode: str = "lockstep"
+    force_timeout: float = 0.5
+    truth_decimation: int = 100
+    start_subscribers: int = 1
+    measurement_noise_std: float = 0.0
+    noise_seed: int = 2
+
+
+#: Sections of the scenario stated by a dataclass above.
+SECTIONS: dict[str, Any] = {
+    "disturbance": DisturbanceConfig,
+    "initial": InitialConfig,
+    "sim": SimConfig,
+}
+
+_OBS: tuple[str, ...] = ("observer",)
+_CTL: tuple[str, ...] = ("controller",)
+_BOTH: tuple[str, ...] = ("observer", "controller")
+
+# name, unit, description, bounds, choices, tunable: the parameters whose defaults are
+# stated elsewhere (Table 1, gains, sections)
+_DESCRIBED: tuple[
+    tuple[str, str, str, tuple[float, float] | None, tuple[str, ...] | None, tuple[str, ...]], ...
+] = (
+    ("model.L", "m", "cable length", _POS, None, ()),
+    ("model.R_D", "m", "cable diameter", _POS, None, ()),
+    ("model.E", "N/m^2", "cable Young's modulus, unused by the linear model", _POS, None, ()),
+    ("model.rho", "kg/m", "cable linear density", _POS, None, ()),
+    ("model.M0", "kg", "crane mass", _POS, None, ()),
+    ("model.ML", "kg", "payload mass", _POS, None, ()),
+    ("model.g", "m/s^2", "gravity", _POS, None, ()),
+    ("model.d_c", "N s/m^2", "cable damping", _POS, None, ()),
+    ("model.h_c", "m", "payload height", _POS, None, ()),
+    ("model.D_c", "m", "payload diameter", _POS, None, ()),
+    ("model.d_L", "N s/m", "payload damping", _POS, None, ()),
+    ("model.d0", "N s/m", "crane damping", _POS, None, ()),
+    ("model.rho_s", "kg/m^3", "seawater density", _POS, None, ()),
+    ("gains.L0", "1/s", "observer gain at the crane ODE, Abar0 = A0 - L0 C0", None, None, _BOTH),
+    ("gains.L1", "1/s", "observer gain at the payload ODE, Abar1 = A1 - L1 C1", None, None, _BOTH),
+    ("gains.F0", "N s/m", "paper-law gain on Z^, Ahat0 = A0 - B0 F0", None, None, _CTL),
+    ("gains.F1", "-", "paper-law gain on Y^, Ahat1 = A1 - B1 F1", None, None, _CTL),
+    ("disturbance.enabled", "-", "ocean-current disturbance on/off", None, None, ()),
+    (
+        "disturbance.scale",
+        "-",
+        "'per_mass' (f/rho, eq:5.3) or 'literal' (f added as printed)",
+        None,
+        ("per_mass", "literal"),
+        (),
+    ),
+    ("disturbance.P_min", "m/s", "lower bound of the surface current speed", None, None, ()),
+    ("disturbance.P_max", "m/s", "upper bound of the surface current speed", None, None, ()),
+    ("disturbance.P0", "m/s", "initial surface current speed", None, None, ()),
+    ("disturbance.mu", "1/s", "Gauss-Markov rate", _POS, None, ()),
+    ("disturbance.noise_std", "m/s^1.5", "Gauss-Markov white-noise intensity", _POS, None, ()),
+    ("disturbance.C_d", "-", "drag coefficient", _POS, None, ()),
+    ("disturbance.A_D", "-", "amplitude of the oscillating drag", _POS, None, ()),
+    ("disturbance.S_t", "-", "Strouhal number", _POS, None, ()),
+    ("disturbance.phase", "rad", "phase angle of the oscillating drag", None, None, ()),
+    ("disturbance.full_depth", "m", "depth down to which the current is P(t)", _POS, None, ()),
+    ("disturbance.bottom_fraction", "-", "P(L, t) = bottom_fraction P(t)", (0.0, 1.0), None, ()),
+    ("disturbance.seed", "-", "disturbance random seed", _SEED, None, ()),
+    ("initial.z_amplitude", "m/s", "z(x, 0) = z_amplitude sin(pi x / L)", None, None, ()),
+    ("initial.w_amplitude", "m/s", "w(x, 0) = w_amplitude cos(pi x / L)", None, None, ()),
+    ("initial.b0", "m", "initial crane displacement", None, None, ()),
+    ("initial.bL", "m", "initial payload displacement", None, None, ()),
+    (
+        "sim.dt",
+        "s",
+        "nominal time step; the grid uses dt = L/(N c), N = round(L/(c dt))",
+        _POS,
+        None,
+        (),
+    ),
+    ("sim.duration", "s", "run length (simulation time)", _POS, None, ()),
+    ("sim.mode", "-", "how the plant runs", None, ("lockstep", "realtime", "open_loop"), ()),
+    (
+        "sim.force_timeout",
+        "s",
+        "lockstep wait (wall time) for the force of a step before holding the last force",
+        (1.0e-3, 3600.0),
+        None,
+        ("plant_sim",),
+    ),
+    (
+        "sim.truth_decimation",
+        "-",
+        "full-state ground truth every this many steps",
+        (1, INF),
+        None,
+        (),
+    ),
+    (
+        "sim.start_subscribers",
+        "-",
+        "step 0 waits for this many accelerometer subscribers",
+        (0, 1000),
+        None,
+        (),
+    ),
+    (
+        "sim.measurement_noise_std",
+        "m/s^2",
+        "accelerometer noise standard deviation",
+        _POS,
+        None,
+        (),
+    ),
+    ("sim.noise_seed", "-", "accelerometer noise random seed", _SEED, None, ()),
+)
+
+#: Parameters whose default is stated here: the payload sign, the delay, the node options.
+_OTHER: tuple[ParameterSpec, ...] = (
+    ParameterSpec("model.payload_sign", "paper", "-",
+                  "payload boundary sign: 'paper' (+T0 u_x(L), eq:5.5 as printed) or "
+                  "'passive' (-T0 u_x(L))", choices=PAYLOAD_SIGNS),
+    ParameterSpec("delay.tau", 0.1, "s", "acoustic sensor delay; a whole number of grid steps",
+                  bounds=_POS),
+    ParameterSpec("controller.law", DEFAULT_LAW, "-",
+                  "the crane force law (see docs/architecture.md): " + ", ".join(law_names()),
+                  choices=law_names(), scope="controller"),
+    ParameterSpec("controller.saturation", 0.0, "N", "force saturation |U| <= value; 0 = off",
+                  bounds=_POS, scope="controller", tunable=_CTL),
+    ParameterSpec("observer.payload_velocity_at_start", PAPER_PAYLOAD_VELOCITY_AT_START, "m/s",
+                  "Y(0), start of the velocity integrated from the accelerometer; a restarted "
+                  "observer (first sample after step 0) starts from 0 m/s",
+                  bounds=_ANY, scope="observer"),
+    ParameterSpec("observer.accel_limit", 1000.0, "m/s^2",
+                  "|accelerometer| above this is physically absurd and rejected",
+                  bounds=(1.0e-6, INF), scope="observer", tunable=_OBS),
+    ParameterSpec("observer.sample_timeout", 0.25, "s",
+                  "wait (wall time) for the sample of a step after /clock reached it before "
+                  "predicting without it; 0 = wait for a later sample or the step's force",
+                  bounds=(0.0, 3600.0), scope="observer", tunable=_OBS),
+)  # fmt: skip
+
+
+def _stated_default(name: str) -> ParameterValue:
+    section, field_name = name.split(".", 1)
+    if section == "model":
+        value: ParameterValue = getattr(PhysicalParameters(), field_name)
+    elif section == "gains":
+        value = DEFAULT_GAINS.as_dict()[field_name]
+    else:
+        value = getattr(SECTIONS[section](), field_name)
+    return value
+
+
+def _build() -> dict[str, ParameterSpec]:
+    specs = [
+        ParameterSpec(name, _stated_default(name), unit, text, bounds, choices, "scenario", tun)
+        for name, unit, text, bounds, choices, tun in _DESCRIBED
+    ]
+    specs += [*_OTHER, *law_parameters()]
+    out: dict[str, ParameterSpec] = {}
+    for spec in specs:
+        if spec.name in out:
+            raise ValueError(f"parameter {spec.name} is declared twice in the schema")
+        out[spec.name] = spec
+    stated = {f"model.{f.name}" for f in fields(PhysicalParameters)}
+    for section, cls in SECTIONS.items():
+        stated |= {f"{section}.{f.name}" for f in fields(cls)}
+    missing = stated - set(out)
+    if missing:
+        raise ValueError(f"the schema does not describe {sorted(missing)}")
+    return out
+
+
+#: Every parameter of the package by dotted name.
+SCHEMA: dict[str, ParameterSpec] = _build()
+
+
+def scope_names(*scopes: Scope) -> list[str]:
+    """Names of the parameters of the given scopes, in schema order."""
+    return [n for n, s in SCHEMA.items() if s.scope in scopes]
+
+
+def defaults(*scopes: Scope) -> dict[str, ParameterValue]:
+    """name -> default of the parameters of the given scopes (all scopes if none given)."""
+    return {n: s.default for n, s in SCHEMA.items() if not scopes or s.scope in scopes}
+
+
+def _bounds_text(spec: ParameterSpec) -> str:
+    if spec.choices is not None:
+        return " \\| ".join(spec.choices)
+    if spec.bounds is None:
+        return ""
+    lo, hi = spec.bounds
+    return f"[{lo:g}, {hi:g}]"
+
+
+def parameters_markdown() -> str:
+    """``docs/parameters.md``: the schema as a table (generated; a test keeps it fresh)."""
+    lines = [
+        "# Parameters",
+        "",
+        "Generated from `dcv_control/core/schema.py` by `python -m dcv_control.core.schema`;"
+        " do not edit.",
+        "Scope: `scenario` parameters are read by every node and by the offline core; "
+        "`observer` and `controller` ones by that node (and by the offline core for the same "
+        "role). Tunable: the nodes that accept a change while running; all others are "
+        "read-only. Doubles are written `1.0` in YAML, not `1`.",
+        "",
+        "| name | type | default | unit | range / choices | scope | tunable on | description |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for spec in SCHEMA.values():
+        tun = ", ".join(spec.tunable)
+        lines.append(
+            f"| `{spec.name}` | {spec.kind} | `{spec.default!r}` | {spec.unit} | "
+            f"{_bounds_text(spec)} | {spec.scope} | {tun} | {spec.description} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    print(parameters_markdown(), end="")

@@ -1,0 +1,142 @@
+"""The map of docs/architecture.md holds: layers in folders, imports only downward, no
+import cycles, no function a reader loses the thread in, one parameter schema."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("dcv_control", "dcv_plant_sim")
+#: Layer of each subpackage: a module may import only from its own rank or below.
+LAYERS = {
+    "dcv_control.core": 0,
+    "dcv_plant_sim.core": 1,
+    "dcv_control.io": 2,
+    "dcv_control.apps": 3,
+    "dcv_plant_sim.apps": 3,
+    "dcv_control.ros": 4,
+    "dcv_plant_sim.ros": 4,
+}
+MAX_FUNCTION_LINES = 120
+#: The one exception: the compiled characteristic step is one numba function on purpose
+#: (splitting it costs a call per node in the hot loop; see its comment).
+LONG_FUNCTION_EXCEPTIONS = {"dcv_control.core.characteristic_kernel._characteristic_step"}
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for pkg in PACKAGES:
+        for f in (ROOT / pkg).rglob("*.py"):
+            name = ".".join(f.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
+            out[name] = f
+    return out
+
+
+def _imports(name: str, path: Path, known: set[str]) -> set[str]:
+    """Package modules imported by ``name`` (TYPE_CHECKING and function-level included)."""
+    found: set[str] = set()
+    is_pkg = path.name == "__init__.py"
+    for node in ast.walk(ast.parse(path.read_text())):
+        targets: list[str] = []
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = name.split(".")
+                keep = len(parts) - node.level + (1 if is_pkg else 0)
+                base = ".".join(parts[:keep] + ([base] if base else []))
+            targets = [base] + [f"{base}.{a.name}" for a in node.names]
+        for t in targets:
+            while t and t not in known:
+                t = t.rpartition(".")[0]
+            if t and t != name:
+                found.add(t)
+    return found
+
+
+def _graph() -> dict[str, set[str]]:
+    mods = _modules()
+    known = set(mods)
+    return {m: _imports(m, f, known) for m, f in mods.items()}
+
+
+def _layer(module: str) -> int | None:
+    for prefix, rank in LAYERS.items():
+        if module == prefix or module.startswith(prefix + "."):
+            return rank
+    return None
+
+
+def test_every_module_sits_in_a_layer() -> None:
+    loose = [m for m in _modules() if _layer(m) is None and m not in PACKAGES]
+    assert not loose, f"modules outside the layer folders: {loose}"
+
+
+def test_imports_go_only_downward() -> None:
+    upward = []
+    for mod, deps in _graph().items():
+        rank = _layer(mod)
+        for dep in deps:
+            dep_rank = _layer(dep)
+            if rank is not None and dep_rank is not None and dep_rank > rank:
+                upward.append(f"{mod} (layer {rank}) imports {dep} (layer {dep_rank})")
+    assert not upward, "\n".join(upward)
+
+
+def test_no_import_cycles() -> None:
+    graph = _graph()
+    state: dict[str, int] = {}
+    stack: list[str] = []
+    cycles: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        state[v] = 1
+        stack.append(v)
+        for w in sorted(graph[v]):
+            if state.get(w) == 1:
+                cycles.append([*stack[stack.index(w) :], w])
+            elif w not in state:
+                visit(w)
+        stack.pop()
+        state[v] = 2
+
+    for v in sorted(graph):
+        if v not in state:
+            visit(v)
+    assert not cycles, "\n".join(" -> ".join(c) for c in cycles)
+
+
+def test_the_layer_test_detects_an_upward_import(tmp_path: Path) -> None:
+    """The check above can fail: an import of the ROS layer from core is caught."""
+    f = tmp_path / "m.py"
+    f.write_text("from dcv_control.ros import ros_io\n")
+    deps = _imports("dcv_control.core.m", f, set(_modules()) | {"dcv_control.core.m"})
+    assert "dcv_control.ros.ros_io" in deps
+    assert _layer("dcv_control.ros.ros_io") > _layer("dcv_control.core.m")  # type: ignore[operator]
+
+
+def test_no_function_over_the_screen_limit() -> None:
+    long = []
+    for mod, path in _modules().items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = (node.end_lineno or node.lineno) - node.lineno + 1
+                qual = f"{mod}.{node.name}"
+                if n > MAX_FUNCTION_LINES and qual not in LONG_FUNCTION_EXCEPTIONS:
+                    long.append(f"{qual}: {n} lines")
+    assert not long, "\n".join(long)
+
+
+@pytest.mark.parametrize("name", ["KernelError", "EstimateLike", "diagnostic_array"])
+def test_names_are_defined_once(name: str) -> None:
+    """One class per name at the seams (catching one KernelError catches them all)."""
+    where = []
+    for mod, path in _modules().items():
+        for node in ast.parse(path.read_text()).body:
+            if isinstance(node, (ast.ClassDef, ast.FunctionDef)) and node.name == name:
+                where.append(mod)
+    assert len(where) <= 1, f"{name} defined in {where}"
