@@ -48,7 +48,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import simpson
 
 from dcv_control.core.model import Gains, ModelError, SandwichedSystem
 
@@ -413,6 +412,8 @@ def kernel_residuals(kern: ControllerKernels) -> dict[str, float]:
         ``bc_lambda1`` (eq:Kerc2a), ``volterra_Kbar1`` .. ``volterra_Kbar5``,
         ``Kbar3``, ``Kbar6``.
     """
+    from scipy.integrate import simpson  # imported here: only the residual check needs it
+
     k = kern.key
     N, Q, c1, c2 = k.N, k.Q, k.c1, k.c2
     h = 1.0 / N

@@ -31,8 +31,10 @@ diagonal is a half step. Every step uses the trapezoid rule (second order). The 
 ordered by the distance d = j - i from the diagonal: on the line d, psi(i, i+d) depends on line
 d - 2 and on phi at the same node; phi(i, i+d) on phi, psi at (i-1, i+d-1) on the same line.
 Eliminating psi gives a first-order constant-coefficient recursion for phi along the line,
-evaluated with :func:`scipy.signal.lfilter`; the node (0, d) adds K1(d) (a small (n+2) linear
-solve, in closed form). Cost O(N^2) memory and time, O(N) Python-level operations.
+phi_i = r phi_{i-1} + g_i (:func:`first_order_recursion`: compiled with numba, else
+:func:`scipy.signal.lfilter`, the same floating-point operations); the node (0, d) adds
+K1(d) (a small (n+2) linear solve, in closed form). Cost O(N^2) memory and time, O(N)
+Python-level operations.
 
 Only q1 = q2 is supported: with q1 != q2 the psi characteristics do not pass through the
 nodes of the phi characteristics and the scheme would need interpolation
@@ -48,9 +50,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 from numpy.typing import NDArray
 
+from dcv_control.core import jit
 from dcv_control.core.model import ModelError, SandwichedSystem
 
 FloatArray = NDArray[np.float64]
@@ -190,6 +192,32 @@ class ObserverKernels:
         return np.array(self.psi[0, :], dtype=np.float64)
 
 
+def _recursion_loop(r: float, drive: FloatArray, out: FloatArray) -> None:
+    acc = 0.0
+    for i in range(drive.shape[0]):
+        acc = drive[i] + r * acc
+        out[i] = acc
+
+
+_recursion_compiled = jit.compiled(_recursion_loop)
+
+
+def first_order_recursion(r: float, drive: FloatArray) -> FloatArray:
+    """y_i = r y_{i-1} + drive_i with y_{-1} = 0 (``lfilter([1], [1, -r], drive)``).
+
+    Compiled with numba when available (:mod:`dcv_control.core.jit`); otherwise
+    :func:`scipy.signal.lfilter`, imported here only (it costs about 1-2 s to import).
+    Both evaluate ``drive_i + r * y_{i-1}`` in double precision (no fused multiply-add).
+    """
+    if jit.AVAILABLE:
+        out = np.empty(drive.shape[0])
+        _recursion_compiled(float(r), np.ascontiguousarray(drive, dtype=np.float64), out)
+        return out
+    import scipy.signal
+
+    return np.asarray(scipy.signal.lfilter([1.0], [1.0, -r], drive), dtype=np.float64)
+
+
 def _line(a: FloatArray, d: int, N: int) -> FloatArray:
     """Writable strided view of a[i, i + d], i = 0..N - d, of an (N+1, N+1) C array."""
     flat = a.reshape(-1)
@@ -261,7 +289,7 @@ def _solve(co: KernelCoefficients) -> ObserverKernels:
         drive[0] = phi0
         if n_d > 1:
             drive[1:] = -gam * (a[:-1] + a[1:]) / den_line
-        phi_line = scipy.signal.lfilter([1.0], [1.0, -r], drive)
+        phi_line = first_order_recursion(r, drive)
         _line(phi, d, N)[:] = phi_line
         _line(psi, d, N)[:] = a + beta * phi_line
     for arr in (psi, phi, K1):
