@@ -49,12 +49,10 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from dcv_control.core import characteristic_kernel
+from dcv_control.core import characteristic_kernel, design_cache
 from dcv_control.core.controller_kernels import (
     ControllerKernels,
     KernelError,
-    kernel_residuals,
-    solve_controller_kernels,
 )
 from dcv_control.core.grid import CharacteristicGrid
 from dcv_control.core.model import (
@@ -500,7 +498,7 @@ class Controller:
         self.F0 = _scalar(gains.F0)
         self.B0 = _scalar(system.B0)
         t0 = time.perf_counter()
-        kern = solve_controller_kernels(system, gains, grid.N)
+        kern = design_cache.controller_kernels(system, gains, grid.N)
         solve_time = time.perf_counter() - t0
         arrays = (kern.Kbar1, kern.Kbar2, kern.Kbar4, kern.Kbar5, kern.gamma, kern.lam)
         finite = all(bool(np.all(np.isfinite(a))) for a in arrays) and all(
@@ -518,14 +516,18 @@ class Controller:
             )
         self.kernels = kern
         self.target = target_coefficients(system, gains, kern)
-        self.Zf, self.gf, self.alpha1f, self.beta0f = precompose(system, kern, self.target)
+        self.Zf, self.gf, self.alpha1f, self.beta0f = design_cache.precompose(
+            system, kern, self.target
+        )
         # the z and w weights of (Z^, g) stacked: one compiled pass per step (no BLAS threads)
         self._Wz = np.ascontiguousarray(np.stack([self.Zf.wz, self.gf.wz]))
         self._Ww = np.ascontiguousarray(np.stack([self.Zf.ww, self.gf.ww]))
         self._compiled = characteristic_kernel.AVAILABLE
         characteristic_kernel.warm_up()
         mres = _cached(
-            _MMAX_CACHE, m_max_key(system, self.target), lambda: compute_M_max(system, self.target)
+            _MMAX_CACHE,
+            m_max_key(system, self.target),
+            lambda: design_cache.m_max(system, self.target),
         )
         Ah0 = _scalar(mats.Ahat0)
         C0 = _scalar(system.C0)
@@ -554,7 +556,7 @@ class Controller:
             elif check_eq_w(mres.M_max, Ah0, C0, DEFAULT_OMEGA_C, zeta).holds:
                 wc = DEFAULT_OMEGA_C
             else:
-                wc = OMEGA_SAFETY * smallest_omega_c(mres.M_max, Ah0, C0, zeta)
+                wc = OMEGA_SAFETY * design_cache.smallest_omega_c(mres.M_max, Ah0, C0, zeta)
             eqw = check_eq_w(mres.M_max, Ah0, C0, wc, zeta)
             Af = np.array([[0.0, 1.0], [-(wc**2), -2.0 * zeta * wc]])
             Bf = np.array([0.0, wc**2])
@@ -687,7 +689,9 @@ def _cached(cache: dict[object, T], key: object, compute: Callable[[], T]) -> T:
 
 
 def _cached_residuals(kern: ControllerKernels) -> dict[str, float]:
-    hit: dict[str, float] = _cached(_RESIDUAL_CACHE, kern.key, lambda: kernel_residuals(kern))
+    hit: dict[str, float] = _cached(
+        _RESIDUAL_CACHE, kern.key, lambda: design_cache.kernel_residuals(kern)
+    )
     return dict(hit)
 
 

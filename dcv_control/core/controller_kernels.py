@@ -44,7 +44,8 @@ from __future__ import annotations
 import functools
 import math
 import time
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -122,6 +123,25 @@ class KernelKey:
         )
 
 
+#: (K3, J3, K2, J2), each (N+1, N+1).
+KernelMatrices = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
+
+
+class GivenMatrices:
+    """A :data:`MatrixSource` holding matrices already in memory (picklable)."""
+
+    def __init__(self, matrices: KernelMatrices) -> None:
+        self.matrices = matrices
+
+    def __call__(self) -> KernelMatrices:
+        """The matrices."""
+        return self.matrices
+
+
+#: Callable returning the kernel matrices; called at most once per ControllerKernels.
+MatrixSource = Callable[[], KernelMatrices]
+
+
 @dataclass(frozen=True, eq=False)
 class ControllerKernels:
     """Node values of the controller kernels on x_i = i / N.
@@ -130,20 +150,17 @@ class ControllerKernels:
     ----------
     key : the parameter set.
     x : (N+1,) nodes.
-    K3, J3, K2, J2 : (N+1, N+1) arrays, entry [i, j] = kernel(x_i, y_j) for j >= i
-        (entries below the diagonal are 0 and unused).
     gamma, lam : (N+1,) gamma(x_i), lambda(x_i) (1/m... units of z per unit Y).
     Kbar1, Kbar2, Kbar4, Kbar5 : (N+1,) boundary kernels at the nodes.
     Kbar3, Kbar6 : the scalar boundary kernels.
     solve_time : wall time of the solve (s).
+    matrix_source : returns (K3, J3, K2, J2); called on first access of :attr:`K3` ..
+        :attr:`J2` (:class:`GivenMatrices` after a solve; a loader of the design cache,
+        :mod:`dcv_control.core.design_cache`, after a warm start, which needs none of them).
     """
 
     key: KernelKey
     x: FloatArray
-    K3: FloatArray
-    J3: FloatArray
-    K2: FloatArray
-    J2: FloatArray
     gamma: FloatArray
     lam: FloatArray
     Kbar1: FloatArray
@@ -153,11 +170,38 @@ class ControllerKernels:
     Kbar3: float
     Kbar6: float
     solve_time: float
+    matrix_source: MatrixSource = field(repr=False)
 
     @property
     def N(self) -> int:
         """Number of cells."""
         return self.key.N
+
+    @functools.cached_property
+    def matrices(self) -> KernelMatrices:
+        """(K3, J3, K2, J2): (N+1, N+1) read-only arrays, entry [i, j] = kernel(x_i, y_j)
+        for j >= i (entries below the diagonal are 0 and unused)."""
+        return self.matrix_source()
+
+    @property
+    def K3(self) -> FloatArray:
+        """K3(x_i, y_j), (N+1, N+1)."""
+        return self.matrices[0]
+
+    @property
+    def J3(self) -> FloatArray:
+        """J3(x_i, y_j), (N+1, N+1)."""
+        return self.matrices[1]
+
+    @property
+    def K2(self) -> FloatArray:
+        """K2(x_i, y_j), (N+1, N+1)."""
+        return self.matrices[2]
+
+    @property
+    def J2(self) -> FloatArray:
+        """J2(x_i, y_j), (N+1, N+1)."""
+        return self.matrices[3]
 
 
 def _solve_pair(
@@ -341,10 +385,6 @@ def _solve_cached(key: KernelKey) -> ControllerKernels:
     return ControllerKernels(
         key=key,
         x=x,
-        K3=K3,
-        J3=J3,
-        K2=K2,
-        J2=J2,
         gamma=gamma,
         lam=lam,
         Kbar1=kb1,
@@ -354,6 +394,7 @@ def _solve_cached(key: KernelKey) -> ControllerKernels:
         Kbar3=float(kb3),
         Kbar6=float(kb6),
         solve_time=elapsed,
+        matrix_source=GivenMatrices((K3, J3, K2, J2)),
     )
 
 

@@ -81,7 +81,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dcv_control.core import characteristic_kernel
+from dcv_control.core import characteristic_kernel, design_cache
 from dcv_control.core.discretisation import (
     RowStepper,
     SandwichState,
@@ -90,7 +90,7 @@ from dcv_control.core.discretisation import (
 )
 from dcv_control.core.grid import CharacteristicGrid
 from dcv_control.core.model import Gains, ModelError, SandwichedSystem, design_matrices
-from dcv_control.core.observer_kernels import ObserverKernels, solve_observer_kernels
+from dcv_control.core.observer_kernels import ObserverKernels
 
 FloatArray = NDArray[np.float64]
 
@@ -313,7 +313,7 @@ class Observer:
         self.n_delay = nd
         self.dt = grid.dt
         if kernels is None:
-            kernels = solve_observer_kernels(system, gains.L0, N)
+            kernels = design_cache.observer_kernels(system, gains.L0, N)
         if kernels.N != N:
             raise ObserverError(f"kernels.N = {kernels.N} must equal grid.N = {N}")
         self.kernels = kernels

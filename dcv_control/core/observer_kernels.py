@@ -46,7 +46,8 @@ Nothing here imports ROS.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
@@ -144,7 +145,26 @@ def kernel_coefficients(
     )
 
 
-@dataclass(frozen=True)
+#: (psi, phi), each (N+1, N+1).
+KernelFields = tuple[FloatArray, FloatArray]
+
+
+class GivenFields:
+    """A :data:`FieldSource` holding psi, phi already in memory (picklable)."""
+
+    def __init__(self, fields: KernelFields) -> None:
+        self.fields = fields
+
+    def __call__(self) -> KernelFields:
+        """The fields."""
+        return self.fields
+
+
+#: Callable returning (psi, phi); called at most once per ObserverKernels.
+FieldSource = Callable[[], KernelFields]
+
+
+@dataclass(frozen=True, eq=False)
 class ObserverKernels:
     """Solution of ``eq:t2c1``-``eq:t2c3``, ``eq:K1c1``-``eq:K1c2`` on the node grid.
 
@@ -152,9 +172,12 @@ class ObserverKernels:
     ----------
     coefficients : the coefficients and N they were solved for.
     x : (N+1,) nodes x_i = i / N (also the y nodes).
-    psi, phi : (N+1, N+1) node values psi(x_i, y_j), phi(x_i, y_j) for i <= j; NaN below the
-        diagonal (i > j). Read-only.
     K1 : (N+1, n) values K1(y_j). Read-only.
+    traces : (3, N+1) read-only rows phi(x_i, 1), psi(x_i, 1), psi(0, y_j) (what the
+        observer injections need, so that a warm start loads no (N+1)^2 array).
+    field_source : returns (psi, phi), called on first access of :attr:`psi`, :attr:`phi`
+        (:class:`GivenFields` after a solve, a loader of
+        :mod:`dcv_control.core.design_cache` after a warm start).
 
     The boundary traces the observer injections need are :attr:`K1_at_1`,
     :attr:`phi_at_y1`, :attr:`psi_at_y1`.
@@ -162,14 +185,30 @@ class ObserverKernels:
 
     coefficients: KernelCoefficients
     x: FloatArray
-    psi: FloatArray
-    phi: FloatArray
     K1: FloatArray
+    traces: FloatArray
+    field_source: FieldSource = field(repr=False)
 
     @property
     def N(self) -> int:
         """Number of cells."""
         return self.coefficients.N
+
+    @functools.cached_property
+    def fields(self) -> KernelFields:
+        """(psi, phi): (N+1, N+1) read-only node values psi(x_i, y_j), phi(x_i, y_j) for
+        i <= j; NaN below the diagonal (i > j)."""
+        return self.field_source()
+
+    @property
+    def psi(self) -> FloatArray:
+        """psi(x_i, y_j), (N+1, N+1)."""
+        return self.fields[0]
+
+    @property
+    def phi(self) -> FloatArray:
+        """phi(x_i, y_j), (N+1, N+1)."""
+        return self.fields[1]
 
     @property
     def K1_at_1(self) -> FloatArray:
@@ -179,17 +218,17 @@ class ObserverKernels:
     @property
     def phi_at_y1(self) -> FloatArray:
         """phi(x_i, 1), shape (N+1,) (enters h2(x) = -q1 phi(x,1) z~(1))."""
-        return np.array(self.phi[:, -1], dtype=np.float64)
+        return np.array(self.traces[0], dtype=np.float64)
 
     @property
     def psi_at_y1(self) -> FloatArray:
         """psi(x_i, 1), shape (N+1,) (enters h3(x) = -q1 psi(x,1) z~(1))."""
-        return np.array(self.psi[:, -1], dtype=np.float64)
+        return np.array(self.traces[1], dtype=np.float64)
 
     @property
     def psi_at_x0(self) -> FloatArray:
         """psi(0, y_j), shape (N+1,) (the source of the K1 ODE)."""
-        return np.array(self.psi[0, :], dtype=np.float64)
+        return np.array(self.traces[2], dtype=np.float64)
 
 
 def _recursion_loop(r: float, drive: FloatArray, out: FloatArray) -> None:
@@ -292,10 +331,13 @@ def _solve(co: KernelCoefficients) -> ObserverKernels:
         phi_line = first_order_recursion(r, drive)
         _line(phi, d, N)[:] = phi_line
         _line(psi, d, N)[:] = a + beta * phi_line
-    for arr in (psi, phi, K1):
+    traces = np.stack([phi[:, -1], psi[:, -1], psi[0, :]])
+    for arr in (psi, phi, K1, traces):
         arr.flags.writeable = False
     x.flags.writeable = False
-    return ObserverKernels(coefficients=co, x=x, psi=psi, phi=phi, K1=K1)
+    return ObserverKernels(
+        coefficients=co, x=x, K1=K1, traces=traces, field_source=GivenFields((psi, phi))
+    )
 
 
 @functools.lru_cache(maxsize=CACHE_SIZE)

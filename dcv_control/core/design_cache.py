@@ -1,0 +1,514 @@
+"""Persistent design cache: the start-up designs of the observer and the controller on disk.
+
+Building the controller and the observer solves the kernel equations (O(N^2)), checks
+the kernel residuals, sweeps |G(j omega)| for M_max and precomposes the weight vectors:
+about 10 s at N = 2028 on a 2-core machine. The results depend only on numbers, so they
+are stored here, one file per design quantity, and a warm start reads O(N) numbers.
+
+Entries
+-------
+One ``.npz`` file (uncompressed, no pickles) per entry in :func:`cache_dir`::
+
+    <kind>-<key>.npz    arrays of the entry + ``__meta__`` (JSON: format, code version,
+                        kind, key, SHA-256 of the payload)
+
+``key`` is the SHA-256 of :data:`FORMAT_VERSION`, :data:`CODE_VERSION`, the kind and
+every number the design reads (floats by :meth:`float.hex`, arrays by dtype, shape and
+bytes), so equal keys mean equal inputs, exactly. An entry is used only if its meta data
+names the same format, code version, kind and key and its payload hashes to the stored
+checksum; anything else (truncated file, flipped bit, another version) is rebuilt and
+overwritten. Writes go to a temporary file in the same directory, then ``os.replace``:
+readers see the old entry or the new one, never a part, and two processes writing the
+same entry at once are safe (the last rename wins; both wrote the same numbers).
+
+Location: ``$DCV_CACHE_DIR`` if set (``off`` disables the cache), else
+``$XDG_CACHE_HOME/dcv_crane`` or ``~/.cache/dcv_crane``. A directory that cannot be
+created or written is not an error: the design is computed as without a cache (one
+debug log line per directory).
+
+What is cached (kind: what it holds; the key inputs)
+----------------------------------------------------
+* ``controller-kernels``: the boundary kernels (Kbar1..6), gamma, lambda; the kernel
+  key (scalar coefficients, F1, N). ``controller-kernel-matrices``: K3, J3, K2, J2
+  (upper triangles), loaded only when something reads them (a warm start does not).
+* ``controller-residuals``: :func:`~dcv_control.core.controller_kernels.kernel_residuals`,
+  computed when the entry is built (the check the controller runs at start-up).
+* ``controller-weights``: the precomposed functionals (Z^, g, alpha(1), beta(0)).
+* ``controller-m-max``: M_max and its convergence evidence (the eq:Gs sweep).
+* ``controller-omega-c``: the eq:w cut-off search of the filter design.
+* ``observer-kernels``: K1 and the traces of psi, phi the injections need;
+  ``observer-kernel-fields``: psi, phi (loaded on first access only).
+
+Bump :data:`CODE_VERSION` whenever a cached computation changes its numbers.
+
+Nothing here imports ROS.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import logging
+import os
+import tempfile
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dcv_control.core import controller_kernels as ck
+from dcv_control.core import observer_kernels as ok
+from dcv_control.core.model import Gains, SandwichedSystem
+
+if TYPE_CHECKING:
+    from dcv_control.core.controller import LinearFunctional, MmaxResult, TargetCoefficients
+
+__all__ = [
+    "CODE_VERSION",
+    "ENV_VAR",
+    "FORMAT_VERSION",
+    "CacheStats",
+    "DesignCacheError",
+    "cache_dir",
+    "cached_arrays",
+    "clear_memory",
+    "controller_kernels",
+    "design_key",
+    "entry_path",
+    "kernel_residuals",
+    "load",
+    "m_max",
+    "observer_kernels",
+    "precompose",
+    "smallest_omega_c",
+    "stats",
+    "store",
+]
+
+FloatArray = NDArray[np.float64]
+Arrays = dict[str, NDArray[Any]]
+
+#: Layout of an entry file (bump when the file layout changes).
+FORMAT_VERSION = 1
+#: Version of the cached computations (bump when any of them changes its numbers).
+CODE_VERSION = 1
+#: Environment variable naming the cache directory (``off``: no cache).
+ENV_VAR = "DCV_CACHE_DIR"
+_OFF = ("off", "none", "0", "false", "no")
+_META = "__meta__"
+_MEMORY_SIZE = 8
+
+_log = logging.getLogger(__name__)
+_noted_dirs: set[str] = set()
+
+
+class DesignCacheError(ValueError):
+    """A key part has a type the cache cannot hash exactly."""
+
+
+@dataclass
+class CacheStats:
+    """Counters of this process (for tests and benchmarks).
+
+    Attributes
+    ----------
+    hits, misses : entries read / not found.
+    rejected : entries found but corrupt or mismatching (then rebuilt).
+    stored : entries written. write_failures : writes that failed (no cache).
+    """
+
+    hits: int = 0
+    misses: int = 0
+    rejected: int = 0
+    stored: int = 0
+    write_failures: int = 0
+
+
+_STATS = CacheStats()
+
+
+def stats() -> CacheStats:
+    """The process-wide :class:`CacheStats` (mutable; reset it with ``CacheStats()``)."""
+    return _STATS
+
+
+def cache_dir() -> Path | None:
+    """The cache directory (not created here), or None when ``DCV_CACHE_DIR=off``."""
+    env = os.environ.get(ENV_VAR, "").strip()
+    if env.lower() in _OFF:
+        return None
+    if env:
+        return Path(env).expanduser()
+    xdg = os.environ.get("XDG_CACHE_HOME", "").strip()
+    base = Path(xdg) if xdg else Path.home() / ".cache"
+    return base / "dcv_crane"
+
+
+def _note(directory: Path, what: str, exc: BaseException) -> None:
+    key = f"{directory}:{what}"
+    if key not in _noted_dirs:
+        _noted_dirs.add(key)
+        _log.debug("design cache %s: %s (%s); computing without it", directory, what, exc)
+
+
+# ------------------------------------------------------------------------------- keys
+
+
+def _encode(h: Any, part: object) -> None:
+    """Feed an exact, type-tagged encoding of ``part`` to the hash ``h``."""
+    if part is None:
+        h.update(b"N;")
+    elif isinstance(part, (bool, np.bool_)):
+        h.update(b"b1;" if part else b"b0;")
+    elif isinstance(part, (int, np.integer)):
+        h.update(b"i%d;" % int(part))
+    elif isinstance(part, (float, np.floating)):
+        h.update(b"f" + float(part).hex().encode() + b";")
+    elif isinstance(part, str):
+        raw = part.encode()
+        h.update(b"s%d:" % len(raw) + raw)
+    elif isinstance(part, bytes):
+        h.update(b"y%d:" % len(part) + part)
+    elif isinstance(part, np.ndarray):
+        a = np.ascontiguousarray(part)
+        h.update(b"a" + a.dtype.str.encode() + repr(a.shape).encode() + b":")
+        h.update(a.tobytes())
+    elif isinstance(part, (tuple, list)):
+        h.update(b"(%d:" % len(part))
+        for item in part:
+            _encode(h, item)
+        h.update(b")")
+    else:
+        raise DesignCacheError(
+            f"key part of type {type(part).__name__} ({part!r:.60}) must be a number, "
+            "string, bytes, array or tuple of them"
+        )
+
+
+def design_key(kind: str, parts: object) -> str:
+    """SHA-256 (hex) of the versions, ``kind`` and ``parts`` (exact encoding).
+
+    Raises
+    ------
+    DesignCacheError
+        If a part is not a number, string, bytes, array, None or tuple/list of them.
+    """
+    h = hashlib.sha256()
+    _encode(h, (FORMAT_VERSION, CODE_VERSION, kind, parts))
+    return h.hexdigest()
+
+
+def _checksum(arrays: Mapping[str, NDArray[Any]]) -> str:
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        _encode(h, (name, np.asarray(arrays[name])))
+    return h.hexdigest()
+
+
+# ------------------------------------------------------------------------ read, write
+
+
+def entry_path(kind: str, key: str) -> Path | None:
+    """Path of an entry (None without a cache directory)."""
+    d = cache_dir()
+    return None if d is None else d / f"{kind}-{key}.npz"
+
+
+def load(kind: str, key: str) -> Arrays | None:
+    """The arrays of a valid entry (read-only), or None (missing, corrupt, mismatching)."""
+    path = entry_path(kind, key)
+    if path is None:
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {name: z[name] for name in z.files}
+        meta = json.loads(bytes(arrays.pop(_META)).decode())
+        expected = {"format": FORMAT_VERSION, "code": CODE_VERSION, "kind": kind, "key": key}
+        if any(meta.get(k) != v for k, v in expected.items()):
+            raise ValueError(f"meta data {meta} do not match {expected}")
+        if meta.get("checksum") != _checksum(arrays):
+            raise ValueError("payload checksum mismatch")
+    except FileNotFoundError:
+        _STATS.misses += 1
+        return None
+    except Exception as exc:  # any unreadable entry is rebuilt, never trusted
+        _STATS.rejected += 1
+        _log.debug("design cache entry %s rejected (%s); rebuilding it", path, exc)
+        return None
+    for a in arrays.values():
+        a.setflags(write=False)
+    _STATS.hits += 1
+    return arrays
+
+
+def store(kind: str, key: str, arrays: Mapping[str, NDArray[Any]]) -> bool:
+    """Write an entry atomically (temporary file + ``os.replace``); False if not possible."""
+    path = entry_path(kind, key)
+    if path is None:
+        return False
+    payload = {name: np.asarray(a) for name, a in arrays.items()}
+    meta = {
+        "format": FORMAT_VERSION,
+        "code": CODE_VERSION,
+        "kind": kind,
+        "key": key,
+        "checksum": _checksum(payload),
+    }
+    tmp: str | None = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{kind}-", suffix=".tmp")
+        with os.fdopen(fd, "wb") as f:
+            payload[_META] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
+            savez: Callable[..., None] = np.savez
+            savez(f, **payload)
+        os.replace(tmp, path)
+    except OSError as exc:
+        _STATS.write_failures += 1
+        _note(path.parent, "not writable", exc)
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+        return False
+    _STATS.stored += 1
+    return True
+
+
+def cached_arrays(kind: str, parts: object, build: Callable[[], Arrays]) -> Arrays:
+    """The entry for (kind, parts): loaded if valid, else built, stored and returned."""
+    key = design_key(kind, parts)
+    hit = load(kind, key)
+    if hit is not None:
+        return hit
+    arrays = build()
+    store(kind, key, arrays)
+    return arrays
+
+
+def _upper(a: FloatArray) -> FloatArray:
+    return np.asarray(a[np.triu_indices(a.shape[0])])
+
+
+def _from_upper(tri: FloatArray, n: int, fill: float) -> FloatArray:
+    full = np.full((n, n), fill)
+    full[np.triu_indices(n)] = tri
+    full.setflags(write=False)
+    return full
+
+
+def _remember(memory: dict[Any, Any], key: object, value: Any) -> None:
+    if len(memory) >= _MEMORY_SIZE:
+        memory.clear()
+    memory[key] = value
+
+
+def clear_memory() -> None:
+    """Forget the designs kept in this process (the disk entries stay)."""
+    _CONTROLLER_MEMORY.clear()
+    _OBSERVER_MEMORY.clear()
+
+
+# ------------------------------------------------------------------ controller kernels
+
+_CONTROLLER_MEMORY: dict[ck.KernelKey, ck.ControllerKernels] = {}
+
+
+class _StoredMatrices:
+    """Loads K3, J3, K2, J2 from the cache (solving them again if the entry is bad)."""
+
+    def __init__(self, key: ck.KernelKey) -> None:
+        self.key = key
+
+    def __call__(self) -> ck.KernelMatrices:
+        def build() -> Arrays:
+            return _matrix_arrays(ck._solve_cached(self.key).matrices)
+
+        got = cached_arrays("controller-kernel-matrices", dataclasses.astuple(self.key), build)
+        n = self.key.N + 1
+        K3, J3, K2, J2 = (_from_upper(got[name], n, 0.0) for name in ("K3", "J3", "K2", "J2"))
+        return K3, J3, K2, J2
+
+
+def _matrix_arrays(m: ck.KernelMatrices) -> Arrays:
+    return {name: _upper(a) for name, a in zip(("K3", "J3", "K2", "J2"), m, strict=True)}
+
+
+def controller_kernels(system: SandwichedSystem, gains: Gains, N: int) -> ck.ControllerKernels:
+    """:func:`~dcv_control.core.controller_kernels.solve_controller_kernels`, cached on disk.
+
+    Same arguments, errors and numbers; after a warm start the (N+1)^2 matrices are read
+    from the cache only when first accessed.
+    """
+    key = ck.KernelKey.from_system(system, gains, N)
+    kern = _CONTROLLER_MEMORY.get(key)
+    if kern is not None:
+        return kern
+    parts = dataclasses.astuple(key)
+    entry = design_key("controller-kernels", parts)
+    got = load("controller-kernels", entry)
+    if got is None:
+        kern = ck.solve_controller_kernels(system, gains, N)
+        names = ("x", "gamma", "lam", "Kbar1", "Kbar2", "Kbar4", "Kbar5")
+        arrays: Arrays = {name: getattr(kern, name) for name in names}
+        arrays["scalars"] = np.array([kern.Kbar3, kern.Kbar6, kern.solve_time])
+        if store("controller-kernels", entry, arrays):
+            matrices = design_key("controller-kernel-matrices", parts)
+            store("controller-kernel-matrices", matrices, _matrix_arrays(kern.matrices))
+    else:
+        kb3, kb6, solve_time = (float(v) for v in got["scalars"])
+        kern = ck.ControllerKernels(
+            key=key,
+            x=got["x"],
+            gamma=got["gamma"],
+            lam=got["lam"],
+            Kbar1=got["Kbar1"],
+            Kbar2=got["Kbar2"],
+            Kbar4=got["Kbar4"],
+            Kbar5=got["Kbar5"],
+            Kbar3=kb3,
+            Kbar6=kb6,
+            solve_time=solve_time,
+            matrix_source=_StoredMatrices(key),
+        )
+    _remember(_CONTROLLER_MEMORY, key, kern)
+    return kern
+
+
+def kernel_residuals(kern: ck.ControllerKernels) -> dict[str, float]:
+    """:func:`~dcv_control.core.controller_kernels.kernel_residuals`, cached on disk."""
+
+    def build() -> Arrays:
+        res = ck.kernel_residuals(kern)
+        return {"names": np.array(list(res)), "values": np.array(list(res.values()))}
+
+    got = cached_arrays("controller-residuals", dataclasses.astuple(kern.key), build)
+    return {str(n): float(v) for n, v in zip(got["names"], got["values"], strict=True)}
+
+
+def precompose(
+    system: SandwichedSystem, kern: ck.ControllerKernels, tc: TargetCoefficients
+) -> tuple[LinearFunctional, LinearFunctional, LinearFunctional, LinearFunctional]:
+    """:func:`~dcv_control.core.controller.precompose`, cached on disk (O(N) numbers)."""
+    from dcv_control.core import controller
+
+    C0 = float(np.asarray(system.C0, dtype=np.float64).reshape(-1)[0])
+    parts = (
+        dataclasses.astuple(kern.key),
+        C0,
+        (tc.M_alpha, tc.M_beta, tc.M_Y, tc.N1, tc.N2, tc.kz),
+    )
+    tags = ("Z", "g", "a1", "b0")
+
+    def build() -> Arrays:
+        fs = controller.precompose(system, kern, tc)
+        out: Arrays = {"scalars": np.array([v for f in fs for v in (f.cX, f.cY)])}
+        for tag, f in zip(tags, fs, strict=True):
+            out[f"{tag}_wz"], out[f"{tag}_ww"] = f.wz, f.ww
+        return out
+
+    got = cached_arrays("controller-weights", parts, build)
+    sc = got["scalars"]
+    Zf, gf, a1f, b0f = (
+        controller.LinearFunctional(
+            cX=float(sc[2 * i]), wz=got[f"{t}_wz"], ww=got[f"{t}_ww"], cY=float(sc[2 * i + 1])
+        )
+        for i, t in enumerate(tags)
+    )
+    return Zf, gf, a1f, b0f
+
+
+def m_max(system: SandwichedSystem, tc: TargetCoefficients) -> MmaxResult:
+    """:func:`~dcv_control.core.controller.compute_M_max` (default grid), cached on disk."""
+    from dcv_control.core import controller
+
+    def build() -> Arrays:
+        r = controller.compute_M_max(system, tc)
+        values = (r.M_max, r.omega_at_max, r.omega_max, r.coarse, r.short, r.asymptote)
+        return {"values": np.array(values), "n_points": np.array([r.n_points])}
+
+    got = cached_arrays("controller-m-max", controller.m_max_key(system, tc), build)
+    v = [float(x) for x in got["values"]]
+    return controller.MmaxResult(
+        M_max=v[0],
+        omega_at_max=v[1],
+        omega_max=v[2],
+        n_points=int(got["n_points"][0]),
+        coarse=v[3],
+        short=v[4],
+        asymptote=v[5],
+    )
+
+
+def smallest_omega_c(M_max: float, Ahat0: float, C0: float, zeta: float) -> float:
+    """:func:`~dcv_control.core.controller.smallest_omega_c`, cached on disk (rad/s)."""
+    from dcv_control.core import controller
+
+    def build() -> Arrays:
+        return {"omega_c": np.array([controller.smallest_omega_c(M_max, Ahat0, C0, zeta)])}
+
+    parts = (float(M_max), float(Ahat0), float(C0), float(zeta))
+    return float(cached_arrays("controller-omega-c", parts, build)["omega_c"][0])
+
+
+# -------------------------------------------------------------------- observer kernels
+
+_OBSERVER_MEMORY: dict[ok.KernelCoefficients, ok.ObserverKernels] = {}
+
+
+class _StoredFields:
+    """Loads psi, phi from the cache (solving them again if the entry is bad)."""
+
+    def __init__(self, co: ok.KernelCoefficients) -> None:
+        self.co = co
+
+    def __call__(self) -> ok.KernelFields:
+        def build() -> Arrays:
+            psi, phi = ok._solve_cached(self.co).fields
+            return {"psi": _upper(psi), "phi": _upper(phi)}
+
+        got = cached_arrays("observer-kernel-fields", _observer_parts(self.co), build)
+        n = self.co.N + 1
+        return _from_upper(got["psi"], n, np.nan), _from_upper(got["phi"], n, np.nan)
+
+
+def _observer_parts(co: ok.KernelCoefficients) -> tuple[object, ...]:
+    return (co.A0, co.E0, co.C0, co.L0, co.p, co.q1, co.q2, co.c1, co.c2, co.N)
+
+
+def observer_kernels(
+    system: SandwichedSystem, L0: FloatArray | float, N: int
+) -> ok.ObserverKernels:
+    """:func:`~dcv_control.core.observer_kernels.solve_observer_kernels`, cached on disk.
+
+    Same arguments, errors and numbers; after a warm start psi and phi are read from the
+    cache only when first accessed.
+    """
+    co = ok.kernel_coefficients(system, L0, N)
+    kern = _OBSERVER_MEMORY.get(co)
+    if kern is not None:
+        return kern
+    entry = design_key("observer-kernels", _observer_parts(co))
+    got = load("observer-kernels", entry)
+    if got is None:
+        kern = ok.solve_observer_kernels(system, L0, N)
+        arrays: Arrays = {"x": kern.x, "K1": kern.K1, "traces": kern.traces}
+        if store("observer-kernels", entry, arrays):
+            psi, phi = kern.fields
+            fields = design_key("observer-kernel-fields", _observer_parts(co))
+            store("observer-kernel-fields", fields, {"psi": _upper(psi), "phi": _upper(phi)})
+    else:
+        kern = ok.ObserverKernels(
+            coefficients=co,
+            x=got["x"],
+            K1=got["K1"],
+            traces=got["traces"],
+            field_source=_StoredFields(co),
+        )
+    _remember(_OBSERVER_MEMORY, co, kern)
+    return kern

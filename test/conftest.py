@@ -1,0 +1,32 @@
+"""Suite-wide set-up: a private design cache per test session.
+
+``DCV_CACHE_DIR`` points at a fresh temporary directory before any test runs (and is
+inherited by the node processes the tests start), so tests never read or write the
+user's cache (:mod:`dcv_control.core.design_cache`) and one session shares its designs.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+
+import pytest
+
+_PREVIOUS: dict[str, str | None] = {}
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Point DCV_CACHE_DIR at a new temporary directory for this session."""
+    _PREVIOUS["DCV_CACHE_DIR"] = os.environ.get("DCV_CACHE_DIR")
+    os.environ["DCV_CACHE_DIR"] = tempfile.mkdtemp(prefix="dcv-cache-test-")
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    """Remove the session's cache directory and restore the variable."""
+    shutil.rmtree(os.environ["DCV_CACHE_DIR"], ignore_errors=True)
+    previous = _PREVIOUS.get("DCV_CACHE_DIR")
+    if previous is None:
+        os.environ.pop("DCV_CACHE_DIR", None)
+    else:
+        os.environ["DCV_CACHE_DIR"] = previous
