@@ -16,6 +16,7 @@ CONSOLE_SCRIPTS = [
     "dcv-analyze = dcv_control.apps.analyze:main",
     "dcv-replay = dcv_control.apps.replay:main",
     "dcv-constants = dcv_control.apps.constants_table:main",
+    "dcv-sweep = dcv_control.apps.sweep:main",
 ]
 
 setup(
