@@ -1,0 +1,126 @@
+"""Start-up benchmark: ``dcv-sim`` end to end, cold and warm design cache; node start-up.
+
+Run: ``.venv/bin/python benchmarks/bench_startup.py [--repeats 5] [--duration 20]
+[--no-nodes]``. Prints figures, asserts nothing (the machine is shared: they fluctuate).
+
+* ``dcv-sim --duration D --control paper --disturbance off --json`` as a fresh process:
+  cold (a new empty ``DCV_CACHE_DIR``: solves, residual check, M_max sweep, writes) and
+  warm (the same directory again), best and median wall time of ``--repeats`` processes.
+  The numba on-disk cache is warm in both (it lives beside the sources, like after the
+  first run on a machine). Targets (issue 15): warm <= 2 s for D = 20, cold <= 10 s.
+* Node start-up to ready (warm design cache): a fresh process that imports rclpy and the
+  node module, initialises rclpy and constructs the node (which builds its design) with
+  the installed params; the time from process start to the constructed node. Target
+  <= 1 s each. Skipped if rclpy cannot be imported.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SIM = [sys.executable, "-c", "from dcv_plant_sim.apps.runner import main; main()"]
+NODES = {
+    "controller": "dcv_control.ros.controller_node:ControllerNode",
+    "observer": "dcv_control.ros.observer_node:ObserverNode",
+    "plant_sim": "dcv_plant_sim.ros.plant_sim_node:PlantSimNode",
+}
+_NODE_SCRIPT = """
+import time, sys
+t0 = float(sys.argv[1])
+import rclpy
+from importlib import import_module
+mod, _, cls = sys.argv[2].partition(":")
+node_cls = getattr(import_module(mod), cls)
+rclpy.init(args=["node", "--ros-args", "--params-file", sys.argv[3]])
+node = node_cls()
+ready = time.time() - t0
+node.destroy_node()
+rclpy.shutdown()
+print(ready)
+"""
+
+
+def _run_sim(duration: float, cache: str) -> tuple[float, dict[str, object]]:
+    env = os.environ | {"DCV_CACHE_DIR": cache}
+    args = ["--duration", str(duration), "--control", "paper", "--disturbance", "off", "--json"]
+    t0 = time.perf_counter()
+    out = subprocess.run([*SIM, *args], env=env, capture_output=True, text=True, check=True)
+    return time.perf_counter() - t0, json.loads(out.stdout)
+
+
+def _report(label: str, walls: list[float], duration: float) -> None:
+    best, median = min(walls), statistics.median(walls)
+    print(
+        f"  {label:5s} best {best:6.2f} s  median {median:6.2f} s  "
+        f"({duration / best:4.1f}x real time incl. start-up)  n = {len(walls)}"
+    )
+
+
+def bench_sim(duration: float, repeats: int) -> str:
+    """Cold and warm dcv-sim; returns the warm cache directory (for the node figures)."""
+    print(f"dcv-sim --duration {duration:g} --control paper --disturbance off --json")
+    cold, warm = [], []
+    keep = tempfile.mkdtemp(prefix="dcv-bench-cache-")
+    for i in range(repeats):
+        d = keep if i == 0 else tempfile.mkdtemp(prefix="dcv-bench-cache-")
+        wall, summary = _run_sim(duration, d)
+        cold.append(wall)
+        if d != keep:
+            shutil.rmtree(d, ignore_errors=True)
+        if i == 0:
+            print(f"  (b_L(t_end) = {summary['payload_displacement_final_m']:.6f} m)")
+    for _ in range(repeats):
+        warm.append(_run_sim(duration, keep)[0])
+    _report("cold", cold, duration)
+    _report("warm", warm, duration)
+    return keep
+
+
+def bench_nodes(cache: str, repeats: int) -> None:
+    """Process start to constructed node (design built), warm cache."""
+    try:
+        import rclpy  # noqa: F401
+    except ImportError:
+        print("node start-up: rclpy not importable, skipped")
+        return
+    from dcv_control.core.config import default_params_path
+
+    params = str(default_params_path())
+    env = os.environ | {"DCV_CACHE_DIR": cache}
+    print("node start-up to ready (warm design cache; process start to constructed node)")
+    for name, target in NODES.items():
+        walls = []
+        for _ in range(repeats):
+            cmd = [sys.executable, "-c", _NODE_SCRIPT, repr(time.time()), target, params]
+            out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+            walls.append(float(out.stdout.strip().splitlines()[-1]))
+        print(f"  {name:10s} best {min(walls):5.2f} s  median {statistics.median(walls):5.2f} s")
+
+
+def main() -> None:
+    """Print the start-up figures."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--duration", type=float, default=20.0)
+    p.add_argument("--no-nodes", action="store_true")
+    args = p.parse_args()
+    cache = bench_sim(args.duration, args.repeats)
+    try:
+        if not args.no_nodes:
+            bench_nodes(cache, args.repeats)
+    finally:
+        shutil.rmtree(cache, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
