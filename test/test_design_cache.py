@@ -222,8 +222,17 @@ def test_corrupt_or_mismatching_entry_is_rebuilt(cache: Path, damage: str) -> No
     assert hit is not None and np.array_equal(hit["a"], np.arange(1000.0))
 
 
+class _Records(logging.Handler):
+    def __init__(self) -> None:
+        super().__init__(logging.DEBUG)
+        self.messages: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.messages.append(record.getMessage())
+
+
 def test_unusable_cache_dir_falls_back_without_error(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("a file where the directory should be")
@@ -236,12 +245,20 @@ def test_unusable_cache_dir_falls_back_without_error(
         calls.append(1)
         return {"a": np.ones(3)}
 
-    with caplog.at_level(logging.DEBUG, logger="dcv_control.core.design_cache"):
+    logger = logging.getLogger("dcv_control.core.design_cache")
+    records = _Records()
+    logger.addHandler(records)
+    level = logger.level
+    logger.setLevel(logging.DEBUG)  # setLevel clears the logger's isEnabledFor cache
+    try:
         for _ in range(3):
             assert np.array_equal(dc.cached_arrays("x", (1,), build)["a"], np.ones(3))
+    finally:
+        logger.removeHandler(records)
+        logger.setLevel(level)
     assert len(calls) == 3
     assert dc.stats().write_failures == 3
-    assert len([r for r in caplog.records if "not writable" in r.getMessage()]) == 1
+    assert len([m for m in records.messages if "not writable" in m]) == 1
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root ignores directory permissions")
