@@ -81,7 +81,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dcv_control.core import characteristic_kernel
+from dcv_control.core import characteristic_kernel, design_cache
 from dcv_control.core.discretisation import (
     RowStepper,
     SandwichState,
@@ -96,7 +96,7 @@ from dcv_control.core.model import (
     SandwichedSystem,
     design_matrices,
 )
-from dcv_control.core.observer_kernels import ObserverKernels, solve_observer_kernels
+from dcv_control.core.observer_kernels import ObserverKernels
 
 FloatArray = NDArray[np.float64]
 
@@ -335,7 +335,7 @@ class Observer:
         self.n_delay = grid.n_delay
         self.dt = grid.dt
         if kernels is None:
-            kernels = solve_observer_kernels(system, gains.L0, grid.N)
+            kernels = design_cache.observer_kernels(system, gains.L0, grid.N)
         if kernels.N != grid.N:
             raise ObserverError(f"kernels.N = {kernels.N} must equal grid.N = {grid.N}")
         self.kernels = kernels

@@ -31,8 +31,10 @@ diagonal is a half step. Every step uses the trapezoid rule (second order). The 
 ordered by the distance d = j - i from the diagonal: on the line d, psi(i, i+d) depends on line
 d - 2 and on phi at the same node; phi(i, i+d) on phi, psi at (i-1, i+d-1) on the same line.
 Eliminating psi gives a first-order constant-coefficient recursion for phi along the line,
-evaluated with :func:`scipy.signal.lfilter`; the node (0, d) adds K1(d) (a small (n+2) linear
-solve, in closed form). Cost O(N^2) memory and time, O(N) Python-level operations.
+phi_i = r phi_{i-1} + g_i (:func:`first_order_recursion`: compiled with numba, else
+:func:`scipy.signal.lfilter`, the same floating-point operations); the node (0, d) adds
+K1(d) (a small (n+2) linear solve, in closed form). Cost O(N^2) memory and time, O(N)
+Python-level operations.
 
 Only q1 = q2 is supported: with q1 != q2 the psi characteristics do not pass through the
 nodes of the phi characteristics and the scheme would need interpolation
@@ -44,13 +46,14 @@ Nothing here imports ROS.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 from numpy.typing import NDArray
 
+from dcv_control.core import jit
 from dcv_control.core.model import KernelError, SandwichedSystem
 
 FloatArray = NDArray[np.float64]
@@ -138,7 +141,26 @@ def kernel_coefficients(
     )
 
 
-@dataclass(frozen=True)
+#: (psi, phi), each (N+1, N+1).
+KernelFields = tuple[FloatArray, FloatArray]
+
+
+class GivenFields:
+    """A :data:`FieldSource` holding psi, phi already in memory (picklable)."""
+
+    def __init__(self, fields: KernelFields) -> None:
+        self.fields = fields
+
+    def __call__(self) -> KernelFields:
+        """The fields."""
+        return self.fields
+
+
+#: Callable returning (psi, phi); called at most once per ObserverKernels.
+FieldSource = Callable[[], KernelFields]
+
+
+@dataclass(frozen=True, eq=False)
 class ObserverKernels:
     """Solution of ``eq:t2c1``-``eq:t2c3``, ``eq:K1c1``-``eq:K1c2`` on the node grid.
 
@@ -146,9 +168,12 @@ class ObserverKernels:
     ----------
     coefficients : the coefficients and N they were solved for.
     x : (N+1,) nodes x_i = i / N (also the y nodes).
-    psi, phi : (N+1, N+1) node values psi(x_i, y_j), phi(x_i, y_j) for i <= j; NaN below the
-        diagonal (i > j). Read-only.
     K1 : (N+1, n) values K1(y_j). Read-only.
+    traces : (3, N+1) read-only rows phi(x_i, 1), psi(x_i, 1), psi(0, y_j) (what the
+        observer injections need, so that a warm start loads no (N+1)^2 array).
+    field_source : returns (psi, phi), called on first access of :attr:`psi`, :attr:`phi`
+        (:class:`GivenFields` after a solve, a loader of
+        :mod:`dcv_control.core.design_cache` after a warm start).
 
     The boundary traces the observer injections need are :attr:`K1_at_1`,
     :attr:`phi_at_y1`, :attr:`psi_at_y1`.
@@ -156,14 +181,30 @@ class ObserverKernels:
 
     coefficients: KernelCoefficients
     x: FloatArray
-    psi: FloatArray
-    phi: FloatArray
     K1: FloatArray
+    traces: FloatArray
+    field_source: FieldSource = field(repr=False)
 
     @property
     def N(self) -> int:
         """Number of cells."""
         return self.coefficients.N
+
+    @functools.cached_property
+    def fields(self) -> KernelFields:
+        """(psi, phi): (N+1, N+1) read-only node values psi(x_i, y_j), phi(x_i, y_j) for
+        i <= j; NaN below the diagonal (i > j)."""
+        return self.field_source()
+
+    @property
+    def psi(self) -> FloatArray:
+        """psi(x_i, y_j), (N+1, N+1)."""
+        return self.fields[0]
+
+    @property
+    def phi(self) -> FloatArray:
+        """phi(x_i, y_j), (N+1, N+1)."""
+        return self.fields[1]
 
     @property
     def K1_at_1(self) -> FloatArray:
@@ -173,17 +214,43 @@ class ObserverKernels:
     @property
     def phi_at_y1(self) -> FloatArray:
         """phi(x_i, 1), shape (N+1,) (enters h2(x) = -q1 phi(x,1) z~(1))."""
-        return np.array(self.phi[:, -1], dtype=np.float64)
+        return np.array(self.traces[0], dtype=np.float64)
 
     @property
     def psi_at_y1(self) -> FloatArray:
         """psi(x_i, 1), shape (N+1,) (enters h3(x) = -q1 psi(x,1) z~(1))."""
-        return np.array(self.psi[:, -1], dtype=np.float64)
+        return np.array(self.traces[1], dtype=np.float64)
 
     @property
     def psi_at_x0(self) -> FloatArray:
         """psi(0, y_j), shape (N+1,) (the source of the K1 ODE)."""
-        return np.array(self.psi[0, :], dtype=np.float64)
+        return np.array(self.traces[2], dtype=np.float64)
+
+
+def _recursion_loop(r: float, drive: FloatArray, out: FloatArray) -> None:
+    acc = 0.0
+    for i in range(drive.shape[0]):
+        acc = drive[i] + r * acc
+        out[i] = acc
+
+
+_recursion_compiled = jit.compiled(_recursion_loop)
+
+
+def first_order_recursion(r: float, drive: FloatArray) -> FloatArray:
+    """y_i = r y_{i-1} + drive_i with y_{-1} = 0 (``lfilter([1], [1, -r], drive)``).
+
+    Compiled with numba when available (:mod:`dcv_control.core.jit`); otherwise
+    :func:`scipy.signal.lfilter`, imported here only (it costs about 1-2 s to import).
+    Both evaluate ``drive_i + r * y_{i-1}`` in double precision (no fused multiply-add).
+    """
+    if jit.AVAILABLE:
+        out = np.empty(drive.shape[0])
+        _recursion_compiled(float(r), np.ascontiguousarray(drive, dtype=np.float64), out)
+        return out
+    import scipy.signal
+
+    return np.asarray(scipy.signal.lfilter([1.0], [1.0, -r], drive), dtype=np.float64)
 
 
 def _line(a: FloatArray, d: int, N: int) -> FloatArray:
@@ -257,13 +324,16 @@ def _solve(co: KernelCoefficients) -> ObserverKernels:
         drive[0] = phi0
         if n_d > 1:
             drive[1:] = -gam * (a[:-1] + a[1:]) / den_line
-        phi_line = scipy.signal.lfilter([1.0], [1.0, -r], drive)
+        phi_line = first_order_recursion(r, drive)
         _line(phi, d, N)[:] = phi_line
         _line(psi, d, N)[:] = a + beta * phi_line
-    for arr in (psi, phi, K1):
+    traces = np.stack([phi[:, -1], psi[:, -1], psi[0, :]])
+    for arr in (psi, phi, K1, traces):
         arr.flags.writeable = False
     x.flags.writeable = False
-    return ObserverKernels(coefficients=co, x=x, psi=psi, phi=phi, K1=K1)
+    return ObserverKernels(
+        coefficients=co, x=x, K1=K1, traces=traces, field_source=GivenFields((psi, phi))
+    )
 
 
 @functools.lru_cache(maxsize=CACHE_SIZE)
