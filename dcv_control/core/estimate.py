@@ -11,7 +11,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["EstimateLike", "FloatArray"]
+__all__ = ["EstimateLike", "FloatArray", "ObserverEstimateLike"]
 
 FloatArray = NDArray[np.float64]
 
@@ -31,3 +31,20 @@ class EstimateLike(Protocol):
 
     @property
     def w(self) -> FloatArray: ...
+
+
+class ObserverEstimateLike(EstimateLike, Protocol):
+    """An observer's estimate as recorded and sent: also its time t (s), the payload
+    displacement b_L^ (m) and the delay line v (m/s^2 x C1, shape (n_delay+1,)).
+
+    :class:`dcv_control.core.observer.Estimate` and
+    :class:`dcv_control.io.estimate_msg.WireEstimate` satisfy it."""
+
+    @property
+    def t(self) -> float: ...
+
+    @property
+    def b_L_hat(self) -> float: ...
+
+    @property
+    def v(self) -> FloatArray: ...

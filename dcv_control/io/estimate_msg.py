@@ -7,10 +7,11 @@ v^_0..v^_nd]``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+from dcv_control.core.estimate import ObserverEstimateLike
 
 FloatArray = NDArray[np.float64]
 HEADER = 6
@@ -33,7 +34,7 @@ class WireEstimate:
     v: FloatArray
 
 
-def estimate_vector(est: Any) -> FloatArray:
+def estimate_vector(est: ObserverEstimateLike) -> FloatArray:
     """Pack an estimate (attributes t, X, Y, b_L_hat, z, w, v) into the wire layout."""
     z = np.asarray(est.z, dtype=np.float64)
     w = np.asarray(est.w, dtype=np.float64)
@@ -44,7 +45,7 @@ def estimate_vector(est: Any) -> FloatArray:
     return np.concatenate([head, z, w, v])
 
 
-def physical_vector(est: Any, wave_speed: float) -> FloatArray:
+def physical_vector(est: ObserverEstimateLike, wave_speed: float) -> FloatArray:
     """``/dcv/observer/physical``: [t, X^, Y^, b_L^, N, n_delay, u_t^.., u_x^.., v^..].
 
     ``u_t = (z + w)/2`` (m/s) and ``u_x = (w - z)/(2 c)`` with ``c`` the wave speed (m/s).

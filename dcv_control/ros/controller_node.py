@@ -43,6 +43,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
+from dcv_control.core.estimate import ObserverEstimateLike
 from dcv_control.core.laws import ControlLaw, LawContext, law_class, make_law
 from dcv_control.core.laws.paper import PaperLaw
 from dcv_control.core.model import Gains
@@ -203,7 +204,7 @@ class ControllerNode(Node):
         if self.counts["estimates"] % max(1, round(1.0 / self.grid.dt)) == 1:
             self.publish_diagnostics(est.t)
 
-    def safe_force(self, est: Any) -> float:
+    def safe_force(self, est: ObserverEstimateLike) -> float:
         """The law's force, or SAFE_FORCE (counted, logged) if it is not finite."""
         before = int(self.law.diagnostics()["nonfinite_forces"])
         try:

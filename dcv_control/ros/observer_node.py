@@ -58,7 +58,7 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray
 
 from dcv_control.core.model import Gains, ModelError, validate_design
-from dcv_control.core.observer import Observer, ObserverError
+from dcv_control.core.observer import Estimate, Observer, ObserverError
 from dcv_control.core.observer_kernels import solve_observer_kernels
 from dcv_control.core.parameters import ParameterValue
 from dcv_control.core.schema import scope_names
@@ -304,7 +304,7 @@ class ObserverNode(Node):
         if self.seq.started and self._level == DiagnosticStatus.OK:
             self.publish_diagnostics(self.k * self.grid.dt)
 
-    def publish(self, est: Any) -> None:
+    def publish(self, est: Estimate) -> None:
         """Publish the estimate (and diagnostics once per simulated second)."""
         self.pub.publish(
             wire.float64_array(

@@ -220,6 +220,7 @@ def declare_node_parameters(
 
 
 T = TypeVar("T")
+NodeT = TypeVar("NodeT", bound=Node)
 
 
 @dataclass
@@ -455,7 +456,11 @@ def spin_node(node: Node, done: Callable[[], bool] | None = None) -> None:
         executor.shutdown()
 
 
-def run_node(node_factory: Any, argv: Sequence[str] | None = None, spin: Any = None) -> int:
+def run_node(
+    node_factory: Callable[[], NodeT],
+    argv: Sequence[str] | None = None,
+    spin: Callable[[NodeT], None] | None = None,
+) -> int:
     """Explicit init / spin / shutdown around a node; configuration errors exit 2.
 
     ``spin(node)`` defaults to :func:`spin_node`; it returns when the node's work is done.
