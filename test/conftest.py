@@ -1,4 +1,4 @@
-"""Suite-wide set-up: a private design cache per test session.
+"""Suite-wide set-up: a private design cache per test session; where the install is.
 
 ``DCV_CACHE_DIR`` points at a fresh temporary directory before any test runs (and is
 inherited by the node processes the tests start), so tests never read or write the
@@ -10,8 +10,26 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
+from pathlib import Path
 
 import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def install_prefix() -> Path:
+    """The ``dcv_crane`` install prefix the tests run: ``$DCV_INSTALL_PREFIX``, else the
+    package found through the ament index on ``AMENT_PREFIX_PATH`` (a sourced workspace,
+    as ``colcon test`` in a ``ws/src/dcv_crane`` layout has), else this checkout's colcon
+    install (``tools/setup.sh``)."""
+    given = os.environ.get("DCV_INSTALL_PREFIX")
+    if given:
+        return Path(given)
+    marker = Path("share") / "ament_index" / "resource_index" / "packages" / "dcv_crane"
+    for entry in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        if entry and (Path(entry) / marker).is_file():
+            return Path(entry)
+    return ROOT / "install" / "dcv_crane"
 
 _PREVIOUS: dict[str, str | None] = {}
 

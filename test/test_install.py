@@ -8,9 +8,10 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from conftest import install_prefix
 
 ROOT = Path(__file__).resolve().parent.parent
-INSTALL = ROOT / "install"
+PREFIX = install_prefix()
 
 
 def console_scripts() -> list[str]:
@@ -21,10 +22,10 @@ def console_scripts() -> list[str]:
 
 @pytest.fixture(scope="module")
 def ament_env() -> dict[str, str]:
-    if not (INSTALL / "dcv_crane").is_dir():
-        pytest.fail("install/dcv_crane is missing: run tools/setup.sh (it runs colcon build)")
+    if not PREFIX.is_dir():
+        pytest.fail(f"{PREFIX} is missing: run tools/setup.sh (it runs colcon build)")
     env = dict(os.environ)
-    env["AMENT_PREFIX_PATH"] = str(INSTALL / "dcv_crane")
+    env["AMENT_PREFIX_PATH"] = str(PREFIX)
     return env
 
 
@@ -45,7 +46,7 @@ def test_ros2_run_lookup_and_help(exe: str, ament_env: dict[str, str]) -> None:
         [os.sys.executable, "-c", code], env=ament_env, capture_output=True, text=True, check=True
     )
     prefix = Path(out.stdout.strip())
-    assert prefix == INSTALL / "dcv_crane"
+    assert prefix == PREFIX
     path = prefix / "lib" / "dcv_crane" / exe
     assert path.is_file(), f"{path} missing: rebuild with tools/setup.sh"
     assert os.access(path, os.X_OK)

@@ -15,6 +15,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from conftest import install_prefix
 
 rclpy = pytest.importorskip("rclpy")
 
@@ -25,12 +26,13 @@ from dcv_control.ros.controller_node import ControllerNode  # noqa: E402
 from dcv_control.ros.observer_node import ObserverNode  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
-OBSERVER_EXE = ROOT / "install" / "dcv_crane" / "lib" / "dcv_crane" / "observer"
+OBSERVER_EXE = install_prefix() / "lib" / "dcv_crane" / "observer"
+CONTROLLER_EXE = OBSERVER_EXE.with_name("controller")
 
 
 def _env() -> dict[str, str]:
     env = dict(os.environ)
-    env["AMENT_PREFIX_PATH"] = str(ROOT / "install" / "dcv_crane")
+    env["AMENT_PREFIX_PATH"] = str(install_prefix())
     env["ROS_DOMAIN_ID"] = str(91 + os.getpid() % 5)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     return env
@@ -52,6 +54,25 @@ BAD_FILES = [
     ("bound", "sim:\n  truth_decimation: 0", "sim.truth_decimation = 0 must be >= 1"),
     ("hurwitz", "gains:\n  L1: -0.3", "L1 = -0.3 must exceed"),
 ]
+
+
+@pytest.mark.skipif(not CONTROLLER_EXE.is_file(), reason="run tools/setup.sh (colcon build)")
+def test_installed_controller_refuses_an_unknown_law(tmp_path: Path) -> None:
+    """``controller.law`` names a registered law; the message lists the known ones."""
+    from dcv_control.core.laws import law_names
+
+    path = _params_file(tmp_path, "controller:\n  law: pid")
+    run = subprocess.run(
+        [str(CONTROLLER_EXE), "--ros-args", "--params-file", str(path)],
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert run.returncode == 2, run.stdout
+    assert "controller.law = 'pid'" in run.stderr, run.stderr
+    assert all(repr(name) in run.stderr for name in law_names()), run.stderr
 
 
 @pytest.mark.skipif(not OBSERVER_EXE.is_file(), reason="run tools/setup.sh (colcon build)")
