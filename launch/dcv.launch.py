@@ -16,12 +16,13 @@ Here (no ``launch`` package on PyPI) ``dcv-run`` starts the same three executabl
 executable and file this launch file names exists in the install.
 """
 
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, ExecuteProcess
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
+
+from launch import LaunchDescription
 
 PACKAGE = "dcv_crane"
 EXECUTABLES = ("plant_sim", "observer", "controller")

@@ -31,6 +31,7 @@ def install_prefix() -> Path:
             return Path(entry)
     return ROOT / "install" / "dcv_crane"
 
+
 _PREVIOUS: dict[str, str | None] = {}
 
 

@@ -51,6 +51,7 @@ __all__ = [
     "Scenario",
     "SimConfig",
     "check_node_parameters",
+    "check_ros_types",
     "check_scenario",
     "default_params_path",
     "known_parameter_names",
@@ -138,6 +139,7 @@ def load_params_file(path: str | os.PathLike[str]) -> dict[str, Any]:
         if not isinstance(params, dict):
             raise ConfigError(f"params file {str(p)!r}: {node!r}.ros__parameters must be a mapping")
         merged.update(flatten(params))
+    check_ros_types(merged, where=f"params file {str(p)!r}: ")
     return merged
 
 
@@ -232,6 +234,7 @@ def scenario_from_params(
     """
     if not allow_unknown:
         _check_known(params)
+    node_values = check_node_parameters(params)  # the observer's options are checked too
     sign = coerce(SCHEMA["model.payload_sign"], params.get("model.payload_sign", "paper"))
     tau = coerce(SCHEMA["delay.tau"], params.get("delay.tau", SCHEMA["delay.tau"].default))
     g = {k: float(coerce(SCHEMA[f"gains.{k}"], params.get(f"gains.{k}", v)))
@@ -244,7 +247,7 @@ def scenario_from_params(
         disturbance=_section("disturbance", DisturbanceConfig, params),
         initial=_section("initial", InitialConfig, params),
         sim=_section("sim", SimConfig, params),
-        controller=check_node_parameters(params, scope="controller"),
+        controller={k: v for k, v in node_values.items() if SCHEMA[k].scope == "controller"},
     )
     check_scenario(scenario, validate_gains=validate and scenario.law == "paper")
     return scenario
@@ -299,6 +302,19 @@ def check_scenario(scenario: Scenario, *, validate_gains: bool = True) -> None:
 
 
 ParamsPaths = str | os.PathLike[str] | list[str | os.PathLike[str]] | None
+
+
+def check_ros_types(params: Mapping[str, Any], where: str = "") -> None:
+    """ROS parameters are typed: an integer written for a double parameter is an error
+    (``1`` instead of ``1.0``), in a params file read by a node and offline alike."""
+    for key, value in params.items():
+        spec = SCHEMA.get(key)
+        is_int = isinstance(value, int) and not isinstance(value, bool)
+        if spec is not None and spec.kind == "double" and is_int:
+            raise ConfigError(
+                f"{where}parameter {key} = {value!r} must be a double: write {value}.0 "
+                "(ROS 2 parameters are typed)"
+            )
 
 
 def load_params_files(paths: ParamsPaths) -> dict[str, Any]:

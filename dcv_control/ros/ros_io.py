@@ -143,23 +143,6 @@ def check_params_file(argv: Sequence[str]) -> None:
         params = load_params_file(path)
         scenario_from_params(params, validate=False)
         check_node_parameters(params)
-        check_ros_types(params)
-
-
-def check_ros_types(params: dict[str, Any]) -> None:
-    """ROS parameters are typed: an integer given for a double parameter is an error."""
-    for key, value in params.items():
-        spec = SCHEMA.get(key)
-        if (
-            spec is not None
-            and spec.kind == "double"
-            and isinstance(value, int)
-            and not isinstance(value, bool)
-        ):
-            raise ConfigError(
-                f"parameter {key} = {value!r} must be a double: write {value}.0 "
-                "(ROS 2 parameters are typed)"
-            )
 
 
 def tunable_on(node_name: str) -> tuple[str, ...]:
