@@ -112,10 +112,36 @@ def flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def load_params_file(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """Read a ROS 2 parameter YAML and return the flattened parameters of ``/**``.
+#: The nodes of this package: their sections of a params file apply (``/**`` too).
+DCV_NODES = ("plant_sim", "observer", "controller")
+#: ROS's own parameters, accepted in any section and left to rclpy.
+ROS_KEYS = ("use_sim_time", "start_type_description_service")
+ROS_KEY_PREFIXES = ("qos_overrides.",)
 
-    Entries for named nodes are merged over ``/**`` in file order.
+
+def _applies(section: str, node: str | None) -> bool:
+    """Whether a params-file section (``/**``, ``/ns/observer``, ``controller``) is read:
+    the wildcard always; a named one if it is ``node`` (or any DCV node, node None)."""
+    name = section.strip("/").rsplit("/", 1)[-1]
+    if section.strip("/") in ("**", "*") or name in ("**", "*"):
+        return True
+    return name == node if node is not None else name in DCV_NODES
+
+
+def _dcv_keys(params: dict[str, Any]) -> dict[str, Any]:
+    """The parameters of this package: ROS's own keys (use_sim_time, qos_overrides...) out."""
+    return {
+        k: v for k, v in params.items() if k not in ROS_KEYS and not k.startswith(ROS_KEY_PREFIXES)
+    }
+
+
+def load_params_file(path: str | os.PathLike[str], node: str | None = None) -> dict[str, Any]:
+    """Read a ROS 2 parameter YAML; return the flattened DCV parameters that apply.
+
+    Sections that apply are ``/**`` and those of ``node`` (any of :data:`DCV_NODES` if
+    None), merged in file order; sections of other nodes are left alone, and ROS's own
+    keys (``use_sim_time``, ``qos_overrides.*``) are accepted and not returned, as
+    launch-style files hold them.
 
     Raises
     ------
@@ -132,13 +158,16 @@ def load_params_file(path: str | os.PathLike[str]) -> dict[str, Any]:
     if not isinstance(doc, dict) or not doc:
         raise ConfigError(f"params file {str(p)!r} must map node names to ros__parameters")
     merged: dict[str, Any] = {}
-    for node, body in doc.items():
+    for section, body in doc.items():
         if not isinstance(body, dict) or "ros__parameters" not in body:
-            raise ConfigError(f"params file {str(p)!r}: entry {node!r} has no 'ros__parameters'")
+            raise ConfigError(f"params file {str(p)!r}: entry {section!r} has no 'ros__parameters'")
         params = body["ros__parameters"]
         if not isinstance(params, dict):
-            raise ConfigError(f"params file {str(p)!r}: {node!r}.ros__parameters must be a mapping")
-        merged.update(flatten(params))
+            raise ConfigError(
+                f"params file {str(p)!r}: {section!r}.ros__parameters must be a mapping"
+            )
+        if _applies(str(section), node):
+            merged.update(_dcv_keys(flatten(params)))
     check_ros_types(merged, where=f"params file {str(p)!r}: ")
     return merged
 

@@ -14,6 +14,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Generic, TypeVar
 
 import numpy as np
@@ -39,6 +40,7 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from dcv_control.core.config import (
+    DCV_NODES,
     ConfigError,
     Scenario,
     check_node_parameters,
@@ -122,27 +124,28 @@ def stamp_seconds(stamp_ns: int) -> float:
     return float(sec) + 1e-9 * float(nanosec)
 
 
-def params_file_from_argv(argv: Sequence[str]) -> str | None:
-    """The ``--params-file FILE`` given after ``--ros-args`` (last one wins), if any."""
-    found = None
+def params_files_from_argv(argv: Sequence[str]) -> list[str]:
+    """Every ``--params-file FILE`` given after ``--ros-args``, in order (later files win,
+    as rcl layers them)."""
     args = list(argv)
-    for i, a in enumerate(args[:-1]):
-        if a == "--params-file":
-            found = args[i + 1]
-    return found
+    return [args[i + 1] for i, a in enumerate(args[:-1]) if a == "--params-file"]
 
 
-def check_params_file(argv: Sequence[str]) -> None:
+def check_params_file(argv: Sequence[str], node: str | None = None) -> None:
     """Fail early, with the offline checks' message, on a bad ``--params-file``.
 
-    Raises ConfigError / ModelError naming the parameter (unknown key with the closest
-    known name, wrong type, broken bound), before any node is created.
+    Every file is checked on its own (the message names it) and the layered result as the
+    node will see it (the sections of ``node`` and ``/**``). Raises ConfigError /
+    ModelError naming the parameter (unknown key with the closest known name, wrong type,
+    broken bound), before any node is created.
     """
-    path = params_file_from_argv(argv)
-    if path is not None:
-        params = load_params_file(path)
-        scenario_from_params(params, validate=False)
+    layered: dict[str, Any] = {}
+    for path in params_files_from_argv(argv):
+        params = load_params_file(path, node)
         check_node_parameters(params)
+        layered.update(params)
+    if layered:
+        scenario_from_params(layered, validate=False)
 
 
 def tunable_on(node_name: str) -> tuple[str, ...]:
@@ -449,8 +452,9 @@ def run_node(
     ``spin(node)`` defaults to :func:`spin_node`; it returns when the node's work is done.
     """
     args = list(sys.argv if argv is None else argv)
+    exe = Path(args[0]).name if args else ""
     try:
-        check_params_file(args)
+        check_params_file(args, exe if exe in DCV_NODES else None)
     except (ConfigError, ValueError) as exc:
         print(f"{args[0] if args else 'node'}: {exc}", file=sys.stderr)
         return 2
