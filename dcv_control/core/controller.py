@@ -433,6 +433,36 @@ def precompose(
     return Zf, gf, a1f, b0f
 
 
+def _usable_kernels(
+    kern: ControllerKernels, gains: Gains, N: int, check_residuals: bool
+) -> dict[str, float]:
+    """The kernels' relative residuals (if checked); KernelError if they are not usable."""
+    arrays = (kern.Kbar1, kern.Kbar2, kern.Kbar4, kern.Kbar5, kern.gamma, kern.lam)
+    finite = all(bool(np.all(np.isfinite(a))) for a in arrays) and all(
+        math.isfinite(v) for v in (kern.Kbar3, kern.Kbar6)
+    )
+    residuals = _cached_residuals(kern) if (check_residuals and finite) else {}
+    worst = max(residuals.values()) if residuals else (0.0 if finite else math.inf)
+    if not finite or worst > KERNEL_RESIDUAL_LIMIT:
+        raise KernelError(
+            f"controller kernels for F1 = {_scalar(gains.F1):.6g} are not usable on "
+            f"N = {N}: |Kbar3| = {abs(kern.Kbar3):.3g}, max|Kbar1| = "
+            f"{float(np.max(np.abs(kern.Kbar1))):.3g}, worst relative residual "
+            f"{worst:.3g} > {KERNEL_RESIDUAL_LIMIT:g} (the Volterra equations "
+            "eq:barK1-eq:barK2 grow like exp(max|kernel| y); use a moderate F1)"
+        )
+    return residuals
+
+
+def _paper_filter_check(M_max: float, Ah0: float, C0: float) -> tuple[float, EqWCheck]:
+    """The paper's cut-off ``eq:omrgac`` and whether it satisfies ``eq:w``."""
+    wc_paper = paper_omega_c(M_max, Ah0)
+    zeta_p = 1.0 / math.sqrt(2.0)
+    if wc_paper > 0.0:
+        return wc_paper, check_eq_w(M_max, Ah0, C0, wc_paper, zeta_p)
+    return wc_paper, EqWCheck(False, math.nan, math.nan, wc_paper, zeta_p)  # no valid cut-off
+
+
 class Controller:
     """The output-feedback law U = -F0 Z^ - (1/B0) (Omega * g), one call per grid step.
 
@@ -470,11 +500,11 @@ class Controller:
         saturation: float | None = None,
         check_residuals: bool = True,
     ) -> None:
-        mats = design_matrices(system, gains)
         if saturation is not None and not (math.isfinite(saturation) and saturation > 0.0):
             raise ControllerError(f"saturation = {saturation!r} must be a positive force (N)")
         if not (math.isfinite(grid.dt) and grid.dt > 0.0):
             raise ControllerError(f"grid.dt = {grid.dt!r} must be positive")
+        mats = design_matrices(system, gains)
         self.system = system
         self.grid = grid
         self.gains = gains
@@ -484,20 +514,7 @@ class Controller:
         t0 = time.perf_counter()
         kern = design_cache.controller_kernels(system, gains, grid.N)
         solve_time = time.perf_counter() - t0
-        arrays = (kern.Kbar1, kern.Kbar2, kern.Kbar4, kern.Kbar5, kern.gamma, kern.lam)
-        finite = all(bool(np.all(np.isfinite(a))) for a in arrays) and all(
-            math.isfinite(v) for v in (kern.Kbar3, kern.Kbar6)
-        )
-        residuals = _cached_residuals(kern) if (check_residuals and finite) else {}
-        worst = max(residuals.values()) if residuals else (0.0 if finite else math.inf)
-        if not finite or worst > KERNEL_RESIDUAL_LIMIT:
-            raise KernelError(
-                f"controller kernels for F1 = {_scalar(gains.F1):.6g} are not usable on "
-                f"N = {grid.N}: |Kbar3| = {abs(kern.Kbar3):.3g}, max|Kbar1| = "
-                f"{float(np.max(np.abs(kern.Kbar1))):.3g}, worst relative residual "
-                f"{worst:.3g} > {KERNEL_RESIDUAL_LIMIT:g} (the Volterra equations "
-                "eq:barK1-eq:barK2 grow like exp(max|kernel| y); use a moderate F1)"
-            )
+        residuals = _usable_kernels(kern, gains, grid.N, check_residuals)
         self.kernels = kern
         self.target = target_coefficients(system, gains, kern)
         self.Zf, self.gf, self.alpha1f, self.beta0f = design_cache.precompose(
@@ -513,45 +530,9 @@ class Controller:
             m_max_key(system, self.target),
             lambda: design_cache.m_max(system, self.target),
         )
-        Ah0 = _scalar(mats.Ahat0)
-        C0 = _scalar(system.C0)
-        wc_paper = paper_omega_c(mres.M_max, Ah0)
-        zeta_p = 1.0 / math.sqrt(2.0)
-        if wc_paper > 0.0:
-            eqw_paper = check_eq_w(mres.M_max, Ah0, C0, wc_paper, zeta_p)
-        else:  # eq:omrgac gives no valid cut-off
-            eqw_paper = EqWCheck(False, math.nan, math.nan, wc_paper, zeta_p)
-        if isinstance(filter, str):
-            if filter != "none":
-                raise ControllerError(f"filter = {filter!r} must be a LowPassSpec or 'none'")
-            spec: LowPassSpec | None = None
-        else:
-            spec = filter if filter is not None else LowPassSpec()
-        if spec is None:
-            wc, zeta = math.inf, 1.0
-            eqw = EqWCheck(True, math.inf, 0.0, math.inf, 1.0)
-            self._Ad = np.zeros((2, 2))
-            self._Bd = np.zeros(2)
-            self._direct = True
-        else:
-            zeta = spec.zeta
-            if spec.omega_c is not None:
-                wc = spec.omega_c
-            elif check_eq_w(mres.M_max, Ah0, C0, DEFAULT_OMEGA_C, zeta).holds:
-                wc = DEFAULT_OMEGA_C
-            else:
-                wc = OMEGA_SAFETY * design_cache.smallest_omega_c(mres.M_max, Ah0, C0, zeta)
-            eqw = check_eq_w(mres.M_max, Ah0, C0, wc, zeta)
-            Af = np.array([[0.0, 1.0], [-(wc**2), -2.0 * zeta * wc]])
-            Bf = np.array([0.0, wc**2])
-            # exact zero-order-hold discretisation via the augmented exponential
-            aug = np.zeros((3, 3))
-            aug[:2, :2] = Af * grid.dt
-            aug[:2, 2] = Bf * grid.dt
-            ex = scipy.linalg.expm(aug)
-            self._Ad = ex[:2, :2].copy()
-            self._Bd = ex[:2, 2].copy()
-            self._direct = False
+        Ah0, C0 = _scalar(mats.Ahat0), _scalar(system.C0)
+        wc_paper, eqw_paper = _paper_filter_check(mres.M_max, Ah0, C0)
+        wc, zeta, eqw = self._filter_design(filter, mres.M_max, Ah0, C0)
         self._xf = np.zeros(2)
         # the filter update x_f <- Ad x_f + Bd g as Python floats (one step is a few flops)
         self._filter_coefficients = (*self._Ad.ravel().tolist(), *self._Bd.tolist())
@@ -572,6 +553,41 @@ class Controller:
         self.diagnostics.extra["kernel_lookup_time"] = solve_time
         self.last_g = 0.0
         self.last_Z = 0.0
+
+    def _filter_design(
+        self, filter: LowPassSpec | str | None, M_max: float, Ah0: float, C0: float
+    ) -> tuple[float, float, EqWCheck]:
+        """(omega_c, zeta, eq:w check) of the low-pass Omega; sets its exact zero-order-hold
+        discretisation ``_Ad``, ``_Bd`` at the grid step (``_direct`` for Omega = 1)."""
+        if isinstance(filter, str):
+            if filter != "none":
+                raise ControllerError(f"filter = {filter!r} must be a LowPassSpec or 'none'")
+            spec: LowPassSpec | None = None
+        else:
+            spec = filter if filter is not None else LowPassSpec()
+        if spec is None:
+            self._Ad = np.zeros((2, 2))
+            self._Bd = np.zeros(2)
+            self._direct = True
+            return math.inf, 1.0, EqWCheck(True, math.inf, 0.0, math.inf, 1.0)
+        zeta = spec.zeta
+        if spec.omega_c is not None:
+            wc = spec.omega_c
+        elif check_eq_w(M_max, Ah0, C0, DEFAULT_OMEGA_C, zeta).holds:
+            wc = DEFAULT_OMEGA_C
+        else:
+            wc = OMEGA_SAFETY * design_cache.smallest_omega_c(M_max, Ah0, C0, zeta)
+        Af = np.array([[0.0, 1.0], [-(wc**2), -2.0 * zeta * wc]])
+        Bf = np.array([0.0, wc**2])
+        # exact zero-order-hold discretisation via the augmented exponential
+        aug = np.zeros((3, 3))
+        aug[:2, :2] = Af * self.grid.dt
+        aug[:2, 2] = Bf * self.grid.dt
+        ex = scipy.linalg.expm(aug)
+        self._Ad = ex[:2, :2].copy()
+        self._Bd = ex[:2, 2].copy()
+        self._direct = False
+        return wc, zeta, check_eq_w(M_max, Ah0, C0, wc, zeta)
 
     def reset(self) -> None:
         """Zero the filter state and the counters."""
