@@ -26,6 +26,12 @@ from dcv_control.core.model import (
     scalar_gain_bounds,
 )
 
+__all__ = [
+    "command",
+    "constants_markdown",
+    "main",
+]
+
 
 def constants_markdown(params: str | Path | None = None) -> str:
     """Markdown table of Table 1 -> derived constants -> coefficients, for both payload signs."""

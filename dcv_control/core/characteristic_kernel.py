@@ -28,6 +28,15 @@ from numpy.typing import NDArray
 
 from dcv_control.core import jit
 
+__all__ = [
+    "AVAILABLE",
+    "EMPTY",
+    "N_COEFFICIENTS",
+    "FloatArray",
+    "kernel_coefficients",
+    "warm_up",
+]
+
 FloatArray = NDArray[np.float64]
 
 #: Length of the coefficient vector of :func:`characteristic_step`.

@@ -39,6 +39,7 @@ Nothing here imports ROS.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -64,6 +65,36 @@ from dcv_control.core.model import (
     SandwichedSystem,
     design_matrices,
 )
+
+__all__ = [
+    "DEFAULT_OMEGA_C",
+    "DEFAULT_ZETA",
+    "KERNEL_RESIDUAL_LIMIT",
+    "OMEGA_SAFETY",
+    "PAPER_GAIN_PRESET",
+    "TUNED_GAINS",
+    "ComplexArray",
+    "Controller",
+    "ControllerDiagnostics",
+    "ControllerError",
+    "EqWCheck",
+    "FloatArray",
+    "LinearFunctional",
+    "LowPassSpec",
+    "MmaxResult",
+    "TargetCoefficients",
+    "best_target_rate",
+    "check_eq_w",
+    "compute_M_max",
+    "first_transformation",
+    "m_max_key",
+    "omega_response",
+    "paper_omega_c",
+    "precompose",
+    "smallest_omega_c",
+    "target_coefficients",
+    "transfer_G",
+]
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
@@ -517,9 +548,7 @@ class Controller:
         residuals = _usable_kernels(kern, gains, grid.N, check_residuals)
         self.kernels = kern
         self.target = target_coefficients(system, gains, kern)
-        self.Zf, self.gf, self.alpha1f, self.beta0f = design_cache.precompose(
-            system, kern, self.target
-        )
+        self.Zf, self.gf, self.alpha1f, self.beta0f = cached_precompose(system, kern, self.target)
         # the z and w weights of (Z^, g) stacked: one compiled pass per step (no BLAS threads)
         self._Wz = np.ascontiguousarray(np.stack([self.Zf.wz, self.gf.wz]))
         self._Ww = np.ascontiguousarray(np.stack([self.Zf.ww, self.gf.ww]))
@@ -528,7 +557,7 @@ class Controller:
         mres = _cached(
             _MMAX_CACHE,
             m_max_key(system, self.target),
-            lambda: design_cache.m_max(system, self.target),
+            lambda: cached_m_max(system, self.target),
         )
         Ah0, C0 = _scalar(mats.Ahat0), _scalar(system.C0)
         wc_paper, eqw_paper = _paper_filter_check(mres.M_max, Ah0, C0)
@@ -576,7 +605,7 @@ class Controller:
         elif check_eq_w(M_max, Ah0, C0, DEFAULT_OMEGA_C, zeta).holds:
             wc = DEFAULT_OMEGA_C
         else:
-            wc = OMEGA_SAFETY * design_cache.smallest_omega_c(M_max, Ah0, C0, zeta)
+            wc = OMEGA_SAFETY * cached_smallest_omega_c(M_max, Ah0, C0, zeta)
         Af = np.array([[0.0, 1.0], [-(wc**2), -2.0 * zeta * wc]])
         Bf = np.array([0.0, wc**2])
         # exact zero-order-hold discretisation via the augmented exponential
@@ -658,6 +687,70 @@ class Controller:
             self.diagnostics.saturated_count += 1
             U = math.copysign(self.saturation, U)
         return float(U)
+
+
+# ------------------------------------------------------------ disk-cached design steps
+
+
+def cached_precompose(
+    system: SandwichedSystem, kern: ControllerKernels, tc: TargetCoefficients
+) -> tuple[LinearFunctional, LinearFunctional, LinearFunctional, LinearFunctional]:
+    """:func:`precompose`, cached on disk (O(N) numbers)."""
+    C0 = float(np.asarray(system.C0, dtype=np.float64).reshape(-1)[0])
+    parts = (
+        dataclasses.astuple(kern.key),
+        C0,
+        (tc.M_alpha, tc.M_beta, tc.M_Y, tc.N1, tc.N2, tc.kz),
+    )
+    tags = ("Z", "g", "a1", "b0")
+
+    def build() -> design_cache.Arrays:
+        fs = precompose(system, kern, tc)
+        out: design_cache.Arrays = {"scalars": np.array([v for f in fs for v in (f.cX, f.cY)])}
+        for tag, f in zip(tags, fs, strict=True):
+            out[f"{tag}_wz"], out[f"{tag}_ww"] = f.wz, f.ww
+        return out
+
+    got = design_cache.cached_arrays("controller-weights", parts, build)
+    sc = got["scalars"]
+    Zf, gf, a1f, b0f = (
+        LinearFunctional(
+            cX=float(sc[2 * i]), wz=got[f"{t}_wz"], ww=got[f"{t}_ww"], cY=float(sc[2 * i + 1])
+        )
+        for i, t in enumerate(tags)
+    )
+    return Zf, gf, a1f, b0f
+
+
+def cached_m_max(system: SandwichedSystem, tc: TargetCoefficients) -> MmaxResult:
+    """:func:`compute_M_max` (default grid), cached on disk."""
+
+    def build() -> design_cache.Arrays:
+        r = compute_M_max(system, tc)
+        values = (r.M_max, r.omega_at_max, r.omega_max, r.coarse, r.short, r.asymptote)
+        return {"values": np.array(values), "n_points": np.array([r.n_points])}
+
+    got = design_cache.cached_arrays("controller-m-max", m_max_key(system, tc), build)
+    v = [float(x) for x in got["values"]]
+    return MmaxResult(
+        M_max=v[0],
+        omega_at_max=v[1],
+        omega_max=v[2],
+        n_points=int(got["n_points"][0]),
+        coarse=v[3],
+        short=v[4],
+        asymptote=v[5],
+    )
+
+
+def cached_smallest_omega_c(M_max: float, Ahat0: float, C0: float, zeta: float) -> float:
+    """:func:`smallest_omega_c`, cached on disk (rad/s)."""
+
+    def build() -> design_cache.Arrays:
+        return {"omega_c": np.array([smallest_omega_c(M_max, Ahat0, C0, zeta)])}
+
+    parts = (float(M_max), float(Ahat0), float(C0), float(zeta))
+    return float(design_cache.cached_arrays("controller-omega-c", parts, build)["omega_c"][0])
 
 
 _RESIDUAL_CACHE: dict[object, dict[str, float]] = {}

@@ -52,6 +52,21 @@ from numpy.typing import NDArray
 
 from dcv_control.core.model import Gains, KernelError, SandwichedSystem
 
+__all__ = [
+    "MAX_CELLS",
+    "MIN_CELLS",
+    "SPEED_RELATIVE_TOLERANCE",
+    "ControllerKernels",
+    "FloatArray",
+    "GivenMatrices",
+    "KernelKey",
+    "KernelMatrices",
+    "MatrixSource",
+    "clear_cache",
+    "kernel_residuals",
+    "solve_controller_kernels",
+]
+
 FloatArray = NDArray[np.float64]
 
 #: Largest allowed relative difference |q1 - q2| / q1 (the solver needs q1 = q2).

@@ -65,7 +65,7 @@ from dcv_control.core import observer_kernels as ok
 from dcv_control.core.model import Gains, SandwichedSystem
 
 if TYPE_CHECKING:
-    from dcv_control.core.controller import LinearFunctional, MmaxResult, TargetCoefficients
+    pass
 
 __all__ = [
     "CODE_VERSION",
@@ -81,10 +81,7 @@ __all__ = [
     "entry_path",
     "kernel_residuals",
     "load",
-    "m_max",
     "observer_kernels",
-    "precompose",
-    "smallest_omega_c",
     "stats",
     "store",
 ]
@@ -389,71 +386,6 @@ def kernel_residuals(kern: ck.ControllerKernels) -> dict[str, float]:
 
     got = cached_arrays("controller-residuals", dataclasses.astuple(kern.key), build)
     return {str(n): float(v) for n, v in zip(got["names"], got["values"], strict=True)}
-
-
-def precompose(
-    system: SandwichedSystem, kern: ck.ControllerKernels, tc: TargetCoefficients
-) -> tuple[LinearFunctional, LinearFunctional, LinearFunctional, LinearFunctional]:
-    """:func:`~dcv_control.core.controller.precompose`, cached on disk (O(N) numbers)."""
-    from dcv_control.core import controller
-
-    C0 = float(np.asarray(system.C0, dtype=np.float64).reshape(-1)[0])
-    parts = (
-        dataclasses.astuple(kern.key),
-        C0,
-        (tc.M_alpha, tc.M_beta, tc.M_Y, tc.N1, tc.N2, tc.kz),
-    )
-    tags = ("Z", "g", "a1", "b0")
-
-    def build() -> Arrays:
-        fs = controller.precompose(system, kern, tc)
-        out: Arrays = {"scalars": np.array([v for f in fs for v in (f.cX, f.cY)])}
-        for tag, f in zip(tags, fs, strict=True):
-            out[f"{tag}_wz"], out[f"{tag}_ww"] = f.wz, f.ww
-        return out
-
-    got = cached_arrays("controller-weights", parts, build)
-    sc = got["scalars"]
-    Zf, gf, a1f, b0f = (
-        controller.LinearFunctional(
-            cX=float(sc[2 * i]), wz=got[f"{t}_wz"], ww=got[f"{t}_ww"], cY=float(sc[2 * i + 1])
-        )
-        for i, t in enumerate(tags)
-    )
-    return Zf, gf, a1f, b0f
-
-
-def m_max(system: SandwichedSystem, tc: TargetCoefficients) -> MmaxResult:
-    """:func:`~dcv_control.core.controller.compute_M_max` (default grid), cached on disk."""
-    from dcv_control.core import controller
-
-    def build() -> Arrays:
-        r = controller.compute_M_max(system, tc)
-        values = (r.M_max, r.omega_at_max, r.omega_max, r.coarse, r.short, r.asymptote)
-        return {"values": np.array(values), "n_points": np.array([r.n_points])}
-
-    got = cached_arrays("controller-m-max", controller.m_max_key(system, tc), build)
-    v = [float(x) for x in got["values"]]
-    return controller.MmaxResult(
-        M_max=v[0],
-        omega_at_max=v[1],
-        omega_max=v[2],
-        n_points=int(got["n_points"][0]),
-        coarse=v[3],
-        short=v[4],
-        asymptote=v[5],
-    )
-
-
-def smallest_omega_c(M_max: float, Ahat0: float, C0: float, zeta: float) -> float:
-    """:func:`~dcv_control.core.controller.smallest_omega_c`, cached on disk (rad/s)."""
-    from dcv_control.core import controller
-
-    def build() -> Arrays:
-        return {"omega_c": np.array([controller.smallest_omega_c(M_max, Ahat0, C0, zeta)])}
-
-    parts = (float(M_max), float(Ahat0), float(C0), float(zeta))
-    return float(cached_arrays("controller-omega-c", parts, build)["omega_c"][0])
 
 
 # -------------------------------------------------------------------- observer kernels

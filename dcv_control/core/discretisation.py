@@ -84,6 +84,21 @@ from dcv_control.core import characteristic_kernel
 from dcv_control.core.grid import CharacteristicGrid
 from dcv_control.core.model import ModelError, SandwichedSystem
 
+__all__ = [
+    "CFL_RELATIVE_TOLERANCE",
+    "SPEED_RELATIVE_TOLERANCE",
+    "DiscretisationError",
+    "FloatArray",
+    "RowStepper",
+    "SandwichState",
+    "ScalarInput",
+    "SourceSpec",
+    "StepCoefficients",
+    "coefficients_for",
+    "sandwich_step",
+    "sandwich_step_into",
+]
+
 FloatArray = NDArray[np.float64]
 #: A source on the nodes: one (N+1,) array held over the step, or a pair (at t_k, at t_{k+1}).
 SourceSpec = FloatArray | tuple[FloatArray, FloatArray] | None

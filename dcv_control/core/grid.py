@@ -16,6 +16,12 @@ from dataclasses import dataclass
 
 from dcv_control.core.model import ModelError
 
+__all__ = [
+    "DELAY_RELATIVE_TOLERANCE",
+    "CharacteristicGrid",
+    "characteristic_grid",
+]
+
 #: Largest allowed relative difference between the requested and the effective delay.
 DELAY_RELATIVE_TOLERANCE = 1.0e-3
 

@@ -14,6 +14,12 @@ import os
 from collections.abc import Callable
 from typing import Any, TypeVar
 
+__all__ = [
+    "AVAILABLE",
+    "F",
+    "compiled",
+]
+
 F = TypeVar("F", bound=Callable[..., Any])
 
 _DISABLED = os.environ.get("DCV_NO_JIT", "") not in ("", "0")

@@ -28,6 +28,32 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+__all__ = [
+    "DEFAULT_GAINS",
+    "PAPER_GAINS",
+    "PAPER_PAYLOAD_VELOCITY_AT_START",
+    "PAYLOAD_SIGNS",
+    "PAYLOAD_TOLERANCE_M",
+    "AssumptionError",
+    "DerivedConstants",
+    "DesignMatrices",
+    "FloatArray",
+    "GainError",
+    "Gains",
+    "KernelError",
+    "ModelError",
+    "PayloadSign",
+    "PhysicalParameters",
+    "SandwichedSystem",
+    "check_assumptions",
+    "derived_constants",
+    "design_matrices",
+    "invariant_zeros",
+    "sandwiched_system",
+    "scalar_gain_bounds",
+    "validate_design",
+]
+
 FloatArray = NDArray[np.float64]
 PayloadSign = Literal["paper", "passive"]
 PAYLOAD_SIGNS: tuple[PayloadSign, ...] = ("paper", "passive")

@@ -98,6 +98,19 @@ from dcv_control.core.model import (
 )
 from dcv_control.core.observer_kernels import ObserverKernels
 
+__all__ = [
+    "ESTIMATE_SCALARS",
+    "TAU_RELATIVE_TOLERANCE",
+    "DelayedEstimate",
+    "Estimate",
+    "FloatArray",
+    "InjectionGains",
+    "Observer",
+    "ObserverError",
+    "injection_gains",
+    "literal_sensor_end_map",
+]
+
 FloatArray = NDArray[np.float64]
 
 #: The paper's initial payload velocity Y(0) = (z(1,0) + w(1,0)) / 2 = -2 m/s (Section 6.3.1).

@@ -56,6 +56,27 @@ from numpy.typing import NDArray
 from dcv_control.core import jit
 from dcv_control.core.model import KernelError, SandwichedSystem
 
+__all__ = [
+    "CACHE_SIZE",
+    "MAX_CELLS",
+    "SPEED_RELATIVE_TOLERANCE",
+    "FieldSource",
+    "FloatArray",
+    "GivenFields",
+    "KernelCoefficients",
+    "KernelFields",
+    "KernelResiduals",
+    "ObserverKernels",
+    "analytic_uncoupled_kernels",
+    "clear_kernel_cache",
+    "directional_derivative",
+    "first_order_recursion",
+    "kernel_coefficients",
+    "kernel_error_against",
+    "kernel_residuals",
+    "solve_observer_kernels",
+]
+
 FloatArray = NDArray[np.float64]
 
 #: Largest allowed relative difference |q1 - q2| / q1.

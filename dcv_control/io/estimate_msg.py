@@ -13,6 +13,16 @@ from numpy.typing import NDArray
 
 from dcv_control.core.estimate import ObserverEstimateLike
 
+__all__ = [
+    "HEADER",
+    "EstimateLayoutError",
+    "FloatArray",
+    "WireEstimate",
+    "estimate_from_vector",
+    "estimate_vector",
+    "physical_vector",
+]
+
 FloatArray = NDArray[np.float64]
 HEADER = 6
 

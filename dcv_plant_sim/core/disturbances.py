@@ -52,6 +52,22 @@ from dcv_control.core import jit
 from dcv_control.core.config import DisturbanceConfig
 from dcv_control.core.model import ModelError, PhysicalParameters
 
+__all__ = [
+    "NORMAL_BLOCK",
+    "SCALES",
+    "TRIG_BLOCK",
+    "DisturbanceAmplitudes",
+    "DisturbanceError",
+    "FloatArray",
+    "OceanCurrent",
+    "OceanDisturbance",
+    "amplitudes",
+    "cable_drag",
+    "depth_profile",
+    "payload_drag",
+    "reflect_into",
+]
+
 FloatArray = NDArray[np.float64]
 SCALES: tuple[str, ...] = ("literal", "per_mass")
 #: Standard normals of the current process are drawn in blocks of this size.

@@ -33,6 +33,22 @@ from dcv_control.core.discretisation import SandwichState, StepCoefficients, san
 from dcv_control.core.grid import CharacteristicGrid
 from dcv_control.core.model import PayloadSign, PhysicalParameters, SandwichedSystem
 
+__all__ = [
+    "N_LOWEST",
+    "RESOLVED_FRACTION",
+    "ComplexArray",
+    "FloatArray",
+    "ModeTable",
+    "characteristic_function",
+    "default_tables",
+    "discrete_modes",
+    "mode_table",
+    "one_step_matrix",
+    "refine_root",
+    "render_markdown",
+    "write_report",
+]
+
 #: Map eigenvalues with |Im s| above this fraction of pi/dt are not resolved by the grid.
 RESOLVED_FRACTION = 0.5
 #: Besides the slowest modes, the tables list this many lowest-frequency modes.

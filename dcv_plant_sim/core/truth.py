@@ -7,6 +7,12 @@ from numpy.typing import NDArray
 
 from dcv_plant_sim.core.plant import Plant
 
+__all__ = [
+    "FloatArray",
+    "truth_state_vector",
+    "truth_summary_vector",
+]
+
 FloatArray = NDArray[np.float64]
 
 
