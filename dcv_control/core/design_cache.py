@@ -55,7 +55,7 @@ import tempfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -63,9 +63,6 @@ from numpy.typing import NDArray
 from dcv_control.core import controller_kernels as ck
 from dcv_control.core import observer_kernels as ok
 from dcv_control.core.model import Gains, SandwichedSystem
-
-if TYPE_CHECKING:
-    pass
 
 __all__ = [
     "CODE_VERSION",
