@@ -59,6 +59,7 @@ from dcv_control.ros.ros_io import (
     diagnostics_msg,
     qos_of,
     run_node,
+    steady_timer,
     tunable_on,
     wants_help,
 )
@@ -113,7 +114,7 @@ class ControllerNode(Node):
             DiagnosticArray, topics.DIAGNOSTICS.name, qos_of(topics.DIAGNOSTICS)
         )
         self.add_on_set_parameters_callback(self.on_set_parameters)
-        self.create_timer(0.01, self.tick)
+        steady_timer(self, 0.01, self.tick)
 
     def running_values(
         self, gains: Gains, values: dict[str, ParameterValue]

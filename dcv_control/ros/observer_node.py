@@ -75,6 +75,7 @@ from dcv_control.ros.ros_io import (
     qos_of,
     run_node,
     stamp_seconds,
+    steady_timer,
     tunable_on,
     wants_help,
 )
@@ -133,7 +134,7 @@ class ObserverNode(Node):
             Clock, topics.CLOCK.name, self.on_clock, qos_of(topics.CLOCK), raw=True
         )
         self.add_on_set_parameters_callback(self.on_set_parameters)
-        self.create_timer(min(0.01, max(0.001, timeout / 4.0)) if timeout > 0 else 0.01, self.tick)
+        steady_timer(self, min(0.01, max(0.001, timeout / 4.0)) if timeout > 0 else 0.01, self.tick)
 
     @property
     def k(self) -> int:

@@ -29,12 +29,15 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.context import Context
 from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.timer import Timer
 from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
@@ -146,6 +149,17 @@ def check_params_file(argv: Sequence[str], node: str | None = None) -> None:
         layered.update(params)
     if layered:
         scenario_from_params(layered, validate=False)
+
+
+def steady_timer(node: Node, period_s: float, callback: Callable[[], None]) -> Timer:
+    """A timer on the steady (wall) clock, whatever ``use_sim_time`` says.
+
+    The nodes' timers are watchdogs and pacing (the plant's first ``/clock``, missing-sample
+    timeouts, failed builds): on the ROS clock with ``use_sim_time: true`` they would wait
+    for a ``/clock`` that only the plant, paced by them, publishes. Messages are stamped
+    with simulation time either way.
+    """
+    return node.create_timer(period_s, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
 def tunable_on(node_name: str) -> tuple[str, ...]:

@@ -54,6 +54,7 @@ from dcv_control.ros.ros_io import (
     run_node,
     spin_node,
     stamp_seconds,
+    steady_timer,
     wants_help,
 )
 from dcv_plant_sim.core.plant import Plant
@@ -98,7 +99,7 @@ class PlantSimNode(Node):
         # realtime: the pacing timer; open_loop: 100 steps per tick; lockstep: only the
         # start-up check and the force timeout (steps are driven by on_force).
         period = {"realtime": self.grid.dt, "open_loop": 0.001}.get(self.mode, 0.02)
-        self.timer = self.create_timer(period, self.on_timer)
+        self.timer = steady_timer(self, period, self.on_timer)
 
     # -- callbacks -------------------------------------------------------------------------
     def on_force(self, data: bytes) -> None:
