@@ -97,3 +97,33 @@ def test_map_and_cli(coarse: Path, tmp_path: Path, capsys: pytest.CaptureFixture
     assert {r["status"] for r in rows} == {"ok", "error"}
     assert sweep.command(["--vary", "gains.F9=1", "--out", str(out)]) == 2
     assert "did you mean" in capsys.readouterr().err
+
+
+def energy_series(result: object) -> dict[str, object]:
+    """An ``extra`` for the test: one scalar and two arrays of the run."""
+    import numpy as np
+
+    energy = np.asarray(result.cable_energy)  # type: ignore[attr-defined]
+    return {"energy_max_J": float(energy.max()), "t": result.t, "energy": energy}  # type: ignore[attr-defined]
+
+
+def test_explicit_points_and_extra_series(coarse: Path, tmp_path: Path) -> None:
+    out = tmp_path / "points"
+    points = ({"disturbance.seed": 1, "control": "off"}, {"disturbance.seed": 2})
+    spec = sweep.SweepSpec(
+        grid={}, params=(str(coarse),), duration=DURATION, points=points, extra=energy_series
+    )
+    first = sweep.run_sweep(spec, out, workers=1)
+    assert first.computed == 2 and all(r["status"] == "ok" for r in first.rows)
+    base = load_params_files([str(coarse)])
+    for row, point in zip(first.rows, points, strict=True):
+        want = run_scenario(scenario_from_params(sweep.effective_params(base, point)),
+                            duration=DURATION)  # fmt: skip
+        series = sweep.read_series(out, row)
+        assert (series["energy"] == want.cable_energy).all() and (series["t"] == want.t).all()
+        assert row["energy_max_J"] == float(want.cable_energy.max())
+        assert row["cpu_s"] > 0.0 and "series" not in row
+    # the id depends on the extra function, and the rows resume with their series
+    assert first.rows[0]["run_id"] != sweep.run_id(base, points[0], DURATION)
+    again = sweep.run_sweep(spec, out, workers=1)
+    assert again.computed == 0 and sweep.read_series(out, again.rows[1]).keys() == {"t", "energy"}

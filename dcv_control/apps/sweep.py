@@ -18,10 +18,17 @@ Output (DIR): one row per run in ``results.parquet`` (pyarrow) and ``results.csv
 ``run_id`` (SHA-256 of the base parameters, the point and the duration), the varied
 parameters, ``status`` (``ok``; ``failed``: the run ended with non-finite values;
 ``error``: it raised), ``error`` (the message), ``wall_s`` (the task's wall time, design
-included) and every key of :meth:`~dcv_plant_sim.apps.runner.RunResult.summary` (its
-``status`` as ``exit_status``). Each finished row is appended to ``rows.jsonl`` at once,
-so an interrupted sweep keeps its rows; a sweep started again on the same DIR runs only
-the points with no row (``--retry-errors`` runs the error rows again).
+included), ``cpu_s`` (its CPU time) and every key of
+:meth:`~dcv_plant_sim.apps.runner.RunResult.summary` (its ``status`` as ``exit_status``).
+Each finished row is appended to ``rows.jsonl`` at once, so an interrupted sweep keeps its
+rows; a sweep started again on the same DIR runs only the points with no row
+(``--retry-errors`` runs the error rows again).
+
+As a library, a :class:`SweepSpec` may also list explicit ``points`` (runs that are not a
+Cartesian product) and an ``extra`` function of the finished
+:class:`~dcv_plant_sim.apps.runner.RunResult`, called in the task: its scalars become
+columns of the row, its numpy arrays (time series) are stored in
+``DIR/series/<run_id>.npz`` (read back with :func:`read_series`).
 
 Layers: :func:`run_sweep` (library; raises :class:`SweepError`), :func:`command`
 (exit code), :func:`main` (console script). :func:`robustness_map` draws a heat map of
@@ -40,12 +47,18 @@ import math
 import os
 import sys
 import time
-from collections.abc import Generator, Iterable, Sequence
+from collections.abc import Callable, Generator, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
+
+if TYPE_CHECKING:
+    from dcv_plant_sim.apps.runner import RunResult
+
+#: ``SweepSpec.extra``: more columns (scalars) and series (numpy arrays) of a finished run.
+Extra = Callable[["RunResult"], dict[str, Any]]
 
 __all__ = [
     "CONTROL",
@@ -59,6 +72,7 @@ __all__ = [
     "main",
     "parse_vary",
     "read_rows",
+    "read_series",
     "robustness_map",
     "run_id",
     "run_point",
@@ -70,6 +84,7 @@ CONTROL = "control"
 ROWS_FILE = "rows.jsonl"
 PARQUET_FILE = "results.parquet"
 CSV_FILE = "results.csv"
+SERIES_DIR = "series"
 #: Rewrite the Parquet/CSV tables at least this often while a sweep runs (s).
 TABLE_INTERVAL_S = 5.0
 
@@ -87,11 +102,17 @@ class SweepSpec:
     grid : parameter name -> values (order kept: the first name varies slowest).
     params : params YAML files layered in order (empty: the installed dcv_paper.yaml).
     duration : run length (s); None: ``sim.duration`` of the params.
+    points : explicit points (name -> value), run after the grid's product.
+    extra : module-level function of the run's result, called in the task (it must be
+        importable on the workers): scalars become columns, numpy arrays are stored as
+        the run's series (:func:`read_series`). Part of the run id when given.
     """
 
     grid: dict[str, tuple[Any, ...]]
     params: tuple[str, ...] = ()
     duration: float | None = None
+    points: tuple[dict[str, Any], ...] = ()
+    extra: Extra | None = None
 
 
 @dataclass
@@ -220,10 +241,17 @@ def effective_params(base: dict[str, Any], point: dict[str, Any]) -> dict[str, A
     return params
 
 
-def run_id(base: dict[str, Any], point: dict[str, Any], duration: float | None) -> str:
-    """SHA-256 (hex, 16 chars) of the run's effective parameters and duration: the same
-    run has the same id whichever names the grid varies."""
-    doc = {"params": effective_params(base, point), "duration": duration}
+def run_id(
+    base: dict[str, Any],
+    point: dict[str, Any],
+    duration: float | None,
+    extra: Extra | None = None,
+) -> str:
+    """SHA-256 (hex, 16 chars) of the run's effective parameters, duration and ``extra``
+    function (by name): the same run has the same id whichever names the grid varies."""
+    doc: dict[str, Any] = {"params": effective_params(base, point), "duration": duration}
+    if extra is not None:
+        doc["extra"] = f"{extra.__module__}.{extra.__qualname__}"
     text = json.dumps(doc, sort_keys=True, default=repr, allow_nan=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -232,24 +260,70 @@ def run_id(base: dict[str, Any], point: dict[str, Any], duration: float | None) 
 
 
 def run_point(
-    base: dict[str, Any], point: dict[str, Any], duration: float | None
+    base: dict[str, Any],
+    point: dict[str, Any],
+    duration: float | None,
+    extra: Extra | None = None,
 ) -> dict[str, Any]:
-    """One run (a Dask task): the row of ``point``; never raises (errors become rows)."""
-    t0 = time.perf_counter()
-    row: dict[str, Any] = {"run_id": run_id(base, point, duration), **point}
+    """One run (a Dask task): the row of ``point``; never raises (errors become rows).
+
+    The arrays of ``extra`` travel in the row under ``"series"`` (the client stores them).
+    """
+    t0, cpu0 = time.perf_counter(), time.process_time()
+    row: dict[str, Any] = {"run_id": run_id(base, point, duration, extra), **point}
     try:
         from dcv_control.core.config import scenario_from_params
         from dcv_plant_sim.apps.runner import run_scenario
 
         scenario = scenario_from_params(effective_params(base, point))
-        summary = run_scenario(scenario, duration=duration).summary()
+        result = run_scenario(scenario, duration=duration)
+        summary = result.summary()
+        more = extra(result) if extra is not None else {}
     except Exception as exc:  # a failed run is a row, never a lost sweep
         row |= {"status": "error", "error": f"{type(exc).__name__}: {exc}"}
     else:
         row |= {"status": "ok" if summary["status"] == 0 else "failed", "error": ""}
         row |= {("exit_status" if k == "status" else k): v for k, v in summary.items()}
+        row |= _split_extra(more)
     row["wall_s"] = time.perf_counter() - t0
+    row["cpu_s"] = time.process_time() - cpu0
     return row
+
+
+def _split_extra(more: dict[str, Any]) -> dict[str, Any]:
+    """The columns of ``extra``'s output, its arrays gathered under ``"series"``."""
+    import numpy as np
+
+    cols = {k: v for k, v in more.items() if not isinstance(v, np.ndarray)}
+    series = {k: v for k, v in more.items() if isinstance(v, np.ndarray)}
+    return cols | ({"series": series} if series else {})
+
+
+def _store_series(out: Path, row: dict[str, Any]) -> dict[str, Any]:
+    """Move the row's arrays to ``DIR/series/<run_id>.npz`` (atomic); the row names it."""
+    series = row.pop("series", None)
+    if series:
+        import numpy as np
+
+        folder = out / SERIES_DIR
+        folder.mkdir(exist_ok=True)
+        path = folder / f"{row['run_id']}.npz"
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez(tmp, **series)
+        os.replace(tmp, path)
+        row["series_file"] = f"{SERIES_DIR}/{path.name}"
+    return row
+
+
+def read_series(out: str | os.PathLike[str], row: dict[str, Any]) -> dict[str, Any]:
+    """The arrays stored for ``row`` (name -> numpy array; empty if it has none)."""
+    name = row.get("series_file")
+    if not name:
+        return {}
+    import numpy as np
+
+    with np.load(Path(out) / name) as data:
+        return {k: data[k] for k in data.files}
 
 
 def read_rows(out: str | os.PathLike[str]) -> list[dict[str, Any]]:
@@ -311,7 +385,7 @@ class _Plan:
 def _plan(spec: SweepSpec, out: Path, retry_errors: bool) -> _Plan:
     from dcv_control.core.config import ConfigError, load_params_files
 
-    if not spec.grid:
+    if not spec.grid and not spec.points:
         raise SweepError("the sweep needs at least one --vary NAME=V1,... (or --grid)")
     if spec.duration is not None and not (math.isfinite(spec.duration) and spec.duration > 0):
         raise SweepError(f"--duration = {spec.duration!r} s must be positive")
@@ -319,8 +393,11 @@ def _plan(spec: SweepSpec, out: Path, retry_errors: bool) -> _Plan:
         base = load_params_files(list(spec.params) or None)
     except ConfigError as exc:
         raise SweepError(f"--params: {exc}") from exc
-    points = expand_grid(spec.grid)
-    ids = [run_id(base, p, spec.duration) for p in points]
+    for p in spec.points:
+        for name in p:
+            _check_name(name)
+    points = [*(expand_grid(spec.grid) if spec.grid else []), *map(dict, spec.points)]
+    ids = [run_id(base, p, spec.duration, spec.extra) for p in points]
     done = {r["run_id"]: r for r in read_rows(out)}
     if retry_errors:
         done = {k: r for k, r in done.items() if r.get("status") != "error"}
@@ -365,7 +442,7 @@ def run_sweep(
     plan = _plan(spec, out_path, retry_errors)
     todo = [plan.points[i] for i in plan.todo]
     if todo:
-        rows = _dask_rows(plan.base, todo, spec.duration, scheduler, workers)
+        rows = _dask_rows(plan.base, todo, spec, scheduler, workers)
         try:
             _collect(out_path, plan, rows, progress)
         finally:
@@ -396,6 +473,7 @@ def _collect(out: Path, plan: _Plan, rows: Iterable[dict[str, Any]], progress: b
             if torn:  # the last line of an interrupted sweep: end it (read_rows skips it)
                 journal.write("\n")
             for row in rows:
+                row = _store_series(out, row)
                 journal.write(json.dumps(row, allow_nan=True) + "\n")
                 journal.flush()
                 os.fsync(journal.fileno())
@@ -413,7 +491,7 @@ def _collect(out: Path, plan: _Plan, rows: Iterable[dict[str, Any]], progress: b
 def _dask_rows(
     base: dict[str, Any],
     points: list[dict[str, Any]],
-    duration: float | None,
+    spec: SweepSpec,
     scheduler: str | None,
     workers: int,
 ) -> Generator[dict[str, Any], None, None]:
@@ -429,7 +507,10 @@ def _dask_rows(
         )
         client = Client(cluster)
     try:
-        futures = {client.submit(run_point, base, p, duration, pure=False): p for p in points}
+        duration, extra = spec.duration, spec.extra
+        futures = {
+            client.submit(run_point, base, p, duration, extra, pure=False): p for p in points
+        }
         for fut in as_completed(futures):
             exc = fut.exception()
             if exc is None:
@@ -437,7 +518,7 @@ def _dask_rows(
             else:
                 p = futures[fut]
                 yield {
-                    "run_id": run_id(base, p, duration),
+                    "run_id": run_id(base, p, duration, extra),
                     **p,
                     "status": "error",
                     "error": f"task lost: {type(exc).__name__}: {exc}",
