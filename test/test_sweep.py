@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import pyarrow.parquet as pq
 import pytest
@@ -109,7 +110,10 @@ def energy_series(result: object) -> dict[str, object]:
 
 def test_explicit_points_and_extra_series(coarse: Path, tmp_path: Path) -> None:
     out = tmp_path / "points"
-    points = ({"disturbance.seed": 1, "control": "off"}, {"disturbance.seed": 2})
+    points: tuple[dict[str, Any], ...] = (
+        {"disturbance.seed": 1, "control": "off"},
+        {"disturbance.seed": 2},
+    )
     spec = sweep.SweepSpec(
         grid={}, params=(str(coarse),), duration=DURATION, points=points, extra=energy_series
     )
