@@ -795,6 +795,10 @@ def best_target_rate(system: SandwichedSystem, gains: Gains) -> float:
         -float(np.max(np.linalg.eigvals(mats.Ahat0).real)),
         -float(np.max(np.linalg.eigvals(mats.Ahat1).real)),
     )
+    return min(ode, pde_target_rate(system))
+
+
+def pde_target_rate(system: SandwichedSystem) -> float:
+    """(c1/q1 + c2/q2 - ln|pq|) / (1/q1 + 1/q2) (1/s): the bound no gain can move."""
     s = system
-    pde = (s.c1 / s.q1 + s.c2 / s.q2 - math.log(abs(s.p * s.q))) / (1.0 / s.q1 + 1.0 / s.q2)
-    return min(ode, pde)
+    return (s.c1 / s.q1 + s.c2 / s.q2 - math.log(abs(s.p * s.q))) / (1.0 / s.q1 + 1.0 / s.q2)
