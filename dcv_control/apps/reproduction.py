@@ -536,10 +536,15 @@ def fmt(x: float | int | str | None, digits: int = 4) -> str:
     if xf == 0.0:
         return "0"
     s = f"{xf:.{digits}g}" if 1e-3 <= abs(xf) < 1e4 else f"{xf:.{max(digits - 1, 1)}e}"
-    if "e" in s:
-        mant, exp = s.split("e")
-        s = f"{mant}e{int(exp)}"
-    return s
+    return _short_exponent(s)
+
+
+def _short_exponent(s: str) -> str:
+    """``2.9e+06`` -> ``2.9e6``."""
+    if "e" not in s:
+        return s
+    mant, exp = s.split("e")
+    return f"{mant}e{int(exp)}"
 
 
 def fmt_t(x: float | None) -> str:
@@ -550,11 +555,7 @@ def fmt_t(x: float | None) -> str:
 def fmt_short(x: Any) -> str:
     """Shortest form with at most three significant figures (scalar or 1 x 1 array):
     ``-2.9e6``, ``8.57e5``, ``0.05``, ``1e-5``, ``0``."""
-    s = f"{float(np.asarray(x).reshape(-1)[0]):.3g}"
-    if "e" in s:
-        mant, exp = s.split("e")
-        s = f"{mant}e{int(exp)}"
-    return s
+    return _short_exponent(f"{float(np.asarray(x).reshape(-1)[0]):.3g}")
 
 
 def markdown_table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
