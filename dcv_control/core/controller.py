@@ -90,6 +90,7 @@ __all__ = [
     "m_max_key",
     "omega_response",
     "paper_omega_c",
+    "pde_target_rate",
     "precompose",
     "smallest_omega_c",
     "target_coefficients",
