@@ -30,9 +30,11 @@
       F0: 8.57e5         # controller gain on Z^ (N s/m)
       F1: 0.0            # controller gain on Y^ (-), valid for both signs in (-51.58, 49.58)
     controller:
-      law: paper         # the crane force law: paper (the paper's, default) | off | constant
+      law: paper         # the crane force law: paper (the paper's, default) | positioning | off | constant
       saturation: 0.0    # |U| <= saturation (N); 0 = off
       filter_omega_c: 0.0  # paper law: cut-off of the low-pass Omega (rad/s); 0 = automatic
+      payload_setpoint: 0.0  # positioning law: payload position to hold (m); its positioning.*
+                             # weights and its force bound u_max = 6.7e6 N are the law's defaults
     disturbance:
       enabled: true
       scale: per_mass    # per_mass: f/rho (eq:5.3) | literal: f added to z_t, w_t as printed (eq:x2-x3)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dcv_control.core.laws.base import SAFE_FORCE, ControlLaw, LawContext, LawError
 from dcv_control.core.laws.paper import PaperLaw
+from dcv_control.core.laws.positioning import PositioningLaw
 from dcv_control.core.laws.simple import ConstantLaw, OffLaw
 from dcv_control.core.parameters import ParameterSpec
 
@@ -27,7 +28,9 @@ __all__ = [
 ]
 
 #: name -> law class. The paper's law is the default and the reference.
-LAWS: dict[str, type[ControlLaw]] = {cls.name: cls for cls in (PaperLaw, OffLaw, ConstantLaw)}
+LAWS: dict[str, type[ControlLaw]] = {
+    cls.name: cls for cls in (PaperLaw, PositioningLaw, OffLaw, ConstantLaw)
+}
 DEFAULT_LAW = PaperLaw.name
 
 

@@ -1,0 +1,425 @@
+"""``controller.law: positioning`` — a saturated LQR that places the payload (issue 12).
+
+Design (derivation and measurements: ``docs/positioning.md``)
+-------------------------------------------------------------
+The package's characteristic-grid step (:func:`~dcv_control.core.discretisation.sandwich_step_into`,
+the scheme the plant itself runs) is linear in the state ``s = [X, Y, z_0..z_n, w_0..w_n]``
+and the force U. On a *coarse* characteristic grid of ``n = positioning.n_design`` cells
+(dt_d = (L/c) / n) the one-step map is built column by column from that step and
+augmented with the payload position by the plant's trapezoid,
+``b_L' = b_L + dt_d/2 (Y + Y')``, giving ``x' = A x + B U`` with ``x = [X, Y, z, w, e_b]``,
+``e_b = b_L - b_set`` (shapes (2n + 5, 2n + 5) and (2n + 5,)). The law minimises::
+
+    J = sum_k dt_d [ q_cable E_cable + q_kinetic (M0 X^2 + ML Y^2)/2 + q_b e_b^2 + r U^2 ]
+
+with ``E_cable = (rho/4) int_0^L (z^2 + w^2) dx`` (J, the plant's cable energy, trapezoid),
+by the discrete algebraic Riccati equation (scipy), ``U = -K x``. The nodal parts of K on
+z and w are a measure (weight per node); they are transferred to the estimate's grid
+(N cells) by :func:`transfer_weights`, which preserves the weight of every sub-interval.
+The force at t_k is two dot products of length N + 1::
+
+    U_k = sat( -(k_X X^ + k_Y Y^ + k_b (b_L^ - b_set) + k_z . z^ + k_w . w^) )
+
+``sat`` clips at the law's force bound: ``controller.saturation`` if > 0, else
+``positioning.u_max`` (default 6.7e6 N, the paper law's own full-state force peak; the
+paper law's saturation default, 0 = off, is unchanged). The law holds no integrator
+(b_L is a plant state estimated by the observer's ``b_L_hat``), so the clip is the whole
+anti-windup: the law is memoryless and linear again as soon as the raw force is inside
+the band.
+
+The coarse gains depend only on numbers and are kept in the design cache
+(:mod:`dcv_control.core.design_cache`, kind ``positioning-gains``); the DARE takes about
+0.5 s at n = 100.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+
+from dcv_control.core.estimate import EstimateLike, FloatArray
+from dcv_control.core.grid import characteristic_grid
+from dcv_control.core.laws.base import ControlLaw, LawContext, LawError
+from dcv_control.core.model import SandwichedSystem
+from dcv_control.core.parameters import ParameterSpec, ParameterValue
+
+__all__ = [
+    "DEFAULT_U_MAX",
+    "PositioningDesign",
+    "PositioningLaw",
+    "PositioningWeights",
+    "coarse_gains",
+    "design_positioning",
+    "one_step_map",
+    "payload_position",
+    "transfer_weights",
+]
+
+#: Force bound of the law when ``controller.saturation`` is 0 (N): the paper law's own
+#: full-state force peak (issue 12).
+DEFAULT_U_MAX = 6.7e6
+_CTL = ("controller",)
+_N_DESIGN_RANGE = (16, 400)
+
+
+@dataclass(frozen=True)
+class PositioningWeights:
+    """Weights of the LQR cost (see the module docstring).
+
+    Attributes
+    ----------
+    q_b : weight on (b_L - b_set)^2 (J/(m^2 s)), > 0.
+    r : weight on U^2 (J/(N^2 s)), > 0.
+    q_cable : multiplier of the cable energy (1/s), >= 0.
+    q_kinetic : multiplier of the crane + payload kinetic energy (1/s), >= 0.
+    n_design : cells of the coarse design grid, in [16, 400] (DARE cost ~ n^3).
+    """
+
+    q_b: float = 1.0e6
+    r: float = 1.0e-10
+    q_cable: float = 1.0
+    q_kinetic: float = 0.0
+    n_design: int = 100
+
+    def __post_init__(self) -> None:
+        for name, lo, strict in (("q_b", 0.0, True), ("r", 0.0, True),
+                                 ("q_cable", 0.0, False), ("q_kinetic", 0.0, False)):  # fmt: skip
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and (v > lo if strict else v >= lo)):
+                bound = "> 0" if strict else ">= 0"
+                raise LawError(f"parameter positioning.{name} = {v!r} must be finite and {bound}")
+        lo_n, hi_n = _N_DESIGN_RANGE
+        if not lo_n <= int(self.n_design) <= hi_n:
+            raise LawError(
+                f"parameter positioning.n_design = {self.n_design} must lie in [{lo_n}, {hi_n}]"
+            )
+
+
+@dataclass(frozen=True)
+class PositioningDesign:
+    """The gains on the estimate's grid and the design's figures.
+
+    Attributes
+    ----------
+    k_X, k_Y : gains on the crane / payload velocity (N s/m).
+    k_b : gain on b_L - b_set (N/m).
+    k_z, k_w : (N+1,) nodal weights on z^, w^ of the estimate's grid (N s/m).
+    coarse_K : (2 n_design + 5,) the coarse gain row [k_X, k_Y, k_z, k_w, k_b].
+    spectral_radius : max |eig(A - B K)| of the coarse closed loop (< 1: stable).
+    spectral_rate : -ln(spectral_radius) / dt_d (1/s).
+    dt_design : the coarse step dt_d (s).
+    design_time_s : wall time of the coarse design, or of the cache read (s).
+    """
+
+    k_X: float
+    k_Y: float
+    k_b: float
+    k_z: FloatArray = field(repr=False)
+    k_w: FloatArray = field(repr=False)
+    coarse_K: FloatArray = field(repr=False)
+    spectral_radius: float
+    spectral_rate: float
+    dt_design: float
+    design_time_s: float
+
+
+def _physical_weights(system: SandwichedSystem) -> tuple[float, float, float, float]:
+    """(rho (kg/m), L (m), M0 (kg), ML (kg)) recovered from the DCV's coefficients:
+    M0 = 1/B0, Z = E0/B0, rho = Z/c with c = q1 L, ML = Z/|B1|."""
+    B0, E0, B1 = float(system.B0[0, 0]), float(system.E0[0, 0]), float(system.B1[0, 0])
+    L = float(system.length)
+    if not (B0 > 0.0 and E0 > 0.0 and B1 != 0.0 and L > 0.0):
+        raise LawError(
+            "the positioning design needs the DCV's system (B0 > 0, E0 > 0, B1 != 0, "
+            f"length > 0); got B0 = {B0}, E0 = {E0}, B1 = {B1}, length = {L}"
+        )
+    impedance = E0 / B0
+    return impedance / (system.q1 * L), L, 1.0 / B0, impedance / abs(B1)
+
+
+def one_step_map(system: SandwichedSystem, n_cells: int) -> tuple[FloatArray, FloatArray, float]:
+    """The package's step on a coarse grid as a matrix, augmented with b_L.
+
+    Parameters
+    ----------
+    system : sandwiched-system coefficients (n = m = 1, q1 = q2).
+    n_cells : cells n of the coarse characteristic grid (dt_d = (1/q1) / n).
+
+    Returns
+    -------
+    A : (2n + 5, 2n + 5) map of x = [X, Y, z_0..z_n, w_0..w_n, b_L].
+    B : (2n + 5,) response to a unit force (1 N) held over the step.
+    dt : the coarse step dt_d (s).
+    """
+    from dcv_control.core.discretisation import SandwichState, StepCoefficients, sandwich_step_into
+
+    travel = 1.0 / system.q1
+    grid = characteristic_grid(travel, travel / n_cells, 0.0)
+    co = StepCoefficients.from_system(system, grid)
+    n1 = n_cells + 1
+    n = 2 * n1 + 2
+    A = np.zeros((n + 1, n + 1))
+    B = np.zeros(n + 1)
+    zo, wo = np.empty(n1), np.empty(n1)
+
+    def step(v: FloatArray, U: float) -> FloatArray:
+        st = SandwichState(X=float(v[0]), Y=float(v[1]), z=v[2 : 2 + n1].copy(), w=v[2 + n1 :])
+        X, Y = sandwich_step_into(st, U, co, zo, wo)
+        return np.concatenate([[X, Y], zo, wo])
+
+    e = np.zeros(n)
+    for i in range(n):
+        e[:] = 0.0
+        e[i] = 1.0
+        A[:n, i] = step(e, 0.0)
+    B[:n] = step(np.zeros(n), 1.0)
+    dt = float(grid.dt)
+    A[n, :] = 0.5 * dt * A[1, :]
+    A[n, 1] += 0.5 * dt
+    A[n, n] = 1.0
+    B[n] = 0.5 * dt * B[1]
+    return A, B, dt
+
+
+def transfer_weights(coarse: FloatArray, n_fine: int) -> FloatArray:
+    """Nodal weights of a coarse grid on a fine grid, preserving interval integrals.
+
+    Interior coarse node i (spacing h) spreads its weight uniformly over its dual cell
+    [x_i - h/2, x_i + h/2]; each end node keeps a point weight at x = 0 (x = 1) beyond the
+    half cell it shares with its neighbour's density. Each fine node receives the
+    integral of that density over its own dual cell plus the point parts at the ends.
+
+    Parameters
+    ----------
+    coarse : (n + 1,) nodal weights.
+    n_fine : cells of the target grid.
+
+    Returns
+    -------
+    (n_fine + 1,) nodal weights; their sum equals ``coarse.sum()``.
+    """
+    nc = coarse.size - 1
+    h = 1.0 / nc
+    dens = coarse / h
+    end0 = float(coarse[0]) - 0.5 * h * float(dens[1])
+    end1 = float(coarse[-1]) - 0.5 * h * float(dens[-2])
+    d = dens.copy()
+    d[0], d[-1] = dens[1], dens[-2]
+    edges = np.concatenate([[0.0], (np.arange(nc) + 0.5) * h, [1.0]])
+    F = np.concatenate([[0.0], np.cumsum(d * np.diff(edges))])
+    fe = np.clip((np.arange(n_fine + 2) - 0.5) / n_fine, 0.0, 1.0)
+    fine = np.diff(np.interp(fe, edges, F))
+    fine[0] += end0
+    fine[-1] += end1
+    return np.asarray(fine, dtype=np.float64)
+
+
+def _solve_coarse(system: SandwichedSystem, wts: PositioningWeights) -> dict[str, FloatArray]:
+    """The DARE on the coarse model: {"K": (2n+5,), "figures": [radius, dt_d, solve s]}."""
+    import scipy.linalg
+
+    t0 = time.perf_counter()
+    rho, L, M0, ML = _physical_weights(system)
+    nd = int(wts.n_design)
+    A, B, dt = one_step_map(system, nd)
+    n1 = nd + 1
+    tw = np.full(n1, 1.0 / nd)
+    tw[0] = tw[-1] = 0.5 / nd
+    q = np.zeros(A.shape[0])
+    q[2 : 2 + n1] = q[2 + n1 : 2 + 2 * n1] = wts.q_cable * 0.25 * rho * L * tw
+    q[0], q[1], q[-1] = wts.q_kinetic * 0.5 * M0, wts.q_kinetic * 0.5 * ML, wts.q_b
+    try:
+        P = scipy.linalg.solve_discrete_are(A, B[:, None], np.diag(q) * dt, [[wts.r * dt]])
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise LawError(f"the positioning Riccati equation has no solution ({exc})") from exc
+    PB = P @ B
+    K = (PB @ A) / (wts.r * dt + float(B @ PB))
+    if not np.all(np.isfinite(K)):
+        raise LawError("the positioning Riccati solution is not finite; change q_b or r")
+    radius = float(np.max(np.abs(np.linalg.eigvals(A - np.outer(B, K)))))
+    return {"K": K, "figures": np.array([radius, dt, time.perf_counter() - t0])}
+
+
+def _key_parts(system: SandwichedSystem, wts: PositioningWeights) -> tuple[object, ...]:
+    s = system
+    coefficients = (s.A0, s.E0, s.B0, s.C0, s.p, s.q1, s.q2, s.c1, s.c2, s.q, s.A1, s.B1, s.C1)
+    return (*coefficients, s.length, s.payload_sign, wts.q_b, wts.r, wts.q_cable,
+            wts.q_kinetic, int(wts.n_design))  # fmt: skip
+
+
+def coarse_gains(
+    system: SandwichedSystem, weights: PositioningWeights, *, use_cache: bool = True
+) -> tuple[FloatArray, float, float, float]:
+    """The coarse gain row K and (spectral radius, dt_d (s), solve time (s)).
+
+    Cached on disk (:func:`dcv_control.core.design_cache.cached_arrays`, kind
+    ``positioning-gains``) unless ``use_cache`` is False.
+    """
+    from dcv_control.core import design_cache
+
+    if use_cache:
+        got = design_cache.cached_arrays(
+            "positioning-gains", _key_parts(system, weights), lambda: _solve_coarse(system, weights)
+        )
+    else:
+        got = _solve_coarse(system, weights)
+    radius, dt, solve = (float(v) for v in got["figures"])
+    return np.asarray(got["K"], dtype=np.float64), radius, dt, solve
+
+
+def design_positioning(
+    system: SandwichedSystem, n_fine: int, weights: PositioningWeights, *, use_cache: bool = True
+) -> PositioningDesign:
+    """Design the gains for an estimate grid of ``n_fine`` cells (see the module docstring).
+
+    Raises
+    ------
+    LawError
+        If the system is not the DCV's scalar system or the Riccati equation fails.
+    """
+    t0 = time.perf_counter()
+    if system.n != 1 or system.m != 1:
+        raise LawError(f"the positioning design needs n = m = 1 (got {system.n}, {system.m})")
+    K, radius, dt, _ = coarse_gains(system, weights, use_cache=use_cache)
+    n1 = int(weights.n_design) + 1
+    return PositioningDesign(
+        k_X=float(K[0]),
+        k_Y=float(K[1]),
+        k_b=float(K[-1]),
+        k_z=transfer_weights(K[2 : 2 + n1], n_fine),
+        k_w=transfer_weights(K[2 + n1 : 2 + 2 * n1], n_fine),
+        coarse_K=K,
+        spectral_radius=radius,
+        spectral_rate=-math.log(radius) / dt if 0.0 < radius < 1.0 else 0.0,
+        dt_design=dt,
+        design_time_s=time.perf_counter() - t0,
+    )
+
+
+def payload_position(est: EstimateLike) -> float:
+    """b_L (m) of an estimate: ``b_L_hat`` of the observer's
+    :class:`~dcv_control.core.observer.Estimate`, or ``b_L`` of the plant (full state).
+
+    Raises
+    ------
+    LawError
+        If the estimate has neither attribute.
+    """
+    b = getattr(est, "b_L_hat", None)
+    if b is None:
+        b = getattr(est, "b_L", None)
+        if b is None:
+            raise LawError(
+                f"the positioning law reads b_L_hat or b_L; {type(est).__name__} has neither"
+            )
+    return float(b)
+
+
+def _spec(name: str, default: ParameterValue, unit: str, text: str,
+          bounds: tuple[float, float]) -> ParameterSpec:  # fmt: skip
+    return ParameterSpec(name, default, unit, text, bounds=bounds, scope="controller", tunable=_CTL)
+
+
+class PositioningLaw(ControlLaw):
+    """Saturated LQR state feedback on the estimate (see the module docstring)."""
+
+    name: ClassVar[str] = "positioning"
+    parameters: ClassVar[tuple[ParameterSpec, ...]] = (
+        _spec("controller.payload_setpoint", 0.0, "m",
+              "payload position b_set the positioning law regulates b_L^ to", (-100.0, 100.0)),
+        _spec("positioning.q_b", PositioningWeights.q_b, "J/(m^2 s)",
+              "positioning LQR: weight on (b_L - b_set)^2", (1e-12, math.inf)),
+        _spec("positioning.r", PositioningWeights.r, "J/(N^2 s)",
+              "positioning LQR: weight on U^2", (1e-30, math.inf)),
+        _spec("positioning.q_cable", PositioningWeights.q_cable, "1/s",
+              "positioning LQR: multiplier of the cable energy", (0.0, math.inf)),
+        _spec("positioning.q_kinetic", PositioningWeights.q_kinetic, "1/s",
+              "positioning LQR: multiplier of the crane + payload kinetic energy",
+              (0.0, math.inf)),
+        _spec("positioning.n_design", PositioningWeights.n_design, "-",
+              "positioning LQR: cells of the coarse design grid", _N_DESIGN_RANGE),
+        _spec("positioning.u_max", DEFAULT_U_MAX, "N",
+              "force bound of the positioning law when controller.saturation is 0",
+              (1.0, 1e12)),
+    )  # fmt: skip
+
+    def __init__(self, context: LawContext) -> None:
+        super().__init__(context)
+        u_max = context.value("positioning.u_max")
+        if not (math.isfinite(u_max) and u_max > 0.0):
+            raise LawError(f"parameter positioning.u_max = {u_max!r} must be > 0 N")
+        if self.saturation is None:
+            self.saturation = u_max
+        self.setpoint = context.value("controller.payload_setpoint")
+        if not (math.isfinite(self.setpoint) and abs(self.setpoint) <= 100.0):
+            raise LawError(
+                f"parameter controller.payload_setpoint = {self.setpoint!r} m must lie in "
+                "[-100, 100]"
+            )
+        self.weights = self.weights_of(context)
+        self.design = design_positioning(context.system, context.grid.N, self.weights)
+        d = self.design
+        self._kX, self._kY, self._kb = d.k_X, d.k_Y, d.k_b
+        self._kz = np.ascontiguousarray(d.k_z)
+        self._kw = np.ascontiguousarray(d.k_w)
+        self._n = context.grid.N + 1
+        self.last_unclipped = 0.0
+
+    @staticmethod
+    def weights_of(context: LawContext) -> PositioningWeights:
+        """The LQR weights of ``context`` (LawError naming a bad one)."""
+        n = context.value("positioning.n_design")
+        if n != int(n):
+            raise LawError(f"parameter positioning.n_design = {n!r} must be an integer")
+        return PositioningWeights(
+            q_b=context.value("positioning.q_b"),
+            r=context.value("positioning.r"),
+            q_cable=context.value("positioning.q_cable"),
+            q_kinetic=context.value("positioning.q_kinetic"),
+            n_design=int(n),
+        )
+
+    def force(self, est: EstimateLike) -> float:
+        """U_k (N): the clipped linear feedback; LawError if z, w do not have N + 1 nodes."""
+        z, w = est.z, est.w
+        if z.shape[0] != self._n or w.shape[0] != self._n:
+            raise LawError(
+                f"estimate has {z.shape[0]}/{w.shape[0]} nodes; the design expects {self._n}"
+            )
+        raw = -(
+            self._kX * est.X
+            + self._kY * est.Y
+            + self._kb * (payload_position(est) - self.setpoint)
+            + float(self._kz @ z)
+            + float(self._kw @ w)
+        )
+        self.last_unclipped = raw
+        return self.limit(raw)
+
+    def diagnostics(self) -> dict[str, ParameterValue]:
+        d = self.design
+        return {
+            **super().diagnostics(),
+            "saturation_N": float(self.saturation or 0.0),
+            "payload_setpoint_m": self.setpoint,
+            "k_X": d.k_X,
+            "k_Y": d.k_Y,
+            "k_b": d.k_b,
+            "spectral_radius": d.spectral_radius,
+            "spectral_rate_per_s": d.spectral_rate,
+            "design_time_s": d.design_time_s,
+        }
+
+    @classmethod
+    def screen(cls, context: LawContext) -> None:
+        """The weights and the set point of a live change (cheap, LawError naming them)."""
+        cls.weights_of(context)
+        sp = context.value("controller.payload_setpoint")
+        if not abs(sp) <= 100.0:
+            raise LawError(
+                f"parameter controller.payload_setpoint = {sp!r} m must lie in [-100, 100]"
+            )

@@ -1,0 +1,184 @@
+"""The positioning law (issue 12): its design (coarse LQR on the package's own step), the
+gain transfer, the closed loop through ClosedLoop and its parameter errors."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from dcv_control.core.config import ConfigError, Scenario, load_scenario
+from dcv_control.core.laws import LAWS, SAFE_FORCE, LawContext, LawError, make_law
+from dcv_control.core.laws.positioning import (
+    DEFAULT_U_MAX,
+    PositioningLaw,
+    PositioningWeights,
+    design_positioning,
+    one_step_map,
+    payload_position,
+    transfer_weights,
+)
+from dcv_control.core.loop import ClosedLoop
+from dcv_plant_sim.apps.runner import feedback_step, run_scenario
+from dcv_plant_sim.core.plant import Plant
+
+DT = 0.01  # N = 203: the coarse test grid
+SIGNS = ("paper", "passive")
+
+
+def _scenario(sign: str, dt: float = DT) -> Scenario:
+    base = load_scenario(validate=False)
+    return replace(
+        base,
+        payload_sign=sign,
+        sim=replace(base.sim, dt=dt),
+        disturbance=replace(base.disturbance, enabled=False),
+    )
+
+
+def _context(sc: Scenario, **values: float) -> LawContext:
+    return replace(sc.with_law("positioning"), controller={
+        **sc.with_law("positioning").controller, **values}).law_context()  # fmt: skip
+
+
+def test_registered_with_its_parameters() -> None:
+    assert LAWS["positioning"] is PositioningLaw
+    names = {p.name for p in PositioningLaw.parameters}
+    assert {"controller.payload_setpoint", "positioning.q_b", "positioning.u_max"} <= names
+    assert set(PositioningLaw.tunable_names()) == names
+
+
+@pytest.mark.parametrize("sign", SIGNS)
+def test_one_step_map_is_the_package_step(sign: str) -> None:
+    """A x + B U reproduces a plant run on the same coarse grid (b_L by the trapezoid)."""
+    sc = _scenario(sign)
+    n = sc.grid.N
+    A, B, _ = one_step_map(sc.system, n)
+    plant = Plant(sc, disturbance_enabled=False, track_displacement=False)
+    x = np.concatenate([[plant.X, plant.Y], plant.z, plant.w, [plant.b_L]])
+    rng = np.random.default_rng(3)
+    for _ in range(25):
+        U = float(rng.normal(0.0, 1e6))
+        x = A @ x + B * U
+        plant.step(U)
+    ref = np.concatenate([[plant.X, plant.Y], plant.z, plant.w, [plant.b_L]])
+    np.testing.assert_allclose(x, ref, rtol=1e-9, atol=1e-9 * float(np.max(np.abs(ref))))
+
+
+@pytest.mark.parametrize("sign", SIGNS)
+def test_coarse_closed_loop_is_stable(sign: str) -> None:
+    d = design_positioning(_scenario(sign).system, 203, PositioningWeights(n_design=40))
+    assert 0.0 < d.spectral_radius < 1.0
+    assert d.spectral_rate > 0.0
+    assert d.k_z.shape == d.k_w.shape == (204,)
+
+
+def test_gains_converge_as_the_design_grid_grows() -> None:
+    """First-order convergence of the functional gains: the change from n to 2n at least
+    1.6 times smaller each doubling (scalar gains and the cumulative nodal weights)."""
+    system = _scenario("paper").system
+    designs = [
+        design_positioning(system, 400, PositioningWeights(n_design=n), use_cache=False)
+        for n in (25, 50, 100)
+    ]
+    scal = [np.array([d.k_X, d.k_Y, d.k_b]) for d in designs]
+    cum = [np.concatenate([np.cumsum(d.k_z), np.cumsum(d.k_w)]) for d in designs]
+    ds = [float(np.max(np.abs(scal[i + 1] / scal[i] - 1.0))) for i in range(2)]
+    dc = [float(np.max(np.abs(cum[i + 1] - cum[i]))) / float(np.max(np.abs(cum[2])))
+          for i in range(2)]  # fmt: skip
+    assert ds[1] < ds[0] / 1.6 and dc[1] < dc[0] / 1.1, (ds, dc)
+    assert ds[1] < 0.3
+
+
+def test_transfer_preserves_weights() -> None:
+    rng = np.random.default_rng(0)
+    coarse = rng.normal(size=21)
+    fine = transfer_weights(coarse, 400)
+    assert fine.shape == (401,)
+    assert math.isclose(float(fine.sum()), float(coarse.sum()), rel_tol=1e-12, abs_tol=1e-12)
+    # the weight of [0, 1/2] (coarse node 10 sits on the edge: half of it on each side)
+    half = float(coarse[:10].sum()) + 0.5 * float(coarse[10])
+    assert math.isclose(float(fine[:200].sum()) + 0.5 * float(fine[200]), half, rel_tol=1e-9)
+    assert np.allclose(transfer_weights(coarse, 20), coarse)
+
+
+@pytest.mark.parametrize("sign", SIGNS)
+def test_closed_loop_places_the_payload(sign: str) -> None:
+    """Output feedback through the delay (ClosedLoop): issue 12's nominal targets."""
+    result = run_scenario(_scenario(sign), control="positioning")
+    after12 = np.abs(result.b_L[result.t >= 12.0 - 1e-9])
+    assert abs(result.b_L[-1]) <= 0.5
+    assert float(after12.max()) <= 2.5
+    assert float(np.max(np.abs(result.force))) <= DEFAULT_U_MAX
+    open_loop = run_scenario(_scenario(sign), control="off")
+    assert abs(open_loop.b_L[-1]) > 2.5  # the task is not trivial
+
+
+def test_saturation_overrides_u_max_and_full_state_feedback() -> None:
+    sc = _scenario("passive")
+    law = make_law("positioning", _context(sc, **{"controller.saturation": 1.0e6}))
+    assert law.saturation == 1.0e6
+    plant = Plant(sc, disturbance_enabled=False, track_displacement=False)
+    forces = [abs(feedback_step(plant, law)) for _ in range(300)]  # law.force(plant): b_L
+    assert max(forces) == 1.0e6
+    assert law.diagnostics()["saturated_steps"] > 0
+
+
+def test_setpoint_moves_the_force() -> None:
+    sc = _scenario("paper")
+    a = make_law("positioning", _context(sc))
+    b = make_law("positioning", _context(sc, **{"controller.payload_setpoint": 0.01}))
+    n = sc.grid.N + 1
+    est = SimpleNamespace(X=0.0, Y=0.0, b_L_hat=0.0, z=np.zeros(n), w=np.zeros(n))
+    assert a.force(est) == 0.0
+    assert b.force(est) == pytest.approx(0.01 * b.design.k_b, rel=1e-12)  # -k_b (0 - 0.01)
+    plant_like = SimpleNamespace(b_L=2.0)
+    assert payload_position(plant_like) == 2.0
+    with pytest.raises(LawError, match="b_L_hat or b_L"):
+        payload_position(SimpleNamespace(X=0.0))
+
+
+def test_nonfinite_estimate_gives_the_safe_force() -> None:
+    sc = _scenario("paper")
+    law = make_law("positioning", _context(sc))
+    n = sc.grid.N + 1
+    z = np.zeros(n)
+    z[5] = math.nan
+    est = SimpleNamespace(X=0.0, Y=0.0, b_L_hat=0.0, z=z, w=np.zeros(n))
+    assert law.force(est) == SAFE_FORCE
+    assert law.nonfinite_count == 1
+    bad = SimpleNamespace(X=0.0, Y=0.0, b_L_hat=0.0, z=np.zeros(3), w=np.zeros(3))
+    with pytest.raises(LawError, match="nodes"):
+        law.force(bad)
+    loop = ClosedLoop.for_law("positioning", _context(sc))
+    assert loop.observer is not None
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "needle"),
+    [
+        ("positioning.q_b", -1.0, "positioning.q_b"),
+        ("positioning.r", 0.0, "positioning.r"),
+        ("positioning.n_design", 8, "positioning.n_design"),
+        ("positioning.u_max", 0.0, "positioning.u_max"),
+        ("controller.payload_setpoint", 500.0, "controller.payload_setpoint"),
+    ],
+)
+def test_schema_refuses_bad_parameters(name: str, value: float, needle: str) -> None:
+    with pytest.raises(ConfigError, match=needle):
+        _scenario("paper").with_law("positioning", {name: value})
+
+
+def test_law_refuses_bad_values_past_the_schema() -> None:
+    """Values that bypass the schema (a hand-built context) are refused by the law."""
+    sc = _scenario("paper")
+    for name, value in (("positioning.q_b", -1.0), ("positioning.n_design", 10.5),
+                        ("positioning.u_max", math.inf),
+                        ("controller.payload_setpoint", math.nan)):  # fmt: skip
+        with pytest.raises(LawError, match=name):
+            PositioningLaw(_context(sc, **{name: value}))
+    with pytest.raises(LawError, match="positioning.q_cable"):
+        PositioningWeights(q_cable=-1.0)
