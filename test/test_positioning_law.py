@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -182,3 +183,32 @@ def test_law_refuses_bad_values_past_the_schema() -> None:
             PositioningLaw(_context(sc, **{name: value}))
     with pytest.raises(LawError, match="positioning.q_cable"):
         PositioningWeights(q_cable=-1.0)
+
+
+def test_analyze_reports_the_law_and_the_new_keys(tmp_path: Path) -> None:
+    """dcv-analyze --json and RunResult.summary(): control_law, the excursion after 12 s
+    and the fitted state decay rate, from a bag of the positioning law."""
+    from dcv_control.apps.analyze import load_run, summarize
+
+    sc = replace(_scenario("passive"), sim=replace(_scenario("passive").sim, truth_decimation=1))
+    result = run_scenario(sc, control="positioning", out=tmp_path / "bag")
+    mine = result.summary()
+    got = summarize(load_run(tmp_path / "bag", progress=False))
+    assert got["control_law"] == mine["control_law"] == "positioning"
+    for key in ("payload_displacement_max_abs_after_12s_m", "state_decay_rate_per_s"):
+        assert got[key] == pytest.approx(mine[key], rel=1e-9), key
+    after12 = float(np.max(np.abs(result.b_L[result.t >= 12.0 - 1e-9])))
+    assert mine["payload_displacement_max_abs_after_12s_m"] == after12
+    assert 0.0 < mine["state_decay_rate_per_s"] < 5.0
+
+
+def test_decay_rate_fit_recovers_an_exponential() -> None:
+    from dcv_control.core.metrics import decay_fit_window, state_decay_rate
+
+    t = np.linspace(0.0, 20.0, 2001)
+    norm = np.exp(-0.3 * t) * (1.5 + np.cos(7.0 * t)) / 2.5
+    rate = state_decay_rate(t, norm, 4.0)
+    assert rate == pytest.approx(0.3, abs=0.02)
+    assert decay_fit_window(20.0) == (10.0, 20.0)
+    assert decay_fit_window(120.0) == (40.0, 120.0)
+    assert state_decay_rate(t[:5], norm[:5], 4.0) is None

@@ -31,9 +31,16 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
+from dcv_control.core.metrics import (
+    PAYLOAD_CHECK_AFTER_S,
+    max_abs_after,
+    state_decay_rate,
+    state_norm,
+)
 from dcv_control.core.model import PAYLOAD_TOLERANCE_M
 from dcv_control.io import wire
 from dcv_control.io.recording import ACTIVE_DIR
+from dcv_control.io.scenario_record import CONTROL_KEY
 from dcv_control.io.topics import (
     ESTIMATE,
     ESTIMATE_HEADER,
@@ -98,6 +105,7 @@ class Run:
         the *estimate*, same times as ``matched_truth``), None if none matched.
     matched_truth : the truth snapshots those estimates pair with.
     length_m : cable length L from ``custom_data['model.L']`` (None: plot x / L).
+    control_law : ``custom_data['controller.law']`` (or ``dcv.control``); None if absent.
     warnings : notes for stderr (bag not closed cleanly...).
     """
 
@@ -113,6 +121,7 @@ class Run:
     matched_truth: StateSeries | None = None
     length_m: float | None = None
     warnings: list[str] = field(default_factory=list)
+    control_law: str | None = None
 
     def column(self, name: str) -> FloatArray:
         """A column of the truth summary by its TRUTH_SUMMARY_LAYOUT name."""
@@ -376,7 +385,29 @@ def load_run(
         matched_truth=matched_truth,
         length_m=length_m,
         warnings=warnings,
+        control_law=_control_law(custom),
     )
+
+
+def _control_law(custom: dict[str, Any]) -> str | None:
+    """The law's name a bag records (``controller.law``, else ``dcv.control``)."""
+    for key in ("controller.law", CONTROL_KEY):
+        if custom.get(key):
+            return str(custom[key])
+    return None
+
+
+def state_decay_rate_of(run: Run) -> float | None:
+    """The fitted decay rate of the truth state norm (:mod:`dcv_control.core.metrics`):
+    windows of one round trip 2 N dt (N cells of the truth, dt the summary's step)."""
+    tr = run.truth
+    t = run.column("t")
+    if tr is None or tr.t.size < 2 or t.size < 2:
+        return None
+    dt = float(np.median(np.diff(t)))
+    n_cells = tr.z.shape[1] - 1
+    norms = np.array([state_norm(tr.X[i], tr.Y[i], tr.z[i], tr.w[i]) for i in range(tr.t.size)])
+    return state_decay_rate(tr.t, norms, 2.0 * n_cells * dt)
 
 
 # --------------------------------------------------------------------------- metrics
@@ -426,7 +457,11 @@ def summarize(run: Run) -> dict[str, Any]:
     ``payload_tolerance_m``, ``payload_within_tolerance``, ``crane_velocity_final_mps``,
     ``payload_velocity_final_mps``, ``cable_energy_initial_J``, ``cable_energy_final_J``,
     ``energy_decay_rate_per_s``, ``force_max_abs_N``, ``force_final_abs_N``,
-    ``observer_error_linf_final``, ``observer_error_time_s``, ``topics``.
+    ``observer_error_linf_final``, ``observer_error_time_s``, ``control_law`` (the law the
+    bag records), ``payload_displacement_max_abs_after_12s_m`` (max |b_L| for t >= 12 s),
+    ``state_decay_rate_per_s`` (the §7 fit of the truth state norm,
+    :mod:`dcv_control.core.metrics`: window [40 s, t_end] if t_end >= 80 s, else
+    [t_end/2, t_end]), ``topics``.
     Unavailable values are None (JSON null).
 
     Raises
@@ -464,6 +499,11 @@ def summarize(run: Run) -> dict[str, Any]:
         "force_final_abs_N": _f(abs(force[-1])) if force.size else None,
         "observer_error_linf_final": _f(err),
         "observer_error_time_s": _f(t_err),
+        "control_law": run.control_law,
+        "payload_displacement_max_abs_after_12s_m": _f(
+            max_abs_after(t, b_l, PAYLOAD_CHECK_AFTER_S)
+        ),
+        "state_decay_rate_per_s": _f(state_decay_rate_of(run)),
         "topics": dict(run.counts),
     }
 
@@ -733,6 +773,7 @@ def observer_scalar_errors(run: Run) -> tuple[FloatArray, FloatArray]:
 
 
 _TABLE = (
+    ("control_law", "control law", ""),
     ("t_end_s", "end time", "s"),
     ("steps", "truth samples", ""),
     ("payload_displacement_final_m", "payload displacement b_L(t_end)", "m"),
@@ -742,6 +783,8 @@ _TABLE = (
     ("cable_energy_initial_J", "cable energy E(0)", "J"),
     ("cable_energy_final_J", "cable energy E(t_end)", "J"),
     ("energy_decay_rate_per_s", "energy decay rate lambda (2nd half)", "1/s"),
+    ("payload_displacement_max_abs_after_12s_m", "max |b_L| for t >= 12 s", "m"),
+    ("state_decay_rate_per_s", "state norm decay rate (fit)", "1/s"),
     ("force_max_abs_N", "max |U|", "N"),
     ("force_final_abs_N", "|U(t_end)|", "N"),
     ("observer_error_linf_final", "observer error max|.| (last)", ""),
@@ -753,7 +796,7 @@ def _fmt(v: Any) -> str:
         return "-"
     if isinstance(v, bool):
         return "yes" if v else "NO"
-    if isinstance(v, int):
+    if isinstance(v, (int, str)):
         return str(v)
     return f"{v:.6g}"
 

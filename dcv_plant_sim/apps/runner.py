@@ -31,6 +31,12 @@ from numpy.typing import NDArray
 from dcv_control.core.config import ConfigError, Scenario, check_scenario, load_scenario
 from dcv_control.core.laws import DEFAULT_LAW, ControlLaw, law_names
 from dcv_control.core.loop import ClosedLoop
+from dcv_control.core.metrics import (
+    PAYLOAD_CHECK_AFTER_S,
+    max_abs_after,
+    state_decay_rate,
+    state_norm,
+)
 from dcv_control.core.model import PAYLOAD_TOLERANCE_M, ModelError
 from dcv_control.core.observer import Estimate
 from dcv_control.io import topics, wire
@@ -61,7 +67,9 @@ class RunResult:
     """Time series of one run (every step) and its status.
 
     Arrays have one entry per node time t_0..t_K; ``force[k]`` is U_k held over
-    [t_k, t_{k+1}) (the last entry repeats the last force).
+    [t_k, t_{k+1}) (the last entry repeats the last force). ``state_norm`` is the plant's
+    sqrt(||z||^2/N + ||w||^2/N + X^2 + Y^2) (m/s, :func:`dcv_control.core.metrics.state_norm`)
+    and ``round_trip_s`` the plant's 2 L / c (s), the window of the decay-rate fit.
     """
 
     status: int
@@ -77,6 +85,8 @@ class RunResult:
     bag: Path | None = None
     counts: dict[str, int] = field(default_factory=dict)
     control_law: str = DEFAULT_LAW
+    state_norm: FloatArray = field(default_factory=lambda: np.zeros(0))
+    round_trip_s: float = math.nan
 
     def summary(self) -> dict[str, Any]:
         """Headline numbers (JSON-serialisable)."""
@@ -87,6 +97,14 @@ class RunResult:
             "t_end_s": float(self.t[-1]),
             "payload_displacement_final_m": float(self.b_L[-1]),
             "payload_tolerance_m": PAYLOAD_TOLERANCE_M,
+            "payload_displacement_max_abs_after_12s_m": max_abs_after(
+                self.t, self.b_L, PAYLOAD_CHECK_AFTER_S
+            ),
+            "state_decay_rate_per_s": (
+                state_decay_rate(self.t, self.state_norm, self.round_trip_s)
+                if self.state_norm.size == self.t.size
+                else None
+            ),
             "cable_energy_initial_J": float(self.cable_energy[0]),
             "cable_energy_final_J": float(self.cable_energy[-1]),
             "force_max_abs_N": float(np.max(np.abs(self.force))),
@@ -245,11 +263,15 @@ class _Series:
         self.b_L = np.empty(shape)
         self.energy = np.empty(shape)
         self.force = np.zeros(shape)
+        self.norm = np.empty(shape)
+        self.round_trip = math.nan
         self.observer_error: list[float] = []
 
     def sample(self, k: int, plant: Plant) -> None:
         self.t[k], self.X[k], self.Y[k], self.b_L[k] = plant.t, plant.X, plant.Y, plant.b_L
         self.energy[k] = plant.cable_energy()
+        self.norm[k] = state_norm(plant.X, plant.Y, plant.z, plant.w)
+        self.round_trip = 2.0 * plant.grid.N * plant.dt
 
     def result(self, wall: float, bag: Path | None, counts: dict[str, int], law: str) -> RunResult:
         finite = bool(np.all(np.isfinite(self.energy)) and np.all(np.isfinite(self.force)))
@@ -267,6 +289,8 @@ class _Series:
             bag=bag,
             counts=counts,
             control_law=law,
+            state_norm=self.norm,
+            round_trip_s=self.round_trip,
         )
 
 
