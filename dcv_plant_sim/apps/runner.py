@@ -28,7 +28,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dcv_control.core.config import ConfigError, Scenario, check_scenario, load_scenario
+from dcv_control.core.config import (
+    ConfigError,
+    Scenario,
+    check_scenario,
+    default_params_path,
+    load_params_files,
+    scenario_from_params,
+)
 from dcv_control.core.laws import DEFAULT_LAW, ControlLaw, law_names
 from dcv_control.core.loop import ClosedLoop
 from dcv_control.core.metrics import (
@@ -48,9 +55,12 @@ __all__ = [
     "RunError",
     "RunResult",
     "StepRecorder",
+    "ZeroOrderHold",
     "build_loop",
     "command",
     "feedback_step",
+    "plant_grid_scenario",
+    "plant_scenario_for",
     "run_scenario",
     "with_control",
 ]
@@ -183,6 +193,7 @@ def run_scenario(
     progress: Callable[[float], None] | None = None,
     record_estimate_every: int | None = None,
     custom_data: dict[str, str] | None = None,
+    plant_scenario: Scenario | None = None,
 ) -> RunResult:
     """Run one scenario offline; record it to ``out`` (a new bag directory) if given.
 
@@ -199,11 +210,16 @@ def run_scenario(
         ``scenario.sim.truth_decimation``); the full estimate is 33 kB per step.
     custom_data : extra ``metadata.yaml`` custom_data entries; the bag always carries its
         scenario there (:func:`dcv_control.io.scenario_record.scenario_custom_data`).
+    plant_scenario : the plant's own scenario (model mismatch, ``--plant-params``); None:
+        the plant runs the model's. The observer and the law always use ``scenario``. The
+        plant then runs on its own grid (:func:`plant_grid_scenario`) and exchanges samples
+        and forces with the loop at the model's step (:class:`ZeroOrderHold`).
     """
     scenario = with_control(scenario, control, constant_force)
     n_steps = _step_count(scenario, duration)
     # u(x, t) is neither recorded nor returned: skip its per-step O(N) update
-    plant = Plant(scenario, track_displacement=False)
+    plant = Plant(plant_grid_scenario(plant_scenario or scenario), track_displacement=False)
+    hold = ZeroOrderHold(plant, scenario.grid.dt)
     loop = build_loop(scenario)
     recorder = _open_recorder(out, scenario, n_steps, custom_data)
     if recorder is not None and record_estimate_every is not None:
@@ -211,7 +227,7 @@ def run_scenario(
     series = _Series(n_steps + 1)
     start = time.perf_counter()
     try:
-        _run_steps(plant, loop, n_steps, series, recorder, progress)
+        _run_steps(hold, loop, n_steps, series, recorder, progress)
     finally:
         wall = time.perf_counter() - start
         if recorder is not None:
@@ -222,8 +238,51 @@ def run_scenario(
     return series.result(wall, Path(out) if out is not None else None, counts, scenario.law)
 
 
+def plant_grid_scenario(scenario: Scenario) -> Scenario:
+    """The plant's scenario with its delay rounded to a whole number of its own steps.
+
+    A plant with other physics than the model (ML changes T0 and so the wave speed; L the
+    travel time) has its own grid, N_p = round((L/c)_p / sim.dt), dt_p = (L/c)_p / N_p; its
+    delay tau is rounded to n dt_p (error <= dt_p / 2) so that the grid exists. For the
+    model's own physics this is the scenario itself.
+    """
+    travel = scenario.constants.travel_time
+    n_cells = max(1, round(travel / scenario.sim.dt))
+    dt_p = travel / n_cells
+    tau = round(scenario.tau / dt_p) * dt_p
+    if abs(tau - scenario.tau) <= 1e-12 * max(scenario.tau, 1.0):
+        return scenario
+    return replace(scenario, tau=tau)
+
+
+class ZeroOrderHold:
+    """The plant seen at the model's step dt_m: sample and hold both ways.
+
+    At model step k (t_k = k dt_m) the loop reads the plant's accelerometer at its current
+    node (the plant node nearest t_k); the force U_k is held over the plant steps j with
+    round(k dt_m / dt_p) <= j < round((k+1) dt_m / dt_p). With the same grid it is exactly
+    one plant step per model step.
+    """
+
+    def __init__(self, plant: Plant, dt_model: float) -> None:
+        self.plant = plant
+        self.ratio = float(dt_model) / plant.dt
+        self.k = 0
+
+    def measurement(self) -> float:
+        """The plant's accelerometer sample at its current node (m/s^2)."""
+        return self.plant.measurement()
+
+    def step(self, U: float) -> None:
+        """Hold U (N) over the plant steps up to the model time t_{k+1}."""
+        self.k += 1
+        target = round(self.k * self.ratio)
+        while self.plant.k < target:
+            self.plant.step(U)
+
+
 def _run_steps(
-    plant: Plant,
+    hold: ZeroOrderHold,
     loop: ClosedLoop,
     n_steps: int,
     series: _Series,
@@ -231,6 +290,7 @@ def _run_steps(
     progress: Callable[[float], None] | None,
 ) -> None:
     """The loop of the module docstring for k = 0..n_steps (the last sample has no step)."""
+    plant = hold.plant
     decim = plant.scenario.sim.truth_decimation
     last_force = 0.0
     for k in range(n_steps + 1):
@@ -240,14 +300,14 @@ def _run_steps(
         if k == n_steps:
             series.force[k] = last_force
             break
-        accel = plant.measurement()
+        accel = hold.measurement()
         U = loop.step(accel)
         est = loop.estimate
         if est is not None and k % decim == 0:
             series.observer_error.append(_estimate_error(est, plant))
         if recorder is not None:
             recorder.step(k, plant.t, accel, est, U, loop)
-        plant.step(U)
+        hold.step(U)
         series.force[k] = last_force = U
         if progress is not None and k % 1000 == 0:
             progress(k / n_steps)
@@ -372,7 +432,10 @@ def _truth_state_bytes(state: FloatArray) -> bytes:
 
 
 def _estimate_error(est: Estimate, plant: Plant) -> float:
-    """Sup-norm of the estimate error over X, Y, z, w at the same node time."""
+    """Sup-norm of the estimate error over X, Y, z, w at the same node time (X, Y only
+    when the plant has a grid of its own)."""
+    if est.z.shape != plant.z.shape:
+        return float(max(abs(est.X - plant.X), abs(est.Y - plant.Y)))
     return float(
         max(
             abs(est.X - plant.X),
@@ -383,8 +446,12 @@ def _estimate_error(est: Estimate, plant: Plant) -> float:
     )
 
 
-def _scenario_for(args: argparse.Namespace) -> Scenario:
-    scenario = load_scenario(args.params, validate=False)
+def _scenario_for(args: argparse.Namespace, extra: Sequence[str] = ()) -> Scenario:
+    params = load_params_files([*(args.params or [default_params_path()]), *extra])
+    tau = float(params.get("delay.tau", Scenario().tau))
+    if extra:  # the plant's grid is its own: its delay is rounded to it below
+        params["delay.tau"] = 0.0
+    scenario = replace(scenario_from_params(params, validate=False), tau=tau)
     dist = replace(scenario.disturbance, enabled=args.disturbance != "off")
     if args.disturbance in ("literal", "per_mass"):
         dist = replace(dist, scale=args.disturbance)
@@ -394,8 +461,18 @@ def _scenario_for(args: argparse.Namespace) -> Scenario:
     if args.payload_sign is not None:
         scenario = replace(scenario, payload_sign=args.payload_sign)
     scenario = with_control(scenario, args.control)
+    if extra:
+        scenario = plant_grid_scenario(scenario)
     check_scenario(scenario, validate_gains=scenario.law == "paper")
     return scenario
+
+
+def plant_scenario_for(args: argparse.Namespace) -> Scenario | None:
+    """The plant's scenario of ``--plant-params`` (the ``--params`` files, then these,
+    later files winning, with the same command-line overrides); None without them."""
+    if not args.plant_params:
+        return None
+    return _scenario_for(args, args.plant_params)
 
 
 def command(argv: Sequence[str] | None = None) -> int:
@@ -408,6 +485,12 @@ def command(argv: Sequence[str] | None = None) -> int:
         "--params",
         action="append",
         help="ROS parameter YAML; repeat to layer files (default: installed dcv_paper.yaml)",
+    )
+    parser.add_argument(
+        "--plant-params",
+        action="append",
+        help="parameter YAML layered over --params for the plant only (model mismatch: the "
+        "observer and the law keep the --params model); repeat to layer, later files win",
     )
     parser.add_argument("--duration", type=float, help="run length in s (default: sim.duration)")
     parser.add_argument(
@@ -431,6 +514,7 @@ def command(argv: Sequence[str] | None = None) -> int:
         scenario = _scenario_for(args)
         result = run_scenario(
             scenario,
+            plant_scenario=plant_scenario_for(args),
             duration=args.duration,
             out=args.out,
             progress=_progress_bar if sys.stderr.isatty() else None,
