@@ -1,0 +1,174 @@
+"""The positioning law (issue 12): timings and the tables of ``docs/positioning.md``.
+
+    python benchmarks/bench_positioning.py               # timings (N = 2028)
+    python benchmarks/bench_positioning.py --tables      # + nominal, frontier, robustness,
+                                                         #   disturbance tables (markdown)
+    options: --table-dt 0.002 (grid of the many runs), --seeds 20
+
+Timings: one ``force`` call at N = 2028 (mean of 20000 calls on the observer's estimate),
+the design without and with the cache, and the 20 s offline closed loop (real-time
+factor). The tables run :func:`dcv_plant_sim.apps.runner.run_scenario` (output feedback
+through the delay, the observer from its default initial estimate).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import time
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from dcv_control.core.config import Scenario, load_scenario
+from dcv_control.core.laws.positioning import PositioningWeights, design_positioning
+from dcv_control.core.loop import ClosedLoop
+from dcv_plant_sim.apps.runner import plant_grid_scenario, run_scenario
+
+LAWS = ("off", "paper", "positioning")
+SIGNS = ("paper", "passive")
+FIT1_A_D = 15.6  # docs/reproduction.md: the FIT 1 amplitude (open-loop b_L(20 s) = -4.11 m)
+
+
+def base(sign: str, dt: float = 1.0e-3, disturbance: bool = False) -> Scenario:
+    sc = load_scenario(validate=False)
+    return replace(
+        sc,
+        payload_sign=sign,  # type: ignore[arg-type]
+        sim=replace(sc.sim, dt=dt),
+        disturbance=replace(sc.disturbance, enabled=disturbance),
+    )
+
+
+def timings() -> None:
+    sc = base("paper")
+    w = PositioningWeights()
+    t0 = time.perf_counter()
+    design_positioning(sc.system, sc.grid.N, w, use_cache=False)
+    cold = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    design_positioning(sc.system, sc.grid.N, w)
+    design_positioning(sc.system, sc.grid.N, w)
+    t0 = time.perf_counter()
+    design_positioning(sc.system, sc.grid.N, w)
+    warm = time.perf_counter() - t0
+    loop = ClosedLoop.for_law("positioning", sc.with_law("positioning").law_context())
+    assert loop.observer is not None
+    est = loop.observer.update(0.0)
+    n = 20000
+    t0 = time.perf_counter()
+    for _ in range(n):
+        loop.law.force(est)
+    step_us = 1e6 * (time.perf_counter() - t0) / n
+    r = run_scenario(sc, control="positioning")
+    print(f"N = {sc.grid.N}: control step {step_us:.2f} us; design {cold:.2f} s (no cache), "
+          f"{1e3 * warm:.1f} ms (cache); 20 s closed loop: wall {r.wall_time_s:.2f} s, "
+          f"real-time factor {r.summary()['real_time_factor']:.1f}")  # fmt: skip
+
+
+def row(r: Any) -> dict[str, float]:
+    s = r.summary()
+    return {
+        "b20": float(s["payload_displacement_final_m"]),
+        "max12": float(s["payload_displacement_max_abs_after_12s_m"]),
+        "umax": float(s["force_max_abs_N"]),
+        "e20": float(s["cable_energy_final_J"]),
+        "rate": float(s["state_decay_rate_per_s"] or np.nan),
+    }
+
+
+def nominal(dt: float) -> dict[tuple[str, str], dict[str, float]]:
+    out = {(sg, law): row(run_scenario(base(sg, dt), control=law)) for sg in SIGNS for law in LAWS}
+    print("\n| sign | law | b_L(20) (m) | max abs b_L, t >= 12 s (m) | max abs U (N) | E(20) (J) "
+          "| E / E_paper | rate, fit [10, 20] s (1/s) |\n" + "|---" * 8 + "|")  # fmt: skip
+    for (sg, law), v in out.items():
+        ratio = v["e20"] / out[(sg, "paper")]["e20"]
+        print(f"| {sg} | {law} | {v['b20']:+.3f} | {v['max12']:.3f} | {v['umax']:.3g} | "
+              f"{v['e20']:.4g} | {ratio:.4f} | {v['rate']:.3f} |")  # fmt: skip
+    return out
+
+
+def frontier_rows(nom: dict[tuple[str, str], dict[str, float]]) -> None:
+    from dcv_control.apps.frontier import free_response, frontier, pulse_response
+
+    print("\n| sign | Umax (N) | frontier least abs b_L(20), t0 = 0 (m) | least Umax for 0 (N) "
+          "| law abs b_L(20) (m) | law Umax / least Umax |\n|---|---|---|---|---|---|")  # fmt: skip
+    for sg in SIGNS:
+        sc = base(sg)
+        f = frontier(sc, u_max=6.7e6, t0=0.0, response=pulse_response(sc), b_free=free_response(sc))
+        b = abs(nom[(sg, "positioning")]["b20"])
+        print(f"| {sg} | 6.7e6 | {f.least_abs_b_L:.3g} | {f.u_max_for_zero:.4g} | {b:.3f} | "
+              f"{6.7e6 / f.u_max_for_zero:.2f} |")  # fmt: skip
+
+
+def robustness(dt: float) -> None:
+    changes = {"ML": (0.8, 1.2), "d_L": (0.8, 1.2), "d_c": (0.8, 1.2), "L": (0.9, 1.1)}
+    singles = [((k, f),) for k, fs in changes.items() for f in fs]
+    pairs = [
+        ((a, fa), (b, fb))
+        for a, b in itertools.combinations(changes, 2)
+        for fa in changes[a]
+        for fb in changes[b]
+    ]
+    print("\n| plant change | paper sign: b_L(20), max t>=12 (m) | passive: same (m) |"
+          "\n|---|---|---|")  # fmt: skip
+    worst = {sg: (0.0, "") for sg in SIGNS}
+    for case in singles + pairs:
+        cells = []
+        for sg in SIGNS:
+            model = base(sg, dt)
+            phys = replace(model.physical, **{k: getattr(model.physical, k) * f for k, f in case})
+            plant = plant_grid_scenario(replace(model, physical=phys))
+            v = row(run_scenario(model, control="positioning", plant_scenario=plant))
+            cells.append(f"{v['b20']:+.3f}, {v['max12']:.2f}")
+            if abs(v["b20"]) > worst[sg][0]:
+                worst[sg] = (abs(v["b20"]), " ".join(f"{k} x{f:g}" for k, f in case))
+        name = ", ".join(f"{k} x{f:g}" for k, f in case)
+        if len(case) == 1:
+            print(f"| {name} | " + " | ".join(cells) + " |")
+    for sg, (b, name) in worst.items():
+        print(
+            f"| worst of all {len(singles) + len(pairs)} cases, {sg} sign | {b:.3f} m ({name}) | |"
+        )
+
+
+def disturbance(dt: float, seeds: int) -> None:
+    print(
+        "\n| A_D | law | within 2.5 m at 20 s | max abs U (N) | mean E(20) (J) |\n"
+        + "|---" * 5
+        + "|"
+    )
+    for a_d in (400.0, FIT1_A_D):
+        for law in LAWS:
+            vals = []
+            for seed in range(1, seeds + 1):
+                sc = base("paper", dt, disturbance=True)
+                sc = replace(sc, disturbance=replace(sc.disturbance, A_D=a_d, seed=seed))
+                vals.append(row(run_scenario(sc, control=law)))
+            inside = np.mean([abs(v["b20"]) <= 2.5 for v in vals])
+            umax = max(v["umax"] for v in vals)
+            print(f"| {a_d:g} | {law} | {inside:.2f} | {umax:.3g} | "
+                  f"{np.mean([v['e20'] for v in vals]):.4g} |")  # fmt: skip
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--tables", action="store_true")
+    p.add_argument("--table-dt", type=float, default=2.0e-3)
+    p.add_argument("--seeds", type=int, default=20)
+    p.add_argument("--only", choices=("nominal", "robustness", "disturbance"), default=None)
+    a = p.parse_args()
+    if a.only is None:
+        timings()
+    if a.tables or a.only:
+        if a.only in (None, "nominal"):
+            frontier_rows(nominal(1.0e-3))
+        if a.only in (None, "robustness"):
+            robustness(a.table_dt)
+        if a.only in (None, "disturbance"):
+            disturbance(a.table_dt, a.seeds)
+
+
+if __name__ == "__main__":
+    main()
