@@ -260,8 +260,7 @@ def load_run(
 
     Parameters
     ----------
-    path
-        Bag directory.
+    path : bag directory.
     progress
         Draw a progress bar on ``stream``; None: only on a terminal for long bags.
     stream
@@ -283,11 +282,7 @@ def load_run(
             f"bag {str(bag)!r} was not closed cleanly; its unfinished last file is ignored"
         )
     custom = info.get("custom_data") or {}
-    length_m: float | None = None
-    try:
-        length_m = float(custom["model.L"]) if "model.L" in custom else None
-    except (TypeError, ValueError):
-        length_m = None
+    length_m = _length_of(custom)
 
     summary_rows: list[FloatArray] = []
     force_t: list[float] = []
@@ -362,16 +357,7 @@ def load_run(
         ) from exc
 
     truth = _series(truth_rows, False, TRUTH_STATE.name, bag) if truth_rows else None
-    matched = matched_truth = None
-    if pairs:
-        est_rows = [e for e, _t in pairs]
-        n_nodes = {int(e[ESTIMATE_HEADER.index("N")]) + 1 for e in est_rows}
-        n_nodes |= {int(tr[TRUTH_STATE_HEADER.index("N")]) + 1 for _e, tr in pairs}
-        if len(n_nodes) == 1:
-            matched = _series(est_rows, True, ESTIMATE.name, bag)
-            matched_truth = _series([tr for _e, tr in pairs], False, TRUTH_STATE.name, bag)
-        else:
-            warnings.append("observer and plant grids differ; observer errors of z, w skipped")
+    matched, matched_truth = _matched_series(pairs, bag, warnings)
     return Run(
         path=bag,
         counts=counts,
@@ -387,6 +373,32 @@ def load_run(
         warnings=warnings,
         control_law=_control_law(custom),
     )
+
+
+def _matched_series(
+    pairs: list[tuple[FloatArray, FloatArray]], bag: Path, warnings: list[str]
+) -> tuple[StateSeries | None, StateSeries | None]:
+    """The paired (estimate, truth) snapshots as two series (None if none, or the grids
+    differ: then a warning)."""
+    matched = matched_truth = None
+    if pairs:
+        est_rows = [e for e, _t in pairs]
+        n_nodes = {int(e[ESTIMATE_HEADER.index("N")]) + 1 for e in est_rows}
+        n_nodes |= {int(tr[TRUTH_STATE_HEADER.index("N")]) + 1 for _e, tr in pairs}
+        if len(n_nodes) == 1:
+            matched = _series(est_rows, True, ESTIMATE.name, bag)
+            matched_truth = _series([tr for _e, tr in pairs], False, TRUTH_STATE.name, bag)
+        else:
+            warnings.append("observer and plant grids differ; observer errors of z, w skipped")
+    return matched, matched_truth
+
+
+def _length_of(custom: dict[str, Any]) -> float | None:
+    """Cable length L (m) of ``custom_data['model.L']``; None if absent or not a number."""
+    try:
+        return float(custom["model.L"]) if "model.L" in custom else None
+    except (TypeError, ValueError):
+        return None
 
 
 def _control_law(custom: dict[str, Any]) -> str | None:
