@@ -28,9 +28,22 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dcv_control.core.config import ConfigError, Scenario, check_scenario, load_scenario
+from dcv_control.core.config import (
+    ConfigError,
+    Scenario,
+    check_scenario,
+    default_params_path,
+    load_params_files,
+    scenario_from_params,
+)
 from dcv_control.core.laws import DEFAULT_LAW, ControlLaw, law_names
 from dcv_control.core.loop import ClosedLoop
+from dcv_control.core.metrics import (
+    PAYLOAD_CHECK_AFTER_S,
+    max_abs_after,
+    state_decay_rate,
+    state_norm,
+)
 from dcv_control.core.model import PAYLOAD_TOLERANCE_M, ModelError
 from dcv_control.core.observer import Estimate
 from dcv_control.io import topics, wire
@@ -42,9 +55,12 @@ __all__ = [
     "RunError",
     "RunResult",
     "StepRecorder",
+    "ZeroOrderHold",
     "build_loop",
     "command",
     "feedback_step",
+    "plant_grid_scenario",
+    "plant_scenario_for",
     "run_scenario",
     "with_control",
 ]
@@ -61,7 +77,9 @@ class RunResult:
     """Time series of one run (every step) and its status.
 
     Arrays have one entry per node time t_0..t_K; ``force[k]`` is U_k held over
-    [t_k, t_{k+1}) (the last entry repeats the last force).
+    [t_k, t_{k+1}) (the last entry repeats the last force). ``state_norm`` is the plant's
+    sqrt(||z||^2/N + ||w||^2/N + X^2 + Y^2) (m/s, :func:`dcv_control.core.metrics.state_norm`)
+    and ``round_trip_s`` the plant's 2 L / c (s), the window of the decay-rate fit.
     """
 
     status: int
@@ -77,6 +95,8 @@ class RunResult:
     bag: Path | None = None
     counts: dict[str, int] = field(default_factory=dict)
     control_law: str = DEFAULT_LAW
+    state_norm: FloatArray = field(default_factory=lambda: np.zeros(0))
+    round_trip_s: float = math.nan
 
     def summary(self) -> dict[str, Any]:
         """Headline numbers (JSON-serialisable)."""
@@ -87,6 +107,14 @@ class RunResult:
             "t_end_s": float(self.t[-1]),
             "payload_displacement_final_m": float(self.b_L[-1]),
             "payload_tolerance_m": PAYLOAD_TOLERANCE_M,
+            "payload_displacement_max_abs_after_12s_m": max_abs_after(
+                self.t, self.b_L, PAYLOAD_CHECK_AFTER_S
+            ),
+            "state_decay_rate_per_s": (
+                state_decay_rate(self.t, self.state_norm, self.round_trip_s)
+                if self.state_norm.size == self.t.size
+                else None
+            ),
             "cable_energy_initial_J": float(self.cable_energy[0]),
             "cable_energy_final_J": float(self.cable_energy[-1]),
             "force_max_abs_N": float(np.max(np.abs(self.force))),
@@ -165,6 +193,7 @@ def run_scenario(
     progress: Callable[[float], None] | None = None,
     record_estimate_every: int | None = None,
     custom_data: dict[str, str] | None = None,
+    plant_scenario: Scenario | None = None,
 ) -> RunResult:
     """Run one scenario offline; record it to ``out`` (a new bag directory) if given.
 
@@ -181,11 +210,16 @@ def run_scenario(
         ``scenario.sim.truth_decimation``); the full estimate is 33 kB per step.
     custom_data : extra ``metadata.yaml`` custom_data entries; the bag always carries its
         scenario there (:func:`dcv_control.io.scenario_record.scenario_custom_data`).
+    plant_scenario : the plant's own scenario (model mismatch, ``--plant-params``); None:
+        the plant runs the model's. The observer and the law always use ``scenario``. The
+        plant then runs on its own grid (:func:`plant_grid_scenario`) and exchanges samples
+        and forces with the loop at the model's step (:class:`ZeroOrderHold`).
     """
     scenario = with_control(scenario, control, constant_force)
     n_steps = _step_count(scenario, duration)
     # u(x, t) is neither recorded nor returned: skip its per-step O(N) update
-    plant = Plant(scenario, track_displacement=False)
+    plant = Plant(plant_grid_scenario(plant_scenario or scenario), track_displacement=False)
+    hold = ZeroOrderHold(plant, scenario.grid.dt)
     loop = build_loop(scenario)
     recorder = _open_recorder(out, scenario, n_steps, custom_data)
     if recorder is not None and record_estimate_every is not None:
@@ -193,7 +227,7 @@ def run_scenario(
     series = _Series(n_steps + 1)
     start = time.perf_counter()
     try:
-        _run_steps(plant, loop, n_steps, series, recorder, progress)
+        _run_steps(hold, loop, n_steps, series, recorder, progress)
     finally:
         wall = time.perf_counter() - start
         if recorder is not None:
@@ -204,8 +238,51 @@ def run_scenario(
     return series.result(wall, Path(out) if out is not None else None, counts, scenario.law)
 
 
+def plant_grid_scenario(scenario: Scenario) -> Scenario:
+    """The plant's scenario with its delay rounded to a whole number of its own steps.
+
+    A plant with other physics than the model (ML changes T0 and so the wave speed; L the
+    travel time) has its own grid, N_p = round((L/c)_p / sim.dt), dt_p = (L/c)_p / N_p; its
+    delay tau is rounded to n dt_p (error <= dt_p / 2) so that the grid exists. For the
+    model's own physics this is the scenario itself.
+    """
+    travel = scenario.constants.travel_time
+    n_cells = max(1, round(travel / scenario.sim.dt))
+    dt_p = travel / n_cells
+    tau = round(scenario.tau / dt_p) * dt_p
+    if abs(tau - scenario.tau) <= 1e-12 * max(scenario.tau, 1.0):
+        return scenario
+    return replace(scenario, tau=tau)
+
+
+class ZeroOrderHold:
+    """The plant seen at the model's step dt_m: sample and hold both ways.
+
+    At model step k (t_k = k dt_m) the loop reads the plant's accelerometer at its current
+    node (the plant node nearest t_k); the force U_k is held over the plant steps j with
+    round(k dt_m / dt_p) <= j < round((k+1) dt_m / dt_p). With the same grid it is exactly
+    one plant step per model step.
+    """
+
+    def __init__(self, plant: Plant, dt_model: float) -> None:
+        self.plant = plant
+        self.ratio = float(dt_model) / plant.dt
+        self.k = 0
+
+    def measurement(self) -> float:
+        """The plant's accelerometer sample at its current node (m/s^2)."""
+        return self.plant.measurement()
+
+    def step(self, U: float) -> None:
+        """Hold U (N) over the plant steps up to the model time t_{k+1}."""
+        self.k += 1
+        target = round(self.k * self.ratio)
+        while self.plant.k < target:
+            self.plant.step(U)
+
+
 def _run_steps(
-    plant: Plant,
+    hold: ZeroOrderHold,
     loop: ClosedLoop,
     n_steps: int,
     series: _Series,
@@ -213,6 +290,7 @@ def _run_steps(
     progress: Callable[[float], None] | None,
 ) -> None:
     """The loop of the module docstring for k = 0..n_steps (the last sample has no step)."""
+    plant = hold.plant
     decim = plant.scenario.sim.truth_decimation
     last_force = 0.0
     for k in range(n_steps + 1):
@@ -222,14 +300,14 @@ def _run_steps(
         if k == n_steps:
             series.force[k] = last_force
             break
-        accel = plant.measurement()
+        accel = hold.measurement()
         U = loop.step(accel)
         est = loop.estimate
         if est is not None and k % decim == 0:
             series.observer_error.append(_estimate_error(est, plant))
         if recorder is not None:
             recorder.step(k, plant.t, accel, est, U, loop)
-        plant.step(U)
+        hold.step(U)
         series.force[k] = last_force = U
         if progress is not None and k % 1000 == 0:
             progress(k / n_steps)
@@ -245,11 +323,15 @@ class _Series:
         self.b_L = np.empty(shape)
         self.energy = np.empty(shape)
         self.force = np.zeros(shape)
+        self.norm = np.empty(shape)
+        self.round_trip = math.nan
         self.observer_error: list[float] = []
 
     def sample(self, k: int, plant: Plant) -> None:
         self.t[k], self.X[k], self.Y[k], self.b_L[k] = plant.t, plant.X, plant.Y, plant.b_L
         self.energy[k] = plant.cable_energy()
+        self.norm[k] = state_norm(plant.X, plant.Y, plant.z, plant.w)
+        self.round_trip = 2.0 * plant.grid.N * plant.dt
 
     def result(self, wall: float, bag: Path | None, counts: dict[str, int], law: str) -> RunResult:
         finite = bool(np.all(np.isfinite(self.energy)) and np.all(np.isfinite(self.force)))
@@ -267,6 +349,8 @@ class _Series:
             bag=bag,
             counts=counts,
             control_law=law,
+            state_norm=self.norm,
+            round_trip_s=self.round_trip,
         )
 
 
@@ -348,7 +432,10 @@ def _truth_state_bytes(state: FloatArray) -> bytes:
 
 
 def _estimate_error(est: Estimate, plant: Plant) -> float:
-    """Sup-norm of the estimate error over X, Y, z, w at the same node time."""
+    """Sup-norm of the estimate error over X, Y, z, w at the same node time (X, Y only
+    when the plant has a grid of its own)."""
+    if est.z.shape != plant.z.shape:
+        return float(max(abs(est.X - plant.X), abs(est.Y - plant.Y)))
     return float(
         max(
             abs(est.X - plant.X),
@@ -359,8 +446,12 @@ def _estimate_error(est: Estimate, plant: Plant) -> float:
     )
 
 
-def _scenario_for(args: argparse.Namespace) -> Scenario:
-    scenario = load_scenario(args.params, validate=False)
+def _scenario_for(args: argparse.Namespace, extra: Sequence[str] = ()) -> Scenario:
+    params = load_params_files([*(args.params or [default_params_path()]), *extra])
+    tau = float(params.get("delay.tau", Scenario().tau))
+    if extra:  # the plant's grid is its own: its delay is rounded to it below
+        params["delay.tau"] = 0.0
+    scenario = replace(scenario_from_params(params, validate=False), tau=tau)
     dist = replace(scenario.disturbance, enabled=args.disturbance != "off")
     if args.disturbance in ("literal", "per_mass"):
         dist = replace(dist, scale=args.disturbance)
@@ -370,8 +461,18 @@ def _scenario_for(args: argparse.Namespace) -> Scenario:
     if args.payload_sign is not None:
         scenario = replace(scenario, payload_sign=args.payload_sign)
     scenario = with_control(scenario, args.control)
+    if extra:
+        scenario = plant_grid_scenario(scenario)
     check_scenario(scenario, validate_gains=scenario.law == "paper")
     return scenario
+
+
+def plant_scenario_for(args: argparse.Namespace) -> Scenario | None:
+    """The plant's scenario of ``--plant-params`` (the ``--params`` files, then these,
+    later files winning, with the same command-line overrides); None without them."""
+    if not args.plant_params:
+        return None
+    return _scenario_for(args, args.plant_params)
 
 
 def command(argv: Sequence[str] | None = None) -> int:
@@ -384,6 +485,12 @@ def command(argv: Sequence[str] | None = None) -> int:
         "--params",
         action="append",
         help="ROS parameter YAML; repeat to layer files (default: installed dcv_paper.yaml)",
+    )
+    parser.add_argument(
+        "--plant-params",
+        action="append",
+        help="parameter YAML layered over --params for the plant only (model mismatch: the "
+        "observer and the law keep the --params model); repeat to layer, later files win",
     )
     parser.add_argument("--duration", type=float, help="run length in s (default: sim.duration)")
     parser.add_argument(
@@ -407,6 +514,7 @@ def command(argv: Sequence[str] | None = None) -> int:
         scenario = _scenario_for(args)
         result = run_scenario(
             scenario,
+            plant_scenario=plant_scenario_for(args),
             duration=args.duration,
             out=args.out,
             progress=_progress_bar if sys.stderr.isatty() else None,
