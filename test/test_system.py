@@ -23,20 +23,23 @@ ROOT = Path(__file__).resolve().parent.parent
 DURATION = 0.3
 
 
-def _params(tmp_path: Path) -> Path:
+def _params(tmp_path: Path, law: str = "paper") -> Path:
     # The default (tuned) gains; a short run with the per-mass disturbance on.
     return write_run_params(
         ROOT / "params" / "dcv_paper.yaml",
-        {"sim.duration": DURATION, "disturbance.scale": "per_mass"},
+        {"sim.duration": DURATION, "disturbance.scale": "per_mass", "controller.law": law},
         tmp_path,
     )
 
 
-@pytest.mark.parametrize("mode", ["composed", "processes"])
-def test_ros_run_reproduces_offline_forces(mode: str, tmp_path: Path) -> None:
-    os.environ["ROS_DOMAIN_ID"] = str(60 + (os.getpid() + len(mode)) % 40)
+@pytest.mark.parametrize(
+    ("mode", "law"),
+    [("composed", "paper"), ("processes", "paper"), ("processes", "positioning")],
+)
+def test_ros_run_reproduces_offline_forces(mode: str, law: str, tmp_path: Path) -> None:
+    os.environ["ROS_DOMAIN_ID"] = str(60 + (os.getpid() + len(mode) + len(law)) % 40)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    params = _params(tmp_path)
+    params = _params(tmp_path, law)
     bag = tmp_path / "bag"
     # dcv-run as a user starts it (a fresh process per run).
     out = subprocess.run(
@@ -61,7 +64,8 @@ def test_ros_run_reproduces_offline_forces(mode: str, tmp_path: Path) -> None:
     run = load_run(bag, progress=False)
     scenario = scenario_from_params(load_params_file(params))
     offline_bag = tmp_path / "offline_bag"
-    offline = run_scenario(scenario, control="paper", out=offline_bag)
+    assert scenario.law == law
+    offline = run_scenario(scenario, out=offline_bag)
     ref = load_run(offline_bag, progress=False)
     # The observer node and the offline core give the same estimates (recorded ones).
     phys = "/dcv/observer/physical"
