@@ -212,3 +212,32 @@ def test_decay_rate_fit_recovers_an_exponential() -> None:
     assert decay_fit_window(20.0) == (10.0, 20.0)
     assert decay_fit_window(120.0) == (40.0, 120.0)
     assert state_decay_rate(t[:5], norm[:5], 4.0) is None
+
+
+@pytest.mark.parametrize("sign", SIGNS)
+def test_absorber_tail_decays_at_the_issue_rate(sign: str) -> None:
+    """Issue 12's rate criterion on the §7 grid (N = 203) and window [40, 120] s: the
+    LQR places the payload, the absorber (from positioning.absorb_after) takes the tail."""
+    from dcv_control.core.metrics import state_decay_rate
+
+    result = run_scenario(_scenario(sign), control="positioning", duration=120.0)
+    rate = state_decay_rate(result.t, result.state_norm, result.round_trip_s)
+    assert rate is not None and rate >= 0.3
+    assert float(np.max(np.abs(result.b_L[result.t >= 12.0 - 1e-9]))) <= 2.5
+    assert result.counts["nonfinite_forces"] == 0
+    lqr_only = run_scenario(
+        _scenario(sign).with_law("positioning", {"positioning.absorb_gain": 0.0}), duration=40.0
+    )
+    n = lqr_only.force.size - 1  # the last entry repeats the last force
+    assert np.array_equal(lqr_only.force[:n], result.force[:n])
+
+
+def test_absorber_weight_is_a_smooth_ramp() -> None:
+    law = make_law("positioning", _context(_scenario("paper")))
+    assert isinstance(law, PositioningLaw)
+    after, ramp = law.absorb_after, law.absorb_ramp
+    assert law.absorb_weight(after - 1e-6) == 0.0
+    assert law.absorb_weight(after + 0.5 * ramp) == pytest.approx(0.5 * law.absorb_gain)
+    assert law.absorb_weight(after + ramp + 1.0) == law.absorb_gain
+    off = make_law("positioning", _context(_scenario("paper"), **{"positioning.absorb_gain": 0.0}))
+    assert isinstance(off, PositioningLaw) and off.absorb_weight(1e6) == 0.0

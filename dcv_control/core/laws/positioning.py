@@ -27,6 +27,19 @@ paper law's saturation default, 0 = off, is unchanged). The law holds no integra
 anti-windup: the law is memoryless and linear again as soon as the raw force is inside
 the band.
 
+Absorber (the tail). The coarse LQR cannot absorb fine-scale waves (its slowest mode
+slows as its grid gets finer), so after the payload is placed the law blends to an
+impedance-matched crane: with p = -1, C0 = 2 the crane end emits z(0) = 2 X - w(0), so
+the force that brings X(t_{k+1}) to w(0, t_{k+1}) / 2 (w(0, t_{k+1}) ~ w_1^, the exact
+shift) reflects nothing, whatever the spatial scale (:meth:`PositioningLaw.absorber_force`,
+the crane's exponential update solved for U; O(1)). The force is
+``(1 - s(t)) U_LQR + s(t) U_abs`` with s = 0 before ``positioning.absorb_after``
+(default 40 s), a C1 ramp over ``positioning.absorb_ramp`` (5 s) to
+``positioning.absorb_gain`` (1; 0 = LQR only). At s = 1 the position is no longer
+regulated (the payload drifts by int Y, millimetres nominally); the state then decays at
+the payload's own rate |A1| ~ 0.49 1/s. Time is the estimate's ``t`` (the step count
+times dt for an estimate without one).
+
 The coarse gains depend only on numbers and are kept in the design cache
 (:mod:`dcv_control.core.design_cache`, kind ``positioning-gains``); the DARE takes about
 0.5 s at n = 100.
@@ -62,6 +75,10 @@ __all__ = [
 #: Force bound of the law when ``controller.saturation`` is 0 (N): the paper law's own
 #: full-state force peak (issue 12).
 DEFAULT_U_MAX = 6.7e6
+#: Absorber blend (see :meth:`PositioningLaw.force`): final weight, start (s), ramp (s).
+DEFAULT_ABSORB_GAIN = 1.0
+DEFAULT_ABSORB_AFTER = 40.0
+DEFAULT_ABSORB_RAMP = 5.0
 _CTL = ("controller",)
 _N_DESIGN_RANGE = (16, 400)
 
@@ -345,6 +362,14 @@ class PositioningLaw(ControlLaw):
         _spec("positioning.u_max", DEFAULT_U_MAX, "N",
               "force bound of the positioning law when controller.saturation is 0",
               (1.0, 1e12)),
+        _spec("positioning.absorb_gain", DEFAULT_ABSORB_GAIN, "-",
+              "positioning: final weight of the crane absorber (0 = LQR only, 1 = absorber "
+              "only)", (0.0, 1.0)),
+        _spec("positioning.absorb_after", DEFAULT_ABSORB_AFTER, "s",
+              "positioning: time at which the blend from the LQR to the absorber starts",
+              (0.0, 1e9)),
+        _spec("positioning.absorb_ramp", DEFAULT_ABSORB_RAMP, "s",
+              "positioning: duration of the smooth blend to the absorber", (0.0, 1e9)),
     )  # fmt: skip
 
     def __init__(self, context: LawContext) -> None:
@@ -368,6 +393,42 @@ class PositioningLaw(ControlLaw):
         self._kw = np.ascontiguousarray(d.k_w)
         self._n = context.grid.N + 1
         self.last_unclipped = 0.0
+        self._setup_absorber(context)
+
+    def _setup_absorber(self, context: LawContext) -> None:
+        from dcv_control.core.discretisation import StepCoefficients
+
+        self.absorb_gain = context.value("positioning.absorb_gain")
+        self.absorb_after = context.value("positioning.absorb_after")
+        self.absorb_ramp = context.value("positioning.absorb_ramp")
+        for name, v, hi in (("absorb_gain", self.absorb_gain, 1.0),
+                            ("absorb_after", self.absorb_after, math.inf),
+                            ("absorb_ramp", self.absorb_ramp, math.inf)):  # fmt: skip
+            if not (math.isfinite(v) and 0.0 <= v <= hi):
+                raise LawError(f"parameter positioning.{name} = {v!r} must lie in [0, {hi}]")
+        co = StepCoefficients.from_system(context.system, context.grid)
+        self._dt = float(context.grid.dt)
+        self._eA0 = co.eA0
+        self._a0 = co.W0_0 * co.E0
+        self._a1 = co.W1_0 * co.E0
+        self._ginv = 1.0 / ((co.W0_0 + co.W1_0) * co.B0)
+
+    def absorb_weight(self, t: float) -> float:
+        """The absorber's weight at time t (s): 0 before ``absorb_after``, then a smooth
+        (C1) ramp to ``absorb_gain`` over ``absorb_ramp``."""
+        a = self.absorb_gain
+        if a <= 0.0 or t < self.absorb_after:
+            return 0.0
+        if self.absorb_ramp <= 0.0:
+            return a
+        s = min(1.0, (t - self.absorb_after) / self.absorb_ramp)
+        return a * s * s * (3.0 - 2.0 * s)
+
+    def absorber_force(self, est: EstimateLike) -> float:
+        """The force (N) that makes the crane end reflect nothing at the next node:
+        X(t_{k+1}) = w(0, t_{k+1}) / 2 (so z(0) = 2 X - w(0) = 0), w(0, t_{k+1}) ~ w_1."""
+        w0, w1 = float(est.w[0]), float(est.w[1])
+        return (0.5 * w1 - self._eA0 * est.X - self._a0 * w0 - self._a1 * w1) * self._ginv
 
     @staticmethod
     def weights_of(context: LawContext) -> PositioningWeights:
@@ -397,6 +458,10 @@ class PositioningLaw(ControlLaw):
             + float(self._kz @ z)
             + float(self._kw @ w)
         )
+        t = getattr(est, "t", None)
+        sigma = self.absorb_weight(float(t) if t is not None else self.steps * self._dt)
+        if sigma > 0.0:
+            raw = (1.0 - sigma) * raw + sigma * self.absorber_force(est)
         self.last_unclipped = raw
         return self.limit(raw)
 
@@ -412,6 +477,8 @@ class PositioningLaw(ControlLaw):
             "spectral_radius": d.spectral_radius,
             "spectral_rate_per_s": d.spectral_rate,
             "design_time_s": d.design_time_s,
+            "absorb_gain": self.absorb_gain,
+            "absorb_after_s": self.absorb_after,
         }
 
     @classmethod
