@@ -220,7 +220,8 @@ def test_absorber_tail_decays_at_the_issue_rate(sign: str) -> None:
     LQR places the payload, the absorber (from positioning.absorb_after) takes the tail."""
     from dcv_control.core.metrics import state_decay_rate
 
-    result = run_scenario(_scenario(sign), control="positioning", duration=120.0)
+    absorbing = _scenario(sign).with_law("positioning", {"positioning.absorb_gain": 1.0})
+    result = run_scenario(absorbing, duration=120.0)
     rate = state_decay_rate(result.t, result.state_norm, result.round_trip_s)
     assert rate is not None and rate >= 0.3
     assert float(np.max(np.abs(result.b_L[result.t >= 12.0 - 1e-9]))) <= 2.5

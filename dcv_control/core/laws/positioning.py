@@ -35,7 +35,9 @@ shift) reflects nothing, whatever the spatial scale (:meth:`PositioningLaw.absor
 the crane's exponential update solved for U; O(1)). The force is
 ``(1 - s(t)) U_LQR + s(t) U_abs`` with s = 0 before ``positioning.absorb_after``
 (default 40 s), a C1 ramp over ``positioning.absorb_ramp`` (5 s) to
-``positioning.absorb_gain`` (1; 0 = LQR only). At s = 1 the position is no longer
+``positioning.absorb_gain`` (default 0 = LQR only, off: under a 20 % ML or 10 % L
+mismatch the absorber's one-step solve is wrong and the crane stays saturated; 1 meets the
+nominal decay-rate criterion, see docs/positioning.md). At s = 1 the position is no longer
 regulated (the payload drifts by int Y, millimetres nominally); the state then decays at
 the payload's own rate |A1| ~ 0.49 1/s. Time is the estimate's ``t`` (the step count
 times dt for an estimate without one).
@@ -76,7 +78,7 @@ __all__ = [
 #: full-state force peak (issue 12).
 DEFAULT_U_MAX = 6.7e6
 #: Absorber blend (see :meth:`PositioningLaw.force`): final weight, start (s), ramp (s).
-DEFAULT_ABSORB_GAIN = 1.0
+DEFAULT_ABSORB_GAIN = 0.0
 DEFAULT_ABSORB_AFTER = 40.0
 DEFAULT_ABSORB_RAMP = 5.0
 _CTL = ("controller",)
