@@ -30,6 +30,7 @@
       F0: 8.57e5         # controller gain on Z^ (N s/m)
       F1: 0.0            # controller gain on Y^ (-), valid for both signs in (-51.58, 49.58)
     controller:
+      period: 0.01       # control period (s): one force per period, held over it; a whole number of sim.dt
       law: paper         # the crane force law: paper (the paper's, default) | positioning | off | constant
       saturation: 0.0    # |U| <= saturation (N); 0 = off
       filter_omega_c: 0.0  # paper law: cut-off of the low-pass Omega (rad/s); 0 = automatic

@@ -20,6 +20,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +29,7 @@ import pytest
 pytest.importorskip("rclpy")
 
 ROOT = Path(__file__).resolve().parent.parent
-RAW_ACCEL = "/test/raw/accel"
+RAW_BATCH = "/test/raw/accel_batch"
 PLANT_FORCE = "/test/plant/force"
 DURATION = 3.0
 BASE_PARAMS: dict[str, Any] = {
@@ -37,6 +38,7 @@ BASE_PARAMS: dict[str, Any] = {
     "sim.force_timeout": 0.1,
     "sim.start_subscribers": 1,
     "observer.sample_timeout": 0.01,
+    "controller.period": 0.001,  # one sample per batch: faults per step
 }
 # Fault windows (simulation time, s).
 NAN_WINDOW = (0.20, 0.25)
@@ -58,7 +60,7 @@ def run_loop(scenario: str) -> dict[str, Any]:
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import Imu
 
-    from dcv_control.io import topics
+    from dcv_control.io import topics, wire
     from dcv_control.ros.controller_node import ControllerNode
     from dcv_control.ros.observer_node import ObserverNode
     from dcv_control.ros.ros_io import qos_of, time_of
@@ -74,8 +76,19 @@ def run_loop(scenario: str) -> dict[str, Any]:
             self.accel_fault: Callable[[Imu, float], list[Imu]] = lambda m, t: [m]
             self.force_fault: Callable[[WrenchStamped, float], bool] = lambda m, t: True
             self.pub_accel = self.create_publisher(Imu, topics.ACCEL.name, qos_of(topics.ACCEL))
+            self.pub_batch = self.create_publisher(
+                type_of("std_msgs/Float64MultiArray"),
+                topics.ACCEL_BATCH.name,
+                qos_of(topics.ACCEL_BATCH),
+            )
             self.pub_force = self.create_publisher(WrenchStamped, PLANT_FORCE, qos_of(topics.FORCE))
-            self.create_subscription(Imu, RAW_ACCEL, self.on_raw_accel, qos_of(topics.ACCEL))
+            self.create_subscription(
+                type_of("std_msgs/Float64MultiArray"),
+                RAW_BATCH,
+                self.on_raw_batch,
+                qos_of(topics.ACCEL_BATCH),
+                raw=True,
+            )
             self.create_subscription(
                 WrenchStamped, topics.FORCE.name, self.on_force, qos_of(topics.FORCE)
             )
@@ -97,11 +110,20 @@ def run_loop(scenario: str) -> dict[str, Any]:
             self.diag: list[tuple[str, int, dict[str, str]]] = []
             self.sim_t = 0.0
 
-        def on_raw_accel(self, msg: Imu) -> None:
-            t = time_of(msg.header.stamp) + self.tau  # arrival time t_k
-            self.sim_t = t
-            for m in self.accel_fault(msg, t):
-                self.pub_accel.publish(m)
+        def on_raw_batch(self, data: bytes) -> None:
+            """The plant's batch split: each sample as an Imu through the fault hook, the
+            applied forces as a batch without samples."""
+            batch = wire.decode_accel_batch(data)
+            for i, a in enumerate(batch.samples):
+                t = (batch.k_sample + i) * self.dt  # arrival time t_k
+                self.sim_t = t
+                msg = Imu()
+                msg.header.stamp = stamp_of(t - self.tau)
+                msg.header.frame_id = wire.PAYLOAD_FRAME
+                msg.linear_acceleration.x = a
+                for m in self.accel_fault(msg, t):
+                    self.pub_accel.publish(m)
+            self.pub_batch.publish(wire.accel_batch(replace(batch, samples=())))
 
         def on_force(self, msg: WrenchStamped) -> None:
             t = time_of(msg.header.stamp)
@@ -110,8 +132,9 @@ def run_loop(scenario: str) -> dict[str, Any]:
                 self.pub_force.publish(msg)
 
         def on_truth(self, msg: Any) -> None:
-            d = msg.data
-            self.truth[round(d[0] / self.dt)] = (float(d[1]), float(d[2]), float(d[7]))
+            for i in range(0, len(msg.data), 8):  # one row per step
+                d = msg.data[i : i + 8]
+                self.truth[round(d[0] / self.dt)] = (float(d[1]), float(d[2]), float(d[7]))
 
         def on_est(self, msg: Any) -> None:
             d = msg.data
@@ -121,6 +144,12 @@ def run_loop(scenario: str) -> dict[str, Any]:
             for st in msg.status:
                 values = {kv.key: kv.value for kv in st.values}
                 self.diag.append((st.name, int.from_bytes(st.level, "little"), values))
+
+    def stamp_of(t: float) -> Any:
+        from builtin_interfaces.msg import Time
+
+        sec, nanosec = wire.split_stamp(wire.seconds_to_ns(t))
+        return Time(sec=sec, nanosec=nanosec)
 
     def type_of(name: str) -> Any:
         pkg, cls = name.split("/")
@@ -152,7 +181,7 @@ def run_loop(scenario: str) -> dict[str, Any]:
     context = Context()
     rclpy.init(context=context)
     params = [Parameter(k, value=v) for k, v in BASE_PARAMS.items()]
-    remap = ["--ros-args", "-r", f"{topics.ACCEL.name}:={RAW_ACCEL}"]
+    remap = ["--ros-args", "-r", f"{topics.ACCEL_BATCH.name}:={RAW_BATCH}"]
     remap += ["-r", f"{topics.FORCE.name}:={PLANT_FORCE}"]
     executor = SingleThreadedExecutor(context=context)
     nodes: list[Node] = []

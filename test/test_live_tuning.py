@@ -25,7 +25,12 @@ pytest.importorskip("rclpy")
 ROOT = Path(__file__).resolve().parent.parent
 DURATION = 2.0
 SET_AT = 0.3
-PARAMS: dict[str, Any] = {"sim.duration": DURATION, "sim.start_subscribers": 2}
+# one force per grid step (controller.period = 1 ms): the swap step is a step
+PARAMS: dict[str, Any] = {
+    "sim.duration": DURATION,
+    "sim.start_subscribers": 2,
+    "controller.period": 0.001,
+}
 NEW_OBSERVER = {"gains.L1": 0.2}
 NEW_CONTROLLER = {"gains.L1": 0.2, "gains.F0": 7.0e5}
 BAD_CONTROLLER = {"gains.F1": 60.0}

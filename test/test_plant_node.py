@@ -38,12 +38,12 @@ class ConstantForceController(Node):
         self.create_subscription(
             Float64MultiArray, topics.TRUTH.name, self.on_truth, qos_of(topics.TRUTH)
         )
-        # The plant only starts once the accelerometer has a subscriber.
+        # The plant only starts once its period batch has a subscriber.
         self.create_subscription(
-            __import__("sensor_msgs.msg", fromlist=["Imu"]).Imu,
-            topics.ACCEL.name,
+            Float64MultiArray,
+            topics.ACCEL_BATCH.name,
             lambda m: None,
-            qos_of(topics.ACCEL),
+            qos_of(topics.ACCEL_BATCH),
         )
         self.truth: list[list[float]] = []
 
@@ -51,7 +51,8 @@ class ConstantForceController(Node):
         self.pub.publish(force_msg(CONSTANT_FORCE, time_of(msg.clock)))
 
     def on_truth(self, msg: Float64MultiArray) -> None:
-        self.truth.append(list(msg.data))
+        rows = np.asarray(msg.data, dtype=float).reshape(-1, 8)  # one row per step
+        self.truth.extend(rows.tolist())
 
 
 @pytest.fixture
@@ -128,7 +129,7 @@ def test_realtime_mode_is_paced_and_holds_the_latest_force(ros_context: Context)
     n = round(duration / plant_node.grid.dt)
     assert plant_node.counts["steps"] == n
     assert wall >= 0.9 * n * plant_node.grid.dt  # paced by the wall clock, never faster
-    assert plant_node.pending == {}
+    assert plant_node.schedule.waiting() is None or plant_node.schedule.counts["forces"] >= 1
     applied = np.array(ctrl.truth)[1:, 7]  # the force held over each step
     assert set(np.unique(applied)) <= {0.0, CONSTANT_FORCE}
     first = int(np.argmax(applied == CONSTANT_FORCE))

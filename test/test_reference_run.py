@@ -1,6 +1,7 @@
 """Behaviour pinned: a short closed loop (paper law, both payload signs, disturbance on)
 reproduces the committed reference run (``test/data/reference_closed_loop.npz``, made
-before the architecture change) to 1e-12 relative."""
+before the architecture change) to 1e-12 relative. The reference is the paper's loop, a
+new force every grid step: ``controller.period`` is pinned to one step (1 ms)."""
 
 from __future__ import annotations
 
@@ -22,8 +23,12 @@ def test_closed_loop_reproduces_the_reference(sign: str) -> None:
     ref = np.load(REFERENCE)
     scenario = load_scenario(None)
     scenario = replace(
-        scenario, payload_sign=sign, disturbance=replace(scenario.disturbance, enabled=True)
+        scenario,
+        payload_sign=sign,
+        period=1.0e-3,
+        disturbance=replace(scenario.disturbance, enabled=True),
     )
+    assert scenario.period_steps == 1
     result = run_scenario(scenario, control="paper", duration=DURATION_S)
     for name in ("force", "b_L", "X", "energy"):
         got = result.cable_energy if name == "energy" else getattr(result, name)

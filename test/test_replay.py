@@ -47,7 +47,8 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> Recorded:
     from dcv_plant_sim.apps.runner import run_scenario
 
     base = load_scenario()
-    scenario = replace(base, sim=replace(base.sim, dt=DT))
+    # a control period of two steps: the replay sees forces held over the period
+    scenario = replace(base, sim=replace(base.sim, dt=DT), period=2 * DT)
     bag = tmp_path_factory.mktemp("replay") / "run"
     run = run_scenario(scenario, duration=DURATION, out=bag)
     assert run.status == 0
@@ -109,7 +110,8 @@ def test_out_writes_a_new_bag_that_replays_itself(recorded: Recorded, tmp_path: 
     res = replay(recorded.bag, set_values=["F0=9e5"], observer_input="replayed", out=out)
     assert res.rel_diff > 1e-4
     run = load_run(out)
-    assert np.array_equal(run.force, res.replayed_force)
+    assert np.array_equal(run.force, res.replayed_force[::2])  # one force per period
+    assert run.loop is not None and np.array_equal(run.loop.applied, res.replayed_force)
     assert read_counts(out) == read_counts(recorded.bag)  # same topics, same message counts
     custom = read_custom_data(out)
     assert custom["gains.F0"] == "900000.0" and custom["dcv.replay.observer_input"] == "replayed"
@@ -207,18 +209,21 @@ def test_bag_without_scenario(tmp_path: Path) -> None:
 def test_a_lost_force_message_is_bridged(recorded: Recorded, tmp_path: Path) -> None:
     from rosbags.rosbag2 import Reader
 
-    from dcv_control.io.topics import ALL_TOPICS, FORCE
+    from dcv_control.io.topics import ACCEL_BATCH, ALL_TOPICS
 
-    lost = 150
+    lost = 150  # the first step of a period (2 steps): the first force of its batch
     bag = tmp_path / "lost"
     specs = {t.name: t for t in ALL_TOPICS}
     custom = read_custom_data(recorded.bag)
     with Reader(recorded.bag) as reader, BagRecorder(bag, custom_data=custom) as rec:
         dt_ns = recorded.scenario.grid.dt * 1e9
         for conn, ts, raw in reader.messages():
-            if conn.topic == FORCE.name and round(wire.decode_wrench(raw)[0] / dt_ns) == lost:
-                continue  # the recorder lost this one
+            if conn.topic == ACCEL_BATCH.name:
+                b = wire.decode_accel_batch(raw)
+                if b.k_force == lost:  # the applied force of step `lost` was lost
+                    raw = wire.accel_batch(replace(b, k_force=lost + 1, forces=b.forces[1:]))
             rec.write(specs[conn.topic], ts, raw)
+        assert round(recorded.scenario.grid.dt * 1e9) == round(dt_ns)
     res = replay(bag)
     assert res.status == 0 and res.reproduced, res.message
     assert np.isnan(res.recorded_force[lost]) and res.summary()["force_missing_steps"] == 1

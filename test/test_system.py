@@ -23,23 +23,38 @@ ROOT = Path(__file__).resolve().parent.parent
 DURATION = 0.3
 
 
-def _params(tmp_path: Path, law: str = "paper") -> Path:
+def _params(tmp_path: Path, period: float, law: str = "paper") -> Path:
     # The default (tuned) gains; a short run with the per-mass disturbance on.
     return write_run_params(
         ROOT / "params" / "dcv_paper.yaml",
-        {"sim.duration": DURATION, "disturbance.scale": "per_mass", "controller.law": law},
+        {
+            "sim.duration": DURATION,
+            "disturbance.scale": "per_mass",
+            "controller.period": period,
+            "controller.law": law,
+        },
         tmp_path,
     )
 
 
 @pytest.mark.parametrize(
-    ("mode", "law"),
-    [("composed", "paper"), ("processes", "paper"), ("processes", "positioning")],
+    ("mode", "law", "period"),
+    [
+        ("composed", "paper", 0.01),  # the default period
+        ("processes", "paper", 0.01),
+        ("processes", "positioning", 0.01),
+        ("composed", "paper", 0.001),  # one step
+        ("processes", "paper", 0.001),
+    ],
 )
-def test_ros_run_reproduces_offline_forces(mode: str, law: str, tmp_path: Path) -> None:
-    os.environ["ROS_DOMAIN_ID"] = str(60 + (os.getpid() + len(mode) + len(law)) % 40)
+def test_ros_run_reproduces_offline_forces(
+    mode: str, law: str, period: float, tmp_path: Path
+) -> None:
+    os.environ["ROS_DOMAIN_ID"] = str(
+        200 + (os.getpid() * 5 + len(mode) + len(law) + int(period > 0.005)) % 30
+    )
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    params = _params(tmp_path, law)
+    params = _params(tmp_path, period, law)
     bag = tmp_path / "bag"
     # dcv-run as a user starts it (a fresh process per run).
     out = subprocess.run(
@@ -63,6 +78,7 @@ def test_ros_run_reproduces_offline_forces(mode: str, law: str, tmp_path: Path) 
     received = json.loads(out.stdout.split("received per topic: ", 1)[1].splitlines()[0])
     run = load_run(bag, progress=False)
     scenario = scenario_from_params(load_params_file(params))
+    m = scenario.period_steps
     offline_bag = tmp_path / "offline_bag"
     assert scenario.law == law
     offline = run_scenario(scenario, out=offline_bag)
@@ -82,12 +98,20 @@ def test_ros_run_reproduces_offline_forces(mode: str, law: str, tmp_path: Path) 
         a, b = getattr(run.matched, field)[:n_est], getattr(ref.matched, field)
         assert float(np.max(np.abs(a - b))) <= 1e-12 * max(1.0, float(np.max(np.abs(b))))
     n = offline.t.size - 1
-    assert run.force.size == n, f"recorded {run.force.size} forces, expected {n}"
-    assert received["/dcv/crane/force"] == n
+    periods = -(-n // m)
+    # one commanded force per period, the force applied over every step
+    assert run.force.size == periods, f"recorded {run.force.size} forces, expected {periods}"
+    assert received["/dcv/crane/force"] == periods
     assert run.counts["/dcv/crane/force"] == received["/dcv/crane/force"]
-    assert run.counts["/dcv/payload/accel"] == received["/dcv/payload/accel"] == n
+    assert run.counts["/dcv/payload/accel_batch"] == received["/dcv/payload/accel_batch"]
+    assert received["/dcv/payload/accel_batch"] == periods + 1
+    assert run.counts["/clock"] == periods + 1  # once per period, not per step
+    assert run.loop is not None and ref.loop is not None
+    assert run.loop.applied.size == n and run.loop.deadline_misses == 0
     scale = max(1.0, float(np.max(np.abs(offline.force))))
-    assert float(np.max(np.abs(run.force - offline.force[:n]))) <= 1e-9 * scale
+    assert float(np.max(np.abs(run.loop.applied - offline.force[:n]))) <= 1e-9 * scale
+    assert float(np.max(np.abs(run.force - offline.force[:n:m]))) <= 1e-9 * scale
     bl = run.column("payload_displacement")
+    assert bl.size == n + 1
     assert float(np.max(np.abs(bl - offline.b_L))) <= 1e-9 * max(1.0, float(np.max(np.abs(bl))))
     assert replace(scenario.sim).mode == "lockstep"

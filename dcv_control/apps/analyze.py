@@ -42,6 +42,7 @@ from dcv_control.io import wire
 from dcv_control.io.recording import ACTIVE_DIR
 from dcv_control.io.scenario_record import CONTROL_KEY
 from dcv_control.io.topics import (
+    ACCEL_BATCH,
     ESTIMATE,
     ESTIMATE_HEADER,
     FORCE,
@@ -54,6 +55,14 @@ from dcv_control.io.topics import (
 
 FloatArray = NDArray[np.float64]
 
+#: The summary keys of the control loop (None for a bag without plant batches).
+LOOP_KEYS = (
+    "control_period_s",
+    "real_time_factor",
+    "loop_latency_p50_s",
+    "loop_latency_p99_s",
+    "deadline_misses",
+)
 #: Two stamps (s) name the same step when closer than this.
 SAME_STEP_S = 1.0e-6
 #: Show a progress bar on a terminal for bags with more messages than this.
@@ -90,6 +99,29 @@ class StateSeries:
 
 
 @dataclass
+class LoopStats:
+    """The control loop seen by the plant (``/dcv/payload/accel_batch``).
+
+    Attributes
+    ----------
+    applied_t, applied : the force held over each step (stamp of the step, s; N).
+    latency_s : the loop latencies measured by the plant (s), one per force that took
+        effect.
+    deadline_misses : periods whose own force did not take effect in time (cumulative).
+    sim_s, wall_s : simulated and plant wall time between the first and the last batch.
+    control_period_s : the period (s) between two batches.
+    """
+
+    applied_t: FloatArray
+    applied: FloatArray
+    latency_s: FloatArray
+    deadline_misses: int
+    sim_s: float
+    wall_s: float
+    control_period_s: float | None
+
+
+@dataclass
 class Run:
     """Everything ``dcv-analyze`` reads from one bag.
 
@@ -107,6 +139,7 @@ class Run:
     length_m : cable length L from ``custom_data['model.L']`` (None: plot x / L).
     control_law : ``custom_data['controller.law']`` (or ``dcv.control``); None if absent.
     warnings : notes for stderr (bag not closed cleanly...).
+    loop : the plant's batches (applied forces, latencies, misses); None if absent.
     """
 
     path: Path
@@ -122,6 +155,7 @@ class Run:
     length_m: float | None = None
     warnings: list[str] = field(default_factory=list)
     control_law: str | None = None
+    loop: LoopStats | None = None
 
     def column(self, name: str) -> FloatArray:
         """A column of the truth summary by its TRUTH_SUMMARY_LAYOUT name."""
@@ -293,6 +327,7 @@ def load_run(
     recent_est: deque[FloatArray] = deque(maxlen=16)
     recent_truth: deque[FloatArray] = deque(maxlen=16)
     pairs: list[tuple[FloatArray, FloatArray]] = []
+    batches: list[wire.AccelBatch] = []
     n_summary = len(TRUTH_SUMMARY_LAYOUT)
 
     def pair(est: FloatArray, truth: FloatArray) -> None:
@@ -313,10 +348,13 @@ def load_run(
                 topic = conn.topic
                 counts[topic] += 1
                 bar.update()
-                if topic == TRUTH.name:
+                if topic == TRUTH.name:  # one row per step, a period's rows per message
                     _label, data = wire.decode_float64_array(raw)
                     _check_len(data, n_summary, topic, bag)
-                    summary_rows.append(data[:n_summary])
+                    rows = data[: data.size - data.size % n_summary].reshape(-1, n_summary)
+                    summary_rows.extend(rows)
+                elif topic == ACCEL_BATCH.name:
+                    batches.append(wire.decode_accel_batch(raw))
                 elif topic == FORCE.name:
                     stamp, fx = wire.decode_wrench(raw)
                     force_t.append(stamp / wire.NS_PER_S)
@@ -372,6 +410,40 @@ def load_run(
         length_m=length_m,
         warnings=warnings,
         control_law=_control_law(custom),
+        loop=_loop_stats(batches, custom),
+    )
+
+
+def _loop_stats(batches: list[wire.AccelBatch], custom: dict[str, Any]) -> LoopStats | None:
+    """The control loop's figures from the plant's batches (None without batches)."""
+    if not batches:
+        return None
+    applied_t: list[float] = []
+    applied: list[float] = []
+    for b in batches:
+        applied_t += [(b.k_force + i) * b.dt for i in range(len(b.forces))]
+        applied += list(b.forces)
+    lat = np.array([b.latency_s for b in batches], dtype=np.float64)
+    walls = np.array([b.wall_s for b in batches], dtype=np.float64)
+    last = batches[-1]
+    t_end = (last.k_force + len(last.forces)) * last.dt
+    t_first = batches[0].k_sample * batches[0].dt
+    period: float | None = None
+    try:
+        period = float(custom["controller.period"]) if "controller.period" in custom else None
+    except (TypeError, ValueError):
+        period = None
+    if len(batches) > 1:  # the steps between two batches: the period the plant ran
+        steps = [len(b.forces) for b in batches[1:-1] if b.forces] or [len(last.forces)]
+        period = float(np.median(steps)) * last.dt
+    return LoopStats(
+        applied_t=np.asarray(applied_t, dtype=np.float64),
+        applied=np.asarray(applied, dtype=np.float64),
+        latency_s=lat[np.isfinite(lat)],
+        deadline_misses=int(last.deadline_misses),
+        sim_s=t_end - t_first,
+        wall_s=float(walls[-1] - walls[0]) if walls.size > 1 else 0.0,
+        control_period_s=period,
     )
 
 
@@ -473,8 +545,11 @@ def summarize(run: Run) -> dict[str, Any]:
     bag records), ``payload_displacement_max_abs_after_12s_m`` (max |b_L| for t >= 12 s),
     ``state_decay_rate_per_s`` (the §7 fit of the truth state norm,
     :mod:`dcv_control.core.metrics`: window [40 s, t_end] if t_end >= 80 s, else
-    [t_end/2, t_end]), ``topics``.
-    Unavailable values are None (JSON null).
+    [t_end/2, t_end]), ``topics``; from the
+    plant's batches: ``control_period_s``, ``real_time_factor`` (simulated over the
+    plant's wall time between the first and the last batch: the loop without start-up),
+    ``loop_latency_p50_s``, ``loop_latency_p99_s``, ``deadline_misses``.
+    Unavailable values are None (JSON null; an offline bag has no wall time or latency).
 
     Raises
     ------
@@ -516,7 +591,22 @@ def summarize(run: Run) -> dict[str, Any]:
             max_abs_after(t, b_l, PAYLOAD_CHECK_AFTER_S)
         ),
         "state_decay_rate_per_s": _f(state_decay_rate_of(run)),
+        **_loop_summary(run.loop),
         "topics": dict(run.counts),
+    }
+
+
+def _loop_summary(loop: LoopStats | None) -> dict[str, Any]:
+    if loop is None:
+        return dict.fromkeys(LOOP_KEYS)
+    lat = loop.latency_s
+    p50, p99 = np.percentile(lat, [50.0, 99.0]) if lat.size else (None, None)
+    return {
+        "control_period_s": _f(loop.control_period_s),
+        "real_time_factor": _f(loop.sim_s / loop.wall_s) if loop.wall_s > 0.0 else None,
+        "loop_latency_p50_s": _f(p50),
+        "loop_latency_p99_s": _f(p99),
+        "deadline_misses": loop.deadline_misses,
     }
 
 

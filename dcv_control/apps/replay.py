@@ -66,7 +66,7 @@ import os
 import sys
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -222,11 +222,29 @@ def _contiguous(steps: dict[int, float], what: str, bag: Path) -> int:
     return k
 
 
+def _add_batch(
+    batch: wire.AccelBatch, accel: dict[int, float], applied: dict[int, float], bag: Path
+) -> None:
+    """The samples and applied forces of one batch into the per-step maps."""
+    for i, a in enumerate(batch.samples):
+        k = batch.k_sample + i
+        if k in accel:
+            raise ReplayError(
+                f"bag {str(bag)!r}: {topics.ACCEL_BATCH.name} has two samples at step {k}"
+            )
+        accel[k] = a
+    for i, u in enumerate(batch.forces):
+        applied[batch.k_force + i] = u
+
+
 def read_streams(bag: str | os.PathLike[str], scenario: Scenario) -> RecordedStreams:
     """Read the accelerometer and force streams of ``bag`` onto the grid of ``scenario``.
 
     Steps come from the header stamps: k = round((stamp + tau) / dt) for the Imu,
-    k = round(stamp / dt) for the wrench (tau, dt of the grid, as the runner stamps them).
+    k = round(stamp / dt) for the wrench (tau, dt of the grid, as the runner stamps them);
+    a ``/dcv/payload/accel_batch`` gives its steps explicitly. The force stream is the
+    force applied over each step (the batches' forces) if the bag has batches, else the
+    recorded ``/dcv/crane/force`` (one per step in bags made before the control period).
 
     Raises
     ------
@@ -243,9 +261,10 @@ def read_streams(bag: str | os.PathLike[str], scenario: Scenario) -> RecordedStr
     tau_ns = wire.seconds_to_ns(grid.tau)
     accel: dict[int, float] = {}
     force: dict[int, float] = {}
+    applied: dict[int, float] = {}
     est_steps: set[int] = set()
     warnings: list[str] = []
-    wanted = {topics.ACCEL.name, topics.FORCE.name, topics.ESTIMATE.name}
+    wanted = {topics.ACCEL.name, topics.ACCEL_BATCH.name, topics.FORCE.name, topics.ESTIMATE.name}
     topic = ""
     try:
         with Reader(path) as reader:
@@ -258,6 +277,8 @@ def read_streams(bag: str | os.PathLike[str], scenario: Scenario) -> RecordedStr
                     if k in accel:
                         raise ReplayError(f"bag {str(path)!r}: {topic} has two samples at step {k}")
                     accel[k] = sample.accel_x
+                elif topic == topics.ACCEL_BATCH.name:
+                    _add_batch(wire.decode_accel_batch(raw), accel, applied, path)
                 elif topic == topics.FORCE.name:
                     stamp, fx = wire.decode_wrench(raw)
                     k = _step_of(stamp, dt_ns)
@@ -274,6 +295,8 @@ def read_streams(bag: str | os.PathLike[str], scenario: Scenario) -> RecordedStr
         raise ReplayError(f"bag {str(path)!r}: corrupt {topic} message: {exc}") from exc
     except Exception as exc:  # rosbags ReaderError, OSError ...
         raise ReplayError(f"bag {str(path)!r} cannot be read: {type(exc).__name__}: {exc}") from exc
+    if applied:
+        force = applied
     if not accel:
         raise ReplayError(
             f"bag {str(path)!r} has no {topics.ACCEL.name} messages: nothing to replay"
@@ -676,7 +699,8 @@ def _write_open_loop_bag(
     est_bytes: Mapping[int, bytes],
     custom: Mapping[str, str],
 ) -> None:
-    """Copy ``bag`` to ``out`` in order, the force and estimate streams replaced."""
+    """Copy ``bag`` to ``out`` in order, the force (commanded and applied) and estimate
+    streams replaced."""
     from rosbags.rosbag2 import Reader
 
     from dcv_control.io.recording import BagRecorder
@@ -699,6 +723,12 @@ def _write_open_loop_bag(
                 if k >= K:
                     continue
                 data = wire.wrench(stamp, float(rep[k]))
+            elif spec.name == topics.ACCEL_BATCH.name:  # the replayed force was applied
+                b = wire.decode_accel_batch(raw)
+                forces = [float(rep[b.k_force + i]) for i in range(len(b.forces))]
+                if b.k_force + len(forces) > K:
+                    forces = forces[: max(0, K - b.k_force)]
+                data = wire.accel_batch(replace(b, forces=tuple(forces)))
             elif spec.name == topics.ESTIMATE.name:
                 _label, arr = wire.decode_float64_array(raw)
                 k = round(float(arr[0]) / dt) if arr.size else -1

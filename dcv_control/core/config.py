@@ -18,7 +18,7 @@ from typing import Any, cast
 
 import yaml
 
-from dcv_control.core.grid import CharacteristicGrid, characteristic_grid
+from dcv_control.core.grid import CharacteristicGrid, characteristic_grid, period_steps
 from dcv_control.core.laws import LawContext
 from dcv_control.core.model import (
     DEFAULT_GAINS,
@@ -174,6 +174,7 @@ def load_params_file(path: str | os.PathLike[str], node: str | None = None) -> d
 
 _DEFAULT_SIGN = cast(PayloadSign, SCHEMA["model.payload_sign"].default)
 _DEFAULT_TAU = float(SCHEMA["delay.tau"].default)
+_DEFAULT_PERIOD = float(SCHEMA["controller.period"].default)
 
 
 @dataclass(frozen=True)
@@ -188,6 +189,7 @@ class Scenario:
     physical: PhysicalParameters = field(default_factory=PhysicalParameters)
     payload_sign: PayloadSign = _DEFAULT_SIGN
     tau: float = _DEFAULT_TAU
+    period: float = _DEFAULT_PERIOD
     gains: Gains = DEFAULT_GAINS
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     initial: InitialConfig = field(default_factory=InitialConfig)
@@ -209,6 +211,16 @@ class Scenario:
         """Sandwiched-system coefficients with the grid's effective delay."""
         return sandwiched_system(self.physical, self.grid.tau, self.payload_sign)
 
+    @cached_property
+    def period_steps(self) -> int:
+        """``controller.period`` in grid steps m (ModelError naming it if not whole)."""
+        return period_steps(self.period, self.grid.dt)
+
+    @property
+    def control_period(self) -> float:
+        """The control period actually used, m dt (s)."""
+        return self.period_steps * self.grid.dt
+
     @property
     def law(self) -> str:
         """The ``controller.law`` of this scenario."""
@@ -216,7 +228,9 @@ class Scenario:
 
     def law_context(self) -> LawContext:
         """What the scenario's law is designed from (:class:`LawContext`)."""
-        return LawContext(self.system, self.grid, self.gains, self.controller)
+        return LawContext(
+            self.system, self.grid, self.gains, self.controller, period_steps=self.period_steps
+        )
 
     def with_law(self, law: str, values: Mapping[str, ParameterValue] | None = None) -> Scenario:
         """The same scenario with ``controller.law = law`` and other ``controller``-scope
@@ -266,12 +280,14 @@ def scenario_from_params(
     node_values = check_node_parameters(params)  # the observer's options are checked too
     sign = coerce(SCHEMA["model.payload_sign"], params.get("model.payload_sign", "paper"))
     tau = coerce(SCHEMA["delay.tau"], params.get("delay.tau", SCHEMA["delay.tau"].default))
+    period = coerce(SCHEMA["controller.period"], params.get("controller.period", _DEFAULT_PERIOD))
     g = {k: float(coerce(SCHEMA[f"gains.{k}"], params.get(f"gains.{k}", v)))
          for k, v in DEFAULT_GAINS.as_dict().items()}  # fmt: skip
     scenario = Scenario(
         physical=_section("model", PhysicalParameters, params),
         payload_sign=cast(PayloadSign, sign),
         tau=float(tau),
+        period=float(period),
         gains=Gains.scalar(**g),
         disturbance=_section("disturbance", DisturbanceConfig, params),
         initial=_section("initial", InitialConfig, params),
@@ -323,6 +339,7 @@ def check_scenario(scenario: Scenario, *, validate_gains: bool = True) -> None:
     if not scenario.tau >= 0.0:
         raise ConfigError(f"parameter delay.tau = {scenario.tau} must be >= 0")
     system = scenario.system  # raises ModelError on bad physics or delay/grid
+    scenario.period_steps  # noqa: B018  raises ModelError naming controller.period
     if validate_gains:
         try:
             validate_design(system, scenario.gains)

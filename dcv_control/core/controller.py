@@ -496,7 +496,7 @@ def _paper_filter_check(M_max: float, Ah0: float, C0: float) -> tuple[float, EqW
 
 
 class Controller:
-    """The output-feedback law U = -F0 Z^ - (1/B0) (Omega * g), one call per grid step.
+    """The output-feedback law U = -F0 Z^ - (1/B0) (Omega * g), one call per control period.
 
     Parameters
     ----------
@@ -510,6 +510,8 @@ class Controller:
     saturation : optional |U| limit (N); the output is clipped and counted.
     check_residuals : compute the kernel residuals at start-up and refuse the design if
         any exceeds ``KERNEL_RESIDUAL_LIMIT`` (costs about 1.5 s at N = 2028; cached).
+    period : time between two calls of :meth:`force` (s, ``controller.period``; default
+        ``grid.dt``): the filter Omega is discretised exactly (zero-order hold of g) at it.
 
     Raises
     ------
@@ -531,12 +533,18 @@ class Controller:
         filter: LowPassSpec | str | None = None,
         saturation: float | None = None,
         check_residuals: bool = True,
+        period: float | None = None,
     ) -> None:
         if saturation is not None and not (math.isfinite(saturation) and saturation > 0.0):
             raise ControllerError(f"saturation = {saturation!r} must be a positive force (N)")
         if not (math.isfinite(grid.dt) and grid.dt > 0.0):
             raise ControllerError(f"grid.dt = {grid.dt!r} must be positive")
         mats = design_matrices(system, gains)
+        h = grid.dt if period is None else float(period)
+        if not (math.isfinite(h) and h >= grid.dt * (1.0 - 1e-9)):
+            raise ControllerError(f"controller.period = {period!r} s must be >= grid.dt")
+        #: Time between two calls of :meth:`force` (s): the filter's sampling period.
+        self.period = h
         self.system = system
         self.grid = grid
         self.gains = gains
@@ -578,7 +586,7 @@ class Controller:
             eq_w_paper=eqw_paper,
             kernel_solve_time=kern.solve_time,
             residuals=residuals,
-            nyquist=math.pi / grid.dt,
+            nyquist=math.pi / h,
         )
         self.diagnostics.extra["kernel_lookup_time"] = solve_time
         self.last_g = 0.0
@@ -588,7 +596,7 @@ class Controller:
         self, filter: LowPassSpec | str | None, M_max: float, Ah0: float, C0: float
     ) -> tuple[float, float, EqWCheck]:
         """(omega_c, zeta, eq:w check) of the low-pass Omega; sets its exact zero-order-hold
-        discretisation ``_Ad``, ``_Bd`` at the grid step (``_direct`` for Omega = 1)."""
+        discretisation ``_Ad``, ``_Bd`` at the control period (``_direct`` for Omega = 1)."""
         if isinstance(filter, str):
             if filter != "none":
                 raise ControllerError(f"filter = {filter!r} must be a LowPassSpec or 'none'")
@@ -611,8 +619,8 @@ class Controller:
         Bf = np.array([0.0, wc**2])
         # exact zero-order-hold discretisation via the augmented exponential
         aug = np.zeros((3, 3))
-        aug[:2, :2] = Af * self.grid.dt
-        aug[:2, 2] = Bf * self.grid.dt
+        aug[:2, :2] = Af * self.period
+        aug[:2, 2] = Bf * self.period
         ex = scipy.linalg.expm(aug)
         self._Ad = ex[:2, :2].copy()
         self._Bd = ex[:2, 2].copy()
@@ -634,7 +642,7 @@ class Controller:
         return self.Zf(X, z, w, Y), self.gf(X, z, w, Y)
 
     def force(self, est: EstimateLike) -> float:
-        """U_k (N) from the state at t_k; advances the filter state by dt.
+        """U_k (N) from the state at t_k; advances the filter state by one period.
 
         U_k = -F0 Z^_k - (1/B0) y_k with y_k the filter output at t_k (strictly proper:
         it depends on g_{k-1}, g_{k-2}, ...), then x_f <- Ad x_f + Bd g_k. With

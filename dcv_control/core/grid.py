@@ -78,3 +78,24 @@ def characteristic_grid(travel_time: float, dt_nominal: float, tau: float) -> Ch
     return CharacteristicGrid(
         N=n_cells, dt=dt, dx=1.0 / n_cells, n_delay=n_delay, tau=tau_eff, tau_requested=tau
     )
+
+
+def period_steps(period: float, dt: float, name: str = "controller.period") -> int:
+    """The control period as a whole number m >= 1 of grid steps dt.
+
+    Raises
+    ------
+    ModelError
+        If ``period`` (s) is not within :data:`DELAY_RELATIVE_TOLERANCE` (relative) of a
+        positive multiple of ``dt``; the message names the parameter and the step.
+    """
+    if not (math.isfinite(period) and period > 0.0):
+        raise ModelError(f"{name} = {period!r} s must be a positive multiple of dt = {dt:.9g} s")
+    m = round(period / dt)
+    if m < 1 or abs(m * dt - period) > DELAY_RELATIVE_TOLERANCE * period:
+        raise ModelError(
+            f"{name} = {period} s is not a whole number of plant steps dt = {dt:.9g} s to "
+            f"within {DELAY_RELATIVE_TOLERANCE:g} relative (nearest: {max(m, 1)} steps = "
+            f"{max(m, 1) * dt:.9g} s)"
+        )
+    return int(m)

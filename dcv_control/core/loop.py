@@ -1,16 +1,19 @@
 """The one closed-loop step, shared by ``dcv-sim``, ``dcv-replay``, the nodes' cores and the
 reproduction study.
 
-Per grid step k (the order every path runs, offline and over DDS in lockstep)::
+Per grid step k (the order every path runs, offline and over DDS in lockstep), with the
+control period ``controller.period`` = m grid steps::
 
     a_k  = plant.measurement()        # accelerometer sample arriving at t_k (from t_k - tau)
-    est  = observer.update(a_k)       # estimate at t_k (delay compensated)
-    U_k  = law.force(est)             # crane force held over [t_k, t_k + dt)
-    observer.advance(U_k)             # the observer's input is the force actually applied
-    plant.step(U_k)
+    est  = observer.update(a_k)       # estimate at t_k (delay compensated), every step
+    if k % m == 0:                    # one force per control period
+        U = law.force(est)            # held (zero-order hold) over [t_k, t_k + m dt)
+    observer.advance(U)               # the observer's input is the force actually applied
+    plant.step(U)
 
-:class:`ClosedLoop` is the middle three lines; the plant (or the recorded samples of a bag)
-supplies ``a_k`` and takes ``U_k``. Nothing here imports ROS or the plant.
+:class:`ClosedLoop` is the middle lines; the plant (or the recorded samples of a bag)
+supplies ``a_k`` and takes ``U``. With m = 1 (``controller.period`` = one step) this is the
+paper's loop, a new force every step. Nothing here imports ROS or the plant.
 """
 
 from __future__ import annotations
@@ -30,9 +33,11 @@ __all__ = ["NO_ESTIMATE", "ClosedLoop", "LoopCounts"]
 
 @dataclass
 class LoopCounts:
-    """Events of the loop: steps, and forces replaced by ``SAFE_FORCE``."""
+    """Events of the loop: steps, forces computed (one per period), and forces replaced by
+    ``SAFE_FORCE``."""
 
     steps: int = 0
+    forces: int = 0
     nonfinite_forces: int = 0
 
 
@@ -58,13 +63,21 @@ class ClosedLoop:
     law : the force law (:func:`dcv_control.core.laws.make_law`).
     observer : the observer feeding the law; None for a law that reads no estimate
         (``law.needs_estimate`` False: the open loop, a constant input).
+    period_steps : the control period m in grid steps (>= 1): the law is asked for a force
+        at steps 0, m, 2m, ... and that force is held in between; the observer takes every
+        sample.
     """
 
-    def __init__(self, law: ControlLaw, observer: Observer | None) -> None:
+    def __init__(self, law: ControlLaw, observer: Observer | None, period_steps: int = 1) -> None:
         if law.needs_estimate and observer is None:
             raise ValueError(f"law {law.name!r} reads an estimate: an observer is required")
+        if int(period_steps) != period_steps or period_steps < 1:
+            raise ValueError(f"controller.period = {period_steps!r} steps must be >= 1")
         self.law = law
         self.observer = observer
+        self.period_steps = int(period_steps)
+        #: The force of the current period (N), held until the next period starts.
+        self.held = 0.0
         self.counts = LoopCounts()
         #: The estimate of the last step (None without an observer).
         self.estimate: Estimate | None = None
@@ -88,22 +101,31 @@ class ClosedLoop:
                 context.gains,
                 payload_velocity_at_start=payload_velocity_at_start,
             )
-        return cls(law, observer)
+        return cls(law, observer, context.period_steps)
+
+    @property
+    def period_start(self) -> bool:
+        """The next :meth:`command` starts a control period (a new force is computed)."""
+        return self.counts.steps % self.period_steps == 0
 
     def command(self, accel: float | None) -> float:
-        """U_k (N, always finite) for the sample ``accel`` arriving at t_k (None: missing).
+        """The force (N, always finite) over step k for the sample ``accel`` arriving at t_k
+        (None: missing): a new ``law.force`` at the start of a period, else the held one.
 
         Follow it by :meth:`apply` with the force that was actually applied over the step.
         """
         est: EstimateLike = NO_ESTIMATE
         if self.observer is not None:
             est = self.estimate = self.observer.update(accel)
-        U = float(self.law.force(est))
-        if not math.isfinite(U):
-            self.counts.nonfinite_forces += 1
-            U = SAFE_FORCE
+        if self.period_start:
+            U = float(self.law.force(est))
+            if not math.isfinite(U):
+                self.counts.nonfinite_forces += 1
+                U = SAFE_FORCE
+            self.held = U
+            self.counts.forces += 1
         self.counts.steps += 1
-        return U
+        return self.held
 
     def apply(self, U: float) -> None:
         """The force (N) actually held over [t_k, t_{k+1}): the observer's input."""

@@ -198,6 +198,11 @@ _OTHER: tuple[ParameterSpec, ...] = (
                   "'passive' (-T0 u_x(L))", choices=PAYLOAD_SIGNS),
     ParameterSpec("delay.tau", 0.1, "s", "acoustic sensor delay; a whole number of grid steps",
                   bounds=_POS),
+    ParameterSpec("controller.period", 0.01, "s",
+                  "control period: the law computes one force per period, held (zero-order "
+                  "hold) over it by the plant; a whole number of grid steps sim.dt (one step "
+                  "is allowed); the observer still takes every sample",
+                  bounds=_POS),
     ParameterSpec("controller.law", DEFAULT_LAW, "-",
                   "the crane force law (see docs/architecture.md): " + ", ".join(law_names()),
                   choices=law_names(), scope="controller"),

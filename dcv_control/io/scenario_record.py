@@ -50,6 +50,7 @@ def scenario_params(scenario: Scenario) -> dict[str, Any]:
     out: dict[str, Any] = {f"model.{k}": v for k, v in vars(scenario.physical).items()}
     out["model.payload_sign"] = scenario.payload_sign
     out["delay.tau"] = scenario.tau
+    out["controller.period"] = scenario.period
     out.update({f"gains.{k}": v for k, v in scenario.gains.as_dict().items()})
     for section in ("disturbance", "initial", "sim"):
         out.update({f"{section}.{k}": v for k, v in vars(getattr(scenario, section)).items()})

@@ -31,28 +31,49 @@ CLOCK = TopicSpec(
     "/clock",
     "rosgraph_msgs/msg/Clock",
     depth=10,
-    meaning="simulation time t_k published by plant_sim before the step's other messages",
+    rate="once per control period (at its last step), not every step",
+    meaning="simulation time t_k published by plant_sim before the period's other messages",
 )
 ACCEL = TopicSpec(
     "/dcv/payload/accel",
     "sensor_msgs/msg/Imu",
+    rate="per sample, from a per-step source (a sensor, a fault injector); plant_sim "
+    "publishes /dcv/payload/accel_batch instead",
     meaning=(
         "delayed payload accelerometer: linear_acceleration.x = b_L''(t_k - tau) in m/s^2; "
         "header.stamp = t_k - tau (when the sample was taken); frame_id 'payload'; "
         "orientation_covariance[0] = angular_velocity_covariance[0] = -1 (unused)"
     ),
 )
+ACCEL_BATCH = TopicSpec(
+    "/dcv/payload/accel_batch",
+    "std_msgs/msg/Float64MultiArray",
+    depth=10,
+    rate="once per control period (controller.period = m steps)",
+    meaning=(
+        "the plant's report of one control period, layout ACCEL_BATCH_HEADER: the "
+        "accelerometer samples that arrived during it (the observer's measurements, one "
+        "delivery per period) and the force the plant actually held over each of its steps "
+        "(the observer's input; a late force never becomes a model error)"
+    ),
+)
 FORCE = TopicSpec(
     "/dcv/crane/force",
     "geometry_msgs/msg/WrenchStamped",
+    depth=10,
+    rate="once per control period (controller.period = m steps)",
     meaning=(
-        "crane force U_k: wrench.force.x in N, held over [t_k, t_k + dt); header.stamp = t_k; "
-        "frame_id 'crane'"
+        "commanded crane force U_j: wrench.force.x in N for the period [t_k, t_k + m dt) "
+        "starting at header.stamp = t_k (k = j m); frame_id 'crane'. The plant holds it "
+        "from the first step after it arrived until the next force (zero-order hold); "
+        "what it held is in /dcv/payload/accel_batch"
     ),
 )
 ESTIMATE = TopicSpec(
     "/dcv/observer/state",
     "std_msgs/msg/Float64MultiArray",
+    depth=10,
+    rate="once per control period (at its first step k = j m)",
     meaning="observer estimate at t_k, layout ESTIMATE_LAYOUT",
 )
 ESTIMATE_PHYSICAL = TopicSpec(
@@ -64,7 +85,11 @@ ESTIMATE_PHYSICAL = TopicSpec(
 TRUTH = TopicSpec(
     "/dcv/truth/summary",
     "std_msgs/msg/Float64MultiArray",
-    meaning="plant ground truth at t_k, layout TRUTH_SUMMARY_LAYOUT",
+    rate="once per control period, one row per step",
+    meaning=(
+        "plant ground truth: rows of TRUTH_SUMMARY_LAYOUT (8 values each), one per step "
+        "t_k of the period, in step order"
+    ),
 )
 TRUTH_STATE = TopicSpec(
     "/dcv/truth/state",
@@ -95,6 +120,7 @@ PARAMETER_EVENTS = TopicSpec(
 ALL_TOPICS: tuple[TopicSpec, ...] = (
     CLOCK,
     ACCEL,
+    ACCEL_BATCH,
     FORCE,
     ESTIMATE,
     ESTIMATE_PHYSICAL,
@@ -115,6 +141,21 @@ TRUTH_SUMMARY_LAYOUT: tuple[tuple[str, str], ...] = (
     ("payload_acceleration", "m/s^2"),  # undelayed b_L''(t_k)
     ("force", "N"),  # U applied over [t_k, t_k+dt) (previous step's before it is known)
 )
+
+#: /dcv/payload/accel_batch: the header, then n_samples samples, then n_forces forces.
+ACCEL_BATCH_LAYOUT: tuple[tuple[str, str, str], ...] = (
+    ("k_sample", "-", "step k at which the first sample arrives (taken at t_k - tau)"),
+    ("n_samples", "-", "number of samples n_s (consecutive steps k_sample .. k_sample+n_s-1)"),
+    ("k_force", "-", "first step of the applied forces"),
+    ("n_forces", "-", "number of applied forces n_f (steps k_force .. k_force+n_f-1)"),
+    ("dt", "s", "grid step"),
+    ("deadline_misses", "-", "steps so far over which the plant held an older force "
+     "because the one commanded for the step's period was late (cumulative)"),
+    ("latency_s", "s", "wall time from publishing the last sample of the previous period "
+     "to the force of this batch's first period taking effect; NaN if none took effect"),
+    ("wall_s", "s", "plant wall clock (monotonic, from the start of the run) at publication"),
+)  # fmt: skip
+ACCEL_BATCH_HEADER: tuple[str, ...] = tuple(name for name, _u, _m in ACCEL_BATCH_LAYOUT)
 
 #: /dcv/truth/state: [t, X, Y, b0, b_L, N, z_0..z_N, w_0..w_N] (z, w in m/s on x_j = j L / N)
 TRUTH_STATE_HEADER: tuple[str, ...] = ("t", "X", "Y", "b0", "bL", "N")
@@ -153,7 +194,28 @@ def topics_markdown() -> str:
         lines.append(f"| `{t.name}` | `{t.msgtype}` | {qos} | {t.rate} | {t.meaning} |")
     lines += [
         "",
-        "## `/dcv/truth/summary` (std_msgs/Float64MultiArray), one per step",
+        "## `/dcv/payload/accel_batch` (std_msgs/Float64MultiArray), one per control period",
+        "",
+        "Chosen over several `sensor_msgs/Imu` per period: one delivery per period whatever",
+        "its length, and it carries the applied forces too (`benchmarks/bench_lockstep.py`",
+        "and docs/performance.md: each extra delivery costs 0.1-0.3 ms on this machine).",
+        "",
+        "| index | name | unit | meaning |",
+        "|---|---|---|---|",
+    ]
+    lines += [f"| {i} | {n} | {u} | {m} |" for i, (n, u, m) in enumerate(ACCEL_BATCH_LAYOUT)]
+    h = len(ACCEL_BATCH_LAYOUT)
+    lines += [
+        f"| {h} .. {h}+n_s-1 | a_i | m/s^2 | b_L''(t_(k_sample+i) - tau): the sample arriving "
+        "at step k_sample+i |",
+        f"| {h}+n_s .. {h}+n_s+n_f-1 | U_i | N | force held over [t_(k_force+i), "
+        "t_(k_force+i+1)) |",
+        "",
+        "In a lockstep run the batch after the force of the period starting at step k",
+        "holds the samples of steps k+1 .. k+m and the forces of steps k .. k+m-1; the first",
+        "batch (step 0) holds the sample of step 0 and no force.",
+        "",
+        "## `/dcv/truth/summary` (std_msgs/Float64MultiArray), rows of one period",
         "",
         "| index | name | unit |",
         "|---|---|---|",

@@ -36,7 +36,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dcv_control.io.topics import ESTIMATE_HEADER, TRUTH_STATE_HEADER, TRUTH_SUMMARY_LAYOUT
+from dcv_control.io.topics import (
+    ACCEL_BATCH_HEADER,
+    ESTIMATE_HEADER,
+    TRUTH_STATE_HEADER,
+    TRUTH_SUMMARY_LAYOUT,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -216,12 +221,82 @@ def float64_array(data: ArrayLike, label: str = "") -> bytes:
     return bytes(p.buf) + arr.tobytes()
 
 
+#: Label of /dcv/payload/accel_batch.
+ACCEL_BATCH_LABEL = ",".join(ACCEL_BATCH_HEADER) + ",a[n_samples],U[n_forces]"
+
+
+@dataclass(frozen=True)
+class AccelBatch:
+    """One control period as the plant reports it (``/dcv/payload/accel_batch``).
+
+    ``samples[i]`` arrives at step ``k_sample + i``; ``forces[i]`` was held over step
+    ``k_force + i``. ``deadline_misses`` is cumulative, ``latency_s`` NaN if no new force
+    took effect, ``wall_s`` the plant's wall clock at publication.
+    """
+
+    k_sample: int
+    samples: tuple[float, ...]
+    k_force: int
+    forces: tuple[float, ...]
+    dt: float
+    deadline_misses: int = 0
+    latency_s: float = math.nan
+    wall_s: float = 0.0
+
+
+def accel_batch(batch: AccelBatch) -> bytes:
+    """/dcv/payload/accel_batch CDR (layout ``topics.ACCEL_BATCH_LAYOUT``)."""
+    head = (
+        float(batch.k_sample),
+        float(len(batch.samples)),
+        float(batch.k_force),
+        float(len(batch.forces)),
+        float(batch.dt),
+        float(batch.deadline_misses),
+        float(batch.latency_s),
+        float(batch.wall_s),
+    )
+    return float64_array([*head, *batch.samples, *batch.forces], ACCEL_BATCH_LABEL)
+
+
+def batch_from_vector(v: FloatArray, what: str = "accel batch") -> AccelBatch:
+    """The :class:`AccelBatch` of a /dcv/payload/accel_batch data vector (WireError if the
+    lengths do not add up or an index is not a whole number)."""
+    nh = len(ACCEL_BATCH_HEADER)
+    if v.size < nh:
+        raise WireError(f"{what}: {v.size} values, the header alone has {nh}")
+    head = v[:nh].tolist()
+    ints = [head[0], head[1], head[2], head[3], head[5]]
+    if not all(math.isfinite(x) and x == int(x) for x in ints) or head[1] < 0 or head[3] < 0:
+        raise WireError(f"{what}: header {head[:6]} has a non-integer index or count")
+    ns, nf = int(head[1]), int(head[3])
+    if v.size != nh + ns + nf:
+        raise WireError(f"{what}: {v.size} values, expected {nh} + {ns} + {nf}")
+    return AccelBatch(
+        k_sample=int(head[0]),
+        samples=tuple(v[nh : nh + ns].tolist()),
+        k_force=int(head[2]),
+        forces=tuple(v[nh + ns :].tolist()),
+        dt=float(head[4]),
+        deadline_misses=int(head[5]),
+        latency_s=float(head[6]),
+        wall_s=float(head[7]),
+    )
+
+
+def decode_accel_batch(data: bytes | memoryview) -> AccelBatch:
+    """/dcv/payload/accel_batch CDR -> :class:`AccelBatch`."""
+    _label, v = decode_float64_array(data)
+    return batch_from_vector(v)
+
+
 def truth_summary(values: ArrayLike) -> bytes:
-    """/dcv/truth/summary from the values of TRUTH_SUMMARY_LAYOUT (in that order)."""
+    """/dcv/truth/summary from rows of the values of TRUTH_SUMMARY_LAYOUT (in that order),
+    one row per step (a period's rows in one message)."""
     arr = np.asarray(values, dtype=np.float64).reshape(-1)
-    if arr.size != len(TRUTH_SUMMARY_LAYOUT):
+    if arr.size == 0 or arr.size % len(TRUTH_SUMMARY_LAYOUT):
         raise WireError(
-            f"truth summary needs {len(TRUTH_SUMMARY_LAYOUT)} values "
+            f"truth summary needs rows of {len(TRUTH_SUMMARY_LAYOUT)} values "
             f"({TRUTH_SUMMARY_LABEL}), got {arr.size}"
         )
     return float64_array(arr, TRUTH_SUMMARY_LABEL)

@@ -1,8 +1,10 @@
 """``controller`` node: observer state -> crane force (the law of ``controller.law``).
 
-Subscribes to ``/dcv/observer/state``; publishes ``/dcv/crane/force``
-(geometry_msgs/WrenchStamped, wrench.force.x in N, stamp = the estimate's time t_k)
-once per estimate, and ``/diagnostics``. The law is chosen at start-up by the read-only
+Subscribes to ``/dcv/observer/state`` (one estimate per control period); publishes
+``/dcv/crane/force`` (geometry_msgs/WrenchStamped, wrench.force.x in N, stamp = the
+estimate's time t_k, the first step of the period) once per estimate, and
+``/diagnostics``. Only the newest unanswered estimate is kept (a newer one replaces it:
+``superseded_estimates``), so nothing queues behind a slow step. The law is chosen at start-up by the read-only
 parameter ``controller.law`` (``paper``, the default, or any registered law; an unknown
 name is refused at start-up naming the known ones). Optional saturation
 ``controller.saturation`` (N, 0 = off); the paper law's filter cut-off
@@ -94,12 +96,15 @@ class ControllerNode(Node):
             "nonfinite_forces": 0,
             "bad_estimates": 0,
             "stale_estimates": 0,
+            "superseded_estimates": 0,
             "errors": 0,
         }
         self._reported = dict(self.counts)
         self.max_abs_force = 0.0
         self.rate = RateMeter()
-        self.queue: list[bytes] = []
+        #: The newest estimate not answered yet (one slot: a newer one replaces it, counted
+        #: ``superseded_estimates``; nothing queues).
+        self.pending: bytes | None = None
         # the estimate subscription before the force publisher: once the plant and the
         # observer see the force publisher, the subscription is already announced
         self.create_subscription(
@@ -132,7 +137,13 @@ class ControllerNode(Node):
         if all(n in wanted for n in GAIN_NAMES):
             gains = Gains.scalar(*(float(wanted[n]) for n in GAIN_NAMES))
         values = dict(self.values) | {n: v for n, v in wanted.items() if n in self.values}
-        return LawContext(self.scenario.system, self.grid, gains, values)
+        return LawContext(
+            self.scenario.system,
+            self.grid,
+            gains,
+            values,
+            period_steps=self.scenario.period_steps,
+        )
 
     def make_law(self, wanted: dict[str, ParameterValue]) -> ControlLaw:
         """The law of this node designed for ``wanted`` (the expensive part)."""
@@ -148,9 +159,11 @@ class ControllerNode(Node):
 
     # -- callbacks -------------------------------------------------------------------------
     def on_estimate(self, data: bytes) -> None:
-        """Queue the estimate (Float64MultiArray CDR); forces go out once the force topic has
-        a subscriber."""
-        self.queue.append(data)
+        """Keep the newest estimate (Float64MultiArray CDR); forces go out once the force
+        topic has a subscriber."""
+        if self.pending is not None:
+            self.counts["superseded_estimates"] += 1
+        self.pending = data
         self.flush()
 
     def tick(self) -> None:
@@ -160,9 +173,10 @@ class ControllerNode(Node):
         self.flush()
 
     def flush(self) -> None:
-        """Control steps for the queued estimates, in arrival order."""
-        while self.queue and self.pub.get_subscription_count() > 0:
-            self.control_step(self.queue.pop(0))
+        """The control step for the newest estimate, once the force has a subscriber."""
+        if self.pending is not None and self.pub.get_subscription_count() > 0:
+            data, self.pending = self.pending, None
+            self.control_step(data)
 
     def on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Validate a live change; start the background rebuild (see module docstring)."""

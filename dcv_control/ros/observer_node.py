@@ -48,12 +48,10 @@ from dataclasses import replace
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray
 
@@ -98,6 +96,7 @@ class ObserverNode(Node):
             self, scope_names("observer"), tunable_on("observer")
         )
         self.grid = self.scenario.grid
+        self.m = self.scenario.period_steps
         self.gains = self.scenario.gains
         t0 = time.perf_counter()
         self.observer = self._new_observer(
@@ -110,7 +109,8 @@ class ObserverNode(Node):
         self.seq = ObserverSequencer(n_steps, timeout)
         self._consumers_ready = False
         self.counts = dict.fromkeys(
-            ("rejected", "rejected_frame", "nonfinite_forces", "errors", "published"), 0
+            ("rejected", "rejected_frame", "nonfinite_forces", "errors", "published", "batches"),
+            0,
         )
         self._reported = self.all_counts()
         self._level = DiagnosticStatus.OK
@@ -128,10 +128,11 @@ class ObserverNode(Node):
             Imu, topics.ACCEL.name, self.on_accel, qos_of(topics.ACCEL), raw=True
         )
         self.create_subscription(
-            WrenchStamped, topics.FORCE.name, self.on_force, qos_of(topics.FORCE), raw=True
-        )
-        self.create_subscription(
-            Clock, topics.CLOCK.name, self.on_clock, qos_of(topics.CLOCK), raw=True
+            Float64MultiArray,
+            topics.ACCEL_BATCH.name,
+            self.on_batch,
+            qos_of(topics.ACCEL_BATCH),
+            raw=True,
         )
         self.add_on_set_parameters_callback(self.on_set_parameters)
         steady_timer(self, min(0.01, max(0.001, timeout / 4.0)) if timeout > 0 else 0.01, self.tick)
@@ -169,37 +170,49 @@ class ObserverNode(Node):
         return round(t / self.grid.dt)
 
     # -- callbacks -------------------------------------------------------------------------
-    def on_clock(self, data: bytes) -> None:
-        """The plant's current step (bounds *future* samples, starts the missing-sample wait)."""
-        self.seq.clock(self.step_of(stamp_seconds(wire.decode_clock(data))))
+    def on_batch(self, data: bytes) -> None:
+        """One period of the plant (AccelBatch CDR): the applied forces, then the samples
+        (each checked like an Imu sample), in step order; the last step is the plant's
+        clock."""
+        try:
+            batch = wire.decode_accel_batch(data)
+        except wire.WireError as exc:
+            self.counts["errors"] += 1
+            self.get_logger().error(str(exc))
+            return
+        self.counts["batches"] += 1
+        for i, force in enumerate(batch.forces):
+            if not math.isfinite(force):
+                self.counts["nonfinite_forces"] += 1
+            else:
+                self.seq.force(batch.k_force + i, force)
+        for i, a in enumerate(batch.samples):
+            self.queue_sample(batch.k_sample + i, self.checked_value(a))
+        last = max(batch.k_sample + len(batch.samples) - 1, batch.k_force + len(batch.forces))
+        self.seq.clock(last)
+        self.process()
 
     def on_accel(self, data: bytes) -> None:
-        """Check the sample (Imu CDR), queue it under the step at which it arrives
-        (stamp + tau)."""
+        """Check a single sample (Imu CDR, e.g. from a sensor), queue it under the step at
+        which it arrives (stamp + tau)."""
         msg = wire.decode_imu(data)
         k = self.step_of(stamp_seconds(msg.stamp_ns) + self.grid.tau)
+        value = self.checked_sample(msg) if self.seq.drop_reason(k) is None else None
+        self.queue_sample(k, value)
+        self.process()
+
+    def queue_sample(self, k: int, value: float | None) -> None:
+        """Queue the (checked) sample arriving at step k; drops are counted there."""
         if self.seq.drop_reason(k) is not None:
             self.seq.sample(k, None)  # counted there
             self.warn_now()
             return
         if not self.seq.started:
             self.start_at(k)  # before the sequencer starts its timeouts at this sample
-        value = self.checked_sample(msg)
         self.seq.sample(k, value)
         self.rate.tick()
         if value is None:
             self.warn_now()
-        self.process()
-
-    def on_force(self, data: bytes) -> None:
-        """Queue the applied force (WrenchStamped CDR) under its step (non-finite forces are
-        counted, dropped)."""
-        stamp_ns, force = wire.decode_wrench(data)
-        if not math.isfinite(force):
-            self.counts["nonfinite_forces"] += 1
-        else:
-            self.seq.force(self.step_of(stamp_seconds(stamp_ns)), force)
-        self.process()
 
     def tick(self) -> None:
         """Timer: gain swaps, failed builds, the missing-sample timeout."""
@@ -239,10 +252,15 @@ class ObserverNode(Node):
     # -- input checks ----------------------------------------------------------------------
     def checked_sample(self, msg: ImuSample) -> float | None:
         """The acceleration, or None (rejected) if non-finite, absurd or in a wrong frame."""
-        a = msg.accel_x
         if msg.frame_id != wire.PAYLOAD_FRAME:
             self.counts["rejected_frame"] += 1
-        elif math.isfinite(a) and abs(a) <= float(self.options["observer.accel_limit"]):
+            self.counts["rejected"] += 1
+            return None
+        return self.checked_value(msg.accel_x)
+
+    def checked_value(self, a: float) -> float | None:
+        """The acceleration, or None (rejected, counted) if non-finite or absurd."""
+        if math.isfinite(a) and abs(a) <= float(self.options["observer.accel_limit"]):
             return a
         self.counts["rejected"] += 1
         return None
@@ -278,7 +296,8 @@ class ObserverNode(Node):
         return self._consumers_ready
 
     def update(self, accel: float | None) -> None:
-        """Observer update at t_k and publication of the estimate."""
+        """Observer update at t_k; the estimate is published at the first step of each
+        control period (k a multiple of m: the controller's one force per period)."""
         try:
             est = self.observer.update(accel)
         except ObserverError as exc:  # not reachable with checked input; never crash
@@ -287,7 +306,8 @@ class ObserverNode(Node):
             est = self.observer.update(None)
         if self.seq.k0:
             est = replace(est, t=self.k * self.grid.dt)
-        self.publish(est)
+        if self.k % self.m == 0:
+            self.publish(est)
 
     def maybe_swap(self) -> None:
         """Between two steps: swap in a finished gain design, carrying the estimate over."""
@@ -316,7 +336,8 @@ class ObserverNode(Node):
         if self.k % self.scenario.sim.truth_decimation == 0:
             vec = physical_vector(est, self.scenario.constants.wave_speed)
             self.pub_physical.publish(wire.float64_array(vec, "estimate_physical"))
-        if self.k % max(1, round(1.0 / self.grid.dt)) == 0 or self.counts["published"] == 1:
+        steps_per_s = max(1, round(1.0 / self.grid.dt))
+        if self.k % steps_per_s < self.m or self.counts["published"] == 1:
             self.publish_diagnostics(float(est.t))
 
     def publish_diagnostics(self, t: float) -> None:

@@ -13,8 +13,8 @@ The recorder (and in composed mode the nodes) spin on
 
 Lockstep by default (``sim.mode`` in the params file). The recorder subscribes to every
 topic of :mod:`dcv_control.io.topics` (reliable, keep-all) and writes the raw CDR bytes with
-the latest ``/clock`` time as the bag timestamp; ``/dcv/observer/state`` (33 kB per step)
-is recorded every ``sim.truth_decimation``-th message, like the offline runner. At the
+the latest ``/clock`` time as the bag timestamp; ``/dcv/observer/state`` (33 kB, one per
+control period) is recorded every ``sim.truth_decimation`` steps, like the offline runner. At the
 end the summary (``dcv-analyze``) is printed and, with ``--plots``, figures are written.
 """
 
@@ -173,7 +173,7 @@ def run_system(
     merged.update(overrides or {})
     scenario = scenario_from_params(merged)  # validate before starting anything
     work = Path(tempfile.mkdtemp(prefix="dcv-run-"))
-    # the accelerometer's subscribers before step 0: the observer and the recorder
+    # the batch's subscribers before step 0: the observer and the recorder
     run_overrides = {"sim.start_subscribers": 2, **(overrides or {})}
     run_params = write_run_params(params, run_overrides, work)
     env = _ros_env()
@@ -186,7 +186,9 @@ def run_system(
     executor = make_executor(context)  # EventsExecutor unless DCV_EXECUTOR=single
     nodes: list[Node] = []
     try:
-        rec = RecorderNode(recorder, estimate_every=scenario.sim.truth_decimation, context=context)
+        # one estimate per control period: every truth_decimation steps, as offline
+        every = max(1, scenario.sim.truth_decimation // scenario.period_steps)
+        rec = RecorderNode(recorder, estimate_every=every, context=context)
         nodes.append(rec)
         executor.add_node(rec)
         plant_node = None

@@ -2,12 +2,13 @@
 
 ``dcv-sim`` runs one scenario and writes the same recorded output as the ROS run: a
 rosbag2 directory with MCAP storage holding the same topics and layouts
-(:mod:`dcv_control.io.topics`). The loop per step k is exactly the one the ROS nodes run
-in lockstep::
+(:mod:`dcv_control.io.topics`: one ``/dcv/payload/accel_batch``, ``/clock``, truth-row
+message and force per control period). The loop per step k is exactly the one the ROS
+nodes run in lockstep::
 
     a_k = plant.measurement()          # accelerometer sample arriving at t_k (stamp t_k - tau)
-    U_k = loop.step(a_k)               # observer.update, law.force, observer.advance
-    plant.step(U_k)                    # crane force held over [t_k, t_k + dt)
+    U = loop.step(a_k)                 # observer.update; law.force once per period (held)
+    plant.step(U)                      # crane force held over [t_k, t_k + dt)
 
 (:class:`dcv_control.core.loop.ClosedLoop`, the one closed-loop step), so the ROS path and
 this path give the same numbers for the same inputs.
@@ -49,6 +50,7 @@ from dcv_control.core.observer import Estimate
 from dcv_control.io import topics, wire
 from dcv_control.io.estimate_msg import physical_vector
 from dcv_plant_sim.core.plant import Plant
+from dcv_plant_sim.core.schedule import PeriodBatch
 from dcv_plant_sim.core.truth import truth_state_vector, truth_summary_vector
 
 __all__ = [
@@ -295,18 +297,19 @@ def _run_steps(
     last_force = 0.0
     for k in range(n_steps + 1):
         series.sample(k, plant)
+        accel = hold.measurement() if k < n_steps else None
         if recorder is not None:
-            recorder.truth(k, plant, last_force)
-        if k == n_steps:
+            recorder.truth(k, plant, last_force, accel, loop.period_start or k == n_steps)
+        if accel is None:
             series.force[k] = last_force
             break
-        accel = hold.measurement()
+        start = loop.period_start
         U = loop.step(accel)
         est = loop.estimate
         if est is not None and k % decim == 0:
             series.observer_error.append(_estimate_error(est, plant))
         if recorder is not None:
-            recorder.step(k, plant.t, accel, est, U, loop)
+            recorder.step(k, plant.t, est if start else None, U, loop, start)
         hold.step(U)
         series.force[k] = last_force = U
         if progress is not None and k % 1000 == 0:
@@ -368,35 +371,51 @@ class StepRecorder:
         self.scenario = scenario
         self.decim = scenario.sim.truth_decimation
         self.estimate_every = self.decim
-        self.tau_ns = wire.seconds_to_ns(scenario.grid.tau)
+        self.dt = scenario.grid.dt
+        self.batch = PeriodBatch()
         self.steps_per_s = round(1.0 / scenario.grid.dt)
         self.n_steps = n_steps
 
-    def truth(self, k: int, plant: Plant, last_force: float) -> None:
-        """/clock, the truth summary and (decimated) the full truth at t_k."""
+    def truth(
+        self, k: int, plant: Plant, last_force: float, accel: float | None, flush: bool
+    ) -> None:
+        """The truth row and the sample (None at the end) of step k into the period's
+        batch, the full truth (decimated); at a period boundary (``flush``) ``/clock``, the
+        batch and the truth rows, as plant_sim publishes them."""
         stamp = wire.seconds_to_ns(plant.t)
-        self.bag.write(topics.CLOCK, stamp, wire.clock(stamp))
-        summary = truth_summary_vector(plant, last_force)
-        self.bag.write(topics.TRUTH, stamp, wire.truth_summary(summary))
+        if accel is not None:
+            self.batch.sample(k, accel)
+        self.batch.row(truth_summary_vector(plant, last_force))
         if k % self.decim == 0:
             state = truth_state_vector(plant)
             self.bag.write(topics.TRUTH_STATE, stamp, _truth_state_bytes(state))
+        if not flush:
+            return
+        self.bag.write(topics.CLOCK, stamp, wire.clock(stamp))
+        ks, samples, kf, forces, rows = self.batch.flush()
+        batch = wire.AccelBatch(ks, tuple(samples), kf, tuple(forces), self.dt)
+        self.bag.write(topics.ACCEL_BATCH, stamp, wire.accel_batch(batch))
+        self.bag.write(
+            topics.TRUTH, stamp, wire.float64_array(np.concatenate(rows), wire.TRUTH_SUMMARY_LABEL)
+        )
 
     def step(
         self,
         k: int,
         t: float,
-        accel: float,
         est: Estimate | None,
         U: float,
         loop: ClosedLoop,
+        period_start: bool,
     ) -> None:
-        """The sample, the estimate (decimated), the force and (every 1 s) diagnostics."""
+        """The force held over step k into the batch; at a period start the estimate
+        (decimated) and the commanded force; (every 1 s) diagnostics."""
         stamp = wire.seconds_to_ns(t)
-        self.bag.write(topics.ACCEL, stamp, wire.imu(stamp - self.tau_ns, accel))
-        if est is not None:
-            self._estimate(k, stamp, est)
-        self.bag.write(topics.FORCE, stamp, wire.wrench(stamp, U))
+        self.batch.force(k, U)
+        if period_start:
+            if est is not None:
+                self._estimate(k, stamp, est)
+            self.bag.write(topics.FORCE, stamp, wire.wrench(stamp, U))
         if k % self.steps_per_s == 0:
             counts = {"nonfinite_forces": loop.counts.nonfinite_forces}
             status = wire.DiagnosticStatus(

@@ -1,31 +1,37 @@
-"""``plant_sim`` node: the DCV plant in simulation time.
+"""``plant_sim`` node: the DCV plant in simulation time, one control period at a time.
 
-Publishes ``/clock``, the delayed accelerometer (sensor_msgs/Imu), ground truth and
-diagnostics; subscribes to the crane force (geometry_msgs/WrenchStamped). Modes
-(parameter ``sim.mode``):
+Publishes, once per control period (``controller.period`` = m grid steps): ``/clock``,
+``/dcv/payload/accel_batch`` (the accelerometer samples that arrived during the period
+and the force actually held over each of its steps) and ``/dcv/truth/summary`` (one row
+per step); every ``sim.truth_decimation`` steps ``/dcv/truth/state``; ``/diagnostics``.
+Subscribes to the crane force (geometry_msgs/WrenchStamped, one per period, stamped at
+the period's first step). Which force is held over each step, deadline misses and the
+loop latency: :class:`dcv_plant_sim.core.schedule.ForceSchedule` (ROS-free, unit
+tested). Modes (parameter ``sim.mode``):
 
-- ``lockstep`` (default): step k+1 is computed only after the force stamped t_k arrived.
-  If it does not arrive within ``sim.force_timeout`` wall seconds, a warning is logged,
-  the timeout is counted, and the last applied force is held (zero-order hold; 0 N
-  before any force arrived); the run continues and picks the forces up again as soon as
-  the awaited one arrives in time. Deterministic: the same inputs give the same numbers
-  as the offline runner.
-- ``realtime``: a wall-clock timer at dt steps the plant with the latest force (ZOH).
+- ``lockstep`` (default): the period starting at step k is stepped only after the force
+  stamped t_k arrived. If it does not arrive within ``sim.force_timeout`` wall seconds, a
+  warning is logged, the timeout and a deadline miss are counted, and the last applied
+  force is held over the period (zero-order hold; 0 N before any force arrived).
+  Deterministic: the same inputs give the same numbers as the offline runner.
+- ``realtime``: paced by wall time (a timer steps the plant to the step wall time has
+  reached, at most two periods at once: the rest is counted as *overruns*). The newest
+  force received takes effect at the next step (one slot, nothing queues); a period whose
+  own force never took effect is a deadline miss (the previous force was held).
 - ``open_loop``: no controller; the plant steps as fast as possible with U = 0.
 
-Each step k publishes, in this order: ``/clock`` = t_k, the accelerometer sample that
-arrives at t_k (stamp t_k - tau), then ``/dcv/truth/summary`` (and every
-``sim.truth_decimation`` steps ``/dcv/truth/state``); the sample goes out right after the
-clock because the observer is waiting for it. The run ends after ``sim.duration``.
+The loop latency (wall time from publishing the sample a force was computed from to
+the plant stepping with that force) is in each batch (``latency_s``) and its p50/p99 over
+the last ``LATENCY_WINDOW`` forces in ``/diagnostics``. The run ends after
+``sim.duration``.
 
 The hot topics are published and received as CDR bytes built and decoded by
-:mod:`dcv_control.io.wire` (the same bytes rclpy would make, without the Python message
-objects); the node spins on :func:`dcv_control.ros.ros_io.spin_node`.
-
-Forces that are non-finite or for a step already taken (stale) are dropped and counted.
-``sim.force_timeout`` is the only live-tunable parameter; the others are read-only.
-``/diagnostics`` (1 Hz of simulation time): WARN while timeouts or dropped forces grew
-since the last report; counts, steps per wall second, the largest |force| applied.
+:mod:`dcv_control.io.wire`; the node spins on :func:`dcv_control.ros.ros_io.spin_node`.
+Forces that are non-finite or not newer than the last one (stale) are dropped and
+counted. ``sim.force_timeout`` is the only live-tunable parameter.
+``/diagnostics`` (1 Hz of simulation time): WARN while timeouts, dropped forces, deadline
+misses or overruns grew since the last report; counts, steps per wall second, the
+largest |force| applied, the control period, latency quantiles.
 """
 
 from __future__ import annotations
@@ -33,8 +39,10 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections import deque
 from typing import Any
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
@@ -42,7 +50,6 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray
 
 from dcv_control.io import topics, wire
@@ -58,7 +65,13 @@ from dcv_control.ros.ros_io import (
     wants_help,
 )
 from dcv_plant_sim.core.plant import Plant
+from dcv_plant_sim.core.schedule import ForceSchedule, PeriodBatch
 from dcv_plant_sim.core.truth import truth_state_vector, truth_summary_vector
+
+#: Loop latencies kept for the p50/p99 of /diagnostics (the most recent ones).
+LATENCY_WINDOW = 1000
+#: Counters that make the diagnostics WARN when they grew since the last report.
+WARN_COUNTS = ("timeouts", "stale_forces", "nonfinite_forces", "deadline_misses", "overruns")
 
 
 class PlantSimNode(Node):
@@ -71,17 +84,25 @@ class PlantSimNode(Node):
         self.mode = self.scenario.sim.mode
         self.plant = Plant(self.scenario)
         self.grid = self.scenario.grid
+        self.m = self.scenario.period_steps
         self.n_steps = round(self.scenario.sim.duration / self.grid.dt)
+        self.schedule = ForceSchedule(self.m)
+        self.batch = PeriodBatch()
         self.last_force = 0.0
-        self.pending: dict[int, float] = {}
-        self.counts = {"timeouts": 0, "stale_forces": 0, "nonfinite_forces": 0, "steps": 0}
-        self._reported = dict(self.counts)
+        self.counts = {"timeouts": 0, "nonfinite_forces": 0, "steps": 0, "overruns": 0}
+        self._reported = self.all_counts()
         self.max_abs_force = 0.0
         self.rate = RateMeter()
+        self.latencies: deque[float] = deque(maxlen=LATENCY_WINDOW)
+        self._batch_latency = math.nan
         self.done = False
         self._wait_started = 0.0
+        self._wall0 = 0.0
+        self._next_diag_k = 0
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK.name, qos_of(topics.CLOCK))
-        self.pub_accel = self.create_publisher(Imu, topics.ACCEL.name, qos_of(topics.ACCEL))
+        self.pub_batch = self.create_publisher(
+            Float64MultiArray, topics.ACCEL_BATCH.name, qos_of(topics.ACCEL_BATCH)
+        )
         self.pub_truth = self.create_publisher(
             Float64MultiArray, topics.TRUTH.name, qos_of(topics.TRUTH)
         )
@@ -96,27 +117,27 @@ class PlantSimNode(Node):
         )
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.started = False
-        # realtime: the pacing timer; open_loop: 100 steps per tick; lockstep: only the
-        # start-up check and the force timeout (steps are driven by on_force).
+        # realtime: the pacing timer (steps due by wall time); open_loop: one period per
+        # tick; lockstep: only the start-up check and the force timeout (steps are driven
+        # by on_force).
         period = {"realtime": self.grid.dt, "open_loop": 0.001}.get(self.mode, 0.02)
         self.timer = steady_timer(self, period, self.on_timer)
 
+    def all_counts(self) -> dict[str, int]:
+        """The node's and the force schedule's counters."""
+        return self.counts | self.schedule.counts
+
     # -- callbacks -------------------------------------------------------------------------
     def on_force(self, data: bytes) -> None:
-        """Store a force (WrenchStamped CDR) by its step index; in lockstep, advance when it
-        is the awaited one."""
+        """Offer a force (WrenchStamped CDR) to the schedule (newest wins); in lockstep,
+        step the period when it is the awaited one."""
         stamp_ns, value = wire.decode_wrench(data)
         k = round(stamp_seconds(stamp_ns) / self.grid.dt)
         if not math.isfinite(value):
             self.counts["nonfinite_forces"] += 1
             return
-        if k < self.plant.k:
-            self.counts["stale_forces"] += 1
-            return
-        if self.mode == "realtime":  # zero-order hold of the latest force (nothing queued)
-            self.last_force = value
-        elif self.mode == "lockstep":
-            self.pending[k] = value
+        self.schedule.offer(k, value)
+        if self.mode == "lockstep":
             self.advance_while_ready()
 
     def on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
@@ -134,89 +155,142 @@ class PlantSimNode(Node):
             if not self.ready_to_start():
                 return
             self.started = True
-            self.publish_step()
+            self._wall0 = time.monotonic()
+            self.record_sample()
+            self.publish_period()
             return
         if self.mode == "realtime":
-            self.step_with(self.last_force)
+            self.step_due()
         elif self.mode == "open_loop":
-            for _ in range(100):
-                if self.done:
-                    break
-                self.step_with(0.0)
+            self.step_period(0.0)
         elif time.monotonic() - self._wait_started > self.force_timeout:
             self.counts["timeouts"] += 1
             self.get_logger().warning(
                 f"no force for step {self.plant.k} within {self.force_timeout} s; "
                 f"holding the last force {self.last_force:.6g} N"
             )
-            self.step_with(self.last_force)
+            self.step_period(None)
 
     def ready_to_start(self) -> bool:
-        """Closed loop: the accelerometer has its subscribers and someone publishes forces."""
+        """Closed loop: the batch has its subscribers and someone publishes forces."""
         if self.mode == "open_loop":
             needed = self.scenario.sim.start_subscribers - 1
-            return self.pub_accel.get_subscription_count() >= needed
+            return self.pub_batch.get_subscription_count() >= needed
         return (
-            self.pub_accel.get_subscription_count() >= self.scenario.sim.start_subscribers
+            self.pub_batch.get_subscription_count() >= self.scenario.sim.start_subscribers
             and self.count_publishers(topics.FORCE.name) >= 1
         )
 
     # -- stepping --------------------------------------------------------------------------
     def advance_while_ready(self) -> None:
-        """Lockstep: step as long as the force of the current step is available."""
-        while not self.done and self.started and self.plant.k in self.pending:
-            self.step_with(self.pending.pop(self.plant.k))
+        """Lockstep: step whole periods while the force of the current period is there."""
+        while not self.done and self.started and self.schedule.waiting() == self.plant.k:
+            self.step_period(None)
 
-    def step_with(self, force: float) -> None:
-        """Apply ``force`` over [t_k, t_k + dt), then publish step k+1's outputs."""
-        self.last_force = force
-        self.max_abs_force = max(self.max_abs_force, abs(force))
-        self.plant.step(force)
+    def step_due(self) -> None:
+        """Realtime: the steps wall time has reached (at most two periods at once; the
+        rest is an *overrun*, counted: simulation time then falls behind wall time)."""
+        due = int((time.monotonic() - self._wall0) / self.grid.dt) - self.plant.k
+        if due > 2 * self.m:
+            self.counts["overruns"] += due - 2 * self.m
+            self._wall0 += (due - 2 * self.m) * self.grid.dt
+            due = 2 * self.m
+        for _ in range(max(0, due)):
+            if self.done:
+                break
+            self.step_one(None)
+
+    def step_period(self, force: float | None) -> None:
+        """Step to the end of the current period with the schedule's force (or ``force``)."""
+        self.step_one(force)
+        while not self.done and self.plant.k % self.m:
+            self.step_one(force)
+
+    def step_one(self, force: float | None) -> None:
+        """One grid step with the schedule's force (``force`` overrides it), recorded in
+        the batch; the period's batch goes out at its last step."""
+        k = self.plant.k
+        U = self.schedule.force_at(k, time.monotonic()) if force is None else force
+        for lat in self.schedule.take_latencies():
+            self.latencies.append(lat)
+            self._batch_latency = lat
+        self.last_force = U
+        self.max_abs_force = max(self.max_abs_force, abs(U))
+        self.batch.force(k, U)
+        self.plant.step(U)
         self.counts["steps"] += 1
         self.rate.tick()
         if self.plant.k >= self.n_steps:
             self.done = True
-        self.publish_step()
+            self.schedule.finish(self.plant.k)
+        self.record_sample()
+        if self.done or self.plant.k % self.m == 0:
+            self.publish_period()
 
-    def publish_step(self) -> None:
-        """Publish clock, the delayed measurement and truth of the current step (CDR bytes)."""
-        k, t = self.plant.k, self.plant.t
-        self.pub_clock.publish(wire.clock(wire.seconds_to_ns(t)))
+    def record_sample(self) -> None:
+        """The sample arriving at the current step and the truth row, into the batch."""
         if not self.done:
-            accel = self.plant.measurement()
-            self.pub_accel.publish(wire.imu(wire.seconds_to_ns(t - self.grid.tau), accel))
-        self.pub_truth.publish(
-            wire.float64_array(
-                truth_summary_vector(self.plant, self.last_force), wire.TRUTH_SUMMARY_LABEL
-            )
-        )
-        if k % self.scenario.sim.truth_decimation == 0:
+            self.batch.sample(self.plant.k, self.plant.measurement())
+        self.batch.row(truth_summary_vector(self.plant, self.last_force))
+        if self.plant.k % self.scenario.sim.truth_decimation == 0:
             self.pub_state.publish(
                 wire.float64_array(
                     truth_state_vector(self.plant), wire.truth_state_label(self.grid.N)
                 )
             )
-        if k % max(1, round(1.0 / self.grid.dt)) == 0:
+
+    def publish_period(self) -> None:
+        """/clock, the period's batch (samples and applied forces), its truth rows."""
+        k, t = self.plant.k, self.plant.t
+        self.pub_clock.publish(wire.clock(wire.seconds_to_ns(t)))
+        ks, samples, kf, forces, rows = self.batch.flush()
+        now = time.monotonic()
+        batch = wire.AccelBatch(
+            ks,
+            tuple(samples),
+            kf,
+            tuple(forces),
+            self.grid.dt,
+            self.schedule.counts["deadline_misses"],
+            self._batch_latency,
+            now - self._wall0,
+        )
+        self._batch_latency = math.nan
+        self.pub_batch.publish(wire.accel_batch(batch))
+        if samples:
+            self.schedule.published(ks + len(samples) - 1, now)
+        self.pub_truth.publish(wire.float64_array(np.concatenate(rows), wire.TRUTH_SUMMARY_LABEL))
+        if k >= self._next_diag_k or self.done:
+            self._next_diag_k = k + max(1, round(1.0 / self.grid.dt))
             self.publish_diagnostics()
         self._wait_started = time.monotonic()
 
+    def latency_quantiles(self) -> tuple[float, float]:
+        """p50 and p99 (s) of the last ``LATENCY_WINDOW`` loop latencies (NaN if none)."""
+        if not self.latencies:
+            return math.nan, math.nan
+        p50, p99 = np.percentile(np.fromiter(self.latencies, float), [50.0, 99.0])
+        return float(p50), float(p99)
+
     def publish_diagnostics(self) -> None:
-        """One DiagnosticStatus: WARN if timeouts or dropped forces grew since the last."""
-        grew = [
-            n
-            for n in ("timeouts", "stale_forces", "nonfinite_forces")
-            if self.counts[n] > self._reported[n]
-        ]
+        """One DiagnosticStatus: WARN if timeouts, dropped forces or misses grew."""
+        counts = self.all_counts()
+        grew = [n for n in WARN_COUNTS if counts[n] > self._reported[n]]
         level = DiagnosticStatus.WARN if grew else DiagnosticStatus.OK
         message = f"mode {self.mode}, step {self.plant.k}/{self.n_steps}"
         if grew:
             message += f"; new since last report: {', '.join(grew)}"
-        values = dict(self.counts) | {
+        p50, p99 = self.latency_quantiles()
+        values = dict(counts) | {
             "steps_per_wall_s": f"{self.rate.rate():.1f}",
             "max_abs_force": f"{self.max_abs_force:.6g}",
             "force_timeout_s": self.force_timeout,
+            "control_period_s": f"{self.scenario.control_period:.9g}",
+            "period_steps": self.m,
+            "loop_latency_p50_s": f"{p50:.6g}",
+            "loop_latency_p99_s": f"{p99:.6g}",
         }
-        self._reported = dict(self.counts)
+        self._reported = counts
         self.pub_diag.publish(
             diagnostics_msg("dcv/plant_sim", level, message, values, self.plant.t)
         )

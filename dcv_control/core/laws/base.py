@@ -39,12 +39,20 @@ class LawContext:
     gains : the observer's L0, L1 and the paper law's F0, F1.
     values : every ``controller``-scope parameter by dotted name (``controller.saturation``,
         the law's own parameters), checked against the schema.
+    period_steps : the control period in grid steps m (``controller.period``): ``force`` is
+        called once per period and its result held over m dt.
     """
 
     system: SandwichedSystem
     grid: CharacteristicGrid
     gains: Gains
     values: Mapping[str, ParameterValue]
+    period_steps: int = 1
+
+    @property
+    def period(self) -> float:
+        """The control period m dt (s): the time between two calls of ``force``."""
+        return self.period_steps * self.grid.dt
 
     def value(self, name: str) -> float:
         """A numeric parameter as a float (``LawError`` if it is absent)."""
@@ -96,7 +104,8 @@ class ControlLaw(ABC):
 
     @abstractmethod
     def force(self, est: EstimateLike) -> float:
-        """U_k (N) from the estimate at t_k; advances the law's internal state by dt."""
+        """U_k (N) from the estimate at t_k; advances the law's internal state by one control
+        period (``context.period``)."""
 
     def limit(self, U: float) -> float:
         """Count the step; ``SAFE_FORCE`` for a non-finite ``U``; clip to the saturation."""

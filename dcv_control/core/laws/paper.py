@@ -53,6 +53,7 @@ class PaperLaw(ControlLaw):
             context.gains,
             filter=LowPassSpec(omega_c=wc) if wc > 0.0 else None,
             saturation=self.saturation,
+            period=context.period,
         )
 
     def force(self, est: EstimateLike) -> float:
