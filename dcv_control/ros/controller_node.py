@@ -5,7 +5,8 @@ Subscribes to ``/dcv/observer/state`` (one estimate per control period); publish
 estimate's time t_k, the first step of the period) once per estimate, and
 ``/diagnostics``. Only the newest unanswered estimate is kept (a newer one replaces it:
 ``superseded_estimates``), so nothing queues behind a slow step. The law is chosen at
-start-up by the read-only parameter ``controller.law`` (``paper``, the default, or any registered law; an unknown
+start-up by the read-only parameter ``controller.law`` (``paper``, the default, or any
+registered law; an unknown
 name is refused at start-up naming the known ones). Optional saturation
 ``controller.saturation`` (N, 0 = off); the paper law's filter cut-off
 ``controller.filter_omega_c`` (rad/s, 0 = automatic).
