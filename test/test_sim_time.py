@@ -102,9 +102,10 @@ def test_sim_time_run_gives_the_offline_forces(tmp_path: Path) -> None:
     scenario = scenario_from_params(load_params_files(None) | PARAMS)
     offline = run_scenario(scenario)
     n = offline.t.size - 1
-    assert len(res["forces"]) == n
+    m = scenario.period_steps  # one force per control period
+    assert len(res["forces"]) == -(-n // m)
     scale = max(1.0, max(abs(f) for f in offline.force))
-    assert max(abs(a - b) for a, b in zip(res["forces"], offline.force[:n], strict=True)) <= (
+    assert max(abs(a - b) for a, b in zip(res["forces"], offline.force[:n:m], strict=True)) <= (
         1e-9 * scale
     )
 

@@ -287,6 +287,38 @@ def _check_len(data: FloatArray, need: int, topic: str, bag: Path) -> None:
         )
 
 
+def _custom_float(custom: dict[str, Any], name: str) -> float | None:
+    """A number of the bag's custom_data (None if absent or not a number)."""
+    try:
+        return float(custom[name]) if name in custom else None
+    except (TypeError, ValueError):
+        return None
+
+
+class _Pairer:
+    """Pairs full estimates with the truth snapshots of the same step, in either order."""
+
+    def __init__(self) -> None:
+        self.recent_est: deque[FloatArray] = deque(maxlen=16)
+        self.recent_truth: deque[FloatArray] = deque(maxlen=16)
+        self.pairs: list[tuple[FloatArray, FloatArray]] = []
+
+    def truth(self, data: FloatArray) -> None:
+        for est in self.recent_est:
+            if abs(est[0] - data[0]) < SAME_STEP_S:
+                self.pairs.append((est.copy(), data))
+                return
+        self.recent_truth.append(data)
+
+    def estimate(self, data: FloatArray) -> None:
+        for tr in self.recent_truth:
+            if abs(tr[0] - data[0]) < SAME_STEP_S:
+                self.pairs.append((data.copy(), tr))
+                self.recent_truth.remove(tr)
+                return
+        self.recent_est.append(data)
+
+
 def load_run(
     path: str | Path, *, progress: bool | None = None, stream: TextIO | None = None
 ) -> Run:
@@ -324,14 +356,10 @@ def load_run(
     truth_rows: list[FloatArray] = []
     est_t: list[float] = []
     est_head: list[FloatArray] = []
-    recent_est: deque[FloatArray] = deque(maxlen=16)
-    recent_truth: deque[FloatArray] = deque(maxlen=16)
-    pairs: list[tuple[FloatArray, FloatArray]] = []
+    pairer = _Pairer()
+    pairs = pairer.pairs
     batches: list[wire.AccelBatch] = []
     n_summary = len(TRUTH_SUMMARY_LAYOUT)
-
-    def pair(est: FloatArray, truth: FloatArray) -> None:
-        pairs.append((est.copy(), truth))
 
     try:
         with Reader(bag) as reader:
@@ -364,26 +392,13 @@ def load_run(
                     _check_len(data, _NH, topic, bag)
                     _check_len(data, _NH + 2 * (int(data[_N_TRUTH]) + 1), topic, bag)
                     truth_rows.append(data)
-                    t = data[0]
-                    for est in recent_est:
-                        if abs(est[0] - t) < SAME_STEP_S:
-                            pair(est, data)
-                            break
-                    else:
-                        recent_truth.append(data)
+                    pairer.truth(data)
                 elif topic == ESTIMATE.name:
                     _label, data = wire.decode_float64_array(raw)
                     _check_len(data, _NE, topic, bag)
                     est_t.append(float(data[0]))
                     est_head.append(data[1:4].copy())
-                    t = data[0]
-                    for tr in recent_truth:
-                        if abs(tr[0] - t) < SAME_STEP_S:
-                            pair(data, tr)
-                            recent_truth.remove(tr)
-                            break
-                    else:
-                        recent_est.append(data)
+                    pairer.estimate(data)
             bar.finish()
     except AnalysisError:
         raise
@@ -428,11 +443,7 @@ def _loop_stats(batches: list[wire.AccelBatch], custom: dict[str, Any]) -> LoopS
     last = batches[-1]
     t_end = (last.k_force + len(last.forces)) * last.dt
     t_first = batches[0].k_sample * batches[0].dt
-    period: float | None = None
-    try:
-        period = float(custom["controller.period"]) if "controller.period" in custom else None
-    except (TypeError, ValueError):
-        period = None
+    period = _custom_float(custom, "controller.period")
     if len(batches) > 1:  # the steps between two batches: the period the plant ran
         steps = [len(b.forces) for b in batches[1:-1] if b.forces] or [len(last.forces)]
         period = float(np.median(steps)) * last.dt

@@ -1,0 +1,92 @@
+"""The 3-process loop at its control period, as ``dcv-run`` runs it (prints figures; not a
+test).
+
+For each case, ``dcv-run --mode processes`` (plant_sim, observer, controller and the
+recorder in this process) records a bag, and ``dcv-analyze``'s summary of it gives
+``control_period_s``, ``real_time_factor`` (simulated over the plant's wall time between
+its first and last batch), ``loop_latency_p50_s``/``p99_s`` (measured by the plant: sample
+out -> force taking effect) and ``deadline_misses``. For realtime runs, also the p99 of
+the latencies of the first and the last 10 s and the miss ratio (misses over periods).
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_period_loop.py [--lockstep-s 10] [--realtime-s 60]
+        [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from dcv_control.apps.analyze import load_run, summarize
+from dcv_control.ros.system import run_system
+
+ROOT = Path(__file__).resolve().parent.parent
+PARAMS = ROOT / "params" / "dcv_paper.yaml"
+
+
+def _run(overrides: dict[str, object], domain: int) -> tuple[dict[str, object], np.ndarray]:
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    bag = Path(tempfile.mkdtemp(prefix="dcv-bench-")) / "bag"
+    run_system(PARAMS, bag, overrides=overrides)
+    run = load_run(bag, progress=False)
+    lat = run.loop.latency_s if run.loop is not None else np.zeros(0)
+    return summarize(run), lat
+
+
+def _fmt(x: object, scale: float = 1.0, spec: str = ".2f") -> str:
+    return "n/a" if x is None else format(float(x) * scale, spec)  # type: ignore[arg-type]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--lockstep-s", type=float, default=10.0)
+    parser.add_argument("--realtime-s", type=float, default=60.0)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--periods", default="0.01,0.001")
+    args = parser.parse_args()
+    base = 200 + os.getpid() % 25
+    for period in (float(p) for p in args.periods.split(",")):
+        rtf = []
+        for i in range(args.repeat):
+            over = {"sim.duration": args.lockstep_s, "controller.period": period}
+            s, lat = _run(over, base)
+            rtf.append(float(s["real_time_factor"] or 0.0))  # type: ignore[arg-type]
+            print(
+                f"lockstep period {1e3 * period:g} ms run {i + 1}: RTF {rtf[-1]:.2f}, latency "
+                f"p50 {_fmt(s['loop_latency_p50_s'], 1e3, '.3f')} ms, p99 "
+                f"{_fmt(s['loop_latency_p99_s'], 1e3, '.3f')} ms, misses {s['deadline_misses']}",
+                flush=True,
+            )
+        print(f"lockstep {1e3 * period:g} ms: RTF best {max(rtf):.2f}, median "
+              f"{statistics.median(rtf):.2f}", flush=True)  # fmt: skip
+    if args.realtime_s <= 0:
+        return
+    for i in range(args.repeat):
+        over = {"sim.duration": args.realtime_s, "sim.mode": "realtime"}
+        s, lat = _run(over, base + 1)
+        n10 = max(1, lat.size * 10 // max(1, int(args.realtime_s)))
+        first, last = lat[:n10], lat[-n10:]
+        periods = args.realtime_s / float(s["control_period_s"] or 0.01)  # type: ignore[arg-type]
+        miss = int(s["deadline_misses"] or 0)  # type: ignore[call-overload]
+        print(
+            f"realtime {args.realtime_s:g} s run {i + 1}: RTF "
+            f"{_fmt(s['real_time_factor'], 1.0, '.3f')}, latency p50 "
+            f"{_fmt(s['loop_latency_p50_s'], 1e3, '.3f')} ms, p99 "
+            f"{_fmt(s['loop_latency_p99_s'], 1e3, '.3f')} ms; p99 first 10 s "
+            f"{1e3 * np.percentile(first, 99):.3f} ms, last 10 s "
+            f"{1e3 * np.percentile(last, 99):.3f} ms; deadline misses {miss} of "
+            f"{periods:.0f} periods ({100 * miss / periods:.3f} %)",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()
