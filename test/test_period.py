@@ -56,14 +56,15 @@ def test_zero_order_hold_over_the_period(m: int) -> None:
 
 
 def test_period_must_be_whole_steps() -> None:
-    dt = 1.000109e-3
+    dt = 1.0e-3
     assert period_steps(0.01, dt) == 10 and period_steps(0.001, dt) == 1
-    with pytest.raises(ModelError, match=r"controller\.period = 0\.0015 s .*dt = 0\.001000109"):
+    with pytest.raises(ModelError, match=r"controller\.period = 0\.0015 s .*sim\.dt = 0\.001 s"):
         period_steps(0.0015, dt)
     with pytest.raises(ModelError, match=r"controller\.period"):
         period_steps(0.0, dt)
     base = load_scenario(None)
     assert base.period_steps == 10
+    assert base.control_period == pytest.approx(10 * base.grid.dt)
     with pytest.raises(ModelError, match=r"controller\.period"):
         _ = replace(base, period=0.0105).period_steps
 

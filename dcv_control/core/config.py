@@ -213,8 +213,9 @@ class Scenario:
 
     @cached_property
     def period_steps(self) -> int:
-        """``controller.period`` in grid steps m (ModelError naming it if not whole)."""
-        return period_steps(self.period, self.grid.dt)
+        """``controller.period`` in steps m of ``sim.dt`` (ModelError naming it if not a
+        whole number); the period actually run is m grid steps (:attr:`control_period`)."""
+        return period_steps(self.period, self.sim.dt)
 
     @property
     def control_period(self) -> float:

@@ -81,7 +81,8 @@ def characteristic_grid(travel_time: float, dt_nominal: float, tau: float) -> Ch
 
 
 def period_steps(period: float, dt: float, name: str = "controller.period") -> int:
-    """The control period as a whole number m >= 1 of grid steps dt.
+    """The control period as a whole number m >= 1 of (nominal) steps dt (``sim.dt``: the
+    grid's step is within 1/(2N) of it, so the period run is m grid steps).
 
     Raises
     ------
@@ -90,11 +91,13 @@ def period_steps(period: float, dt: float, name: str = "controller.period") -> i
         positive multiple of ``dt``; the message names the parameter and the step.
     """
     if not (math.isfinite(period) and period > 0.0):
-        raise ModelError(f"{name} = {period!r} s must be a positive multiple of dt = {dt:.9g} s")
+        raise ModelError(
+            f"{name} = {period!r} s must be a positive multiple of sim.dt = {dt:.9g} s"
+        )
     m = round(period / dt)
     if m < 1 or abs(m * dt - period) > DELAY_RELATIVE_TOLERANCE * period:
         raise ModelError(
-            f"{name} = {period} s is not a whole number of plant steps dt = {dt:.9g} s to "
+            f"{name} = {period} s is not a whole number of plant steps sim.dt = {dt:.9g} s to "
             f"within {DELAY_RELATIVE_TOLERANCE:g} relative (nearest: {max(m, 1)} steps = "
             f"{max(m, 1) * dt:.9g} s)"
         )

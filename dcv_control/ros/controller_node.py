@@ -106,6 +106,7 @@ class ControllerNode(Node):
         #: The newest estimate not answered yet (one slot: a newer one replaces it, counted
         #: ``superseded_estimates``; nothing queues).
         self.pending: bytes | None = None
+        self._consumers_ready = False
         # the estimate subscription before the force publisher: once the plant and the
         # observer see the force publisher, the subscription is already announced
         self.create_subscription(
@@ -174,10 +175,20 @@ class ControllerNode(Node):
         self.flush()
 
     def flush(self) -> None:
-        """The control step for the newest estimate, once the force has a subscriber."""
-        if self.pending is not None and self.pub.get_subscription_count() > 0:
+        """The control step for the newest estimate, once the force has its subscribers."""
+        if self.pending is not None and self.consumers_ready():
             data, self.pending = self.pending, None
             self.control_step(data)
+
+    def consumers_ready(self) -> bool:
+        """The force has a subscriber and every discovered subscriber of it is matched, so
+        that no force of a short run is lost to a late match (checked until true)."""
+        if not self._consumers_ready:
+            matched = self.pub.get_subscription_count()
+            self._consumers_ready = matched >= 1 and matched >= self.count_subscribers(
+                topics.FORCE.name
+            )
+        return self._consumers_ready
 
     def on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Validate a live change; start the background rebuild (see module docstring)."""

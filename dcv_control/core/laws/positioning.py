@@ -409,7 +409,7 @@ class PositioningLaw(ControlLaw):
             if not (math.isfinite(v) and 0.0 <= v <= hi):
                 raise LawError(f"parameter positioning.{name} = {v!r} must lie in [0, {hi}]")
         co = StepCoefficients.from_system(context.system, context.grid)
-        self._dt = float(context.grid.dt)
+        self._period = float(context.period)  # one call of force per control period
         self._eA0 = co.eA0
         self._a0 = co.W0_0 * co.E0
         self._a1 = co.W1_0 * co.E0
@@ -461,7 +461,7 @@ class PositioningLaw(ControlLaw):
             + float(self._kw @ w)
         )
         t = getattr(est, "t", None)
-        sigma = self.absorb_weight(float(t) if t is not None else self.steps * self._dt)
+        sigma = self.absorb_weight(float(t) if t is not None else self.steps * self._period)
         if sigma > 0.0:
             raw = (1.0 - sigma) * raw + sigma * self.absorber_force(est)
         self.last_unclipped = raw
