@@ -467,10 +467,12 @@ def _estimate_error(est: Estimate, plant: Plant) -> float:
 
 def _scenario_for(args: argparse.Namespace, extra: Sequence[str] = ()) -> Scenario:
     params = load_params_files([*(args.params or [default_params_path()]), *extra])
-    tau = float(params.get("delay.tau", Scenario().tau))
+    scenario = scenario_from_params(params, validate=False)  # every value checked
     if extra:  # the plant's grid is its own: its delay is rounded to it below
-        params["delay.tau"] = 0.0
-    scenario = replace(scenario_from_params(params, validate=False), tau=tau)
+        tau = scenario.tau
+        scenario = replace(
+            scenario_from_params(params | {"delay.tau": 0.0}, validate=False), tau=tau
+        )
     dist = replace(scenario.disturbance, enabled=args.disturbance != "off")
     if args.disturbance in ("literal", "per_mass"):
         dist = replace(dist, scale=args.disturbance)
