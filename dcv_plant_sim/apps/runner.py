@@ -47,6 +47,8 @@ from dcv_control.core.metrics import (
 )
 from dcv_control.core.model import PAYLOAD_TOLERANCE_M, ModelError
 from dcv_control.core.observer import Estimate
+from dcv_control.core.parameters import coerce
+from dcv_control.core.schema import SCHEMA
 from dcv_control.io import topics, wire
 from dcv_control.io.estimate_msg import physical_vector
 from dcv_plant_sim.core.plant import Plant
@@ -467,12 +469,12 @@ def _estimate_error(est: Estimate, plant: Plant) -> float:
 
 def _scenario_for(args: argparse.Namespace, extra: Sequence[str] = ()) -> Scenario:
     params = load_params_files([*(args.params or [default_params_path()]), *extra])
-    scenario = scenario_from_params(params, validate=False)  # every value checked
     if extra:  # the plant's grid is its own: its delay is rounded to it below
-        tau = scenario.tau
-        scenario = replace(
-            scenario_from_params(params | {"delay.tau": 0.0}, validate=False), tau=tau
-        )
+        tau = float(coerce(SCHEMA["delay.tau"], params.get("delay.tau", Scenario().tau)))
+        scenario = scenario_from_params(params | {"delay.tau": 0.0}, validate=False)
+        scenario = replace(scenario, tau=tau)
+    else:
+        scenario = scenario_from_params(params, validate=False)  # every value checked
     dist = replace(scenario.disturbance, enabled=args.disturbance != "off")
     if args.disturbance in ("literal", "per_mass"):
         dist = replace(dist, scale=args.disturbance)
