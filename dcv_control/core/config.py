@@ -64,11 +64,29 @@ __all__ = [
 PARAMS_FILENAME = "dcv_paper.yaml"
 
 
+class DuplicateKeyError(yaml.YAMLError):  # type: ignore[misc]
+    """A mapping of a params file gives the same key twice."""
+
+
 class _ParamsLoader(yaml.SafeLoader):  # type: ignore[misc]
     """SafeLoader that reads ``4.0e9`` as a double, like the ROS 2 parameter parser.
 
-    PyYAML follows YAML 1.1, where an exponent without a sign makes a string.
+    PyYAML follows YAML 1.1, where an exponent without a sign makes a string. A key
+    given twice in one mapping is an error (PyYAML would keep the last one silently).
     """
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+        """A mapping; a duplicate key raises a YAML error naming the key and its line."""
+        seen: dict[Any, int] = {}
+        for key_node, _value in node.value:
+            key = self.construct_object(key_node, deep=True)
+            line = key_node.start_mark.line + 1
+            if key in seen:
+                raise DuplicateKeyError(
+                    f"key {key!r} is given twice (lines {seen[key]} and {line})"
+                )
+            seen[key] = line
+        return super().construct_mapping(node, deep)
 
 
 _ParamsLoader.add_implicit_resolver(
@@ -146,13 +164,25 @@ def load_params_file(path: str | os.PathLike[str], node: str | None = None) -> d
     Raises
     ------
     ConfigError
-        If the file is missing, is not valid YAML, or lacks ``ros__parameters``.
+        If the file is missing, a directory, not UTF-8 text, not valid YAML (a key given
+        twice in one mapping is refused, naming it), or lacks ``ros__parameters``.
     """
     p = Path(path)
+    if p.is_dir():
+        raise ConfigError(f"params file {str(p)!r} is a directory, not a YAML file")
     if not p.is_file():
         raise ConfigError(f"params file {str(p)!r} does not exist")
     try:
-        doc = yaml.load(p.read_text(), Loader=_ParamsLoader)
+        doc = yaml.load(p.read_text(encoding="utf-8"), Loader=_ParamsLoader)
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"params file {str(p)!r} is not a text (UTF-8) file: byte {exc.start} is "
+            f"{exc.object[exc.start : exc.start + 1]!r}"
+        ) from None
+    except OSError as exc:
+        raise ConfigError(f"params file {str(p)!r} cannot be read: {exc.strerror}") from None
+    except DuplicateKeyError as exc:
+        raise ConfigError(f"params file {str(p)!r}: {exc}") from None
     except yaml.YAMLError as exc:
         raise ConfigError(f"params file {str(p)!r} is not valid YAML: {exc}") from exc
     if not isinstance(doc, dict) or not doc:
