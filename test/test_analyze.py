@@ -214,15 +214,28 @@ def _bad(tmp_path: Path, recorded: tuple[Path, Truth]) -> Path:
     return bag
 
 
-def test_truncated_bag_clear_error(recorded: tuple[Path, Truth], tmp_path: Path) -> None:
+def test_truncated_bag_is_salvaged_and_incomplete(
+    recorded: tuple[Path, Truth], tmp_path: Path
+) -> None:
+    """A listed file cut in half: the complete chunks are read, the range is named, and the
+    run is incomplete (exit 3, never scored)."""
     bag = _bad(tmp_path, recorded)
     victim = bag / "openloop_1.mcap"
     data = victim.read_bytes()
     victim.write_bytes(data[: len(data) // 2])
     rc, out, err = run_cli(str(bag), "--json")
-    assert rc == 2 and out == ""
-    assert "openloop_1.mcap" in err and "truncated" in err
+    assert rc == 3, err
+    doc = json.loads(out)
+    assert doc["complete"] is False and doc["payload_within_tolerance"] is None
+    assert "openloop_1.mcap is truncated" in err and "recovered" in err and "t = " in err
     assert "Traceback" not in err
+    full = load_run(recorded[0], progress=False)
+    part = load_run(bag, progress=False)
+    assert part.salvaged and 0 < part.summary.shape[0] < full.summary.shape[0]
+    # what was recovered is exactly what was recorded at those times
+    t_full = full.column("t")
+    idx = np.searchsorted(t_full, part.column("t"))
+    np.testing.assert_array_equal(full.summary[idx], part.summary)
 
 
 @pytest.mark.parametrize(

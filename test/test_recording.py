@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -210,14 +211,16 @@ def test_sigkill_mid_run_loses_at_most_last_second(tmp_path: Path) -> None:
     assert read_mcap(bag) == counts
     # 3.5 s were written; files [0,1), [1,2), [2,3) s were finished
     assert counts == {CLOCK.name: 3000, FORCE.name: 3000, TRUTH.name: 3000}
-    assert (bag / ACTIVE_DIR).is_dir()  # the unfinished file, ignored by readers
+    assert (bag / ACTIVE_DIR).is_dir()  # the unfinished file, ignored by rosbags' reader
     import io
 
-    from dcv_control.apps.analyze import command
+    from dcv_control.apps.analyze import EXIT_INCOMPLETE, command
 
     out, err = io.StringIO(), io.StringIO()
-    assert command([str(bag), "--json"], out=out, err=err) == 0
+    # dcv-analyze salvages its complete chunks; the run is incomplete, not scored
+    assert command([str(bag), "--json"], out=out, err=err) == EXIT_INCOMPLETE
     assert "not closed cleanly" in err.getvalue()
+    assert json.loads(out.getvalue())["complete"] is False
 
 
 def test_recorder_imports_without_rclpy() -> None:

@@ -22,7 +22,7 @@ import json
 import math
 import sys
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
@@ -39,7 +39,7 @@ from dcv_control.core.metrics import (
 )
 from dcv_control.core.model import PAYLOAD_TOLERANCE_M
 from dcv_control.io import wire
-from dcv_control.io.recording import ACTIVE_DIR
+from dcv_control.io.recording import ACTIVE_DIR, Salvage, salvage_mcap
 from dcv_control.io.scenario_record import CONTROL_KEY
 from dcv_control.io.topics import (
     ACCEL_BATCH,
@@ -68,6 +68,11 @@ SAME_STEP_S = 1.0e-6
 #: Show a progress bar on a terminal for bags with more messages than this.
 PROGRESS_MIN_MESSAGES = 20_000
 MCAP_MAGIC = b"\x89MCAP0\r\n"
+#: Key of :func:`_bag_metadata`'s result listing the files without an MCAP footer.
+TRUNCATED_KEY = "dcv_truncated_files"
+#: Exit code of ``dcv-analyze`` for a run that is incomplete (ended before its duration,
+#: marked incomplete by its recorder, or salvaged from a truncated file).
+EXIT_INCOMPLETE = 3
 CSV_COLUMNS = (
     "t_s",
     "crane_velocity_mps",
@@ -140,6 +145,8 @@ class Run:
     control_law : ``custom_data['controller.law']`` (or ``dcv.control``); None if absent.
     warnings : notes for stderr (bag not closed cleanly...).
     loop : the plant's batches (applied forces, latencies, misses); None if absent.
+    custom : metadata.yaml custom_data (strings).
+    salvaged : some data came from a truncated file (see :func:`iter_messages`).
     """
 
     path: Path
@@ -156,6 +163,8 @@ class Run:
     warnings: list[str] = field(default_factory=list)
     control_law: str | None = None
     loop: LoopStats | None = None
+    custom: dict[str, str] = field(default_factory=dict)
+    salvaged: bool = False
 
     def column(self, name: str) -> FloatArray:
         """A column of the truth summary by its TRUTH_SUMMARY_LAYOUT name."""
@@ -226,6 +235,7 @@ def _bag_metadata(bag: Path) -> dict[str, Any]:
         ) from None
     if storage != "mcap":
         raise AnalysisError(f"bag {str(bag)!r}: storage {storage!r} is not mcap")
+    truncated: list[str] = []
     for name in files:
         f = bag / Path(name).name
         if not f.is_file():
@@ -240,10 +250,74 @@ def _bag_metadata(bag: Path) -> dict[str, Any]:
         if head != MCAP_MAGIC:
             raise AnalysisError(f"bag {str(bag)!r}: file {f.name} is not an MCAP file")
         if size < 16 or tail != MCAP_MAGIC:
-            raise AnalysisError(
-                f"bag {str(bag)!r}: file {f.name} is truncated ({size} bytes, no MCAP footer)"
-            )
-    return dict(info)
+            truncated.append(f.name)
+    out = dict(info)
+    out[TRUNCATED_KEY] = truncated
+    return out
+
+
+def iter_messages(
+    bag: Path, info: dict[str, Any], warnings: list[str], wanted: set[str] | None = None
+) -> Iterator[tuple[str, bytes]]:
+    """``(topic, cdr_bytes)`` of a bag in file order, salvaging what can be salvaged.
+
+    A bag whose listed files all end in an MCAP footer is read with rosbags' reader. If a
+    listed file is truncated (no footer), every listed file is read as a stream instead
+    and the complete chunks of the truncated one are kept (:func:`salvage_mcap`). The
+    unfinished file of a killed recorder (``.active/``) is salvaged the same way. Each
+    salvaged file adds a warning naming the time range it gave.
+
+    Parameters
+    ----------
+    bag
+        Bag directory (checked by :func:`_bag_metadata`, which gives ``info``).
+    info
+        Its metadata (with the truncated file names under ``TRUNCATED_KEY``).
+    warnings
+        Receives one line per salvaged file.
+    wanted
+        Topics to yield (None: all).
+    """
+    from rosbags.rosbag2 import Reader
+
+    truncated = list(info.get(TRUNCATED_KEY, []))
+    files = [bag / Path(str(n)).name for n in info["relative_file_paths"]]
+    if not truncated:
+        with Reader(bag) as reader:
+            conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
+            for conn, _ts, raw in reader.messages(connections=conns):
+                yield conn.topic, raw
+    else:
+        for f in files:
+            yield from _salvaged(f, f.name in truncated, warnings, wanted)
+    active = sorted((bag / ACTIVE_DIR).glob("*/*.mcap")) if (bag / ACTIVE_DIR).is_dir() else []
+    for f in active:
+        yield from _salvaged(f, True, warnings, wanted)
+
+
+def _salvaged(
+    f: Path, truncated: bool, warnings: list[str], wanted: set[str] | None
+) -> Iterator[tuple[str, bytes]]:
+    report = Salvage(f.name)
+    for topic, _ts, raw in salvage_mcap(f, report):
+        if wanted is None or topic in wanted:
+            yield topic, raw
+    if truncated or report.stopped_by:
+        warnings.append(
+            f"file {f.name} is truncated ({f.stat().st_size} bytes, no MCAP footer); "
+            f"recovered {report.count} messages from its complete chunks, {report.time_range()}"
+        )
+
+
+def _metadata_topics(info: dict[str, Any]) -> dict[str, int]:
+    """Topic -> message count as ``metadata.yaml`` lists them (empty if it lists none)."""
+    out: dict[str, int] = {}
+    for entry in info.get("topics_with_message_count") or []:
+        try:
+            out[str(entry["topic_metadata"]["name"])] = int(entry["message_count"])
+        except (KeyError, TypeError, ValueError):
+            continue
+    return out
 
 
 def _stack(rows: list[FloatArray], width: int) -> FloatArray:
@@ -319,6 +393,19 @@ class _Pairer:
         self.recent_est.append(data)
 
 
+def _preamble(bag: Path, info: dict[str, Any]) -> tuple[list[str], dict[str, str], float | None]:
+    """Warnings so far (bag not closed cleanly), custom_data as strings, cable length L."""
+    warnings: list[str] = []
+    if (bag / ACTIVE_DIR).exists():
+        warnings.append(
+            f"bag {str(bag)!r} was not closed cleanly; the complete chunks of its "
+            "unfinished last file are salvaged"
+        )
+    raw = info.get("custom_data") or {}
+    custom = {str(k): str(v) for k, v in raw.items()} if isinstance(raw, dict) else {}
+    return warnings, custom, _length_of(custom)
+
+
 def load_run(
     path: str | Path, *, progress: bool | None = None, stream: TextIO | None = None
 ) -> Run:
@@ -337,19 +424,10 @@ def load_run(
     AnalysisError
         If the bag is missing, truncated or corrupt, or a message has the wrong shape.
     """
-    from rosbags.rosbag2 import Reader
-
     bag = Path(path)
     info = _bag_metadata(bag)
     stream = stream if stream is not None else sys.stderr
-    warnings: list[str] = []
-    if (bag / ACTIVE_DIR).exists():
-        warnings.append(
-            f"bag {str(bag)!r} was not closed cleanly; its unfinished last file is ignored"
-        )
-    custom = info.get("custom_data") or {}
-    length_m = _length_of(custom)
-
+    warnings, custom, length_m = _preamble(bag, info)
     summary_rows: list[FloatArray] = []
     force_t: list[float] = []
     force_v: list[float] = []
@@ -361,45 +439,40 @@ def load_run(
     batches: list[wire.AccelBatch] = []
     n_summary = len(TRUTH_SUMMARY_LAYOUT)
 
+    counts = _metadata_topics(info)
+    total = sum(counts.values())
+    counts = dict.fromkeys(counts, 0)
+    show = progress if progress is not None else (total > PROGRESS_MIN_MESSAGES and stream.isatty())
+    bar = Progress(total, stream, bool(show), f"reading {bag.name}")
+    topic = ""
     try:
-        with Reader(bag) as reader:
-            counts = {c.topic: 0 for c in reader.connections}
-            total = reader.message_count
-            show = (
-                progress
-                if progress is not None
-                else (total > PROGRESS_MIN_MESSAGES and stream.isatty())
-            )
-            bar = Progress(total, stream, bool(show), f"reading {bag.name}")
-            topic = ""
-            for conn, _ts, raw in reader.messages():
-                topic = conn.topic
-                counts[topic] += 1
-                bar.update()
-                if topic == TRUTH.name:  # one row per step, a period's rows per message
-                    _label, data = wire.decode_float64_array(raw)
-                    _check_len(data, n_summary, topic, bag)
-                    rows = data[: data.size - data.size % n_summary].reshape(-1, n_summary)
-                    summary_rows.extend(rows)
-                elif topic == ACCEL_BATCH.name:
-                    batches.append(wire.decode_accel_batch(raw))
-                elif topic == FORCE.name:
-                    stamp, fx = wire.decode_wrench(raw)
-                    force_t.append(stamp / wire.NS_PER_S)
-                    force_v.append(fx)
-                elif topic == TRUTH_STATE.name:
-                    _label, data = wire.decode_float64_array(raw)
-                    _check_len(data, _NH, topic, bag)
-                    _check_len(data, _NH + 2 * (int(data[_N_TRUTH]) + 1), topic, bag)
-                    truth_rows.append(data)
-                    pairer.truth(data)
-                elif topic == ESTIMATE.name:
-                    _label, data = wire.decode_float64_array(raw)
-                    _check_len(data, _NE, topic, bag)
-                    est_t.append(float(data[0]))
-                    est_head.append(data[1:4].copy())
-                    pairer.estimate(data)
-            bar.finish()
+        for topic, raw in iter_messages(bag, info, warnings):
+            counts[topic] = counts.get(topic, 0) + 1
+            bar.update()
+            if topic == TRUTH.name:  # one row per step, a period's rows per message
+                _label, data = wire.decode_float64_array(raw)
+                _check_len(data, n_summary, topic, bag)
+                rows = data[: data.size - data.size % n_summary].reshape(-1, n_summary)
+                summary_rows.extend(rows)
+            elif topic == ACCEL_BATCH.name:
+                batches.append(wire.decode_accel_batch(raw))
+            elif topic == FORCE.name:
+                stamp, fx = wire.decode_wrench(raw)
+                force_t.append(stamp / wire.NS_PER_S)
+                force_v.append(fx)
+            elif topic == TRUTH_STATE.name:
+                _label, data = wire.decode_float64_array(raw)
+                _check_len(data, _NH, topic, bag)
+                _check_len(data, _NH + 2 * (int(data[_N_TRUTH]) + 1), topic, bag)
+                truth_rows.append(data)
+                pairer.truth(data)
+            elif topic == ESTIMATE.name:
+                _label, data = wire.decode_float64_array(raw)
+                _check_len(data, _NE, topic, bag)
+                est_t.append(float(data[0]))
+                est_head.append(data[1:4].copy())
+                pairer.estimate(data)
+        bar.finish()
     except AnalysisError:
         raise
     except wire.WireError as exc:
@@ -425,6 +498,8 @@ def load_run(
         length_m=length_m,
         warnings=warnings,
         control_law=_control_law(custom),
+        custom=custom,
+        salvaged=bool(info.get(TRUNCATED_KEY)) or (bag / ACTIVE_DIR).is_dir(),
         loop=_loop_stats(batches, custom),
     )
 
@@ -545,11 +620,46 @@ def observer_error_final(run: Run) -> tuple[float | None, float | None]:
     return float(tr.t[i]), float(err)
 
 
+def completeness(run: Run, t_end: float, dt: float | None) -> tuple[bool | None, float | None, str]:
+    """``(complete, duration requested (s), reason if incomplete)`` of a run.
+
+    The requested duration is ``custom_data['duration_requested_s']`` (written by
+    ``dcv-sim`` and ``dcv-run``), else the scenario's ``sim.duration``. A run is
+    incomplete if its recorder marked it so (``custom_data['complete'] == 'false'``),
+    if data came from a truncated file, or if its last truth sample is more than half a
+    step before the requested end. None: nothing says what was requested (a bag not
+    written by this package).
+    """
+    custom = run.custom
+    requested: float | None = None
+    for key in ("duration_requested_s", "sim.duration"):
+        try:
+            requested = float(custom[key])
+            break
+        except (KeyError, ValueError):
+            continue
+    reasons = []
+    if run.salvaged:
+        reasons.append("part of the data was salvaged from a truncated file")
+    if custom.get("complete", "").lower() == "false":
+        reasons.append("its recorder marked it incomplete")
+    half = 0.5 * (dt or 0.0) + 1e-9
+    if requested is not None and t_end + half < requested:
+        reasons.append(f"it ends at t = {t_end:.6g} s of the {requested:.6g} s requested")
+    if reasons:
+        return False, requested, "; ".join(reasons)
+    if requested is None and "complete" not in custom:
+        return None, None, ""
+    return True, requested, ""
+
+
 def summarize(run: Run) -> dict[str, Any]:
     """The numbers of a run (the ``--json`` object).
 
-    Keys: ``bag``, ``t_end_s``, ``steps``, ``dt_s``, ``payload_displacement_final_m``,
-    ``payload_tolerance_m``, ``payload_within_tolerance``, ``crane_velocity_final_mps``,
+    Keys: ``bag``, ``complete``, ``incomplete_reason``, ``t_end_s``,
+    ``duration_requested_s``, ``steps``, ``dt_s``, ``payload_displacement_final_m``,
+    ``payload_tolerance_m``, ``payload_within_tolerance`` (None for an incomplete run: it
+    is never scored), ``crane_velocity_final_mps``,
     ``payload_velocity_final_mps``, ``cable_energy_initial_J``, ``cable_energy_final_J``,
     ``energy_decay_rate_per_s``, ``force_max_abs_N``, ``force_final_abs_N``,
     ``observer_error_linf_final``, ``observer_error_time_s``, ``control_law`` (the law the
@@ -578,16 +688,20 @@ def summarize(run: Run) -> dict[str, Any]:
         force = run.column("force")
     t_err, err = observer_error_final(run)
     final_b = _f(b_l[-1])
+    dt = _f(np.median(np.diff(t))) if t.size > 1 else None
+    complete, requested, why = completeness(run, float(t[-1]), dt)
+    within = None if final_b is None else bool(abs(final_b) <= PAYLOAD_TOLERANCE_M)
     return {
         "bag": str(run.path),
+        "complete": complete,
+        "incomplete_reason": why,
         "t_end_s": _f(t[-1]),
+        "duration_requested_s": requested,
         "steps": int(t.size),
-        "dt_s": _f(np.median(np.diff(t))) if t.size > 1 else None,
+        "dt_s": dt,
         "payload_displacement_final_m": final_b,
         "payload_tolerance_m": PAYLOAD_TOLERANCE_M,
-        "payload_within_tolerance": None
-        if final_b is None
-        else bool(abs(final_b) <= PAYLOAD_TOLERANCE_M),
+        "payload_within_tolerance": None if complete is False else within,
         "crane_velocity_final_mps": _f(run.column("crane_velocity")[-1]),
         "payload_velocity_final_mps": _f(run.column("payload_velocity")[-1]),
         "cable_energy_initial_J": _f(energy[0]),
@@ -887,7 +1001,9 @@ def observer_scalar_errors(run: Run) -> tuple[FloatArray, FloatArray]:
 
 _TABLE = (
     ("control_law", "control law", ""),
+    ("complete", "complete run", ""),
     ("t_end_s", "end time", "s"),
+    ("duration_requested_s", "duration requested", "s"),
     ("steps", "truth samples", ""),
     ("payload_displacement_final_m", "payload displacement b_L(t_end)", "m"),
     ("payload_within_tolerance", "within +-2.5 m tolerance", ""),
@@ -914,12 +1030,18 @@ def _fmt(v: Any) -> str:
     return f"{v:.6g}"
 
 
+def _cell(summary: dict[str, Any], key: str) -> str:
+    if key == "payload_within_tolerance" and summary.get("complete") is False:
+        return "incomplete"
+    return _fmt(summary.get(key))
+
+
 def format_table(summaries: Sequence[dict[str, Any]]) -> str:
     """The terminal table of one or more summaries (one column per run)."""
     names = [Path(s["bag"]).name for s in summaries]
     rows = [("", "", *names)]
     for key, label, unit in _TABLE:
-        rows.append((label, unit, *(_fmt(s.get(key)) for s in summaries)))
+        rows.append((label, unit, *(_cell(s, key) for s in summaries)))
     rows.append(("", "", *("" for _ in summaries)))
     topics = sorted({k for s in summaries for k in s["topics"]})
     for topic in topics:
@@ -964,7 +1086,11 @@ def build_parser() -> argparse.ArgumentParser:
 def command(
     argv: Sequence[str] | None = None, out: TextIO | None = None, err: TextIO | None = None
 ) -> int:
-    """Run ``dcv-analyze``; returns 0, or 2 on a bad bag or output (message on ``err``)."""
+    """Run ``dcv-analyze``; returns an exit code (message on ``err``).
+
+    0: read and summarised; 2: a bad bag or output; 3 (:data:`EXIT_INCOMPLETE`): the run
+    (the first bag) is incomplete, so its verdict is not a pass (see :func:`completeness`).
+    """
     out = out if out is not None else sys.stdout
     err = err if err is not None else sys.stderr
     args = build_parser().parse_args(argv)
@@ -992,6 +1118,12 @@ def command(
         out.write(json.dumps(doc, indent=2) + "\n")
     else:
         out.write(format_table([s for s in (summary, other_summary) if s is not None]) + "\n")
+    if summary["complete"] is False:
+        err.write(
+            f"dcv-analyze: incomplete run: {summary['incomplete_reason']}; not scored "
+            f"(exit {EXIT_INCOMPLETE})\n"
+        )
+        return EXIT_INCOMPLETE
     return 0
 
 

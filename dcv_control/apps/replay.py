@@ -192,14 +192,19 @@ class RecordedStreams:
     warnings: list[str] = field(default_factory=list)
 
 
-def read_custom_data(bag: str | os.PathLike[str]) -> dict[str, Any]:
-    """``custom_data`` of a bag's ``metadata.yaml`` (checked like ``dcv-analyze`` does)."""
+def _checked_metadata(bag: Path) -> dict[str, Any]:
+    """The bag's metadata, checked like ``dcv-analyze`` does (ReplayError if bad)."""
     from dcv_control.apps.analyze import AnalysisError, _bag_metadata
 
     try:
-        info = _bag_metadata(Path(bag))
+        return _bag_metadata(bag)
     except AnalysisError as exc:
         raise ReplayError(str(exc)) from None
+
+
+def read_custom_data(bag: str | os.PathLike[str]) -> dict[str, Any]:
+    """``custom_data`` of a bag's ``metadata.yaml`` (checked like ``dcv-analyze`` does)."""
+    info = _checked_metadata(Path(bag))
     custom = info.get("custom_data") or {}
     return dict(custom) if isinstance(custom, dict) else {}
 
@@ -252,7 +257,7 @@ def read_streams(bag: str | os.PathLike[str], scenario: Scenario) -> RecordedStr
         If the bag cannot be read, lacks either stream, or a stream has duplicate or
         missing steps.
     """
-    from rosbags.rosbag2 import Reader
+    from dcv_control.apps.analyze import iter_messages
 
     path = Path(bag)
     custom = read_custom_data(path)
@@ -266,29 +271,27 @@ def read_streams(bag: str | os.PathLike[str], scenario: Scenario) -> RecordedStr
     warnings: list[str] = []
     wanted = {topics.ACCEL.name, topics.ACCEL_BATCH.name, topics.FORCE.name, topics.ESTIMATE.name}
     topic = ""
+    info = _checked_metadata(path)
     try:
-        with Reader(path) as reader:
-            conns = [c for c in reader.connections if c.topic in wanted]
-            for conn, _ts, raw in reader.messages(connections=conns):
-                topic = conn.topic
-                if topic == topics.ACCEL.name:
-                    sample = wire.decode_imu(raw)
-                    k = _step_of(sample.stamp_ns + tau_ns, dt_ns)
-                    if k in accel:
-                        raise ReplayError(f"bag {str(path)!r}: {topic} has two samples at step {k}")
-                    accel[k] = sample.accel_x
-                elif topic == topics.ACCEL_BATCH.name:
-                    _add_batch(wire.decode_accel_batch(raw), accel, applied, path)
-                elif topic == topics.FORCE.name:
-                    stamp, fx = wire.decode_wrench(raw)
-                    k = _step_of(stamp, dt_ns)
-                    if k in force:
-                        raise ReplayError(f"bag {str(path)!r}: {topic} has two forces at step {k}")
-                    force[k] = fx
-                else:
-                    _label, data = wire.decode_float64_array(raw)
-                    if data.size:
-                        est_steps.add(round(float(data[0]) / grid.dt))
+        for topic, raw in iter_messages(path, info, warnings, wanted):
+            if topic == topics.ACCEL.name:
+                sample = wire.decode_imu(raw)
+                k = _step_of(sample.stamp_ns + tau_ns, dt_ns)
+                if k in accel:
+                    raise ReplayError(f"bag {str(path)!r}: {topic} has two samples at step {k}")
+                accel[k] = sample.accel_x
+            elif topic == topics.ACCEL_BATCH.name:
+                _add_batch(wire.decode_accel_batch(raw), accel, applied, path)
+            elif topic == topics.FORCE.name:
+                stamp, fx = wire.decode_wrench(raw)
+                k = _step_of(stamp, dt_ns)
+                if k in force:
+                    raise ReplayError(f"bag {str(path)!r}: {topic} has two forces at step {k}")
+                force[k] = fx
+            else:
+                _label, data = wire.decode_float64_array(raw)
+                if data.size:
+                    est_steps.add(round(float(data[0]) / grid.dt))
     except ReplayError:
         raise
     except wire.WireError as exc:

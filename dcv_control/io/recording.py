@@ -41,7 +41,7 @@ import shutil
 import signal
 import threading
 import weakref
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType, TracebackType
@@ -242,6 +242,28 @@ class BagRecorder:
     def counts(self) -> dict[str, int]:
         """Messages written so far, per topic name (a copy)."""
         return dict(self._counts)
+
+    def update_custom_data(self, values: Mapping[str, str]) -> None:
+        """Add or replace ``custom_data`` entries; ``metadata.yaml`` is rewritten at once.
+
+        Parameters
+        ----------
+        values
+            String pairs, e.g. ``{"complete": "true", "t_end_s": "20.0"}``.
+
+        Raises
+        ------
+        RecordingError
+            If the bag is closed.
+        """
+        self._enter()
+        try:
+            if self._closed:
+                raise RecordingError(f"bag {str(self.path)!r} is closed")
+            self._custom.update({str(k): str(v) for k, v in values.items()})
+            self._write_metadata()
+        finally:
+            self._leave()
 
     @property
     def closed(self) -> bool:
@@ -473,6 +495,120 @@ class BagRecorder:
         tmp = self.path / "metadata.yaml.tmp"
         tmp.write_text(yaml.safe_dump(self._metadata(), sort_keys=False), encoding="utf-8")
         os.replace(tmp, target)
+
+
+@dataclass
+class Salvage:
+    """What :func:`salvage_mcap` recovered from one MCAP file.
+
+    Attributes
+    ----------
+    file : the file's name.
+    count : messages recovered.
+    start_ns, end_ns : log times of the first and last recovered message (None: none).
+    stopped_by : why reading stopped before the footer ("" if it reached the end).
+    """
+
+    file: str
+    count: int = 0
+    start_ns: int | None = None
+    end_ns: int | None = None
+    stopped_by: str = ""
+
+    def time_range(self) -> str:
+        """``t = a .. b s`` of the recovered messages, or ``no message``."""
+        if self.start_ns is None or self.end_ns is None:
+            return "no message"
+        return f"t = {self.start_ns / NS_PER_S:.6g} .. {self.end_ns / NS_PER_S:.6g} s"
+
+
+def salvage_mcap(path: str | os.PathLike[str], report: Salvage) -> Iterator[tuple[str, int, bytes]]:
+    """``(topic, log_time_ns, cdr_bytes)`` of every message in the complete chunks of a file.
+
+    Reads the file as a stream (``mcap.stream_reader.StreamReader``) up to the first
+    record that is cut off or unreadable (a truncated file, the unfinished file of a
+    killed recorder), so a file without summary or footer still yields what its
+    complete chunks hold. ``report`` is filled in as the messages are read.
+
+    Parameters
+    ----------
+    path
+        The MCAP file.
+    report
+        Receives the count, the time range and the reason reading stopped.
+    """
+    from mcap.records import Channel, Message
+    from mcap.stream_reader import StreamReader
+
+    channels: dict[int, str] = {}
+    try:
+        with Path(path).open("rb") as fh:
+            for record in StreamReader(fh, record_size_limit=1 << 30).records:
+                if isinstance(record, Channel):
+                    channels[record.id] = record.topic
+                elif isinstance(record, Message) and record.channel_id in channels:
+                    ts = int(record.log_time)
+                    report.count += 1
+                    report.start_ns = ts if report.start_ns is None else min(report.start_ns, ts)
+                    report.end_ns = ts if report.end_ns is None else max(report.end_ns, ts)
+                    yield channels[record.channel_id], ts, bytes(record.data)
+    except Exception as exc:  # EndOfFile, struct.error, bad record: the rest is lost
+        report.stopped_by = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+
+
+#: Room a bag's file names need beyond the directory name (``NAME_1234.mcap``).
+_FILE_SUFFIX_ROOM = len("_99999.mcap")
+
+
+def check_output_path(path: str | os.PathLike[str], what: str = "--out") -> Path:
+    """Refuse an output bag path that cannot be created, before any work is done.
+
+    Parameters
+    ----------
+    path
+        The bag directory to create.
+    what
+        The option named in the message.
+
+    Returns
+    -------
+    Path
+        ``path`` as a :class:`~pathlib.Path`.
+
+    Raises
+    ------
+    RecordingError
+        If the path exists, a component is longer than the file system allows
+        (``NAME_MAX``, with room for ``NAME_<i>.mcap``), an existing ancestor is not a
+        directory, or the nearest existing ancestor is not writable.
+    """
+    out = Path(path)
+    shown = str(out) if len(str(out)) <= 80 else str(out)[:60] + "..." + str(out)[-15:]
+    ancestor = out.absolute().parent
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    try:
+        name_max = int(os.pathconf(ancestor, "PC_NAME_MAX"))
+    except (OSError, ValueError):
+        name_max = 255
+    for part in out.parts:
+        if len(os.fsencode(part)) > name_max:
+            raise RecordingError(
+                f"{what} {shown!r}: a name of {len(os.fsencode(part))} bytes is too long; "
+                f"the file system allows at most {name_max}"
+            )
+    if len(os.fsencode(out.name)) + _FILE_SUFFIX_ROOM > name_max:
+        raise RecordingError(
+            f"{what} {shown!r}: the bag name must be at most "
+            f"{name_max - _FILE_SUFFIX_ROOM} bytes (its files are NAME_<i>.mcap)"
+        )
+    if out.exists() or out.is_symlink():
+        raise RecordingError(f"{what} {shown!r} exists; refusing to overwrite it")
+    if not ancestor.is_dir():
+        raise RecordingError(f"{what} {shown!r}: {str(ancestor)!r} is not a directory")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise RecordingError(f"{what} {shown!r}: directory {str(ancestor)!r} is not writable")
+    return out
 
 
 def read_counts(path: str | os.PathLike[str]) -> dict[str, int]:

@@ -51,6 +51,7 @@ from dcv_control.core.parameters import coerce
 from dcv_control.core.schema import SCHEMA
 from dcv_control.io import topics, wire
 from dcv_control.io.estimate_msg import physical_vector
+from dcv_plant_sim.core.bounds import check_run_resources
 from dcv_plant_sim.core.plant import Plant
 from dcv_plant_sim.core.schedule import PeriodBatch
 from dcv_plant_sim.core.truth import truth_state_vector, truth_summary_vector
@@ -181,10 +182,7 @@ def _open_recorder(
 ) -> StepRecorder | None:
     if out is None:
         return None
-    out_path = Path(out)
-    if out_path.exists():
-        raise RunError(f"output path {str(out_path)!r} exists; refusing to overwrite it")
-    return StepRecorder(out_path, scenario, n_steps, extra)
+    return StepRecorder(_checked_out(out), scenario, n_steps, extra)
 
 
 def run_scenario(
@@ -220,7 +218,12 @@ def run_scenario(
         and forces with the loop at the model's step (:class:`ZeroOrderHold`).
     """
     scenario = with_control(scenario, control, constant_force)
+    if out is not None:
+        _checked_out(out)  # before any work
     n_steps = _step_count(scenario, duration)
+    check_run_resources(scenario, duration)  # before anything is allocated
+    if plant_scenario is not None:
+        check_run_resources(plant_grid_scenario(plant_scenario), duration)
     # u(x, t) is neither recorded nor returned: skip its per-step O(N) update
     plant = Plant(plant_grid_scenario(plant_scenario or scenario), track_displacement=False)
     hold = ZeroOrderHold(plant, scenario.grid.dt)
@@ -232,6 +235,9 @@ def run_scenario(
     start = time.perf_counter()
     try:
         _run_steps(hold, loop, n_steps, series, recorder, progress)
+        if recorder is not None:
+            done = completeness_data(True, float(series.t[-1]), n_steps * scenario.grid.dt)
+            recorder.bag.update_custom_data(done)
     finally:
         wall = time.perf_counter() - start
         if recorder is not None:
@@ -369,6 +375,7 @@ class StepRecorder:
         from dcv_control.io.scenario_record import scenario_custom_data
 
         custom = scenario_custom_data(scenario, source="dcv-sim")
+        custom |= completeness_data(False, 0.0, n_steps * scenario.grid.dt)
         self.bag = BagRecorder(out, custom_data=custom | (extra or {}))
         self.scenario = scenario
         self.decim = scenario.sim.truth_decimation
@@ -443,6 +450,29 @@ class StepRecorder:
     def close(self) -> None:
         """Finish the bag (metadata.yaml)."""
         self.bag.close()
+
+
+def completeness_data(complete: bool, t_end_s: float, duration_s: float) -> dict[str, str]:
+    """The ``custom_data`` entries that say whether a recorded run is complete.
+
+    ``complete`` (``true``/``false``), ``t_end_s`` (the last step's time) and
+    ``duration_requested_s`` (the number of steps asked for times dt); a bag is created
+    with ``complete: false`` and marked complete only after its last step.
+    """
+    return {
+        "complete": "true" if complete else "false",
+        "t_end_s": repr(float(t_end_s)),
+        "duration_requested_s": repr(float(duration_s)),
+    }
+
+
+def _checked_out(out: str | Path) -> Path:
+    from dcv_control.io.recording import RecordingError, check_output_path
+
+    try:
+        return check_output_path(out)
+    except RecordingError as exc:
+        raise RunError(str(exc)) from None
 
 
 def _truth_state_bytes(state: FloatArray) -> bytes:
@@ -534,6 +564,8 @@ def command(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
     args = parser.parse_args(argv)
     try:
+        if args.out is not None:
+            _checked_out(args.out)  # before any design work
         scenario = _scenario_for(args)
         result = run_scenario(
             scenario,
@@ -564,3 +596,7 @@ def _progress_bar(fraction: float) -> None:
 def main() -> None:
     """Console script ``dcv-sim``."""
     sys.exit(command())
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()
