@@ -53,6 +53,10 @@ NS_PER_S = 1_000_000_000
 PAYLOAD_FRAME = "payload"
 CRANE_FRAME = "crane"
 
+#: Separates a frame id from the run id a ``dcv-run`` system carries in it
+#: (``payload@3f9c0a7e12b4d5c6``); a frame without it belongs to no particular run.
+RUN_SEPARATOR = "@"
+
 #: Label of the one dimension of /dcv/truth/summary.
 TRUTH_SUMMARY_LABEL = ",".join(name for name, _unit in TRUTH_SUMMARY_LAYOUT)
 
@@ -592,6 +596,25 @@ def decode_imu(data: bytes | memoryview) -> ImuSample:
     frame = r.string()
     v = r.f64s(4 + 9 + 3 + 9 + 3 + 9)
     return ImuSample(stamp, frame, v[25], v[28])
+
+
+def tagged_frame(frame_id: str, run_id: str) -> str:
+    """``frame_id`` carrying ``run_id`` (``'payload@<run_id>'``; ``frame_id`` if no run id)."""
+    return f"{frame_id}{RUN_SEPARATOR}{run_id}" if run_id else frame_id
+
+
+def split_frame(frame_id: str) -> tuple[str, str]:
+    """``'payload@<run_id>'`` -> ``('payload', '<run_id>')``; ``('payload', '')`` untagged."""
+    base, _sep, run_id = frame_id.partition(RUN_SEPARATOR)
+    return base, run_id
+
+
+def decode_wrench_frame(data: bytes | memoryview) -> tuple[int, str, float]:
+    """WrenchStamped CDR -> ``(stamp_ns, frame_id, force.x)``."""
+    r = _Reader(data, "geometry_msgs/msg/WrenchStamped")
+    stamp = r.stamp()
+    frame = r.string()
+    return stamp, frame, r.f64s(1)[0]
 
 
 def decode_wrench(data: bytes | memoryview) -> tuple[int, float]:

@@ -58,6 +58,7 @@ from dcv_control.ros.ros_io import (
     LiveTuning,
     RateMeter,
     declare_node_parameters,
+    declare_run_id,
     declare_scenario,
     diagnostics_msg,
     qos_of,
@@ -82,6 +83,8 @@ class ControllerNode(Node):
         self.values = declare_node_parameters(
             self, scope_names("controller"), tunable_on("controller")
         )
+        self.run_id = declare_run_id(self)
+        self.frame = wire.tagged_frame(wire.CRANE_FRAME, self.run_id)
         self.grid = self.scenario.grid
         self.law_name = str(self.values["controller.law"])
         #: Parameters of this law a running node accepts changes of.
@@ -225,7 +228,8 @@ class ControllerNode(Node):
             return
         self.last_k = k
         self.maybe_swap(k)
-        self.pub.publish(wire.wrench(wire.seconds_to_ns(est.t), self.safe_force(est)))
+        force = self.safe_force(est)
+        self.pub.publish(wire.wrench(wire.seconds_to_ns(est.t), force, frame_id=self.frame))
         self.counts["estimates"] += 1
         self.rate.tick()
         if self.counts["estimates"] % max(1, round(1.0 / self.grid.dt)) == 1:

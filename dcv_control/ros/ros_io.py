@@ -9,10 +9,11 @@ from __future__ import annotations
 import array
 import math
 import os
+import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, MutableMapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Generic, TypeVar
@@ -37,6 +38,7 @@ from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rclpy.timer import Timer
 from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import Imu
@@ -441,19 +443,106 @@ def make_executor(context: Context) -> Executor:
     return EventsExecutor(context=context)
 
 
+#: Environment variable holding the pid of the ``dcv-run`` that started a node process.
+PARENT_PID_ENV = "DCV_PARENT_PID"
+#: String parameter of every node: the run it belongs to (set by ``dcv-run``; "" = any).
+RUN_ID_PARAMETER = "run_id"
+
+
+def parent_gone() -> bool:
+    """True if this process was started by ``dcv-run`` (:data:`PARENT_PID_ENV`) and that
+    process is no longer its parent (it died; the fallback of the parent-death signal)."""
+    parent = os.environ.get(PARENT_PID_ENV, "")
+    return parent.isdigit() and os.getppid() != int(parent)
+
+
+def declare_run_id(node: Node) -> str:
+    """Declare the read-only string parameter ``run_id`` and return its value."""
+    desc = ParameterDescriptor(
+        description="run id set by dcv-run; messages of other runs are dropped ('' = accept all)",
+        read_only=True,
+    )
+    return str(node.declare_parameter(RUN_ID_PARAMETER, "", desc).value)
+
+
+def ensure_log_dir(env: MutableMapping[str, str]) -> str:
+    """Point ``ROS_LOG_DIR`` at a writable directory if rcl's default is not writable.
+
+    rcl logs to ``ROS_LOG_DIR``, else ``ROS_HOME/log``, else ``~/.ros/log``, and fails to
+    initialise if it cannot create that directory (e.g. ``HOME`` not writable). Then
+    ``<tmp>/dcv_crane-ros-log-<uid>`` is used. Returns a note for stderr ("" if unchanged).
+    """
+    if env.get("ROS_LOG_DIR"):
+        return ""
+    home = env.get("ROS_HOME") or os.path.join(env.get("HOME") or os.path.expanduser("~"), ".ros")
+    log = Path(home) / "log"
+    try:
+        log.mkdir(parents=True, exist_ok=True)
+        if os.access(log, os.W_OK | os.X_OK):
+            return ""
+    except OSError:
+        pass
+    import tempfile
+
+    fallback = Path(tempfile.gettempdir()) / f"dcv_crane-ros-log-{os.getuid()}"
+    fallback.mkdir(mode=0o700, exist_ok=True)
+    env["ROS_LOG_DIR"] = str(fallback)
+    return f"{log} is not writable; ROS logs go to ROS_LOG_DIR={fallback}"
+
+
 def spin_node(node: Node, done: Callable[[], bool] | None = None) -> None:
     """Spin ``node`` on :func:`make_executor` until shutdown (SIGINT/SIGTERM) or ``done()``.
 
     Spins in slices of at most :data:`SPIN_SLICE_S` so that a shutdown from the signal
-    handler or the end of the work is seen even when no callback is due.
+    handler or the end of the work is seen even when no callback is due; a node started
+    by ``dcv-run`` also stops when that parent has died (:func:`parent_gone`).
     """
     executor = make_executor(node.context)
     executor.add_node(node)
+    StopSignals.spinning = True
     try:
         while node.context.ok() and not (done is not None and done()):
+            if StopSignals.signum is not None:
+                break
             executor.spin_once(timeout_sec=SPIN_SLICE_S)
+            if parent_gone():
+                node.get_logger().warning("dcv-run (the parent process) is gone; stopping")
+                break
     finally:
+        StopSignals.spinning = False
         executor.shutdown()
+
+
+class _Stop(BaseException):
+    """Raised by the stop handler outside the spin loop (start-up): unwinds to run_node."""
+
+
+class StopSignals:
+    """SIGINT/SIGTERM/SIGHUP of a node process, handled between two spin slices.
+
+    rclpy's own handler shuts the context down at once, so a callback running at that
+    moment fails to publish (``[FATAL] Exception in 'subscriptions' callback`` and a
+    traceback). Instead the signal is noted; :func:`spin_node` sees it after the slice
+    and returns, and the node is destroyed in order. Before the node spins (kernel
+    solves at start-up) the signal unwinds at once.
+    """
+
+    signum: int | None = None
+    spinning = False
+
+    @classmethod
+    def install(cls) -> None:
+        """Install the handlers (main thread only)."""
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+                signal.signal(sig, cls._note)
+
+    @classmethod
+    def _note(cls, signum: int, _frame: Any) -> None:
+        if cls.signum is None:
+            cls.signum = signum
+        if not cls.spinning:
+            raise _Stop
 
 
 def run_node(
@@ -463,29 +552,34 @@ def run_node(
 ) -> int:
     """Explicit init / spin / shutdown around a node; configuration errors exit 2.
 
-    ``spin(node)`` defaults to :func:`spin_node`; it returns when the node's work is done.
+    ``spin(node)`` defaults to :func:`spin_node`; it returns when the node's work is done
+    or on SIGINT, SIGTERM or SIGHUP (:class:`StopSignals`; exit code 0).
     """
     args = list(sys.argv if argv is None else argv)
     exe = Path(args[0]).name if args else ""
+    name = args[0] if args else "node"
     try:
         check_params_file(args, exe if exe in DCV_NODES else None)
     except (ConfigError, ValueError) as exc:
-        print(f"{args[0] if args else 'node'}: {exc}", file=sys.stderr)
+        print(f"{name}: {exc}", file=sys.stderr)
         return 2
-    rclpy.init(args=args)
+    note = ensure_log_dir(os.environ)
+    if note:
+        print(f"{name}: {note}", file=sys.stderr)
     node = None
     try:
+        StopSignals.install()
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         try:
             node = node_factory()
         except (ValueError, ParameterException) as exc:
-            print(f"{args[0] if args else 'node'}: {exc}", file=sys.stderr)
+            print(f"{name}: {exc}", file=sys.stderr)
             return 2
         (spin or spin_node)(node)
-    except KeyboardInterrupt:
-        pass
-    except rclpy.executors.ExternalShutdownException:
+    except (KeyboardInterrupt, _Stop, rclpy.executors.ExternalShutdownException):
         pass
     finally:
+        StopSignals.spinning = False
         if node is not None:
             node.destroy_node()
         try_shutdown()

@@ -21,15 +21,21 @@ end the summary (``dcv-analyze``) is printed and, with ``--plots``, figures are 
 from __future__ import annotations
 
 import argparse
+import ctypes
 import json
+import math
 import os
+import secrets
 import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
 import rclpy
@@ -40,6 +46,7 @@ from rcl_interfaces.msg import ParameterEvent
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray
@@ -47,15 +54,23 @@ from std_msgs.msg import Float64MultiArray
 from dcv_control.core.config import (
     ConfigError,
     ParamsPaths,
+    Scenario,
     load_params_file,
     load_params_files,
     scenario_from_params,
 )
 from dcv_control.core.model import ModelError
 from dcv_control.io import topics, wire
-from dcv_control.io.recording import BagRecorder
+from dcv_control.io.recording import BagRecorder, RecordingError, check_output_path
 from dcv_control.io.scenario_record import scenario_custom_data
-from dcv_control.ros.ros_io import make_executor
+from dcv_control.ros.ros_io import (
+    PARENT_PID_ENV,
+    RUN_ID_PARAMETER,
+    ensure_log_dir,
+    make_executor,
+)
+from dcv_plant_sim.apps.runner import completeness_data
+from dcv_plant_sim.core.bounds import check_run_resources
 
 MESSAGE_CLASSES: dict[str, Any] = {
     "rosgraph_msgs/msg/Clock": Clock,
@@ -66,10 +81,36 @@ MESSAGE_CLASSES: dict[str, Any] = {
     "rcl_interfaces/msg/ParameterEvent": ParameterEvent,
 }
 EXECUTABLES = ("plant_sim", "observer", "controller")
+#: Signals that stop a run: the children are stopped and reaped, the bag is closed.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+#: prctl option: the signal a process gets when its parent dies (linux/prctl.h).
+PR_SET_PDEATHSIG = 1
+#: Name prefix of the node by which a running dcv-run is found on its domain.
+MARKER_PREFIX = "dcv_run_"
+#: Topics on which a publisher means that another system is running.
+ISOLATION_TOPICS = (topics.CLOCK.name, topics.ACCEL.name, topics.FORCE.name)
+#: Discovery time before the check for another system on the domain (wall s).
+DISCOVERY_WAIT_S = 3.0
+#: Exit code of dcv-run when a node died or the run did not finish.
+EXIT_RUN_FAILED = 1
 
 
-class SystemRunError(RuntimeError):
+class SystemRunError(ValueError):
     """The system could not be started or did not finish."""
+
+    bag_note: str = ""
+
+
+class ChildExitError(SystemRunError):
+    """A node exited (or was killed) before the end of the run."""
+
+
+class RunInterruptedError(SystemRunError):
+    """dcv-run got SIGINT, SIGTERM or SIGHUP; the nodes were stopped."""
+
+    def __init__(self, signum: int) -> None:
+        self.signum = signum
+        super().__init__(f"stopped by {signal.Signals(signum).name}; the nodes were stopped")
 
 
 class RecorderNode(Node):
@@ -139,6 +180,10 @@ def _ros_env() -> dict[str, str]:
         if str(install) not in paths:
             env["AMENT_PREFIX_PATH"] = os.pathsep.join([str(install), *paths])
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    note = ensure_log_dir(env)
+    if note:
+        print(f"dcv-run: {note}", file=sys.stderr)
+    env[PARENT_PID_ENV] = str(os.getpid())
     return env
 
 
@@ -158,87 +203,317 @@ def write_run_params(params: ParamsPaths, overrides: dict[str, Any], out_dir: Pa
     return path
 
 
+def default_wall_timeout(duration_s: float) -> float:
+    """Default ``--wall-timeout``: 120 s of start-up plus 30 wall s per simulated s.
+
+    Lockstep runs here take about 3.5 wall s per simulated s (``docs/performance.md``);
+    30 leaves room for a loaded machine.
+    """
+    return 120.0 + 30.0 * duration_s
+
+
+def _set_parent_death_signal() -> None:
+    """``preexec_fn`` of a child: SIGTERM when the parent dies (Linux prctl), and exit at
+    once if the parent is already gone."""
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+        except (OSError, AttributeError):  # pragma: no cover - no prctl: the nodes' poll
+            pass
+    if os.getppid() == 1:  # pragma: no cover - the parent died before prctl
+        os._exit(1)
+
+
+def describe_exit(name: str, returncode: int) -> str:
+    """``'observer was killed by SIGKILL'`` / ``'... exited with code 3'``."""
+    if returncode < 0:
+        try:
+            sig = signal.Signals(-returncode).name
+        except ValueError:
+            sig = f"signal {-returncode}"
+        return f"{name} was killed by {sig}"
+    if returncode == 0:
+        return f"{name} exited (code 0) before the end of the run"
+    return f"{name} exited with code {returncode}"
+
+
+class _StopFlag:
+    """SIGINT/SIGTERM/SIGHUP handlers that only note the signal (the run loop acts on it)."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._previous: dict[int, Any] = {}
+
+    def install(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return
+        for sig in STOP_SIGNALS:
+            self._previous[sig] = signal.signal(sig, self._note)
+
+    def _note(self, signum: int, _frame: FrameType | None) -> None:
+        if self.signum is None:
+            self.signum = signum
+
+    def check(self) -> None:
+        if self.signum is not None:
+            raise RunInterruptedError(self.signum)
+
+    def restore(self) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
+        self._previous.clear()
+
+
+def _other_systems(node: Node, marker: str) -> list[str]:
+    """Publishers on the plant's and controller's topics; dcv-run nodes older than ours."""
+    found = [
+        f"{n} publisher(s) on {t}" for t in ISOLATION_TOPICS if (n := node.count_publishers(t)) > 0
+    ]
+    found += [
+        f"dcv-run node /{name}"
+        for name in node.get_node_names()
+        if name.startswith(MARKER_PREFIX) and name < marker
+    ]
+    return found
+
+
+def check_domain_is_free(node: Node, executor: Any, marker: str, wait_s: float) -> None:
+    """Refuse to start when another DCV system is on this ROS domain.
+
+    Spins up to ``wait_s`` for discovery while looking for publishers on the plant's and
+    the controller's topics and for another ``dcv-run`` (its node
+    ``dcv_run_<start ns>_<run id>``) that started earlier than this one (``marker``; the
+    start times have equal widths, so names sort by start). Two runs started together:
+    the later one is refused.
+    """
+    end = time.monotonic() + wait_s
+    found: list[str] = []
+    while time.monotonic() < end and not found:
+        executor.spin_once(timeout_sec=0.05)
+        found = _other_systems(node, marker)
+    if found:
+        domain = os.environ.get("ROS_DOMAIN_ID", "0 (unset)")
+        raise SystemRunError(
+            f"another DCV system is running on ROS_DOMAIN_ID={domain} ({'; '.join(found)}); "
+            "two systems on one domain exchange each other's messages. Set ROS_DOMAIN_ID "
+            "to a free domain (0-101) for this run"
+        )
+
+
+@dataclass
+class RunOutcome:
+    """What :func:`run_system` recorded: counts per topic and whether the run is complete."""
+
+    counts: dict[str, int]
+    complete: bool
+    t_end_s: float
+    duration_s: float
+    run_id: str
+    failure: str = ""
+
+
+class _Run:
+    """One ``dcv-run``: the recorder, the children, the supervision loop."""
+
+    def __init__(self, scenario: Scenario, mode: str, wall_timeout_s: float) -> None:
+        self.scenario = scenario
+        self.mode = mode
+        self.wall_timeout_s = wall_timeout_s
+        self.run_id = secrets.token_hex(8)
+        self.procs: dict[str, subprocess.Popen[bytes]] = {}
+        self.plant_node: Any = None
+        self.end_s = round(scenario.sim.duration / scenario.grid.dt) * scenario.grid.dt
+
+    def start_processes(self, run_params: Path, env: dict[str, str]) -> None:
+        """The three node processes, each in its own process group (a terminal's Ctrl-C
+        reaches only dcv-run, which stops them in order), dying with their parent."""
+        for exe in ("observer", "controller", "plant_sim"):
+            cmd = [str(resolve_executable(exe)), "--ros-args", "--params-file", str(run_params)]
+            cmd += ["-p", f"{RUN_ID_PARAMETER}:='{self.run_id}'"]  # quoted: a string
+            self.procs[exe] = subprocess.Popen(
+                cmd, env=env, preexec_fn=_set_parent_death_signal, process_group=0
+            )
+
+    def start_composed(self, run_params: Path, executor: Any, context: Context) -> list[Node]:
+        """The three nodes in this process (one executor)."""
+        from rclpy.parameter import Parameter
+
+        from dcv_control.ros.controller_node import ControllerNode
+        from dcv_control.ros.observer_node import ObserverNode
+        from dcv_plant_sim.ros.plant_sim_node import PlantSimNode
+
+        flat = load_params_file(run_params)
+        plist = [Parameter(k, value=v) for k, v in flat.items()]
+        plist.append(Parameter(RUN_ID_PARAMETER, value=self.run_id))
+        nodes: list[Node] = []
+        for cls in (ObserverNode, ControllerNode, PlantSimNode):
+            node: Node = cls(context=context, parameter_overrides=plist)
+            nodes.append(node)
+            executor.add_node(node)
+        self.plant_node = nodes[-1]
+        return nodes
+
+    def supervise(self, executor: Any, rec: RecorderNode, stop: _StopFlag) -> None:
+        """Spin until the plant has finished; a child's exit before that is an error."""
+        deadline = time.monotonic() + self.wall_timeout_s
+        while True:
+            stop.check()
+            executor.spin_once(timeout_sec=0.05)
+            if self.plant_node is not None and self.plant_node.done:
+                break
+            if self._child_finished(stop):
+                break
+            if time.monotonic() > deadline:
+                raise SystemRunError(
+                    f"the run did not finish within --wall-timeout {self.wall_timeout_s:g} s "
+                    f"(reached t = {rec.now_ns / wire.NS_PER_S:g} of {self.end_s:g} s)"
+                )
+        self._drain(executor, rec)
+
+    def _child_finished(self, stop: _StopFlag) -> bool:
+        for name, proc in self.procs.items():
+            rc = proc.poll()
+            if rc is None:
+                continue
+            if name == "plant_sim" and rc == 0:
+                return True
+            time.sleep(0.1)  # a stop signal for us too (e.g. a group kill) wins
+            stop.check()
+            raise ChildExitError(describe_exit(name, rc))
+        return False
+
+    def _drain(self, executor: Any, rec: RecorderNode) -> None:
+        """Spin until the last step's messages are in (at most 2 s)."""
+        end_ns = wire.seconds_to_ns(self.end_s)
+        until = time.monotonic() + 2.0
+        last = time.monotonic() + 0.3
+        while time.monotonic() < until:
+            executor.spin_once(timeout_sec=0.02)
+            if rec.now_ns >= end_ns - 1000 and time.monotonic() > last:
+                break
+
+    def stop_children(self) -> None:
+        """SIGTERM to each child still running, then wait; SIGKILL after 10 s.
+
+        SIGTERM, whatever stopped dcv-run: a node stops cleanly on it once it spins
+        (:class:`~dcv_control.ros.ros_io.StopSignals`), and dies silently while still
+        importing, where SIGINT would print a ``KeyboardInterrupt`` traceback.
+        """
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGTERM)
+        for proc in self.procs.values():
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
 def run_system(
     params: ParamsPaths,
     out: Path,
     *,
     mode: str = "processes",
     overrides: dict[str, Any] | None = None,
-    timeout_s: float = 900.0,
-) -> dict[str, int]:
-    """Run the three nodes until the plant finishes; record to ``out``. Returns counts."""
-    if out.exists():
-        raise SystemRunError(f"output path {str(out)!r} exists; refusing to overwrite it")
+    wall_timeout_s: float | None = None,
+    discovery_wait_s: float = DISCOVERY_WAIT_S,
+) -> RunOutcome:
+    """Run the three nodes until the plant finishes; record to ``out``.
+
+    Raises
+    ------
+    ConfigError, ModelError, RecordingError
+        Bad parameters or output path (before anything is started).
+    SystemRunError
+        Another system on the domain; a node died (:class:`ChildExitError`, the bag is
+        closed and marked incomplete); the wall timeout; a stop signal
+        (:class:`RunInterruptedError`).
+    """
+    if mode not in ("processes", "composed"):
+        raise SystemRunError(f"mode = {mode!r} must be 'processes' or 'composed'")
+    check_output_path(out)
     merged = load_params_files(params)
     merged.update(overrides or {})
     scenario = scenario_from_params(merged)  # validate before starting anything
-    work = Path(tempfile.mkdtemp(prefix="dcv-run-"))
+    check_run_resources(scenario)
+    timeout = (
+        default_wall_timeout(scenario.sim.duration) if wall_timeout_s is None else wall_timeout_s
+    )
+    if not (math.isfinite(timeout) and timeout > 0.0):
+        raise SystemRunError(f"--wall-timeout = {timeout!r} s must be positive")
+    run = _Run(scenario, mode, timeout)
+    stop = _StopFlag()
+    stop.install()
+    try:
+        with tempfile.TemporaryDirectory(prefix="dcv-run-") as work:
+            return _run_recorded(
+                run, params, overrides or {}, merged, Path(work), out, stop, discovery_wait_s
+            )
+    finally:
+        stop.restore()
+
+
+def _run_recorded(
+    run: _Run,
+    params: ParamsPaths,
+    overrides: dict[str, Any],
+    merged: dict[str, Any],
+    work: Path,
+    out: Path,
+    stop: _StopFlag,
+    discovery_wait_s: float,
+) -> RunOutcome:
     # the batch's subscribers before step 0: the observer and the recorder
-    run_overrides = {"sim.start_subscribers": 2, **(overrides or {})}
-    run_params = write_run_params(params, run_overrides, work)
+    run_params = write_run_params(params, {"sim.start_subscribers": 2, **overrides}, work)
     env = _ros_env()
     os.environ.update({k: v for k, v in env.items() if k.startswith(("ROS_", "AMENT"))})
     context = Context()
-    rclpy.init(context=context)
-    custom = scenario_custom_data(scenario, source="dcv-run", node_params=merged)
-    recorder = BagRecorder(out, custom_data=custom)  # the bag carries its scenario
-    procs: list[subprocess.Popen[bytes]] = []
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     executor = make_executor(context)  # EventsExecutor unless DCV_EXECUTOR=single
-    nodes: list[Node] = []
+    marker = f"{MARKER_PREFIX}{time.time_ns():020d}_{run.run_id}"
+    nodes: list[Node] = [Node(marker, context=context)]
+    recorder = None
+    rec = None
     try:
+        executor.add_node(nodes[0])
+        check_domain_is_free(nodes[0], executor, marker, discovery_wait_s)
+        stop.check()
+        custom = scenario_custom_data(run.scenario, source="dcv-run", node_params=merged)
+        custom |= completeness_data(False, 0.0, run.end_s) | {"dcv.run_id": run.run_id}
+        recorder = BagRecorder(out, custom_data=custom, handle_signals=False)
         # one estimate per control period: every truth_decimation steps, as offline
-        every = max(1, scenario.sim.truth_decimation // scenario.period_steps)
+        every = max(1, run.scenario.sim.truth_decimation // run.scenario.period_steps)
         rec = RecorderNode(recorder, estimate_every=every, context=context)
         nodes.append(rec)
         executor.add_node(rec)
-        plant_node = None
-        if mode == "composed":
-            from rclpy.parameter import Parameter
-
-            from dcv_control.ros.controller_node import ControllerNode
-            from dcv_control.ros.observer_node import ObserverNode
-            from dcv_plant_sim.ros.plant_sim_node import PlantSimNode
-
-            flat = load_params_file(run_params)
-            plist = [Parameter(k, value=v) for k, v in flat.items()]
-            for cls in (ObserverNode, ControllerNode):
-                node: Node = cls(context=context, parameter_overrides=plist)
-                nodes.append(node)
-                executor.add_node(node)
-            plant_node = PlantSimNode(context=context, parameter_overrides=plist)
-            nodes.append(plant_node)
-            executor.add_node(plant_node)
-        elif mode == "processes":
-            for exe in ("observer", "controller", "plant_sim"):
-                cmd = [str(resolve_executable(exe)), "--ros-args", "--params-file", str(run_params)]
-                procs.append(subprocess.Popen(cmd, env=env))
+        if run.mode == "composed":
+            nodes += run.start_composed(run_params, executor, context)
         else:
-            raise SystemRunError(f"mode = {mode!r} must be 'processes' or 'composed'")
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-            if plant_node is not None and plant_node.done:
-                break
-            if procs and procs[-1].poll() is not None:
-                break
-            if any(p.poll() not in (None, 0) for p in procs):
-                raise SystemRunError("a node exited with an error; see its output above")
-        else:
-            raise SystemRunError(f"the run did not finish within {timeout_s} s")
-        drain_until = time.monotonic() + 1.0
-        while time.monotonic() < drain_until:
-            executor.spin_once(timeout_sec=0.02)
-        return dict(rec.received)
+            run.start_processes(run_params, env)
+        run.supervise(executor, rec, stop)
+        t_end = rec.now_ns / wire.NS_PER_S
+        if t_end + 0.5 * run.scenario.grid.dt < run.end_s:
+            raise ChildExitError(
+                f"plant_sim stopped at t = {t_end:g} s, before the end t = {run.end_s:g} s"
+            )
+        recorder.update_custom_data(completeness_data(True, t_end, run.end_s))
+        return RunOutcome(dict(rec.received), True, t_end, run.end_s, run.run_id)
+    except SystemRunError as exc:
+        if recorder is not None and rec is not None:
+            exc.bag_note = (
+                f"bag {str(out)!r} closed at t = {rec.now_ns / wire.NS_PER_S:g} of "
+                f"{run.end_s:g} s and marked incomplete"
+            )
+            recorder.update_custom_data(
+                completeness_data(False, rec.now_ns / wire.NS_PER_S, run.end_s)
+            )
+        raise
     finally:
-        for p in procs:
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for p in procs:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-        recorder.close()
+        run.stop_children()
+        if recorder is not None:
+            recorder.close()
         executor.shutdown()
         for node in nodes:
             node.destroy_node()
@@ -246,7 +521,12 @@ def run_system(
 
 
 def command(argv: Sequence[str] | None = None) -> int:
-    """``dcv-run``; returns an exit code."""
+    """``dcv-run``; returns an exit code.
+
+    0: complete run (then the analysis's code); 1: a node died or the run did not finish
+    (the bag is closed and marked incomplete); 2: bad input, another system on the domain;
+    128 + signal number after SIGINT, SIGTERM or SIGHUP.
+    """
     parser = argparse.ArgumentParser(
         prog="dcv-run",
         description="Run plant_sim, observer and controller (lockstep) and record an MCAP bag.",
@@ -257,21 +537,41 @@ def command(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, required=True, help="bag directory to create")
     parser.add_argument("--mode", choices=["processes", "composed"], default="processes")
     parser.add_argument("--duration", type=float, help="override sim.duration (s)")
+    parser.add_argument(
+        "--wall-timeout",
+        type=float,
+        metavar="S",
+        help="give up after S wall seconds (default: 120 + 30 x duration)",
+    )
     parser.add_argument("--plots", type=Path, help="write figures to this directory")
     args = parser.parse_args(argv)
-    params = args.params
     overrides: dict[str, Any] = {}
     if args.duration is not None:
         overrides["sim.duration"] = float(args.duration)
     try:
         start = time.perf_counter()
-        counts = run_system(params, args.out, mode=args.mode, overrides=overrides)
+        outcome = run_system(
+            args.params,
+            args.out,
+            mode=args.mode,
+            overrides=overrides,
+            wall_timeout_s=args.wall_timeout,
+        )
         wall = time.perf_counter() - start
-    except (ConfigError, ModelError, SystemRunError) as exc:
+    except RunInterruptedError as exc:
+        print(f"dcv-run: {exc}" + (f"; {exc.bag_note}" if exc.bag_note else ""), file=sys.stderr)
+        return 128 + exc.signum
+    except SystemRunError as exc:
+        print(
+            f"dcv-run: error: {exc}" + (f"; {exc.bag_note}" if exc.bag_note else ""),
+            file=sys.stderr,
+        )
+        return EXIT_RUN_FAILED if exc.bag_note else 2
+    except (ConfigError, ModelError, RecordingError) as exc:
         print(f"dcv-run: {exc}", file=sys.stderr)
         return 2
-    print(f"dcv-run: recorded {args.out} in {wall:.1f} s wall")
-    print(f"received per topic: {json.dumps(counts)}")
+    print(f"dcv-run: recorded {args.out} in {wall:.1f} s wall (run id {outcome.run_id})")
+    print(f"received per topic: {json.dumps(outcome.counts)}")
     from dcv_control.apps import analyze
 
     analyze_args = [str(args.out)]

@@ -28,7 +28,9 @@ the last ``LATENCY_WINDOW`` forces in ``/diagnostics``. The run ends after
 The hot topics are published and received as CDR bytes built and decoded by
 :mod:`dcv_control.io.wire`; the node spins on :func:`dcv_control.ros.ros_io.spin_node`.
 Forces that are non-finite or not newer than the last one (stale) are dropped and
-counted. ``sim.force_timeout`` is the only live-tunable parameter.
+counted; with a ``run_id`` parameter (set by ``dcv-run``) forces whose frame id carries
+another run id (``crane@<run_id>``), or none, are dropped and counted (``strangers``).
+``sim.force_timeout`` is the only live-tunable parameter.
 ``/diagnostics`` (1 Hz of simulation time): WARN while timeouts, dropped forces, deadline
 misses or overruns grew since the last report; counts, steps per wall second, the
 largest |force| applied, the control period, latency quantiles.
@@ -55,6 +57,7 @@ from std_msgs.msg import Float64MultiArray
 from dcv_control.io import topics, wire
 from dcv_control.ros.ros_io import (
     RateMeter,
+    declare_run_id,
     declare_scenario,
     diagnostics_msg,
     qos_of,
@@ -71,7 +74,14 @@ from dcv_plant_sim.core.truth import truth_state_vector, truth_summary_vector
 #: Loop latencies kept for the p50/p99 of /diagnostics (the most recent ones).
 LATENCY_WINDOW = 1000
 #: Counters that make the diagnostics WARN when they grew since the last report.
-WARN_COUNTS = ("timeouts", "stale_forces", "nonfinite_forces", "deadline_misses", "overruns")
+WARN_COUNTS = (
+    "timeouts",
+    "stale_forces",
+    "nonfinite_forces",
+    "deadline_misses",
+    "overruns",
+    "strangers",
+)
 
 
 class PlantSimNode(Node):
@@ -80,6 +90,7 @@ class PlantSimNode(Node):
     def __init__(self, *, context: Context | None = None, **node_kwargs: Any) -> None:
         super().__init__("plant_sim", context=context, **node_kwargs)
         self.scenario = declare_scenario(self, ("sim.force_timeout",))
+        self.run_id = declare_run_id(self)
         self.force_timeout = self.scenario.sim.force_timeout
         self.mode = self.scenario.sim.mode
         self.plant = Plant(self.scenario)
@@ -89,7 +100,13 @@ class PlantSimNode(Node):
         self.schedule = ForceSchedule(self.m)
         self.batch = PeriodBatch()
         self.last_force = 0.0
-        self.counts = {"timeouts": 0, "nonfinite_forces": 0, "steps": 0, "overruns": 0}
+        self.counts = {
+            "timeouts": 0,
+            "nonfinite_forces": 0,
+            "strangers": 0,
+            "steps": 0,
+            "overruns": 0,
+        }
         self._reported = self.all_counts()
         self.max_abs_force = 0.0
         self.rate = RateMeter()
@@ -131,7 +148,10 @@ class PlantSimNode(Node):
     def on_force(self, data: bytes) -> None:
         """Offer a force (WrenchStamped CDR) to the schedule (newest wins); in lockstep,
         step the period when it is the awaited one."""
-        stamp_ns, value = wire.decode_wrench(data)
+        stamp_ns, frame, value = wire.decode_wrench_frame(data)
+        if self.run_id and wire.split_frame(frame)[1] != self.run_id:
+            self.counts["strangers"] += 1  # another run's controller on this domain
+            return
         k = round(stamp_seconds(stamp_ns) / self.grid.dt)
         if not math.isfinite(value):
             self.counts["nonfinite_forces"] += 1
