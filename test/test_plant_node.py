@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import time
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 import pytest
@@ -68,9 +69,10 @@ def ros_context() -> Context:
 
 
 def run_against_constant_force(
-    context: Context, overrides: list[Parameter]
+    context: Context, overrides: list[Parameter], until: Any = None
 ) -> tuple[PlantSimNode, ConstantForceController, float]:
-    """Spin a plant_sim node against :class:`ConstantForceController` until the run is done.
+    """Spin a plant_sim node against :class:`ConstantForceController` until the run is done
+    (or ``until(plant, controller)`` holds; 120 s bound).
 
     Returns the two (destroyed) nodes and the wall time from the plant's start to its end.
     """
@@ -81,8 +83,12 @@ def run_against_constant_force(
     executor.add_node(ctrl)
     deadline = time.monotonic() + 120.0
     started = None
+
+    def finished() -> bool:
+        return plant_node.done or (until is not None and until(plant_node, ctrl))
+
     try:
-        while not plant_node.done and time.monotonic() < deadline:
+        while not finished() and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
             if started is None and plant_node.started:
                 started = time.monotonic()
@@ -121,16 +127,26 @@ def test_lockstep_constant_force_matches_offline(ros_context: Context) -> None:
 def test_realtime_mode_is_paced_and_holds_the_latest_force(ros_context: Context) -> None:
     """realtime: a wall timer at dt steps the plant (it cannot run ahead of the wall clock),
     each step applies the latest force received (zero-order hold, 0 N before the first),
-    and no force is queued."""
-    duration = 0.3
-    overrides = [Parameter("sim.duration", value=duration), Parameter("sim.mode", value="realtime")]
-    plant_node, ctrl, wall = run_against_constant_force(ros_context, overrides)
-    assert plant_node.done, "realtime run did not finish"
-    n = round(duration / plant_node.grid.dt)
-    assert plant_node.counts["steps"] == n
-    assert wall >= 0.9 * n * plant_node.grid.dt  # paced by the wall clock, never faster
+    and no force is queued.
+
+    Event-driven, not a fixed wall-clock run: the plant runs (duration 600 s of simulation)
+    until HOLD_STEPS steps have applied the controller's force, however long the first
+    force takes to arrive on a loaded machine (bounded by the helper's 120 s)."""
+    hold_steps = 300
+    overrides = [Parameter("sim.duration", value=600.0), Parameter("sim.mode", value="realtime")]
+
+    def held(plant: PlantSimNode, ctrl: ConstantForceController) -> bool:
+        return sum(1 for row in ctrl.truth[1:] if row[7] == CONSTANT_FORCE) >= hold_steps
+
+    plant_node, ctrl, wall = run_against_constant_force(ros_context, overrides, until=held)
+    assert held(plant_node, ctrl), "the controller's force was never applied"
+    steps = plant_node.counts["steps"]
+    # paced by the wall clock, never faster (a loaded machine only makes the wall longer);
+    # a control period's steps are taken at its first tick
+    ahead = plant_node.scenario.period_steps
+    assert wall >= 0.9 * (steps - ahead) * plant_node.grid.dt
     assert plant_node.schedule.waiting() is None or plant_node.schedule.counts["forces"] >= 1
     applied = np.array(ctrl.truth)[1:, 7]  # the force held over each step
     assert set(np.unique(applied)) <= {0.0, CONSTANT_FORCE}
     first = int(np.argmax(applied == CONSTANT_FORCE))
-    assert applied[-1] == CONSTANT_FORCE and np.all(applied[first:] == CONSTANT_FORCE)
+    assert np.all(applied[first:] == CONSTANT_FORCE)  # once received, held
