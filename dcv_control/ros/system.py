@@ -16,6 +16,13 @@ topic of :mod:`dcv_control.io.topics` (reliable, keep-all) and writes the raw CD
 the latest ``/clock`` time as the bag timestamp; ``/dcv/observer/state`` (33 kB, one per
 control period) is recorded every ``sim.truth_decimation`` steps, like the offline runner. At the
 end the summary (``dcv-analyze``) is printed and, with ``--plots``, figures are written.
+
+Supervision (``docs/faults.md``): a node that exits before the end fails the run, naming
+it and its signal or exit code (exit 1; the bag is closed, ``complete: false``);
+SIGINT/SIGTERM/SIGHUP stop and reap the nodes (exit 128 + n); the nodes die with this
+process (parent-death signal, and a poll of ``os.getppid()``); ``--wall-timeout``. Each
+run has a run id (ROS parameter ``run_id``); another system found on the ROS domain at
+start-up is refused.
 """
 
 from __future__ import annotations
