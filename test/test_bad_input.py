@@ -150,3 +150,31 @@ def test_killed_dcv_sim_is_incomplete_and_not_scored(tmp_path: Path) -> None:
     assert doc["duration_requested_s"] == pytest.approx(60.0, abs=1e-2)
     assert doc["t_end_s"] < doc["duration_requested_s"]
     assert "incomplete run" in out.stderr
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--out", "{tmp}/file/bag"], "is not a directory"),
+        (["--out", "{tmp}/bag", "--duration", "1.0e12"], "sim.duration = 1000000000000.0 s"),
+        (["--out", "{tmp}/bag", "--params", "{tmp}"], "is a directory"),
+        (["--out", "{tmp}/bag", "--wall-timeout", "-1"], "--wall-timeout = -1.0 s"),
+    ],
+)
+def test_dcv_run_bad_input_before_any_work(tmp_path: Path, argv: list[str], needle: str) -> None:
+    """dcv-run checks its output path and resource bounds before ROS starts: one line."""
+    (tmp_path / "file").write_text("x")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(150 + os.getpid() % 40))
+    out = subprocess.run(
+        [sys.executable, "-m", "dcv_control.ros.system"]
+        + [a.replace("{tmp}", str(tmp_path)) for a in argv],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+        env=env,
+    )
+    assert out.returncode == 2, out.stderr[-2000:]
+    assert needle in out.stderr and "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+    assert sorted(os.listdir(tmp_path)) == ["file"]
