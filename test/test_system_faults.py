@@ -45,6 +45,11 @@ class Case:
     stdout: str = ""
     stderr: str = ""
 
+    @property
+    def tmpdir(self) -> Path:
+        """The TMPDIR of this dcv-run (it must be empty at the end)."""
+        return self.bag.with_name(self.bag.name + "_tmp")
+
 
 def _params(tmp_path: Path, duration: float) -> Path:
     path = tmp_path / f"fast_{duration:g}.yaml"
@@ -58,6 +63,8 @@ def _start(case: Case, tmp_path: Path) -> None:
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(case.domain)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    case.tmpdir.mkdir()
+    env["TMPDIR"] = str(case.tmpdir)  # where its dcv-run-* directory goes
     cmd = [sys.executable, "-m", "dcv_control.ros.system", "--params", str(PAPER)]
     cmd += ["--params", str(_params(tmp_path, case.duration)), "--out", str(case.bag)]
     case.proc = subprocess.Popen(
@@ -211,3 +218,9 @@ def test_two_systems_on_one_domain_second_refused(matrix: dict[str, Case]) -> No
     # the bag holds this system's messages only: one clock and one force per step
     assert run.counts["/clock"] == n + 1
     assert run.counts["/dcv/crane/force"] == n
+
+
+def test_no_temporary_directory_left_behind(matrix: dict[str, Case]) -> None:
+    """Not after a kill of a node, a stop signal, a refusal, nor SIGKILL of dcv-run."""
+    left = {name: sorted(os.listdir(c.tmpdir)) for name, c in matrix.items()}
+    assert all(not v for v in left.values()), left

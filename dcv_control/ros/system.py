@@ -33,6 +33,7 @@ import json
 import math
 import os
 import secrets
+import shutil
 import signal
 import subprocess
 import sys
@@ -361,11 +362,20 @@ class _Run:
         self.plant_node = nodes[-1]
         return nodes
 
-    def supervise(self, executor: Any, rec: RecorderNode, stop: _StopFlag) -> None:
-        """Spin until the plant has finished; a child's exit before that is an error."""
+    def supervise(
+        self, executor: Any, rec: RecorderNode, stop: _StopFlag, work: Path | None = None
+    ) -> None:
+        """Spin until the plant has finished; a child's exit before that is an error.
+
+        ``work`` (the merged params file's directory) is removed once the plant steps: every
+        node has read it by then, and a SIGKILL of dcv-run cannot leave it behind.
+        """
         deadline = time.monotonic() + self.wall_timeout_s
         while True:
             stop.check()
+            if work is not None and rec.now_ns > 0:
+                shutil.rmtree(work, ignore_errors=True)
+                work = None
             executor.spin_once(timeout_sec=0.05)
             if self.plant_node is not None and self.plant_node.done:
                 break
@@ -454,7 +464,7 @@ def run_system(
     stop = _StopFlag()
     stop.install()
     try:
-        with tempfile.TemporaryDirectory(prefix="dcv-run-") as work:
+        with tempfile.TemporaryDirectory(prefix="dcv-run-", ignore_cleanup_errors=True) as work:
             return _run_recorded(
                 run, params, overrides or {}, merged, Path(work), out, stop, discovery_wait_s
             )
@@ -499,7 +509,7 @@ def _run_recorded(
             nodes += run.start_composed(run_params, executor, context)
         else:
             run.start_processes(run_params, env)
-        run.supervise(executor, rec, stop)
+        run.supervise(executor, rec, stop, work)
         t_end = rec.now_ns / wire.NS_PER_S
         if t_end + 0.5 * run.scenario.grid.dt < run.end_s:
             raise ChildExitError(
