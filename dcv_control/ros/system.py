@@ -125,9 +125,14 @@ class RecorderNode(Node):
     """Subscribes to every DCV topic and writes raw CDR to a :class:`BagRecorder`."""
 
     def __init__(
-        self, recorder: BagRecorder, *, estimate_every: int, context: Context | None = None
+        self,
+        recorder: BagRecorder | None,
+        *,
+        estimate_every: int,
+        context: Context | None = None,
     ) -> None:
         super().__init__("dcv_recorder", context=context)
+        #: None until the bag is created (messages before that are counted, not written)
         self.recorder = recorder
         self.now_ns = 0
         self.estimate_every = max(1, estimate_every)
@@ -159,7 +164,7 @@ class RecorderNode(Node):
             self.now_ns = wire.decode_clock(data)
         if spec.name == topics.ESTIMATE.name and index % self.estimate_every:
             return
-        if not self.recorder.closed:
+        if self.recorder is not None and not self.recorder.closed:
             self.recorder.write(spec, self.now_ns, data)
 
 
@@ -490,21 +495,23 @@ def _run_recorded(
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     executor = make_executor(context)  # EventsExecutor unless DCV_EXECUTOR=single
     marker = f"{MARKER_PREFIX}{time.time_ns():020d}_{run.run_id}"
-    nodes: list[Node] = [Node(marker, context=context)]
+    # the recorder's subscriptions exist from the start (announced with the participant);
+    # it writes nothing until the bag exists, after the check for another system
+    # one estimate per control period: every truth_decimation steps, as offline
+    every = max(1, run.scenario.sim.truth_decimation // run.scenario.period_steps)
+    rec = RecorderNode(None, estimate_every=every, context=context)
+    nodes: list[Node] = [Node(marker, context=context), rec]
     recorder = None
-    rec = None
     try:
-        executor.add_node(nodes[0])
+        for node in nodes:
+            executor.add_node(node)
         check_domain_is_free(nodes[0], executor, marker, discovery_wait_s)
         stop.check()
         custom = scenario_custom_data(run.scenario, source="dcv-run", node_params=merged)
         custom |= completeness_data(False, 0.0, run.end_s) | {"dcv.run_id": run.run_id}
         recorder = BagRecorder(out, custom_data=custom, handle_signals=False)
-        # one estimate per control period: every truth_decimation steps, as offline
-        every = max(1, run.scenario.sim.truth_decimation // run.scenario.period_steps)
-        rec = RecorderNode(recorder, estimate_every=every, context=context)
-        nodes.append(rec)
-        executor.add_node(rec)
+        rec.received = dict.fromkeys(rec.received, 0)
+        rec.recorder = recorder
         if run.mode == "composed":
             nodes += run.start_composed(run_params, executor, context)
         else:
@@ -518,7 +525,7 @@ def _run_recorded(
         recorder.update_custom_data(completeness_data(True, t_end, run.end_s))
         return RunOutcome(dict(rec.received), True, t_end, run.end_s, run.run_id)
     except SystemRunError as exc:
-        if recorder is not None and rec is not None:
+        if recorder is not None:
             exc.bag_note = (
                 f"bag {str(out)!r} closed at t = {rec.now_ns / wire.NS_PER_S:g} of "
                 f"{run.end_s:g} s and marked incomplete"
