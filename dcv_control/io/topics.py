@@ -64,7 +64,8 @@ FORCE = TopicSpec(
     rate="once per control period (controller.period = m steps)",
     meaning=(
         "commanded crane force U_j: wrench.force.x in N for the period [t_k, t_k + m dt) "
-        "starting at header.stamp = t_k (k = j m); frame_id 'crane' ('crane@<run_id>' in a dcv-run system). The plant holds it "
+        "starting at header.stamp = t_k (k = j m); frame_id 'crane' ('crane@<run_id>' "
+        "in a dcv-run system). The plant holds it "
         "from the first step after it arrived until the next force (zero-order hold); "
         "what it held is in /dcv/payload/accel_batch"
     ),
