@@ -131,3 +131,23 @@ def test_explicit_points_and_extra_series(coarse: Path, tmp_path: Path) -> None:
     assert first.rows[0]["run_id"] != sweep.run_id(base, points[0], DURATION)
     again = sweep.run_sweep(spec, out, workers=1)
     assert again.computed == 0 and sweep.read_series(out, again.rows[1]).keys() == {"t", "energy"}
+
+
+def test_plant_only_mismatch_is_dcv_sim_plant_params(
+    coarse: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``plant.model.X`` varies the plant alone: the row equals ``dcv-sim --plant-params``."""
+    from dcv_plant_sim.apps.runner import command
+
+    assert sweep.parse_vary("plant.model.d_L=1.6e5") == ("plant.model.d_L", (1.6e5,))
+    base = load_params_files([str(coarse)])
+    row = sweep.run_point(base, {"plant.model.d_L": 1.6e5}, DURATION)
+    nominal = sweep.run_point(base, {}, DURATION)
+    assert row["status"] == "ok" and nominal["status"] == "ok"
+    plant = tmp_path / "plant.yaml"
+    plant.write_text("/**:\n  ros__parameters:\n    model:\n      d_L: 1.6e5\n")
+    argv = ["--params", str(coarse), "--plant-params", str(plant), "--duration", str(DURATION)]
+    assert command([*argv, "--json"]) == 0
+    want = json.loads(capsys.readouterr().out)
+    key = "payload_displacement_final_m"
+    assert row[key] == want[key] != nominal[key]

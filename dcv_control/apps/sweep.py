@@ -6,7 +6,8 @@
               [--duration S] [--scheduler ADDRESS] [--workers N] [--map X,Y] --out DIR
 
 NAME is a flat parameter name of the params YAML (``gains.F0``, ``model.ML``,
-``disturbance.seed``, ``disturbance.enabled``, ``sim.dt``, ...; see
+``disturbance.seed``, ``disturbance.enabled``, ``sim.dt``, ...; ``plant.model.ML`` for a
+physical parameter of the plant only, the model keeping its value; see
 :func:`dcv_control.core.config.known_parameter_names`) or ``control`` (the law: ``paper``
 or ``off``). The grid is the Cartesian product of the values (``--grid`` is a YAML
 mapping NAME -> list, merged under the ``--vary`` options). Every point is one
@@ -81,6 +82,9 @@ __all__ = [
 
 #: The pseudo-parameter naming the law (run_scenario's ``control``).
 CONTROL = "control"
+#: Prefix of a plant-only physical parameter (``plant.model.ML``): the plant runs on it,
+#: the observer and the law keep the model's value (``dcv-sim --plant-params``).
+PLANT = "plant."
 ROWS_FILE = "rows.jsonl"
 PARQUET_FILE = "results.parquet"
 CSV_FILE = "results.csv"
@@ -153,7 +157,8 @@ def _parse_value(text: str) -> Any:
 def _check_name(name: str) -> None:
     from dcv_control.core.schema import scope_names
 
-    known = [*scope_names("scenario", "controller"), CONTROL]
+    model = [n for n in scope_names("scenario") if n.startswith("model.")]
+    known = [*scope_names("scenario", "controller"), CONTROL, *(PLANT + n for n in model)]
     if name not in known:
         close = difflib.get_close_matches(name, known, n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
@@ -259,6 +264,21 @@ def run_id(
 # -------------------------------------------------------------------------------- run
 
 
+def _plant_scenario(params: dict[str, Any], plant_values: dict[str, Any]) -> Any:
+    """The plant's scenario: the run's parameters with the plant-only physics on top, on
+    its own grid (as ``dcv-sim --plant-params`` builds it)."""
+    from dataclasses import replace
+
+    from dcv_control.core.config import scenario_from_params
+    from dcv_plant_sim.apps.runner import plant_grid_scenario
+
+    floats = {k: float(v) if isinstance(v, int) and not isinstance(v, bool) else v
+              for k, v in plant_values.items()}  # fmt: skip
+    tau = scenario_from_params(params, validate=False).tau
+    merged = params | floats | {"delay.tau": 0.0}
+    return plant_grid_scenario(replace(scenario_from_params(merged, validate=False), tau=tau))
+
+
 def run_point(
     base: dict[str, Any],
     point: dict[str, Any],
@@ -275,8 +295,12 @@ def run_point(
         from dcv_control.core.config import scenario_from_params
         from dcv_plant_sim.apps.runner import run_scenario
 
-        scenario = scenario_from_params(effective_params(base, point))
-        result = run_scenario(scenario, duration=duration)
+        plant_values = {k.removeprefix(PLANT): v for k, v in point.items() if k.startswith(PLANT)}
+        model_point = {k: v for k, v in point.items() if not k.startswith(PLANT)}
+        params = effective_params(base, model_point)
+        scenario = scenario_from_params(params)
+        plant = _plant_scenario(params, plant_values) if plant_values else None
+        result = run_scenario(scenario, duration=duration, plant_scenario=plant)
         summary = result.summary()
         more = extra(result) if extra is not None else {}
     except Exception as exc:  # a failed run is a row, never a lost sweep
