@@ -25,11 +25,14 @@ pytest.importorskip("rclpy")
 ROOT = Path(__file__).resolve().parent.parent
 DURATION = 2.0
 SET_AT = 0.3
-# one force per grid step (controller.period = 1 ms): the swap step is a step
+# one force per grid step (controller.period = 1 ms): the swap step is a step. The
+# plant's lockstep watchdog is long: a background build competing for the interpreter
+# on a loaded machine must not make the plant hold a force (that is test_faults' subject).
 PARAMS: dict[str, Any] = {
     "sim.duration": DURATION,
     "sim.start_subscribers": 2,
     "controller.period": 0.001,
+    "sim.force_timeout": 60.0,
 }
 NEW_OBSERVER = {"gains.L1": 0.2}
 NEW_CONTROLLER = {"gains.L1": 0.2, "gains.F0": 7.0e5}

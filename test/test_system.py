@@ -32,6 +32,9 @@ def _params(tmp_path: Path, period: float, law: str = "paper") -> Path:
             "disturbance.scale": "per_mass",
             "controller.period": period,
             "controller.law": law,
+            # a long lockstep watchdog: a loaded machine must not make the plant hold a
+            # force (holds are test_faults' and test_system_faults' subject)
+            "sim.force_timeout": 60.0,
         },
         tmp_path,
     )

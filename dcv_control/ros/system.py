@@ -52,6 +52,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.context import Context
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -76,6 +77,7 @@ from dcv_control.ros.ros_io import (
     RUN_ID_PARAMETER,
     ensure_log_dir,
     make_executor,
+    steady_timer,
 )
 from dcv_plant_sim.apps.runner import completeness_data
 from dcv_plant_sim.core.bounds import check_run_resources
@@ -121,8 +123,29 @@ class RunInterruptedError(SystemRunError):
         super().__init__(f"stopped by {signal.Signals(signum).name}; the nodes were stopped")
 
 
+#: Topics whose publishers the recorder must have matched before it subscribes to the
+#: accelerometer batch (closed loop); the plant starts only once the batch has its
+#: subscribers (``sim.start_subscribers``), so no message of these is lost to a late match.
+RECORDER_GATE_CLOSED_LOOP = (
+    topics.CLOCK,
+    topics.TRUTH,
+    topics.TRUTH_STATE,
+    topics.FORCE,
+    topics.ESTIMATE,
+    topics.ESTIMATE_PHYSICAL,
+)
+RECORDER_GATE_OPEN_LOOP = (topics.CLOCK, topics.TRUTH, topics.TRUTH_STATE)
+
+
 class RecorderNode(Node):
-    """Subscribes to every DCV topic and writes raw CDR to a :class:`BagRecorder`."""
+    """Subscribes to every DCV topic and writes raw CDR to a :class:`BagRecorder`.
+
+    The accelerometer batch is subscribed last, once every publisher of the gate topics
+    (:data:`RECORDER_GATE_CLOSED_LOOP`, or the open-loop set) is matched: the plant waits
+    for the batch's subscribers before its first step, so the recorder has matched the
+    controller's force and the observer's estimates by then (a late match of a volatile
+    topic would lose its first messages).
+    """
 
     def __init__(
         self,
@@ -130,6 +153,7 @@ class RecorderNode(Node):
         *,
         estimate_every: int,
         context: Context | None = None,
+        closed_loop: bool = True,
     ) -> None:
         super().__init__("dcv_recorder", context=context)
         #: None until the bag is created (messages before that are counted, not written)
@@ -137,18 +161,42 @@ class RecorderNode(Node):
         self.now_ns = 0
         self.estimate_every = max(1, estimate_every)
         self.received: dict[str, int] = {t.name: 0 for t in topics.ALL_TOPICS}
+        self.matched: dict[str, int] = {t.name: 0 for t in topics.ALL_TOPICS}
+        self.gate = RECORDER_GATE_CLOSED_LOOP if closed_loop else RECORDER_GATE_OPEN_LOOP
         for spec in topics.ALL_TOPICS:
-            qos = QoSProfile(
-                history=HistoryPolicy.KEEP_ALL,
-                reliability=(
-                    ReliabilityPolicy.RELIABLE
-                    if spec.reliability == "reliable"
-                    else ReliabilityPolicy.BEST_EFFORT
-                ),
-            )
-            self.create_subscription(
-                MESSAGE_CLASSES[spec.msgtype], spec.name, self._writer_for(spec), qos, raw=True
-            )
+            if spec.name != topics.ACCEL_BATCH.name:
+                self._subscribe(spec)
+        self._gate_timer = steady_timer(self, 0.005, self._open_gate)
+
+    def _subscribe(self, spec: topics.TopicSpec) -> None:
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_ALL,
+            reliability=(
+                ReliabilityPolicy.RELIABLE
+                if spec.reliability == "reliable"
+                else ReliabilityPolicy.BEST_EFFORT
+            ),
+        )
+
+        def on_matched(status: Any) -> None:
+            self.matched[spec.name] = int(status.current_count)
+
+        events = SubscriptionEventCallbacks(matched=on_matched)
+        self.create_subscription(
+            MESSAGE_CLASSES[spec.msgtype],
+            spec.name,
+            self._writer_for(spec),
+            qos,
+            raw=True,
+            event_callbacks=events,
+        )
+
+    def _open_gate(self) -> None:
+        """Subscribe to the batch once every gate topic has a matched publisher."""
+        if all(self.matched[t.name] >= 1 for t in self.gate):
+            self._gate_timer.cancel()
+            self.destroy_timer(self._gate_timer)
+            self._subscribe(topics.ACCEL_BATCH)
 
     def _writer_for(self, spec: topics.TopicSpec) -> Any:
         def write(data: bytes) -> None:
@@ -499,7 +547,8 @@ def _run_recorded(
     # it writes nothing until the bag exists, after the check for another system
     # one estimate per control period: every truth_decimation steps, as offline
     every = max(1, run.scenario.sim.truth_decimation // run.scenario.period_steps)
-    rec = RecorderNode(None, estimate_every=every, context=context)
+    closed_loop = run.scenario.sim.mode != "open_loop"
+    rec = RecorderNode(None, estimate_every=every, context=context, closed_loop=closed_loop)
     nodes: list[Node] = [Node(marker, context=context), rec]
     recorder = None
     try:
