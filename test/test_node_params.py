@@ -45,6 +45,18 @@ def _params_file(tmp_path: Path, body: str) -> Path:
     return path
 
 
+def _start(exe: Path, params: Path) -> subprocess.CompletedProcess[str]:
+    """The installed executable started as ``ros2 run`` would, with one params file."""
+    return subprocess.run(
+        [str(exe), "--ros-args", "--params-file", str(params)],
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+
+
 BAD_FILES = [
     ("wrong_type", "gains:\n  L0: fast", "gains.L0 = 'fast' must be a double"),
     ("int_for_double", "gains:\n  L1: 1", "gains.L1 = 1 must be a double"),
@@ -62,14 +74,7 @@ def test_installed_controller_refuses_an_unknown_law(tmp_path: Path) -> None:
     from dcv_control.core.laws import law_names
 
     path = _params_file(tmp_path, "controller:\n  law: pid")
-    run = subprocess.run(
-        [str(CONTROLLER_EXE), "--ros-args", "--params-file", str(path)],
-        env=_env(),
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
+    run = _start(CONTROLLER_EXE, path)
     assert run.returncode == 2, run.stdout
     assert "controller.law = 'pid'" in run.stderr, run.stderr
     assert all(repr(name) in run.stderr for name in law_names()), run.stderr
@@ -81,14 +86,7 @@ def test_installed_observer_refuses_bad_params(
     case: str, body: str, needle: str, tmp_path: Path
 ) -> None:
     path = _params_file(tmp_path, body)
-    run = subprocess.run(
-        [str(OBSERVER_EXE), "--ros-args", "--params-file", str(path)],
-        env=_env(),
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
+    run = _start(OBSERVER_EXE, path)
     assert run.returncode != 0, run.stdout
     assert needle in run.stderr, run.stderr
 
