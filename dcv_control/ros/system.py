@@ -454,13 +454,21 @@ class _Run:
         return False
 
     def _drain(self, executor: Any, rec: RecorderNode) -> None:
-        """Spin until the last step's messages are in (at most 2 s)."""
+        """Spin until the last step's messages are in: while messages keep arriving (a
+        loaded recorder may lag the plant by seconds), until 2 s pass without one, at most
+        30 s."""
         end_ns = wire.seconds_to_ns(self.end_s)
-        until = time.monotonic() + 2.0
-        last = time.monotonic() + 0.3
-        while time.monotonic() < until:
+        start = time.monotonic()
+        last = start + 0.3
+        seen, quiet_since = sum(rec.received.values()), start
+        while time.monotonic() < start + 30.0:
             executor.spin_once(timeout_sec=0.02)
-            if rec.now_ns >= end_ns - 1000 and time.monotonic() > last:
+            now, count = time.monotonic(), sum(rec.received.values())
+            if count != seen:
+                seen, quiet_since = count, now
+            if rec.now_ns >= end_ns - 1000 and now > last:
+                break
+            if now - quiet_since > 2.0:
                 break
 
     def stop_children(self) -> None:
