@@ -52,7 +52,9 @@ def record(bag: Path, duration: float, decimation: int, estimate_every: int) -> 
             U = 2.0e5 * math.sin(2.0 * o.t) * math.exp(-0.2 * o.t)
             ns = wire.seconds_to_ns(o.t)
             rec.write(CLOCK, ns, wire.clock(ns))
-            rec.write(ACCEL, ns, wire.imu(ns - wire.seconds_to_ns(plant.grid.tau), o.measurement))
+            if k >= plant.n_delay:  # no sample is taken before t = 0
+                taken = ns - wire.seconds_to_ns(plant.grid.tau)
+                rec.write(ACCEL, ns, wire.imu(max(taken, 0), o.measurement))
             rec.write(FORCE, ns, wire.wrench(ns, U))
             summary = (o.t, o.X, o.Y, o.b0, o.b_L, o.cable_energy, o.payload_acceleration, U)
             rec.write(TRUTH, ns, wire.truth_summary(summary))

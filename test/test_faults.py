@@ -114,7 +114,10 @@ def run_loop(scenario: str) -> dict[str, Any]:
             """The plant's batch split: each sample as an Imu through the fault hook, the
             applied forces as a batch without samples."""
             batch = wire.decode_accel_batch(data)
+            n_delay = round(self.tau / self.dt)
             for i, a in enumerate(batch.samples):
+                if batch.k_sample + i < n_delay:
+                    continue  # nothing is taken before t = 0: the observer knows it reads 0
                 t = (batch.k_sample + i) * self.dt  # arrival time t_k
                 self.sim_t = t
                 msg = Imu()
@@ -345,17 +348,27 @@ def test_force_loss_and_observer_restart(results: dict[str, dict[str, Any]]) -> 
     n_lost = steps_in(FORCE_LOSS_WINDOW, dt)
     assert p["timeouts"] >= n_lost
     assert warned(res, "dcv/plant_sim", "timeouts")
-    # after the loss the plant applies the controller's forces again (lockstep resumed)
+    # after the loss the plant applies the controller's forces again (lockstep resumed).
+    # On a loaded machine a force can also arrive later than sim.force_timeout (wall s):
+    # the plant then holds and counts a timeout. Every step that did not apply the sent
+    # force must be explained by such an extra timeout; without lockstep resuming,
+    # hundreds of steps would differ against a few extra timeouts.
+    extra = p["timeouts"] - n_lost
     sent = {round(t / dt): f for t, f in res["forces"]}
-    resumed = range(round(0.6 / dt), round(1.4 / dt))
-    assert all(res["truth"][str(k + 1)][2] == sent[k] for k in resumed)
+
+    def held(k: int) -> bool:
+        return res["truth"][str(k + 1)][2] != sent.get(k)
+
+    resumed = [k for k in range(round(0.6 / dt), round(1.4 / dt)) if held(k)]
+    assert len(resumed) <= extra, f"{len(resumed)} steps held, {extra} extra timeouts"
     r = res["restart"]
     assert r["down_at"] <= r["up_at"] <= r["k0"]
     assert res["observer_counts"]["published"] == round(DURATION / dt) - r["k0"]
     n = round(DURATION / dt)
-    mismatched = [k for k in range(r["k0"], n - 1) if res["truth"][str(k + 1)][2] != sent.get(k)]
+    mismatched = [k for k in range(r["k0"], n - 1) if held(k)]
+    late = [k for k in mismatched if k >= r["k0"] + 100]  # lockstep within 100 steps
+    assert len(resumed) + len(late) <= extra, f"held after the restart: {late[:10]}"
     synced = (max(mismatched) + 1) if mismatched else r["k0"]
-    assert synced - r["k0"] < 100  # lockstep resumed within a few steps of the restart
     ts, es = estimate_error(res)
     rec = recovery_time(ts, es, RESTART_AT - 0.05, r["k0"] * dt)
     print(

@@ -184,7 +184,7 @@ def _accel_only_bag(path: Path, scenario: Scenario, custom: dict[str, str] | Non
         for k in range(5):
             ns = wire.seconds_to_ns(k * scenario.grid.dt)
             rec.write(CLOCK, ns, wire.clock(ns))
-            rec.write(ACCEL, ns, wire.imu(ns - tau_ns, 0.0))
+            rec.write(ACCEL, ns + tau_ns, wire.imu(ns, 0.0))  # taken at t_k, arrives t_k + tau
 
 
 def test_bag_without_force_stream(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -13,7 +13,7 @@ from dcv_control.io import wire
 from dcv_control.io.topics import ALL_TOPICS, TRUTH_SUMMARY_LAYOUT
 
 HAVE_RCLPY = importlib.util.find_spec("rclpy") is not None
-STAMPS = [0, 1, 999_999_999, 1_000_000_000, 20_001_087_922, -100_010_879]
+STAMPS = [0, 1, 999_999_999, 1_000_000_000, 20_001_087_922]
 
 
 def _rclpy_time(stamp_ns: int) -> Any:
@@ -256,6 +256,19 @@ def test_hot_messages_match_typestore() -> None:
             layout=T["std_msgs/msg/MultiArrayLayout"](dim=[dim], data_offset=0), data=data
         )
         assert ours == bytes(ts.serialize_cdr(msg, "std_msgs/msg/Float64MultiArray"))
+
+
+def test_no_stamp_before_zero() -> None:
+    """Encoders refuse a stamp before t = 0 (rclpy's Time.from_msg raises on sec < 0);
+    the decoders still read one from an older bag."""
+    for encode in (wire.clock, lambda s: wire.imu(s, 0.0), lambda s: wire.wrench(s, 0.0)):
+        with pytest.raises(wire.WireError, match="before t = 0"):
+            encode(-1)
+    ts = wire.typestore()
+    T = ts.types
+    old = T["rosgraph_msgs/msg/Clock"](clock=T["builtin_interfaces/msg/Time"](sec=-1, nanosec=9))
+    raw = bytes(ts.serialize_cdr(old, "rosgraph_msgs/msg/Clock"))
+    assert wire.decode_clock(raw) == -wire.NS_PER_S + 9
 
 
 def test_round_trips() -> None:

@@ -50,6 +50,7 @@ from dcv_control.io.topics import (
     TRUTH_STATE,
     TRUTH_STATE_HEADER,
     TRUTH_SUMMARY_LAYOUT,
+    canonical_topic,
     truth_index,
 )
 
@@ -68,6 +69,8 @@ SAME_STEP_S = 1.0e-6
 #: Show a progress bar on a terminal for bags with more messages than this.
 PROGRESS_MIN_MESSAGES = 20_000
 MCAP_MAGIC = b"\x89MCAP0\r\n"
+#: Key of :func:`_bag_metadata`'s result holding the recorded system's namespace.
+NAMESPACE_KEY = "dcv_namespace"
 #: Key of :func:`_bag_metadata`'s result listing the files without an MCAP footer.
 TRUNCATED_KEY = "dcv_truncated_files"
 #: Exit code of ``dcv-analyze`` for a run that is incomplete (ended before its duration,
@@ -253,13 +256,46 @@ def _bag_metadata(bag: Path) -> dict[str, Any]:
             truncated.append(f.name)
     out = dict(info)
     out[TRUNCATED_KEY] = truncated
+    out[NAMESPACE_KEY] = _bag_namespace(bag, info)
     return out
+
+
+def _bag_namespace(bag: Path, info: dict[str, Any]) -> str:
+    """The one ROS namespace of the system the bag recorded (``/`` for none).
+
+    Raises
+    ------
+    AnalysisError
+        If the bag holds the topics of systems in two namespaces.
+    """
+    names = [
+        str(e["topic_metadata"]["name"])
+        for e in info.get("topics_with_message_count") or []
+        if isinstance(e, dict) and isinstance(e.get("topic_metadata"), dict)
+    ]
+    found = {ns for n in names if (ns := canonical_topic(n)[1]) is not None}
+    if len(found) > 1:
+        raise AnalysisError(
+            f"bag {str(bag)!r} holds the topics of systems in {len(found)} namespaces "
+            f"({', '.join(sorted(found))}): record one system per bag"
+        )
+    return found.pop() if found else "/"
+
+
+def _canonical(topic: str, namespace: str) -> str:
+    """A bag's topic name -> ``TopicSpec.name`` if it is of the bag's system's namespace
+    (or global), else unchanged (not one of ours: ignored by the readers)."""
+    name, ns = canonical_topic(topic)
+    return name if ns is None or ns == namespace else topic
 
 
 def iter_messages(
     bag: Path, info: dict[str, Any], warnings: list[str], wanted: set[str] | None = None
 ) -> Iterator[tuple[str, bytes]]:
     """``(topic, cdr_bytes)`` of a bag in file order, salvaging what can be salvaged.
+
+    Topics are named in the root namespace (``TopicSpec.name``) whatever namespace the
+    recorded system ran in (``info[NAMESPACE_KEY]``).
 
     A bag whose listed files all end in an MCAP footer is read with rosbags' reader. If a
     listed file is truncated (no footer), every listed file is read as a stream instead
@@ -282,24 +318,27 @@ def iter_messages(
 
     truncated = list(info.get(TRUNCATED_KEY, []))
     files = [bag / Path(str(n)).name for n in info["relative_file_paths"]]
+    ns = str(info.get(NAMESPACE_KEY, "/"))
     if not truncated:
         with Reader(bag) as reader:
-            conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
+            names = {c.id: _canonical(c.topic, ns) for c in reader.connections}
+            conns = [c for c in reader.connections if wanted is None or names[c.id] in wanted]
             for conn, _ts, raw in reader.messages(connections=conns):
-                yield conn.topic, raw
+                yield names[conn.id], raw
     else:
         for f in files:
-            yield from _salvaged(f, f.name in truncated, warnings, wanted)
+            yield from _salvaged(f, f.name in truncated, warnings, wanted, ns)
     active = sorted((bag / ACTIVE_DIR).glob("*/*.mcap")) if (bag / ACTIVE_DIR).is_dir() else []
     for f in active:
-        yield from _salvaged(f, True, warnings, wanted)
+        yield from _salvaged(f, True, warnings, wanted, ns)
 
 
 def _salvaged(
-    f: Path, truncated: bool, warnings: list[str], wanted: set[str] | None
+    f: Path, truncated: bool, warnings: list[str], wanted: set[str] | None, ns: str
 ) -> Iterator[tuple[str, bytes]]:
     report = Salvage(f.name)
-    for topic, _ts, raw in salvage_mcap(f, report):
+    for bag_topic, _ts, raw in salvage_mcap(f, report):
+        topic = _canonical(bag_topic, ns)
         if wanted is None or topic in wanted:
             yield topic, raw
     if truncated or report.stopped_by:
@@ -312,9 +351,11 @@ def _salvaged(
 def _metadata_topics(info: dict[str, Any]) -> dict[str, int]:
     """Topic -> message count as ``metadata.yaml`` lists them (empty if it lists none)."""
     out: dict[str, int] = {}
+    ns = str(info.get(NAMESPACE_KEY, "/"))
     for entry in info.get("topics_with_message_count") or []:
         try:
-            out[str(entry["topic_metadata"]["name"])] = int(entry["message_count"])
+            name = _canonical(str(entry["topic_metadata"]["name"]), ns)
+            out[name] = int(entry["message_count"])
         except (KeyError, TypeError, ValueError):
             continue
     return out

@@ -309,6 +309,9 @@ def read_streams(bag: str | os.PathLike[str], scenario: Scenario) -> RecordedStr
             f"bag {str(path)!r} has no {topics.FORCE.name} messages: replay needs the "
             "recorded force stream (to advance the observer and to compare with)"
         )
+    n_delay = grid.n_delay
+    if accel and min(accel) == n_delay and not any(k < n_delay for k in accel):
+        accel.update(dict.fromkeys(range(n_delay), 0.0))  # Imu: nothing taken before t = 0
     K = _contiguous(accel, topics.ACCEL.name, path)
     if K == 0:
         raise ReplayError(f"bag {str(path)!r}: {topics.ACCEL.name} does not start at step 0")

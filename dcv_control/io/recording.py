@@ -49,7 +49,7 @@ from typing import Any, Literal
 
 import yaml
 
-from dcv_control.io.topics import ALL_TOPICS, TopicSpec
+from dcv_control.io.topics import ALL_TOPICS, NamespaceError, TopicSpec, system_topic_name
 from dcv_control.io.wire import NS_PER_S, typestore
 
 #: Default split period (ns of message time): a kill loses at most this much.
@@ -110,6 +110,7 @@ class _TopicDef:
     msgdef: str
     rihs01: str
     qos: Any
+    topic: str  # the name in the bag (the system's namespace applied)
 
 
 _OPEN: weakref.WeakSet[BagRecorder] = weakref.WeakSet()
@@ -173,11 +174,17 @@ class BagRecorder:
         Close the bag on SIGINT/SIGTERM, then pass the signal on (see module doc).
     custom_data
         String pairs stored in ``metadata.yaml`` ``custom_data`` (scenario, git hash...).
+    namespace
+        ROS namespace of the recorded system: the bag names its topics as the system's
+        nodes resolve them (:func:`~dcv_control.io.topics.system_topic_name`, e.g.
+        ``/ship1/dcv/crane/force``); :meth:`write` and :attr:`counts` keep the
+        root-namespace names (``TopicSpec.name``).
 
     Raises
     ------
     RecordingError
-        If ``path`` exists, a topic is given twice, or ``split_every_ns`` is not positive.
+        If ``path`` exists, a topic is given twice, ``split_every_ns`` is not positive or
+        ``namespace`` is not a ROS namespace.
 
     Examples
     --------
@@ -195,6 +202,7 @@ class BagRecorder:
         split_every_ns: int | None = DEFAULT_SPLIT_NS,
         handle_signals: bool = True,
         custom_data: Mapping[str, str] | None = None,
+        namespace: str = "/",
     ) -> None:
         self.path = Path(path)
         if split_every_ns is not None and split_every_ns <= 0:
@@ -212,7 +220,11 @@ class BagRecorder:
                 raise RecordingError(
                     f"bag {str(self.path)!r}: topic {spec.name} has unknown type {spec.msgtype}"
                 ) from exc
-            self._topics[spec.name] = _TopicDef(spec, msgdef, rihs01, offered_qos(spec))
+            try:
+                name = system_topic_name(spec, namespace)
+            except NamespaceError as exc:
+                raise RecordingError(f"bag {str(self.path)!r}: {exc}") from exc
+            self._topics[spec.name] = _TopicDef(spec, msgdef, rihs01, offered_qos(spec), name)
         self._custom = {str(k): str(v) for k, v in (custom_data or {}).items()}
         self._counts: dict[str, int] = dict.fromkeys(self._topics, 0)
         self._files: list[_FileInfo] = []
@@ -411,7 +423,7 @@ class BagRecorder:
         writer.open()
         self._connections = {
             t.spec.name: writer.add_connection(
-                t.spec.name,
+                t.topic,
                 t.spec.msgtype,
                 msgdef=t.msgdef,
                 rihs01=t.rihs01,
@@ -457,7 +469,7 @@ class BagRecorder:
                 "topics_with_message_count": [
                     {
                         "topic_metadata": {
-                            "name": t.spec.name,
+                            "name": t.topic,
                             "type": t.spec.msgtype,
                             "serialization_format": "cdr",
                             "offered_qos_profiles": dump_qos_v9([t.qos]),

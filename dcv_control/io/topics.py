@@ -3,14 +3,55 @@
 Every topic is documented index by index in ``msg_docs/topics.md``. Array
 layouts of the Float64MultiArray topics are defined here so that publishers,
 the recorder and ``dcv-analyze`` agree.
+
+Names and namespaces
+--------------------
+``TopicSpec.name`` is the topic's name in the root namespace (``/dcv/crane/force``), the
+name a bag of a system without a namespace holds and the name the readers use. The nodes
+create their publishers and subscriptions with ``TopicSpec.ros_name``: relative
+(``dcv/crane/force``), so ROS resolves it in the node's namespace and applies remapping,
+except the global topics ``/clock``, ``/diagnostics`` and ``/parameter_events``. A system
+started in namespace ``/ship1`` uses ``/ship1/dcv/crane/force``
+(:meth:`TopicSpec.in_namespace`); :func:`canonical_topic` maps such a name back.
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from typing import Literal
 
 Reliability = Literal["reliable", "best_effort"]
+#: Topics that stay absolute whatever the node's namespace (ROS conventions).
+GLOBAL_TOPIC_NAMES: frozenset[str] = frozenset({"/clock", "/diagnostics", "/parameter_events"})
+_NAMESPACE_PART = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+class NamespaceError(ValueError):
+    """A ROS namespace that breaks the naming rules, or a bag mixing namespaces."""
+
+
+def normalise_namespace(namespace: str) -> str:
+    """``''``, ``'/'`` -> ``'/'``; ``'ship1'``, ``'/a/b'`` -> ``'/ship1'``, ``'/a/b'``.
+
+    Raises
+    ------
+    NamespaceError
+        If a part is empty or not ``[A-Za-z_][A-Za-z0-9_]*`` (the ROS 2 name rules).
+    """
+    ns = namespace.strip()
+    if ns in ("", "/"):
+        return "/"
+    parts = ns.strip("/").split("/")
+    bad = [p for p in parts if not _NAMESPACE_PART.fullmatch(p)]
+    if bad or ns.endswith("/"):
+        raise NamespaceError(
+            f"namespace = {namespace!r} is not a ROS namespace: parts must match "
+            "[A-Za-z_][A-Za-z0-9_]*, separated by single '/', no trailing '/'"
+        )
+    return "/" + "/".join(parts)
+
+
 Durability = Literal["volatile", "transient_local"]
 
 
@@ -25,6 +66,19 @@ class TopicSpec:
     depth: int = 100
     rate: str = "every step (1/dt, about 1 kHz)"
     meaning: str = ""
+
+    @property
+    def ros_name(self) -> str:
+        """The name nodes create endpoints with: relative (namespaced, remappable), except
+        the global topics."""
+        return self.name if self.name in GLOBAL_TOPIC_NAMES else self.name.lstrip("/")
+
+    def in_namespace(self, namespace: str) -> str:
+        """The fully qualified name in ``namespace`` (no remapping), e.g. ``/ship1/dcv/...``."""
+        if self.name in GLOBAL_TOPIC_NAMES:
+            return self.name
+        ns = normalise_namespace(namespace)
+        return self.name if ns == "/" else f"{ns}/{self.ros_name}"
 
 
 CLOCK = TopicSpec(
@@ -170,6 +224,56 @@ ESTIMATE_HEADER: tuple[str, ...] = ("t", "X", "Y", "bL", "N", "n_delay")
 ESTIMATE_PHYSICAL_HEADER: tuple[str, ...] = ("t", "X", "Y", "bL", "N", "n_delay")
 
 
+#: Global topics that a namespaced ``dcv-run`` system moves into its namespace (remapped
+#: on every node), so that two systems on one domain share none: a second plant's
+#: ``/clock`` would otherwise drive this system's sim time and bag stamps.
+NAMESPACED_GLOBALS: tuple[str, ...] = ("/clock", "/diagnostics")
+
+
+def system_topic_name(spec: TopicSpec, namespace: str) -> str:
+    """A topic's name in a ``dcv-run`` system in ``namespace``: :meth:`TopicSpec.in_namespace`,
+    and ``/clock``, ``/diagnostics`` moved to ``<namespace>/clock`` etc. (not in ``/``)."""
+    ns = normalise_namespace(namespace)
+    if spec.name in NAMESPACED_GLOBALS and ns != "/":
+        return ns + spec.name
+    return spec.in_namespace(ns)
+
+
+def system_remaps(namespace: str) -> list[str]:
+    """``--ros-args`` of a node of a ``dcv-run`` system in ``namespace``: the namespace and
+    the remaps of :data:`NAMESPACED_GLOBALS` (nothing in ``/``)."""
+    ns = normalise_namespace(namespace)
+    if ns == "/":
+        return []
+    out = ["-r", f"__ns:={ns}"]
+    for name in NAMESPACED_GLOBALS:
+        out += ["-r", f"{name}:={ns}{name}"]
+    return out
+
+
+def canonical_topic(topic: str) -> tuple[str, str | None]:
+    """A recorded topic name -> ``(TopicSpec.name, namespace)``.
+
+    ``'/ship1/dcv/crane/force'`` -> ``('/dcv/crane/force', '/ship1')``, ``'/ship1/clock'``
+    -> ``('/clock', '/ship1')`` (:func:`system_topic_name`); a root-namespace name ->
+    ``(name, '/')``; a global topic -> ``(name, None)``; a topic that is not the system's
+    -> ``(topic, None)``.
+    """
+    if topic in GLOBAL_TOPIC_NAMES:
+        return topic, None
+    for spec in ALL_TOPICS:
+        rel = spec.name.lstrip("/")
+        if topic == spec.name:
+            return spec.name, "/" if spec.name not in GLOBAL_TOPIC_NAMES else None
+        if topic.endswith("/" + rel) and topic.startswith("/"):
+            ns = topic[: -len(rel) - 1]
+            try:
+                return spec.name, normalise_namespace(ns)
+            except NamespaceError:
+                continue
+    return topic, None
+
+
 def truth_index(name: str) -> int:
     """Index of a named entry of /dcv/truth/summary."""
     for i, (entry, _unit) in enumerate(TRUTH_SUMMARY_LAYOUT):
@@ -185,7 +289,12 @@ def topics_markdown() -> str:
         "",
         "Generated from `dcv_control/io/topics.py` by `python -m dcv_control.io.topics`;"
         " do not edit.",
-        "All stamps are simulation time (`/clock`, `use_sim_time`). Units SI.",
+        "All stamps are simulation time (`/clock`, `use_sim_time`), none before t = 0. Units SI.",
+        "",
+        "Names are given in the root namespace. The nodes use them relative (`dcv/...`), so",
+        "a namespace (`--ros-args -r __ns:=/ship1`, `dcv-run --namespace ship1`, the launch",
+        "file's `namespace:=ship1`) moves them to `/ship1/dcv/...` and remapping applies;",
+        "`/clock`, `/diagnostics` and `/parameter_events` stay global.",
         "",
         "| topic | type | QoS | rate | meaning |",
         "|---|---|---|---|---|",

@@ -13,9 +13,12 @@ hot messages (Clock, Imu, WrenchStamped, Float64MultiArray) are packed with
 :mod:`struct` directly; DiagnosticArray and ParameterEvent go through the
 rosbags typestore (``Stores.ROS2_JAZZY``).
 
-Stamps are integer nanoseconds (``stamp_ns``); negative stamps (the delayed
-accelerometer before ``t = tau``) map to ``sec < 0`` with ``0 <= nanosec < 1e9``,
-as ``builtin_interfaces/Time`` does.
+Stamps are integer nanoseconds (``stamp_ns``) of simulation time. No message is stamped
+before ``t = 0`` (``rclpy.time.Time.from_msg`` and rclcpp tools refuse ``sec < 0``): the
+encoders refuse a negative stamp (:class:`WireError`). The accelerometer has no sample
+taken before ``t = 0``; its signal reaches the ship at ``t = tau`` and reads 0 before
+(the observer takes that as known, ``observer_node``). The decoders still read
+``sec < 0`` with ``0 <= nanosec < 1e9`` from older bags.
 
 Float64MultiArray labels
 ------------------------
@@ -101,9 +104,19 @@ def seconds_to_ns(t: float) -> int:
 
 
 def split_stamp(stamp_ns: int) -> tuple[int, int]:
-    """Integer ns -> ``(sec, nanosec)`` of builtin_interfaces/Time (floor division)."""
+    """Integer ns >= 0 -> ``(sec, nanosec)`` of builtin_interfaces/Time.
+
+    Raises
+    ------
+    WireError
+        If the stamp is before ``t = 0`` or does not fit (int32 sec).
+    """
+    if stamp_ns < 0:
+        raise WireError(
+            f"stamp {stamp_ns} ns is before t = 0: no message is stamped before the run starts"
+        )
     sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
-    if not -(2**31) <= sec < 2**31:
+    if not sec < 2**31:
         raise WireError(f"stamp {stamp_ns} ns does not fit builtin_interfaces/Time (int32 sec)")
     return sec, nanosec
 
@@ -587,6 +600,14 @@ class ImuSample:
     frame_id: str
     accel_x: float
     accel_variance: float
+
+
+def decode_parameter_event_node(data: bytes | memoryview) -> str:
+    """The fully qualified node name of an rcl_interfaces/msg/ParameterEvent
+    (e.g. ``/ship1/controller``)."""
+    r = _Reader(data, "rcl_interfaces/msg/ParameterEvent")
+    r.stamp()
+    return r.string()
 
 
 def decode_imu(data: bytes | memoryview) -> ImuSample:

@@ -114,14 +114,14 @@ class ControllerNode(Node):
         # observer see the force publisher, the subscription is already announced
         self.create_subscription(
             Float64MultiArray,
-            topics.ESTIMATE.name,
+            topics.ESTIMATE.ros_name,
             self.on_estimate,
             qos_of(topics.ESTIMATE),
             raw=True,
         )
-        self.pub = self.create_publisher(WrenchStamped, topics.FORCE.name, qos_of(topics.FORCE))
+        self.pub = self.create_publisher(WrenchStamped, topics.FORCE.ros_name, qos_of(topics.FORCE))
         self.pub_diag = self.create_publisher(
-            DiagnosticArray, topics.DIAGNOSTICS.name, qos_of(topics.DIAGNOSTICS)
+            DiagnosticArray, topics.DIAGNOSTICS.ros_name, qos_of(topics.DIAGNOSTICS)
         )
         self.add_on_set_parameters_callback(self.on_set_parameters)
         steady_timer(self, 0.01, self.tick)
@@ -189,7 +189,7 @@ class ControllerNode(Node):
         if not self._consumers_ready:
             matched = self.pub.get_subscription_count()
             self._consumers_ready = matched >= 1 and matched >= self.count_subscribers(
-                topics.FORCE.name
+                self.pub.topic_name  # resolved and remapped, as the subscribers see it
             )
         return self._consumers_ready
 

@@ -12,7 +12,10 @@ t_k (``update``), then the force stamped t_k advances the observer to t_{k+1}
 which DDS delivers the two topics does not matter. The node starts at the step of the
 first sample it sees (step 0 in a normal run; a restarted node starts mid-run with a fresh
 estimate and a measured velocity starting from 0 m/s), and stops after the last step of
-``sim.duration``.
+``sim.duration``. No sample is stamped before t = 0: the first ``sensor_msgs/Imu`` of a
+run (stamp 0, taken at t = 0) arrives at step ``n_delay``; the observer takes the
+``n_delay`` steps before it as reading 0, as the plant's accelerometer does (its batch
+carries those zeros explicitly).
 
 Bad input never reaches the numerics:
 
@@ -116,20 +119,20 @@ class ObserverNode(Node):
         self._level = DiagnosticStatus.OK
         self.rate = RateMeter()
         self.pub = self.create_publisher(
-            Float64MultiArray, topics.ESTIMATE.name, qos_of(topics.ESTIMATE)
+            Float64MultiArray, topics.ESTIMATE.ros_name, qos_of(topics.ESTIMATE)
         )
         self.pub_physical = self.create_publisher(
-            Float64MultiArray, topics.ESTIMATE_PHYSICAL.name, qos_of(topics.ESTIMATE_PHYSICAL)
+            Float64MultiArray, topics.ESTIMATE_PHYSICAL.ros_name, qos_of(topics.ESTIMATE_PHYSICAL)
         )
         self.pub_diag = self.create_publisher(
-            DiagnosticArray, topics.DIAGNOSTICS.name, qos_of(topics.DIAGNOSTICS)
+            DiagnosticArray, topics.DIAGNOSTICS.ros_name, qos_of(topics.DIAGNOSTICS)
         )
         self.create_subscription(
-            Imu, topics.ACCEL.name, self.on_accel, qos_of(topics.ACCEL), raw=True
+            Imu, topics.ACCEL.ros_name, self.on_accel, qos_of(topics.ACCEL), raw=True
         )
         self.create_subscription(
             Float64MultiArray,
-            topics.ACCEL_BATCH.name,
+            topics.ACCEL_BATCH.ros_name,
             self.on_batch,
             qos_of(topics.ACCEL_BATCH),
             raw=True,
@@ -197,6 +200,9 @@ class ObserverNode(Node):
         which it arrives (stamp + tau)."""
         msg = wire.decode_imu(data)
         k = self.step_of(stamp_seconds(msg.stamp_ns) + self.grid.tau)
+        if not self.seq.started and k == self.grid.n_delay:
+            for j in range(k):  # no sample is taken before t = 0: the signal reads 0 until
+                self.queue_sample(j, 0.0)  # it reaches the ship at t = tau, as the plant's
         value = self.checked_sample(msg) if self.seq.drop_reason(k) is None else None
         self.queue_sample(k, value)
         self.process()
@@ -290,8 +296,8 @@ class ObserverNode(Node):
             matched = self.pub.get_subscription_count()
             self._consumers_ready = (
                 matched >= 1
-                and self.count_publishers(topics.FORCE.name) >= 1
-                and matched >= self.count_subscribers(topics.ESTIMATE.name)
+                and self.count_publishers(self.resolve_topic_name(topics.FORCE.ros_name)) >= 1
+                and matched >= self.count_subscribers(self.pub.topic_name)
             )
         return self._consumers_ready
 

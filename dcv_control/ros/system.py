@@ -97,8 +97,8 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 PR_SET_PDEATHSIG = 1
 #: Name prefix of the node by which a running dcv-run is found on its domain.
 MARKER_PREFIX = "dcv_run_"
-#: Topics on which a publisher means that another system is running.
-ISOLATION_TOPICS = (topics.CLOCK.name, topics.ACCEL.name, topics.FORCE.name)
+#: Topics on which a publisher means that another system is running (in the namespace).
+ISOLATION_TOPICS = (topics.CLOCK, topics.ACCEL, topics.FORCE)
 #: Discovery time before the check for another system on the domain (wall s).
 DISCOVERY_WAIT_S = 3.0
 #: Exit code of dcv-run when a node died or the run did not finish.
@@ -145,6 +145,10 @@ class RecorderNode(Node):
     for the batch's subscribers before its first step, so the recorder has matched the
     controller's force and the observer's estimates by then (a late match of a volatile
     topic would lose its first messages).
+
+    In a ``namespace`` it subscribes to the system's names there
+    (:func:`~dcv_control.io.topics.system_topic_name`) and keeps only the parameter events
+    of nodes in that namespace: a system in another namespace on the domain is not recorded.
     """
 
     def __init__(
@@ -154,8 +158,11 @@ class RecorderNode(Node):
         estimate_every: int,
         context: Context | None = None,
         closed_loop: bool = True,
+        namespace: str = "/",
     ) -> None:
-        super().__init__("dcv_recorder", context=context)
+        super().__init__("dcv_recorder", context=context, namespace=namespace)
+        self.system_namespace = topics.normalise_namespace(namespace)
+        self.strangers = 0  # parameter events of nodes outside the namespace (not recorded)
         #: None until the bag is created (messages before that are counted, not written)
         self.recorder = recorder
         self.now_ns = 0
@@ -184,7 +191,7 @@ class RecorderNode(Node):
         events = SubscriptionEventCallbacks(matched=on_matched)
         self.create_subscription(
             MESSAGE_CLASSES[spec.msgtype],
-            spec.name,
+            topics.system_topic_name(spec, self.system_namespace),
             self._writer_for(spec),
             qos,
             raw=True,
@@ -212,8 +219,19 @@ class RecorderNode(Node):
             self.now_ns = wire.decode_clock(data)
         if spec.name == topics.ESTIMATE.name and index % self.estimate_every:
             return
+        if spec.name == topics.PARAMETER_EVENTS.name and not self._own_event(data):
+            self.strangers += 1
+            return
         if self.recorder is not None and not self.recorder.closed:
             self.recorder.write(spec, self.now_ns, data)
+
+    def _own_event(self, data: bytes) -> bool:
+        """A parameter event of a node in this system's namespace."""
+        try:
+            node = wire.decode_parameter_event_node(data)
+        except wire.WireError:
+            return False
+        return (node.rsplit("/", 1)[0] or "/") == self.system_namespace
 
 
 def resolve_executable(exe: str) -> Path:
@@ -327,14 +345,15 @@ class _StopFlag:
 
 
 def _other_systems(node: Node, marker: str) -> list[str]:
-    """Publishers on the plant's and controller's topics; dcv-run nodes older than ours."""
-    found = [
-        f"{n} publisher(s) on {t}" for t in ISOLATION_TOPICS if (n := node.count_publishers(t)) > 0
-    ]
+    """Publishers on the plant's and controller's topics in our namespace; dcv-run nodes
+    there older than ours."""
+    ns = node.get_namespace()
+    names = [topics.system_topic_name(t, ns) for t in ISOLATION_TOPICS]
+    found = [f"{n} publisher(s) on {t}" for t in names if (n := node.count_publishers(t)) > 0]
     found += [
-        f"dcv-run node /{name}"
-        for name in node.get_node_names()
-        if name.startswith(MARKER_PREFIX) and name < marker
+        f"dcv-run node {name}"
+        for name, node_ns in node.get_node_names_and_namespaces()
+        if name.startswith(MARKER_PREFIX) and name < marker and node_ns == ns
     ]
     return found
 
@@ -356,9 +375,10 @@ def check_domain_is_free(node: Node, executor: Any, marker: str, wait_s: float) 
     if found:
         domain = os.environ.get("ROS_DOMAIN_ID", "0 (unset)")
         raise SystemRunError(
-            f"another DCV system is running on ROS_DOMAIN_ID={domain} ({'; '.join(found)}); "
-            "two systems on one domain exchange each other's messages. Set ROS_DOMAIN_ID "
-            "to a free domain (0-101) for this run"
+            f"another DCV system is running on ROS_DOMAIN_ID={domain} in namespace "
+            f"{node.get_namespace()} ({'; '.join(found)}); two systems on one domain and "
+            "namespace exchange each other's messages. Give this run its own namespace "
+            "(--namespace NAME) or a free ROS_DOMAIN_ID (0-101)"
         )
 
 
@@ -377,9 +397,12 @@ class RunOutcome:
 class _Run:
     """One ``dcv-run``: the recorder, the children, the supervision loop."""
 
-    def __init__(self, scenario: Scenario, mode: str, wall_timeout_s: float) -> None:
+    def __init__(
+        self, scenario: Scenario, mode: str, wall_timeout_s: float, namespace: str = "/"
+    ) -> None:
         self.scenario = scenario
         self.mode = mode
+        self.namespace = topics.normalise_namespace(namespace)
         self.wall_timeout_s = wall_timeout_s
         self.run_id = secrets.token_hex(8)
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
@@ -392,6 +415,7 @@ class _Run:
         for exe in ("observer", "controller", "plant_sim"):
             cmd = [str(resolve_executable(exe)), "--ros-args", "--params-file", str(run_params)]
             cmd += ["-p", f"{RUN_ID_PARAMETER}:='{self.run_id}'"]  # quoted: a string
+            cmd += topics.system_remaps(self.namespace)
             self.procs[exe] = subprocess.Popen(
                 cmd, env=env, preexec_fn=_set_parent_death_signal, process_group=0
             )
@@ -408,8 +432,10 @@ class _Run:
         plist = [Parameter(k, value=v) for k, v in flat.items()]
         plist.append(Parameter(RUN_ID_PARAMETER, value=self.run_id))
         nodes: list[Node] = []
+        remaps = topics.system_remaps(self.namespace)
+        cli = {"cli_args": ["--ros-args", *remaps]} if remaps else {}
         for cls in (ObserverNode, ControllerNode, PlantSimNode):
-            node: Node = cls(context=context, parameter_overrides=plist)
+            node: Node = cls(context=context, parameter_overrides=plist, **cli)
             nodes.append(node)
             executor.add_node(node)
         self.plant_node = nodes[-1]
@@ -497,8 +523,13 @@ def run_system(
     overrides: dict[str, Any] | None = None,
     wall_timeout_s: float | None = None,
     discovery_wait_s: float = DISCOVERY_WAIT_S,
+    namespace: str = "/",
 ) -> RunOutcome:
     """Run the three nodes until the plant finishes; record to ``out``.
+
+    ``namespace`` (e.g. ``ship1``) puts the nodes and their topics under ``/ship1``, with
+    ``/clock`` and ``/diagnostics`` remapped into it (:func:`topics.system_remaps`), so that
+    systems in two namespaces share one ROS domain without exchanging a message.
 
     Raises
     ------
@@ -512,6 +543,10 @@ def run_system(
     if mode not in ("processes", "composed"):
         raise SystemRunError(f"mode = {mode!r} must be 'processes' or 'composed'")
     check_output_path(out)
+    try:
+        namespace = topics.normalise_namespace(namespace)
+    except topics.NamespaceError as exc:
+        raise SystemRunError(f"--namespace: {exc}") from None
     merged = load_params_files(params)
     merged.update(overrides or {})
     scenario = scenario_from_params(merged)  # validate before starting anything
@@ -521,7 +556,7 @@ def run_system(
     )
     if not (math.isfinite(timeout) and timeout > 0.0):
         raise SystemRunError(f"--wall-timeout = {timeout!r} s must be positive")
-    run = _Run(scenario, mode, timeout)
+    run = _Run(scenario, mode, timeout, namespace)
     stop = _StopFlag()
     stop.install()
     try:
@@ -556,8 +591,14 @@ def _run_recorded(
     # one estimate per control period: every truth_decimation steps, as offline
     every = max(1, run.scenario.sim.truth_decimation // run.scenario.period_steps)
     closed_loop = run.scenario.sim.mode != "open_loop"
-    rec = RecorderNode(None, estimate_every=every, context=context, closed_loop=closed_loop)
-    nodes: list[Node] = [Node(marker, context=context), rec]
+    rec = RecorderNode(
+        None,
+        estimate_every=every,
+        context=context,
+        closed_loop=closed_loop,
+        namespace=run.namespace,
+    )
+    nodes: list[Node] = [Node(marker, context=context, namespace=run.namespace), rec]
     recorder = None
     try:
         for node in nodes:
@@ -566,7 +607,10 @@ def _run_recorded(
         stop.check()
         custom = scenario_custom_data(run.scenario, source="dcv-run", node_params=merged)
         custom |= completeness_data(False, 0.0, run.end_s) | {"dcv.run_id": run.run_id}
-        recorder = BagRecorder(out, custom_data=custom, handle_signals=False)
+        custom["dcv.namespace"] = run.namespace
+        recorder = BagRecorder(
+            out, custom_data=custom, handle_signals=False, namespace=run.namespace
+        )
         rec.received = dict.fromkeys(rec.received, 0)
         rec.recorder = recorder
         if run.mode == "composed":
@@ -617,6 +661,12 @@ def command(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--out", type=Path, required=True, help="bag directory to create")
     parser.add_argument("--mode", choices=["processes", "composed"], default="processes")
+    parser.add_argument(
+        "--namespace",
+        default="/",
+        help="ROS namespace of the nodes and topics (default: none); systems in different "
+        "namespaces share a ROS domain without cross-talk",
+    )
     parser.add_argument("--duration", type=float, help="override sim.duration (s)")
     parser.add_argument(
         "--wall-timeout",
@@ -637,6 +687,7 @@ def command(argv: Sequence[str] | None = None) -> int:
             mode=args.mode,
             overrides=overrides,
             wall_timeout_s=args.wall_timeout,
+            namespace=args.namespace,
         )
         wall = time.perf_counter() - start
     except RunInterruptedError as exc:

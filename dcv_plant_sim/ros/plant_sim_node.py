@@ -116,21 +116,21 @@ class PlantSimNode(Node):
         self._wait_started = 0.0
         self._wall0 = 0.0
         self._next_diag_k = 0
-        self.pub_clock = self.create_publisher(Clock, topics.CLOCK.name, qos_of(topics.CLOCK))
+        self.pub_clock = self.create_publisher(Clock, topics.CLOCK.ros_name, qos_of(topics.CLOCK))
         self.pub_batch = self.create_publisher(
-            Float64MultiArray, topics.ACCEL_BATCH.name, qos_of(topics.ACCEL_BATCH)
+            Float64MultiArray, topics.ACCEL_BATCH.ros_name, qos_of(topics.ACCEL_BATCH)
         )
         self.pub_truth = self.create_publisher(
-            Float64MultiArray, topics.TRUTH.name, qos_of(topics.TRUTH)
+            Float64MultiArray, topics.TRUTH.ros_name, qos_of(topics.TRUTH)
         )
         self.pub_state = self.create_publisher(
-            Float64MultiArray, topics.TRUTH_STATE.name, qos_of(topics.TRUTH_STATE)
+            Float64MultiArray, topics.TRUTH_STATE.ros_name, qos_of(topics.TRUTH_STATE)
         )
         self.pub_diag = self.create_publisher(
-            DiagnosticArray, topics.DIAGNOSTICS.name, qos_of(topics.DIAGNOSTICS)
+            DiagnosticArray, topics.DIAGNOSTICS.ros_name, qos_of(topics.DIAGNOSTICS)
         )
-        self.create_subscription(
-            WrenchStamped, topics.FORCE.name, self.on_force, qos_of(topics.FORCE), raw=True
+        self.sub_force = self.create_subscription(
+            WrenchStamped, topics.FORCE.ros_name, self.on_force, qos_of(topics.FORCE), raw=True
         )
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.started = False
@@ -198,7 +198,7 @@ class PlantSimNode(Node):
             return self.pub_batch.get_subscription_count() >= needed
         return (
             self.pub_batch.get_subscription_count() >= self.scenario.sim.start_subscribers
-            and self.count_publishers(topics.FORCE.name) >= 1
+            and self.count_publishers(self.sub_force.topic_name) >= 1
         )
 
     # -- stepping --------------------------------------------------------------------------
