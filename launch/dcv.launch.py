@@ -11,6 +11,10 @@ Arguments:
     record       also run ``ros2 bag record`` of every topic to MCAP (default: false)
     bag          output directory of the recording (default: dcv_bag)
 
+The controller is a managed (lifecycle) node; with ``controller.autostart: true`` (the
+default) it configures and activates itself. Set it false in the params file to drive it
+from a lifecycle manager (``ros2 lifecycle set /controller configure``, ``activate``).
+
 Here (no ``launch`` package on PyPI) ``dcv-run`` starts the same three executables the way
 ``ros2 run`` does and records the run itself; ``test/test_launch.py`` checks that every
 executable and file this launch file names exists in the install.
@@ -19,13 +23,14 @@ executable and file this launch file names exists in the install.
 from launch.actions import DeclareLaunchArgument, ExecuteProcess
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
-from launch_ros.actions import Node
+from launch_ros.actions import LifecycleNode, Node
 from launch_ros.substitutions import FindPackageShare
 
 from launch import LaunchDescription
 
 PACKAGE = "dcv_crane"
 EXECUTABLES = ("plant_sim", "observer", "controller")
+LIFECYCLE_NODES = ("controller",)
 DEFAULT_PARAMS = ("params", "dcv_paper.yaml")
 
 
@@ -43,8 +48,11 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("bag", default_value="dcv_bag"),
     ]
     for exe in EXECUTABLES:
+        # the controller is a managed (lifecycle) node; with controller.autostart (the
+        # default) it configures and activates itself, else a lifecycle manager drives it
+        kind = LifecycleNode if exe in LIFECYCLE_NODES else Node
         actions.append(
-            Node(
+            kind(
                 package=PACKAGE,
                 executable=exe,
                 name=exe,

@@ -33,6 +33,7 @@
       period: 0.01       # control period (s): one force per period, held over it; a whole number of sim.dt
       law: paper         # the crane force law: paper (the paper's, default) | positioning | off | constant
       saturation: 0.0    # |U| <= saturation (N); 0 = off
+      autostart: true    # the lifecycle controller configures and activates itself; false: wait for a manager
       filter_omega_c: 0.0  # paper law: cut-off of the low-pass Omega (rad/s); 0 = automatic
       payload_setpoint: 0.0  # positioning law: payload position to hold (m); its positioning.*
                              # weights and its force bound u_max = 6.7e6 N are the law's defaults

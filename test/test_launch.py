@@ -65,6 +65,15 @@ def test_every_executable_and_file_named_is_installed() -> None:
     assert installed.read_text() == LAUNCH.read_text()
 
 
+def test_the_lifecycle_node_is_the_managed_controller() -> None:
+    from rclpy.lifecycle import LifecycleNode
+
+    from dcv_control.ros.controller_node import ControllerNode
+
+    assert tuple(_constants()["LIFECYCLE_NODES"]) == ("controller",)  # type: ignore[arg-type]
+    assert issubclass(ControllerNode, LifecycleNode)
+
+
 def test_launch_nodes_are_the_system_nodes() -> None:
     """The launch file starts the same executables as dcv-run."""
     from dcv_control.ros.system import EXECUTABLES

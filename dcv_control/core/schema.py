@@ -208,6 +208,11 @@ _OTHER: tuple[ParameterSpec, ...] = (
                   choices=law_names(), scope="controller"),
     ParameterSpec("controller.saturation", 0.0, "N", "force saturation |U| <= value; 0 = off",
                   bounds=_POS, scope="controller", tunable=_CTL),
+    ParameterSpec("controller.autostart", True, "-",
+                  "the managed (lifecycle) controller configures and activates itself at "
+                  "start-up; false: it waits for the lifecycle transitions (configure, "
+                  "activate) of a lifecycle manager",
+                  scope="controller"),
     ParameterSpec("observer.payload_velocity_at_start", PAPER_PAYLOAD_VELOCITY_AT_START, "m/s",
                   "Y(0), start of the velocity integrated from the accelerometer; a restarted "
                   "observer (first sample after step 0) starts from 0 m/s",

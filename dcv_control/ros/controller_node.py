@@ -1,5 +1,25 @@
 """``controller`` node: observer state -> crane force (the law of ``controller.law``).
 
+A managed (lifecycle) node (``rclpy.lifecycle``; ``lifecycle_msgs`` services
+``controller/change_state``, ``controller/get_state``):
+
+- *unconfigured*: parameters declared and checked (an unknown ``controller.law`` exits
+  2), no law, no force publisher;
+- ``configure``: the expensive design (kernels, weights, gains of the law, from the
+  parameters as they are then), the estimate subscription and the force publisher; a
+  failed design returns FAILURE and the node stays unconfigured (the reason is logged);
+- *inactive*: estimates are counted (``inactive_estimates``) and dropped, no force;
+- ``activate``: one force per estimate, as below;
+- ``deactivate``: sends the safe force ``SAFE_FORCE`` = 0 N for the period after its
+  last force (stamp ``(k_last + m) dt``; ``t = 0`` if it sent none), then no more. The
+  plant holds that 0 N (lockstep: after ``sim.force_timeout`` it counts timeouts and
+  keeps holding);
+- ``cleanup``: drops the law and the endpoints (back to unconfigured); ``shutdown``.
+
+``controller.autostart`` (default true) configures and activates at start-up, so
+``ros2 run``, ``dcv-run`` and the launch file need no lifecycle manager; with false the
+node waits for the transitions. A failed design at autostart exits 2 with its message.
+
 Subscribes to ``/dcv/observer/state`` (one estimate per control period); publishes
 ``/dcv/crane/force`` (geometry_msgs/WrenchStamped, wrench.force.x in N, stamp = the
 estimate's time t_k, the first step of the period) once per estimate, and
@@ -42,7 +62,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.context import Context
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
@@ -68,14 +88,24 @@ from dcv_control.ros.ros_io import (
     wants_help,
 )
 
-#: Published instead of a non-finite force (N).
+#: Published instead of a non-finite force, and once on deactivate (N).
 SAFE_FORCE = 0.0
+COUNT_NAMES = (
+    "estimates",
+    "nonfinite_forces",
+    "bad_estimates",
+    "stale_estimates",
+    "superseded_estimates",
+    "inactive_estimates",
+    "safe_forces",
+    "errors",
+)
 GAIN_NAMES = ("gains.L0", "gains.L1", "gains.F0", "gains.F1")
 WARN_COUNTS = ("nonfinite_forces", "bad_estimates", "stale_estimates", "errors")
 
 
-class ControllerNode(Node):
-    """The crane force law (``controller.law``) as a ROS node (see module docstring)."""
+class ControllerNode(LifecycleNode):
+    """The crane force law (``controller.law``) as a managed ROS node (module docstring)."""
 
     def __init__(self, *, context: Context | None = None, **node_kwargs: Any) -> None:
         super().__init__("controller", context=context, **node_kwargs)
@@ -89,20 +119,15 @@ class ControllerNode(Node):
         self.law_name = str(self.values["controller.law"])
         #: Parameters of this law a running node accepts changes of.
         self.tunable = (*law_class(self.law_name).tunable_names(), "controller.saturation")
-        self.law = self.make_law(self.running_values(self.scenario.gains, self.values))
-        self.tuning: LiveTuning[ControlLaw] = LiveTuning(
-            self, self.running_values(self.scenario.gains, self.values)
-        )
-        self.tuning.solve_s = float(self.law.diagnostics().get("kernel_solve_s", 0.0))
+        self._law: ControlLaw | None = None
+        self._tuning: LiveTuning[ControlLaw] | None = None
+        self._pub: Any = None  # the force's LifecyclePublisher, from configure to cleanup
+        self._sub: Any = None
+        self.active = False
+        self.state_label = "unconfigured"
+        self.configure_error: ValueError | None = None
         self.last_k: int | None = None
-        self.counts = {
-            "estimates": 0,
-            "nonfinite_forces": 0,
-            "bad_estimates": 0,
-            "stale_estimates": 0,
-            "superseded_estimates": 0,
-            "errors": 0,
-        }
+        self.counts = dict.fromkeys(COUNT_NAMES, 0)
         self._reported = dict(self.counts)
         self.max_abs_force = 0.0
         self.rate = RateMeter()
@@ -110,21 +135,105 @@ class ControllerNode(Node):
         #: ``superseded_estimates``; nothing queues).
         self.pending: bytes | None = None
         self._consumers_ready = False
+        self.pub_diag = self.create_publisher(
+            DiagnosticArray, topics.DIAGNOSTICS.ros_name, qos_of(topics.DIAGNOSTICS)
+        )
+        self.add_on_set_parameters_callback(self.on_set_parameters)
+        steady_timer(self, 0.01, self.tick)
+        if bool(self.values["controller.autostart"]):
+            self.start_up()
+
+    # -- lifecycle -------------------------------------------------------------------------
+    @property
+    def law(self) -> ControlLaw:
+        """The running law (configured nodes only)."""
+        if self._law is None:
+            raise RuntimeError("the controller is not configured: no law")
+        return self._law
+
+    @property
+    def tuning(self) -> LiveTuning[ControlLaw]:
+        """Live tuning of the running law (configured nodes only)."""
+        if self._tuning is None:
+            raise RuntimeError("the controller is not configured: no live tuning")
+        return self._tuning
+
+    @property
+    def pub(self) -> Any:
+        """The force publisher (configured nodes only)."""
+        if self._pub is None:
+            raise RuntimeError("the controller is not configured: no force publisher")
+        return self._pub
+
+    def start_up(self) -> None:
+        """``controller.autostart``: configure, then activate; a failed design raises."""
+        if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            raise self.configure_error or ValueError("controller: configure failed")
+        self.trigger_activate()
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """The design (from the parameters as they are now) and the endpoints."""
+        wanted: dict[str, ParameterValue] = {
+            n: float(self.get_parameter(n).value) for n in self.tunable
+        }
+        try:
+            law = self.make_law(wanted)
+        except ValueError as exc:  # LawError, ModelError, KernelError
+            self.configure_error = exc
+            self.get_logger().error(f"configure failed: {exc}")
+            return TransitionCallbackReturn.FAILURE
+        self.values |= {n: v for n, v in wanted.items() if n in self.values}
+        self._law, self._tuning = law, LiveTuning(self, wanted)
+        self.tuning.solve_s = float(law.diagnostics().get("kernel_solve_s", 0.0))
+        self.last_k, self.pending, self._consumers_ready = None, None, False
         # the estimate subscription before the force publisher: once the plant and the
         # observer see the force publisher, the subscription is already announced
-        self.create_subscription(
+        self._sub = self.create_subscription(
             Float64MultiArray,
             topics.ESTIMATE.ros_name,
             self.on_estimate,
             qos_of(topics.ESTIMATE),
             raw=True,
         )
-        self.pub = self.create_publisher(WrenchStamped, topics.FORCE.ros_name, qos_of(topics.FORCE))
-        self.pub_diag = self.create_publisher(
-            DiagnosticArray, topics.DIAGNOSTICS.ros_name, qos_of(topics.DIAGNOSTICS)
+        self._pub = self.create_lifecycle_publisher(
+            WrenchStamped, topics.FORCE.ros_name, qos_of(topics.FORCE)
         )
-        self.add_on_set_parameters_callback(self.on_set_parameters)
-        steady_timer(self, 0.01, self.tick)
+        self.state_label = "inactive"
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Forces from now on."""
+        self.active, self.state_label = True, "active"
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """The safe force for the period after the last one, then no more forces."""
+        m = self.scenario.period_steps
+        t = 0.0 if self.last_k is None else (self.last_k + m) * self.grid.dt
+        self.pub.publish(wire.wrench(wire.seconds_to_ns(t), SAFE_FORCE, frame_id=self.frame))
+        self.counts["safe_forces"] += 1
+        self.get_logger().info(f"deactivated: sent the safe force {SAFE_FORCE} N for t = {t:g} s")
+        self.active, self.state_label, self.pending = False, "inactive", None
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Drop the law and the endpoints (back to unconfigured)."""
+        self._release()
+        self.state_label = "unconfigured"
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Drop everything (finalized)."""
+        self._release()
+        self.active, self.state_label = False, "finalized"
+        return TransitionCallbackReturn.SUCCESS
+
+    def _release(self) -> None:
+        if self._pub is not None:
+            self.destroy_lifecycle_publisher(self._pub)
+        if self._sub is not None:
+            self.destroy_subscription(self._sub)
+        self._pub = self._sub = self._law = self._tuning = None
 
     def running_values(
         self, gains: Gains, values: dict[str, ParameterValue]
@@ -165,7 +274,10 @@ class ControllerNode(Node):
     # -- callbacks -------------------------------------------------------------------------
     def on_estimate(self, data: bytes) -> None:
         """Keep the newest estimate (Float64MultiArray CDR); forces go out once the force
-        topic has a subscriber."""
+        topic has a subscriber (active nodes; an inactive one counts and drops it)."""
+        if not self.active:
+            self.counts["inactive_estimates"] += 1
+            return
         if self.pending is not None:
             self.counts["superseded_estimates"] += 1
         self.pending = data
@@ -173,7 +285,7 @@ class ControllerNode(Node):
 
     def tick(self) -> None:
         """Timer: failed background builds, queued estimates."""
-        if self.tuning.check_failure():
+        if self._tuning is not None and self._tuning.check_failure():
             self.counts["errors"] += 1
         self.flush()
 
@@ -194,10 +306,13 @@ class ControllerNode(Node):
         return self._consumers_ready
 
     def on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        """Validate a live change; start the background rebuild (see module docstring)."""
+        """Validate a live change; start the background rebuild (see module docstring).
+        Unconfigured: accepted as the descriptors allow; ``configure`` designs with it."""
         changes = {p.name: p.value for p in params if p.name in self.tunable}
         changes = {n: float(v) for n, v in changes.items()}
-        return self.tuning.request(changes, self.screen, self.make_law)
+        if self._tuning is None:
+            return SetParametersResult(successful=True)
+        return self._tuning.request(changes, self.screen, self.make_law)
 
     def maybe_swap(self, k: int) -> None:
         """Before the force of step k: swap in a finished law (its state carried over)."""
@@ -205,7 +320,7 @@ class ControllerNode(Node):
         if new is None:
             return
         new.carry_state_from(self.law)
-        self.law = new
+        self._law = new
         self.values |= {n: v for n, v in self.tuning.running.items() if n in self.values}
         self.publish_diagnostics(k * self.grid.dt)
 
@@ -258,12 +373,15 @@ class ControllerNode(Node):
         grew = [n for n in WARN_COUNTS if self.counts[n] > self._reported[n]]
         failed = self.tuning.status.startswith("failed")
         level = DiagnosticStatus.WARN if (grew or failed) else DiagnosticStatus.OK
-        message = "ok" if not grew else f"new since last report: {', '.join(grew)}"
+        message = self.state_label + (
+            "" if not grew else f"; new since last report: {', '.join(grew)}"
+        )
         values: dict[str, Any] = dict(self.counts)
-        values.update(self.tuning.running)
-        law = {k: v for k, v in self.law.diagnostics().items() if k != "kernel_solve_s"}
-        values.update(law)
-        values.update(self.tuning.values())
+        if self._law is not None and self._tuning is not None:
+            values.update(self._tuning.running)
+            law = {k: v for k, v in self._law.diagnostics().items() if k != "kernel_solve_s"}
+            values.update(law)
+            values.update(self._tuning.values())
         values.update(
             estimates_per_wall_s=f"{self.rate.rate():.1f}",
             max_abs_force=f"{self.max_abs_force:.6g}",
