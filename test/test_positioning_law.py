@@ -242,3 +242,23 @@ def test_absorber_weight_is_a_smooth_ramp() -> None:
     assert law.absorb_weight(after + ramp + 1.0) == law.absorb_gain
     off = make_law("positioning", _context(_scenario("paper"), **{"positioning.absorb_gain": 0.0}))
     assert isinstance(off, PositioningLaw) and off.absorb_weight(1e6) == 0.0
+
+
+@pytest.mark.parametrize("dt", [DT, 0.002])
+def test_absorber_force_held_over_the_control_period_reflects_nothing(dt: float) -> None:
+    """The absorber's force, held over the control period (m = 1 step at N = 203, m = 5 at
+    N = 1014 with controller.period 0.01 s), brings z(0) = 2 X - w(0) to ~0 at the period's
+    end (the one-step solve held over 5 steps overshoots: that loop was unstable)."""
+    sc = _scenario("paper", dt)
+    context = _context(sc)
+    law = make_law("positioning", context)
+    assert isinstance(law, PositioningLaw)
+    plant = Plant(sc, disturbance_enabled=False, track_displacement=False)
+    for _ in range(round(3.0 / dt)):  # open loop: a wave of ~6 m/s arrives at the crane
+        plant.step(0.0)
+    assert abs(plant.z[0]) > 0.5 * abs(plant.w[0]) > 1.0  # the passive crane reflects
+    for _ in range(3):
+        U = law.absorber_force(plant)
+        for _ in range(context.period_steps):
+            plant.step(U)
+        assert abs(plant.z[0]) <= 1e-3 * abs(plant.w[0])

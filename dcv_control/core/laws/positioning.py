@@ -410,10 +410,18 @@ class PositioningLaw(ControlLaw):
                 raise LawError(f"parameter positioning.{name} = {v!r} must lie in [0, {hi}]")
         co = StepCoefficients.from_system(context.system, context.grid)
         self._period = float(context.period)  # one call of force per control period
-        self._eA0 = co.eA0
-        self._a0 = co.W0_0 * co.E0
-        self._a1 = co.W1_0 * co.E0
-        self._ginv = 1.0 / ((co.W0_0 + co.W1_0) * co.B0)
+        m = int(context.period_steps)
+        # the crane's step X_{j+1} = e X_j + a0 w(0, t_j) + a1 w(0, t_{j+1}) + b U, with
+        # w(0, t_{k+j}) ~ w_j (exact shift), composed over the m steps the force is held
+        e, a0, a1 = co.eA0, co.W0_0 * co.E0, co.W1_0 * co.E0
+        pw = e ** np.arange(m, -1, -1, dtype=np.float64)  # e^m .. e^0
+        c = np.zeros(m + 1)
+        c[:m] += a0 * pw[1:]
+        c[1:] += a1 * pw[1:]
+        self._abs_m = m
+        self._abs_eX = float(pw[0])
+        self._abs_c = c
+        self._abs_ginv = 1.0 / ((co.W0_0 + co.W1_0) * co.B0 * float(np.sum(pw[1:])))
 
     def absorb_weight(self, t: float) -> float:
         """The absorber's weight at time t (s): 0 before ``absorb_after``, then a smooth
@@ -427,10 +435,14 @@ class PositioningLaw(ControlLaw):
         return a * s * s * (3.0 - 2.0 * s)
 
     def absorber_force(self, est: EstimateLike) -> float:
-        """The force (N) that makes the crane end reflect nothing at the next node:
-        X(t_{k+1}) = w(0, t_{k+1}) / 2 (so z(0) = 2 X - w(0) = 0), w(0, t_{k+1}) ~ w_1."""
-        w0, w1 = float(est.w[0]), float(est.w[1])
-        return (0.5 * w1 - self._eA0 * est.X - self._a0 * w0 - self._a1 * w1) * self._ginv
+        """The force (N) that, held over the control period of m grid steps, makes the
+        crane end reflect nothing at its end: X(t_{k+m}) = w(0, t_{k+m}) / 2 (so
+        z(0) = 2 X - w(0) = 0), with w(0, t_{k+j}) ~ w_j^ (the exact shift); O(m)."""
+        m = self._abs_m
+        w = est.w
+        return (0.5 * float(w[m]) - self._abs_eX * est.X - float(self._abs_c @ w[: m + 1])) * (
+            self._abs_ginv
+        )
 
     @staticmethod
     def weights_of(context: LawContext) -> PositioningWeights:
