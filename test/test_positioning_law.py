@@ -166,6 +166,8 @@ def test_nonfinite_estimate_gives_the_safe_force() -> None:
         ("positioning.n_design", 8, "positioning.n_design"),
         ("positioning.u_max", 0.0, "positioning.u_max"),
         ("controller.payload_setpoint", 500.0, "controller.payload_setpoint"),
+        ("positioning.absorb_release", 0.0, "positioning.absorb_release"),
+        ("positioning.absorb_gain", 1.5, "positioning.absorb_gain"),
     ],
 )
 def test_schema_refuses_bad_parameters(name: str, value: float, needle: str) -> None:
@@ -178,6 +180,7 @@ def test_law_refuses_bad_values_past_the_schema() -> None:
     sc = _scenario("paper")
     for name, value in (("positioning.q_b", -1.0), ("positioning.n_design", 10.5),
                         ("positioning.u_max", math.inf),
+                        ("positioning.absorb_release", 0.0),
                         ("controller.payload_setpoint", math.nan)):  # fmt: skip
         with pytest.raises(LawError, match=name):
             PositioningLaw(_context(sc, **{name: value}))
@@ -220,8 +223,7 @@ def test_absorber_tail_decays_at_the_issue_rate(sign: str) -> None:
     LQR places the payload, the absorber (from positioning.absorb_after) takes the tail."""
     from dcv_control.core.metrics import state_decay_rate
 
-    absorbing = _scenario(sign).with_law("positioning", {"positioning.absorb_gain": 1.0})
-    result = run_scenario(absorbing, duration=120.0)
+    result = run_scenario(_scenario(sign), control="positioning", duration=120.0)  # defaults
     rate = state_decay_rate(result.t, result.state_norm, result.round_trip_s)
     assert rate is not None and rate >= 0.3
     assert float(np.max(np.abs(result.b_L[result.t >= 12.0 - 1e-9]))) <= 2.5
@@ -262,3 +264,62 @@ def test_absorber_force_held_over_the_control_period_reflects_nothing(dt: float)
         for _ in range(context.period_steps):
             plant.step(U)
         assert abs(plant.z[0]) <= 1e-3 * abs(plant.w[0])
+
+
+def _estimate_at(t: float, n: int, b: float = 0.0, w0: float = 0.0) -> SimpleNamespace:
+    w = np.zeros(n)
+    w[:20] = w0
+    return SimpleNamespace(t=t, X=0.0, Y=0.0, b_L_hat=b, z=np.zeros(n), w=w)
+
+
+def _lqr_force(law: PositioningLaw, est: SimpleNamespace) -> float:
+    return -float(law._kb * (est.b_L_hat - law.setpoint) + law._kw @ est.w)
+
+
+def test_absorber_hands_back_to_the_lqr_when_the_payload_drifts() -> None:
+    """Past positioning.absorb_release from the set point the weight ramps back down (C1,
+    over absorb_ramp, from its value at that step) and stays 0: the LQR alone again."""
+    sc = _scenario("paper")
+    law = make_law("positioning", _context(sc))
+    assert isinstance(law, PositioningLaw) and law.absorb_gain == 1.0
+    n, after, ramp = sc.grid.N + 1, law.absorb_after, law.absorb_ramp
+    law.force(_estimate_at(after + 0.5 * ramp, n, b=0.2))  # inside: keeps absorbing
+    assert law.released is None
+    assert law.absorb_weight(after + 0.5 * ramp) == pytest.approx(0.5)
+    t_r = after + 0.5 * ramp
+    law.force(_estimate_at(t_r, n, b=0.3))
+    assert law.released == (t_r, pytest.approx(0.5))
+    assert law.absorb_weight(t_r + 0.5 * ramp) == pytest.approx(0.25)
+    late = _estimate_at(t_r + ramp + 1.0, n, b=0.01)  # back inside: still the LQR alone
+    assert law.absorb_weight(late.t) == 0.0
+    assert law.force(late) == pytest.approx(_lqr_force(law, late), rel=1e-12)
+    assert law.diagnostics()["absorb_released_at_s"] == t_r
+
+
+def test_absorber_hands_back_when_its_force_exceeds_the_bound() -> None:
+    sc = _scenario("passive")
+    law = make_law("positioning", _context(sc))
+    assert isinstance(law, PositioningLaw)
+    n, t = sc.grid.N + 1, law.absorb_after + 2 * law.absorb_ramp
+    bound = law.saturation
+    assert bound == DEFAULT_U_MAX
+    calm = _estimate_at(t, n, w0=1e-4)
+    assert abs(law.absorber_force(calm)) < bound
+    law.force(calm)
+    assert law.released is None
+    wave = _estimate_at(t + 0.01, n, w0=1.0)  # a 1 m/s incoming wave: ~5e7 N to absorb
+    assert abs(law.absorber_force(wave)) > bound
+    law.force(wave)
+    assert law.released is not None and law.released[0] == t + 0.01
+
+
+@pytest.mark.parametrize("sign", SIGNS)
+def test_defaults_keep_the_payload_under_a_disturbance(sign: str) -> None:
+    """With the FIT 1 disturbance the absorber gives up (its force exceeds the bound or the
+    payload drifts) and the run is the LQR-only run: no unregulated drift of the payload."""
+    sc = _scenario(sign)
+    sc = replace(sc, disturbance=replace(sc.disturbance, enabled=True, A_D=15.6, seed=1))
+    on = run_scenario(sc, control="positioning", duration=60.0)
+    off = run_scenario(sc.with_law("positioning", {"positioning.absorb_gain": 0.0}), duration=60.0)
+    assert float(np.max(np.abs(on.b_L - off.b_L))) < 1e-3
+    assert float(np.max(np.abs(on.b_L[on.t >= 40.0]))) < 5.0

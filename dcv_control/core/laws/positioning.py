@@ -30,17 +30,20 @@ the band.
 Absorber (the tail). The coarse LQR cannot absorb fine-scale waves (its slowest mode
 slows as its grid gets finer), so after the payload is placed the law blends to an
 impedance-matched crane: with p = -1, C0 = 2 the crane end emits z(0) = 2 X - w(0), so
-the force that brings X(t_{k+1}) to w(0, t_{k+1}) / 2 (w(0, t_{k+1}) ~ w_1^, the exact
-shift) reflects nothing, whatever the spatial scale (:meth:`PositioningLaw.absorber_force`,
-the crane's exponential update solved for U; O(1)). The force is
+the force that, held over the control period of m grid steps, brings X(t_{k+m}) to
+w(0, t_{k+m}) / 2 (w(0, t_{k+j}) ~ w_j^, the exact shift) reflects nothing at the period's
+end (:meth:`PositioningLaw.absorber_force`, the crane's exponential update composed over
+m steps and solved for U; O(m)). Content faster than the period (above 1 / (2 m dt)) cannot
+be followed by a held force and is still reflected. The force is
 ``(1 - s(t)) U_LQR + s(t) U_abs`` with s = 0 before ``positioning.absorb_after``
 (default 40 s), a C1 ramp over ``positioning.absorb_ramp`` (5 s) to
-``positioning.absorb_gain`` (default 0 = LQR only, off: under a 20 % ML or 10 % L
-mismatch the absorber's one-step solve is wrong and the crane stays saturated; 1 meets the
-nominal decay-rate criterion, see docs/positioning.md). At s = 1 the position is no longer
-regulated (the payload drifts by int Y, millimetres nominally); the state then decays at
-the payload's own rate |A1| ~ 0.49 1/s. Time is the estimate's ``t`` (the step count
-times dt for an estimate without one).
+``positioning.absorb_gain`` (default 1; 0 = LQR only). At s = 1 the position is not
+regulated (nominally the payload drifts by millimetres; the state decays at the payload's
+own rate |A1| ~ 0.49 1/s), so the absorber hands back to the LQR for good (the weight ramps
+down over ``absorb_ramp`` from its value at that step) as soon as abs(b_L^ - b_set) >
+``positioning.absorb_release`` (0.25 m) or its force exceeds the bound (a disturbance,
+model mismatch). Time is the estimate's ``t`` (the step count times the period for an
+estimate without one).
 
 The coarse gains depend only on numbers and are kept in the design cache
 (:mod:`dcv_control.core.design_cache`, kind ``positioning-gains``); the DARE takes about
@@ -78,9 +81,11 @@ __all__ = [
 #: full-state force peak (issue 12).
 DEFAULT_U_MAX = 6.7e6
 #: Absorber blend (see :meth:`PositioningLaw.force`): final weight, start (s), ramp (s).
-DEFAULT_ABSORB_GAIN = 0.0
+DEFAULT_ABSORB_GAIN = 1.0
 DEFAULT_ABSORB_AFTER = 40.0
 DEFAULT_ABSORB_RAMP = 5.0
+#: The absorber hands the crane back to the LQR once abs(b_L^ - b_set) exceeds this (m).
+DEFAULT_ABSORB_RELEASE = 0.25
 _CTL = ("controller",)
 _N_DESIGN_RANGE = (16, 400)
 
@@ -98,7 +103,7 @@ class PositioningWeights:
     n_design : cells of the coarse design grid, in [16, 400] (DARE cost ~ n^3).
     """
 
-    q_b: float = 1.0e6
+    q_b: float = 9.8e5
     r: float = 1.0e-10
     q_cable: float = 1.0
     q_kinetic: float = 0.0
@@ -338,6 +343,15 @@ def payload_position(est: EstimateLike) -> float:
     return float(b)
 
 
+def _smooth_step(elapsed: float, ramp: float) -> float:
+    """The C1 ramp 3 u^2 - 2 u^3 of u = elapsed / ramp clipped to [0, 1] (a step if
+    ramp <= 0)."""
+    if ramp <= 0.0:
+        return 1.0 if elapsed >= 0.0 else 0.0
+    u = min(1.0, max(0.0, elapsed / ramp))
+    return u * u * (3.0 - 2.0 * u)
+
+
 def _spec(name: str, default: ParameterValue, unit: str, text: str,
           bounds: tuple[float, float]) -> ParameterSpec:  # fmt: skip
     return ParameterSpec(name, default, unit, text, bounds=bounds, scope="controller", tunable=_CTL)
@@ -371,7 +385,12 @@ class PositioningLaw(ControlLaw):
               "positioning: time at which the blend from the LQR to the absorber starts",
               (0.0, 1e9)),
         _spec("positioning.absorb_ramp", DEFAULT_ABSORB_RAMP, "s",
-              "positioning: duration of the smooth blend to the absorber", (0.0, 1e9)),
+              "positioning: duration of the smooth blend to the absorber (and back)",
+              (0.0, 1e9)),
+        _spec("positioning.absorb_release", DEFAULT_ABSORB_RELEASE, "m",
+              "positioning: the absorber hands back to the LQR (for good) once the payload "
+              "estimate is this far from the set point or its force exceeds the bound",
+              (1e-6, 100.0)),
     )  # fmt: skip
 
     def __init__(self, context: LawContext) -> None:
@@ -403,11 +422,17 @@ class PositioningLaw(ControlLaw):
         self.absorb_gain = context.value("positioning.absorb_gain")
         self.absorb_after = context.value("positioning.absorb_after")
         self.absorb_ramp = context.value("positioning.absorb_ramp")
+        self.absorb_release = context.value("positioning.absorb_release")
         for name, v, hi in (("absorb_gain", self.absorb_gain, 1.0),
                             ("absorb_after", self.absorb_after, math.inf),
-                            ("absorb_ramp", self.absorb_ramp, math.inf)):  # fmt: skip
+                            ("absorb_ramp", self.absorb_ramp, math.inf),
+                            ("absorb_release", self.absorb_release, 100.0)):  # fmt: skip
             if not (math.isfinite(v) and 0.0 <= v <= hi):
                 raise LawError(f"parameter positioning.{name} = {v!r} must lie in [0, {hi}]")
+        if not self.absorb_release > 0.0:
+            raise LawError("parameter positioning.absorb_release = 0.0 must be > 0 m")
+        #: (t (s), weight) at the hand-back to the LQR; None while the absorber may act.
+        self.released: tuple[float, float] | None = None
         co = StepCoefficients.from_system(context.system, context.grid)
         self._period = float(context.period)  # one call of force per control period
         m = int(context.period_steps)
@@ -425,14 +450,15 @@ class PositioningLaw(ControlLaw):
 
     def absorb_weight(self, t: float) -> float:
         """The absorber's weight at time t (s): 0 before ``absorb_after``, then a smooth
-        (C1) ramp to ``absorb_gain`` over ``absorb_ramp``."""
+        (C1) ramp to ``absorb_gain`` over ``absorb_ramp``; after a hand-back at t_r with
+        weight s_r (:attr:`released`), s_r times the mirrored ramp down to 0."""
+        if self.released is not None:
+            t_r, s_r = self.released
+            return s_r * (1.0 - _smooth_step(t - t_r, self.absorb_ramp))
         a = self.absorb_gain
         if a <= 0.0 or t < self.absorb_after:
             return 0.0
-        if self.absorb_ramp <= 0.0:
-            return a
-        s = min(1.0, (t - self.absorb_after) / self.absorb_ramp)
-        return a * s * s * (3.0 - 2.0 * s)
+        return a * _smooth_step(t - self.absorb_after, self.absorb_ramp)
 
     def absorber_force(self, est: EstimateLike) -> float:
         """The force (N) that, held over the control period of m grid steps, makes the
@@ -465,17 +491,25 @@ class PositioningLaw(ControlLaw):
             raise LawError(
                 f"estimate has {z.shape[0]}/{w.shape[0]} nodes; the design expects {self._n}"
             )
+        b_hat = payload_position(est)
         raw = -(
             self._kX * est.X
             + self._kY * est.Y
-            + self._kb * (payload_position(est) - self.setpoint)
+            + self._kb * (b_hat - self.setpoint)
             + float(self._kz @ z)
             + float(self._kw @ w)
         )
-        t = getattr(est, "t", None)
-        sigma = self.absorb_weight(float(t) if t is not None else self.steps * self._period)
+        t_attr = getattr(est, "t", None)
+        t = float(t_attr) if t_attr is not None else self.steps * self._period
+        sigma = self.absorb_weight(t)
         if sigma > 0.0:
-            raw = (1.0 - sigma) * raw + sigma * self.absorber_force(est)
+            u_abs = self.absorber_force(est)
+            if self.released is None and (
+                abs(b_hat - self.setpoint) > self.absorb_release
+                or not abs(u_abs) <= float(self.saturation or math.inf)
+            ):
+                self.released = (t, sigma)  # the ramp down starts at this step's weight
+            raw = (1.0 - sigma) * raw + sigma * u_abs
         self.last_unclipped = raw
         return self.limit(raw)
 
@@ -493,6 +527,7 @@ class PositioningLaw(ControlLaw):
             "design_time_s": d.design_time_s,
             "absorb_gain": self.absorb_gain,
             "absorb_after_s": self.absorb_after,
+            "absorb_released_at_s": self.released[0] if self.released else -1.0,
         }
 
     @classmethod
