@@ -5,7 +5,8 @@
                                                          #   disturbance tables (markdown)
     options: --table-dt 0.002 (grid of the many runs), --seeds 20
 
-Timings: one ``force`` call at N = 2028 (mean of 20000 calls on the observer's estimate),
+Timings: one ``force`` call at N = 2028 (best and median of 5 x 10000 calls on the
+observer's estimate, at t = 0 (LQR) and past the absorber's ramp (blend)),
 the design without and with the cache, and the 20 s offline closed loop (real-time
 factor). The tables run :func:`dcv_plant_sim.apps.runner.run_scenario` (output feedback
 through the delay, the observer from its default initial estimate).
@@ -17,12 +18,17 @@ import argparse
 import itertools
 import time
 from dataclasses import replace
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 
 from dcv_control.core.config import Scenario, load_scenario
-from dcv_control.core.laws.positioning import PositioningWeights, design_positioning
+from dcv_control.core.laws.positioning import (
+    PositioningLaw,
+    PositioningWeights,
+    design_positioning,
+)
 from dcv_control.core.loop import ClosedLoop
 from dcv_plant_sim.apps.runner import plant_grid_scenario, run_scenario
 
@@ -56,15 +62,29 @@ def timings() -> None:
     loop = ClosedLoop.for_law("positioning", sc.with_law("positioning").law_context())
     assert loop.observer is not None
     est = loop.observer.update(0.0)
-    n = 20000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        loop.law.force(est)
-    step_us = 1e6 * (time.perf_counter() - t0) / n
+    law = loop.law
+    assert isinstance(law, PositioningLaw)
+    # the same estimate once the absorber blend is on (t past absorb_after + absorb_ramp)
+    late = SimpleNamespace(t=law.absorb_after + law.absorb_ramp + 1.0, X=est.X, Y=est.Y,
+                           b_L_hat=est.b_L_hat, z=est.z, w=est.w)  # fmt: skip
+    steps = []
+    for e in (est, late):
+        reps = []
+        for _ in range(5):
+            t0 = time.perf_counter()
+            for _ in range(10000):
+                law.force(e)
+            reps.append(1e6 * (time.perf_counter() - t0) / 10000)
+        steps.append((min(reps), float(np.median(reps))))
+    assert law.released is None
     r = run_scenario(sc, control="positioning")
-    print(f"N = {sc.grid.N}: control step {step_us:.2f} us; design {cold:.2f} s (no cache), "
-          f"{1e3 * warm:.1f} ms (cache); 20 s closed loop: wall {r.wall_time_s:.2f} s, "
-          f"real-time factor {r.summary()['real_time_factor']:.1f}")  # fmt: skip
+    (lb, lm), (ab, am) = steps
+    print(
+        f"N = {sc.grid.N}: control step {lb:.2f} us best / {lm:.2f} us median (LQR), "
+        f"{ab:.2f} / {am:.2f} us (absorber blend, m = {loop.period_steps}); design "
+        f"{cold:.2f} s (no cache), {1e3 * warm:.1f} ms (cache); 20 s closed loop: wall "
+        f"{r.wall_time_s:.2f} s, real-time factor {r.summary()['real_time_factor']:.1f}"
+    )
 
 
 def row(r: Any) -> dict[str, float]:

@@ -24,8 +24,8 @@ The force at t_k is two dot products of length N + 1::
 ``positioning.u_max`` (default 6.7e6 N, the paper law's own full-state force peak; the
 paper law's saturation default, 0 = off, is unchanged). The law holds no integrator
 (b_L is a plant state estimated by the observer's ``b_L_hat``), so the clip is the whole
-anti-windup: the law is memoryless and linear again as soon as the raw force is inside
-the band.
+anti-windup: the law is linear again as soon as the raw force is inside the band (its
+only memory is the absorber's hand-back latch, below).
 
 Absorber (the tail). The coarse LQR cannot absorb fine-scale waves (its slowest mode
 slows as its grid gets finer), so after the payload is placed the law blends to an
