@@ -168,6 +168,8 @@ def test_nonfinite_estimate_gives_the_safe_force() -> None:
         ("controller.payload_setpoint", 500.0, "controller.payload_setpoint"),
         ("positioning.absorb_release", 0.0, "positioning.absorb_release"),
         ("positioning.absorb_gain", 1.5, "positioning.absorb_gain"),
+        ("positioning.r_hold", 0.0, "positioning.r_hold"),
+        ("positioning.hold_after", -1.0, "positioning.hold_after"),
     ],
 )
 def test_schema_refuses_bad_parameters(name: str, value: float, needle: str) -> None:
@@ -181,6 +183,7 @@ def test_law_refuses_bad_values_past_the_schema() -> None:
     for name, value in (("positioning.q_b", -1.0), ("positioning.n_design", 10.5),
                         ("positioning.u_max", math.inf),
                         ("positioning.absorb_release", 0.0),
+                        ("positioning.r_hold", math.nan), ("positioning.hold_after", -1.0),
                         ("controller.payload_setpoint", math.nan)):  # fmt: skip
         with pytest.raises(LawError, match=name):
             PositioningLaw(_context(sc, **{name: value}))
@@ -273,7 +276,10 @@ def _estimate_at(t: float, n: int, b: float = 0.0, w0: float = 0.0) -> SimpleNam
 
 
 def _lqr_force(law: PositioningLaw, est: SimpleNamespace) -> float:
-    return -float(law._kb * (est.b_L_hat - law.setpoint) + law._kw @ est.w)
+    """The hold gains' force on an estimate with X = Y = 0 and z = 0 (t past the hold ramp)."""
+    assert law.hold_design is not None and law.hold_weight(est.t) == 1.0
+    d = law.hold_design
+    return -float(d.k_b * (est.b_L_hat - law.setpoint) + d.k_w @ est.w)
 
 
 def test_absorber_hands_back_to_the_lqr_when_the_payload_drifts() -> None:
@@ -323,3 +329,47 @@ def test_defaults_keep_the_payload_under_a_disturbance(sign: str) -> None:
     off = run_scenario(sc.with_law("positioning", {"positioning.absorb_gain": 0.0}), duration=60.0)
     assert float(np.max(np.abs(on.b_L - off.b_L))) < 1e-3
     assert float(np.max(np.abs(on.b_L[on.t >= 40.0]))) < 5.0
+
+
+def test_hand_over_to_the_hold_gains_is_a_smooth_blend() -> None:
+    """Before positioning.hold_after the force is the placing LQR's bit for bit (the law
+    with r_hold = r has no hold design); then a C1 blend to the hold gains (r_hold)."""
+    sc = _scenario("paper")
+    law = make_law("positioning", _context(sc))
+    same = make_law("positioning", _context(sc, **{"positioning.r_hold": 1e-10}))
+    assert isinstance(law, PositioningLaw) and isinstance(same, PositioningLaw)
+    assert same.hold_design is None and same.hold_weight(1e6) == 0.0
+    assert law.hold_design is not None and law.hold_weights.r == 1e-8
+    assert law.hold_design.spectral_radius < 1.0
+    n, th, ramp = sc.grid.N + 1, law.hold_after, law.absorb_ramp
+    rng = np.random.default_rng(5)
+    z, w = rng.normal(0.0, 1e-3, n), rng.normal(0.0, 1e-3, n)
+
+    def est(t: float) -> SimpleNamespace:
+        return SimpleNamespace(t=t, X=0.01, Y=-0.02, b_L_hat=0.1, z=z, w=w)
+
+    assert law.force(est(th - 1e-6)) == same.force(est(th - 1e-6))
+    assert law.hold_weight(th + 0.5 * ramp) == pytest.approx(0.5)
+    d = law.hold_design
+    hold = -(d.k_X * 0.01 - d.k_Y * 0.02 + d.k_b * 0.1 + float(d.k_z @ z) + float(d.k_w @ w))
+    assert abs(hold) < 0.5 * abs(same.force(est(th + ramp)))  # gentler gains
+    assert law.force(est(th + ramp)) == pytest.approx(hold, rel=1e-12)
+
+
+def test_hold_gains_end_the_limit_cycle_of_a_mismatched_plant() -> None:
+    """Plant ML +20 % (the wave speed the observer and law assume is 9 % off): with the
+    placing gains throughout the loop limit-cycles at the force bound; with the default
+    hand-over to the hold gains it decays (N = 203, 120 s, the absorber hands back)."""
+    from dcv_plant_sim.apps.runner import plant_grid_scenario
+
+    sc = _scenario("paper")
+    plant = plant_grid_scenario(replace(sc, physical=replace(sc.physical, ML=sc.physical.ML * 1.2)))
+    held = run_scenario(sc, control="positioning", duration=120.0, plant_scenario=plant)
+    fast = run_scenario(
+        sc.with_law("positioning", {"positioning.r_hold": 1e-10}),
+        duration=120.0,
+        plant_scenario=plant,
+    )
+    assert fast.state_norm[-1] > 5.0 and abs(fast.force[-1]) == DEFAULT_U_MAX
+    assert held.state_norm[-1] < 0.2 and abs(held.force[-1]) < 0.1 * DEFAULT_U_MAX
+    assert held.state_norm[-1] < 0.5 * float(held.state_norm[held.t >= 60.0][0])

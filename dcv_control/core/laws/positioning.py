@@ -54,7 +54,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import ClassVar
 
 import numpy as np
@@ -86,6 +86,9 @@ DEFAULT_ABSORB_AFTER = 40.0
 DEFAULT_ABSORB_RAMP = 5.0
 #: The absorber hands the crane back to the LQR once abs(b_L^ - b_set) exceeds this (m).
 DEFAULT_ABSORB_RELEASE = 0.25
+#: Hand-over from the placing gains to the hold gains (weight r_hold on U^2) at this time (s).
+DEFAULT_HOLD_AFTER = 20.0
+DEFAULT_R_HOLD = 1.0e-8
 _CTL = ("controller",)
 _N_DESIGN_RANGE = (16, 400)
 
@@ -387,6 +390,12 @@ class PositioningLaw(ControlLaw):
         _spec("positioning.absorb_ramp", DEFAULT_ABSORB_RAMP, "s",
               "positioning: duration of the smooth blend to the absorber (and back)",
               (0.0, 1e9)),
+        _spec("positioning.hold_after", DEFAULT_HOLD_AFTER, "s",
+              "positioning: time at which the smooth blend (over absorb_ramp) from the "
+              "placing LQR gains to the hold gains starts", (0.0, 1e9)),
+        _spec("positioning.r_hold", DEFAULT_R_HOLD, "J/(N^2 s)",
+              "positioning: weight on U^2 of the hold gains (same q_b, q_cable, q_kinetic; "
+              "equal to positioning.r: no hand-over)", (1e-30, math.inf)),
         _spec("positioning.absorb_release", DEFAULT_ABSORB_RELEASE, "m",
               "positioning: the absorber hands back to the LQR (for good) once the payload "
               "estimate is this far from the set point or its force exceeds the bound",
@@ -413,6 +422,13 @@ class PositioningLaw(ControlLaw):
         self._kz = np.ascontiguousarray(d.k_z)
         self._kw = np.ascontiguousarray(d.k_w)
         self._n = context.grid.N + 1
+        self.hold_after = context.value("positioning.hold_after")
+        if not (math.isfinite(self.hold_after) and self.hold_after >= 0.0):
+            raise LawError(f"parameter positioning.hold_after = {self.hold_after!r} must be >= 0 s")
+        self.hold_weights = replace(self.weights, r=context.value("positioning.r_hold"))
+        self.hold_design: PositioningDesign | None = None
+        if self.hold_weights.r != self.weights.r:
+            self.hold_design = design_positioning(context.system, context.grid.N, self.hold_weights)
         self.last_unclipped = 0.0
         self._setup_absorber(context)
 
@@ -460,6 +476,24 @@ class PositioningLaw(ControlLaw):
             return 0.0
         return a * _smooth_step(t - self.absorb_after, self.absorb_ramp)
 
+    def hold_weight(self, t: float) -> float:
+        """The hold gains' weight at time t (s): 0 before ``hold_after``, then the C1 ramp
+        to 1 over ``absorb_ramp`` (0 throughout without a hold design)."""
+        if self.hold_design is None:
+            return 0.0
+        return _smooth_step(t - self.hold_after, self.absorb_ramp)
+
+    def _lqr(self, est: EstimateLike, b_hat: float, kX: float, kY: float, kb: float,
+             kz: FloatArray, kw: FloatArray) -> float:  # fmt: skip
+        """-(k_X X^ + k_Y Y^ + k_b (b_L^ - b_set) + k_z . z^ + k_w . w^) (N)."""
+        return -(
+            kX * est.X
+            + kY * est.Y
+            + kb * (b_hat - self.setpoint)
+            + float(kz @ est.z)
+            + float(kw @ est.w)
+        )
+
     def absorber_force(self, est: EstimateLike) -> float:
         """The force (N) that, held over the control period of m grid steps, makes the
         crane end reflect nothing at its end: X(t_{k+m}) = w(0, t_{k+m}) / 2 (so
@@ -472,10 +506,14 @@ class PositioningLaw(ControlLaw):
 
     @staticmethod
     def weights_of(context: LawContext) -> PositioningWeights:
-        """The LQR weights of ``context`` (LawError naming a bad one)."""
+        """The LQR weights of ``context`` (LawError naming a bad one; ``r_hold`` is checked
+        like ``r``)."""
         n = context.value("positioning.n_design")
         if n != int(n):
             raise LawError(f"parameter positioning.n_design = {n!r} must be an integer")
+        r_hold = context.value("positioning.r_hold")
+        if not (math.isfinite(r_hold) and r_hold > 0.0):
+            raise LawError(f"parameter positioning.r_hold = {r_hold!r} must be finite and > 0")
         return PositioningWeights(
             q_b=context.value("positioning.q_b"),
             r=context.value("positioning.r"),
@@ -492,15 +530,16 @@ class PositioningLaw(ControlLaw):
                 f"estimate has {z.shape[0]}/{w.shape[0]} nodes; the design expects {self._n}"
             )
         b_hat = payload_position(est)
-        raw = -(
-            self._kX * est.X
-            + self._kY * est.Y
-            + self._kb * (b_hat - self.setpoint)
-            + float(self._kz @ z)
-            + float(self._kw @ w)
-        )
         t_attr = getattr(est, "t", None)
         t = float(t_attr) if t_attr is not None else self.steps * self._period
+        h = self.hold_weight(t)
+        raw = 0.0
+        if h < 1.0:
+            fast = self._lqr(est, b_hat, self._kX, self._kY, self._kb, self._kz, self._kw)
+            raw = (1.0 - h) * fast
+        if h > 0.0 and self.hold_design is not None:
+            d = self.hold_design
+            raw += h * self._lqr(est, b_hat, d.k_X, d.k_Y, d.k_b, d.k_z, d.k_w)
         sigma = self.absorb_weight(t)
         if sigma > 0.0:
             u_abs = self.absorber_force(est)
@@ -528,6 +567,10 @@ class PositioningLaw(ControlLaw):
             "absorb_gain": self.absorb_gain,
             "absorb_after_s": self.absorb_after,
             "absorb_released_at_s": self.released[0] if self.released else -1.0,
+            "hold_after_s": self.hold_after,
+            "hold_spectral_rate_per_s": (
+                self.hold_design.spectral_rate if self.hold_design else d.spectral_rate
+            ),
         }
 
     @classmethod
