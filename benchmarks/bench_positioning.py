@@ -6,10 +6,10 @@
     options: --table-dt 0.002 (grid of the many runs), --seeds 20
 
 Timings: one ``force`` call at N = 2028 (best and median of 5 x 10000 calls on the
-observer's estimate, at t = 0 (LQR) and past the absorber's ramp (blend)),
-the design without and with the cache, and the 20 s offline closed loop (real-time
-factor). The tables run :func:`dcv_plant_sim.apps.runner.run_scenario` (output feedback
-through the delay, the observer from its default initial estimate).
+observer's estimate, at t = 0 (LQR) and past the absorber's ramp (blend)), the design
+(placing and hold gains) without and with the cache, and the 20 s offline closed loop
+(real-time factor). The tables run :func:`dcv_plant_sim.apps.runner.run_scenario` (output
+feedback through the delay, the observer from its default initial estimate).
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ import numpy as np
 
 from dcv_control.core.config import Scenario, load_scenario
 from dcv_control.core.laws.positioning import (
+    DEFAULT_R_HOLD,
     PositioningLaw,
     PositioningWeights,
     design_positioning,
@@ -50,14 +51,17 @@ def base(sign: str, dt: float = 1.0e-3, disturbance: bool = False) -> Scenario:
 def timings() -> None:
     sc = base("paper")
     w = PositioningWeights()
+    hold = replace(w, r=DEFAULT_R_HOLD)  # the law builds both: placing and hold gains
     t0 = time.perf_counter()
     design_positioning(sc.system, sc.grid.N, w, use_cache=False)
+    design_positioning(sc.system, sc.grid.N, hold, use_cache=False)
     cold = time.perf_counter() - t0
     t0 = time.perf_counter()
     design_positioning(sc.system, sc.grid.N, w)
     design_positioning(sc.system, sc.grid.N, w)
     t0 = time.perf_counter()
     design_positioning(sc.system, sc.grid.N, w)
+    design_positioning(sc.system, sc.grid.N, hold)
     warm = time.perf_counter() - t0
     loop = ClosedLoop.for_law("positioning", sc.with_law("positioning").law_context())
     assert loop.observer is not None
