@@ -45,9 +45,16 @@ down over ``absorb_ramp`` from its value at that step) as soon as abs(b_L^ - b_s
 model mismatch). Time is the estimate's ``t`` (the step count times the period for an
 estimate without one).
 
+Hold gains. The placing gains (small r) limit-cycle at the force bound when the plant's
+wave speed or travel time differs from the model's (ML +-20 %, L +-10 %). A second design
+with ``positioning.r_hold`` (default 1e-8) in place of r is stable there; from
+``positioning.hold_after`` (default 20 s) the LQR part blends to it over ``absorb_ramp``
+(the same C1 ramp): U_LQR = (1 - h) U_place + h U_hold. Before that the force is the
+placing gains' bit for bit. ``r_hold == r``: no second design.
+
 The coarse gains depend only on numbers and are kept in the design cache
-(:mod:`dcv_control.core.design_cache`, kind ``positioning-gains``); the DARE takes about
-0.5 s at n = 100.
+(:mod:`dcv_control.core.design_cache`, kind ``positioning-gains``); each DARE (placing,
+hold) takes 1-4 s at n = 100 on the shared machine.
 """
 
 from __future__ import annotations
