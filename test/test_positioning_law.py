@@ -373,3 +373,21 @@ def test_hold_gains_end_the_limit_cycle_of_a_mismatched_plant() -> None:
     assert fast.state_norm[-1] > 5.0 and abs(fast.force[-1]) == DEFAULT_U_MAX
     assert held.state_norm[-1] < 0.2 and abs(held.force[-1]) < 0.1 * DEFAULT_U_MAX
     assert held.state_norm[-1] < 0.5 * float(held.state_norm[held.t >= 60.0][0])
+
+
+@pytest.mark.parametrize("sign", SIGNS)
+def test_defaults_meet_the_energy_and_the_worst_robustness_pair(sign: str) -> None:
+    """Issue 12 on the coarse grid (N = 203) with the defaults: E(20) <= 1 % of the paper
+    law's (0.87 % / 0.56 %), and the worst of the 32 mismatch cases, plant ML +20 % with
+    d_L -20 %, within 2.5 m at 20 s (2.477 / 2.208 m; q_b = 1e6 gave 2.512 m)."""
+    from dcv_plant_sim.apps.runner import plant_grid_scenario
+
+    sc = _scenario(sign)
+    mine = run_scenario(sc, control="positioning")
+    paper = run_scenario(sc, control="paper")
+    assert mine.cable_energy[-1] <= 0.01 * paper.cable_energy[-1]
+    phys = replace(sc.physical, ML=sc.physical.ML * 1.2, d_L=sc.physical.d_L * 0.8)
+    worst = run_scenario(
+        sc, control="positioning", plant_scenario=plant_grid_scenario(replace(sc, physical=phys))
+    )
+    assert abs(worst.b_L[-1]) <= 2.5
