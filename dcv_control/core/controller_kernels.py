@@ -215,6 +215,53 @@ class ControllerKernels:
         return self.matrices[3]
 
 
+def _row_step(
+    P: FloatArray,
+    R: FloatArray,
+    i: int,
+    N: int,
+    alp: float,
+    b: float,
+    d: float,
+    r0: float,
+    mu: float,
+) -> tuple[float, float]:
+    """Fill row i of (P, R) at the nodes j = i .. N-1 from row i + 1 (see :func:`_solve_pair`).
+
+    Returns (r_known, wr): the boundary node (i, N) satisfies
+    ``R = r_known + wr (b R + d P)`` (a full step, or a half step from the diagonal
+    mid-point for i = N - 1), which closes with the boundary conditions at y = 1.
+    """
+    muh = 0.5 * mu  # trapezoid weight of a half step
+    # diagonal node (i, i): R = r0, P along the diagonal (R = r0 at both ends)
+    R[i, i] = r0
+    P[i, i] = P[i + 1, i + 1] - 2.0 * alp * r0
+    # node (i, i+1) if i + 1 < N: half step from the diagonal mid-point
+    if i + 1 < N:
+        pm = 0.5 * (P[i, i] + P[i + 1, i + 1])
+        p1 = P[i + 1, i + 2] - alp * R[i + 1, i + 2]
+        r_known = r0 + muh * (b * r0 + d * pm)
+        # R = r_known + muh (b R + d P), P = p1 - alp R
+        rr = (r_known + muh * d * p1) / (1.0 - muh * b + muh * d * alp)
+        R[i, i + 1] = rr
+        P[i, i + 1] = p1 - alp * rr
+    # interior nodes j = i+2 .. N-1 (vectorised)
+    if i + 2 <= N - 1:
+        js = np.arange(i + 2, N)
+        p1v = P[i + 1, js + 1] - alp * R[i + 1, js + 1]
+        r1 = R[i + 1, js - 1]
+        r_known_v = r1 + mu * (b * r1 + d * P[i + 1, js - 1])
+        rv = (r_known_v + mu * d * p1v) / (1.0 - mu * b + mu * d * alp)
+        R[i, js] = rv
+        P[i, js] = p1v - alp * rv
+    if N - i >= 2:
+        r1 = R[i + 1, N - 1]
+        return float(r1 + mu * (b * r1 + d * P[i + 1, N - 1])), mu
+    # i = N - 1: half step from the diagonal mid-point
+    pm = 0.5 * (P[i, i] + P[i + 1, i + 1])
+    return float(r0 + muh * (b * r0 + d * pm)), muh
+
+
 def _solve_pair(
     N: int,
     Q: float,
@@ -245,43 +292,14 @@ def _solve_pair(
     R = np.zeros((N + 1, N + 1))
     g = np.zeros(N + 1)
     mu = h / (2.0 * Q)  # trapezoid weight of a full diagonal step
-    muh = h / (4.0 * Q)  # trapezoid weight of a half step
     alp = a * mu
     # corner
     R[N, N] = r0
     g[N] = g1
     P[N, N] = e * r0 + f * g1
     for i in range(N - 1, -1, -1):
-        # diagonal node (i, i): R = r0, P along the diagonal (R = r0 at both ends)
-        R[i, i] = r0
-        P[i, i] = P[i + 1, i + 1] - 2.0 * alp * r0
-        # node (i, i+1) if i + 1 < N: half step from the diagonal mid-point
-        if i + 1 < N:
-            pm = 0.5 * (P[i, i] + P[i + 1, i + 1])
-            p1 = P[i + 1, i + 2] - alp * R[i + 1, i + 2]
-            r_known = r0 + muh * (b * r0 + d * pm)
-            # R = r_known + muh (b R + d P), P = p1 - alp R
-            rr = (r_known + muh * d * p1) / (1.0 - muh * b + muh * d * alp)
-            R[i, i + 1] = rr
-            P[i, i + 1] = p1 - alp * rr
-        # interior nodes j = i+2 .. N-1 (vectorised)
-        if i + 2 <= N - 1:
-            js = np.arange(i + 2, N)
-            p1v = P[i + 1, js + 1] - alp * R[i + 1, js + 1]
-            r1 = R[i + 1, js - 1]
-            r_known_v = r1 + mu * (b * r1 + d * P[i + 1, js - 1])
-            rv = (r_known_v + mu * d * p1v) / (1.0 - mu * b + mu * d * alp)
-            R[i, js] = rv
-            P[i, js] = p1v - alp * rv
+        r_known, wr = _row_step(P, R, i, N, alp, b, d, r0, mu)
         # boundary node (i, N): unknowns (P, R, g), 3x3 linear system
-        if N - i >= 2:
-            r1 = R[i + 1, N - 1]
-            r_known = r1 + mu * (b * r1 + d * P[i + 1, N - 1])
-            wr = mu
-        else:  # i = N - 1: half step from the diagonal mid-point
-            pm = 0.5 * (P[i, i] + P[i + 1, i + 1])
-            r_known = r0 + muh * (b * r0 + d * pm)
-            wr = muh
         # g_i = g_{i+1} - h/2 [rhs_i + rhs_{i+1}]
         rhs1 = kappa * g[i + 1] + nu_r * R[i + 1, N] + nu_p * P[i + 1, N]
         g_known = g[i + 1] - 0.5 * h * rhs1

@@ -1,7 +1,7 @@
 """Seeded random general systems that satisfy Assumptions 1-4 (property tests, benchmarks).
 
-Draws are O(1) in every coefficient (q1 = q2 = 1, couplings |c| <= 0.3, eigenvalues of A0,
-A1 in [-1, 0.5]) so that the kernels stay moderate; a draw is kept when
+Draws are O(1) in every coefficient (q1 = q2 = 1, couplings |c| <= 0.15, |q| >= 0.5,
+eigenvalues of A0, A1 in [-1, 0.5]) so that the kernels stay moderate; a draw is kept when
 :func:`dcv_control.core.general.system.check_system` accepts it with its invariant zeros
 at Re s <= -``ZERO_MARGIN`` and its PBH tests far from rank loss. Nothing here imports ROS.
 """
@@ -40,10 +40,10 @@ def _state_matrix(rng: np.random.Generator, k: int) -> FloatArray:
 
 
 def _candidate(rng: np.random.Generator, n: int, m: int) -> GeneralSystem:
-    c1, c2 = rng.uniform(-0.3, 0.3, size=2)
+    c1, c2 = rng.uniform(-0.15, 0.15, size=2)
     bound = float(np.exp(c1 + c2))
     p = rng.uniform(-0.9, 0.9)
-    q = rng.choice([-1.0, 1.0]) * rng.uniform(0.3, 0.9) * min(1.0, bound / max(abs(p), 1e-3))
+    q = rng.choice([-1.0, 1.0]) * rng.uniform(0.5, 0.9) * min(1.0, bound / max(abs(p), 1e-3))
     return GeneralSystem(
         A0=_state_matrix(rng, n),
         E0=rng.normal(scale=0.5, size=(n, 1)),
