@@ -75,3 +75,27 @@ def test_errors_name_the_key() -> None:
         parse_system({**data, "initial": {"X": [1, 2, 3]}})
     with pytest.raises(SystemFileError, match="cannot read system file"):
         load_system_file(SYSTEMS / "missing.yaml")
+
+
+def test_dcv_sim_runs_a_system_file(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from dcv_plant_sim.apps.runner import command
+
+    path = str(SYSTEMS / "example_n2_m3.yaml")
+    rc = command(["--system", path, "--duration", "12", "--cells", "64", "--json"])
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["system"] == "example-n2-m3" and summary["control_law"] == "paper"
+    for key in ("cable_energy_initial_J", "cable_energy_final_J", "observer_error_linf_final"):
+        assert summary[key] is not None, key
+    assert summary["cable_energy_final_J"] < 1e-4 * summary["cable_energy_initial_J"]
+    assert summary["observer_error_linf_final"] < 1e-3
+    assert summary["state_decay_rate_per_s"] > 0.3
+    rc = command(["--system", path, "--duration", "12", "--cells", "64", "--control", "off"])
+    assert rc == 0 and "control_law" in capsys.readouterr().out
+    bad = str(SYSTEMS / "dcv_position_states.yaml")
+    assert command(["--system", bad, "--duration", "1"]) == 2
+    assert "Assumption 2" in capsys.readouterr().err
+    assert command(["--system", path, "--control", "constant"]) == 2
+    assert "not available with --system" in capsys.readouterr().err

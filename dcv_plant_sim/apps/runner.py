@@ -562,7 +562,17 @@ def command(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, help="disturbance seed")
     parser.add_argument("--out", help="bag directory to create (must not exist)")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+    parser.add_argument(
+        "--system",
+        help="a general system file (params/systems/*.yaml, docs/general_systems.md): run it "
+        "instead of the DCV scenario (nominal, a force every step; --control paper or off)",
+    )
+    parser.add_argument(
+        "--cells", type=int, help="with --system: grid cells N (default: dt ~ 1 ms)"
+    )
     args = parser.parse_args(argv)
+    if args.system is not None:
+        return _general_command(args)
     try:
         if args.out is not None:
             _checked_out(args.out)  # before any design work
@@ -584,6 +594,34 @@ def command(argv: Sequence[str] | None = None) -> int:
         for key, value in summary.items():
             print(f"{key:32s} {value}")
     return result.status
+
+
+def _general_command(args: argparse.Namespace) -> int:
+    """``dcv-sim --system FILE``: the general system's run (core.general.run)."""
+    from dcv_control.core.general.run import run_system
+    from dcv_control.core.general.system_file import load_system_file
+
+    control = {None: "paper", "paper": "paper", "off": "off"}.get(args.control)
+    try:
+        if control is None:
+            raise RunError(f"--control {args.control} is not available with --system (paper, off)")
+        file = load_system_file(args.system)
+        result = run_system(
+            file,
+            duration=20.0 if args.duration is None else args.duration,
+            control=control,  # type: ignore[arg-type]
+            cells=args.cells,
+        )
+    except (ModelError, RunError) as exc:
+        print(f"dcv-sim: {exc}", file=sys.stderr)
+        return 2
+    summary = {"system": file.system.name, **result.summary()}
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        for key, value in summary.items():
+            print(f"{key:32s} {value}")
+    return 0
 
 
 def _progress_bar(fraction: float) -> None:

@@ -30,3 +30,5 @@ initial:
   Y: [-2.0]
   z: {sin: [4.0]}
   w: {cos: [0.0, 4.0]}
+run:
+  energy_density: 8.02  # rho (kg/m): the PDE energy is then the cable's energy in J

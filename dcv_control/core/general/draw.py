@@ -21,7 +21,7 @@ __all__ = ["MAX_TRIES", "ZERO_MARGIN", "Draw", "draw_system"]
 #: Invariant zeros of a draw lie at Re s <= -ZERO_MARGIN.
 ZERO_MARGIN = 0.1
 #: Draws tried before giving up.
-MAX_TRIES = 500
+MAX_TRIES = 5000
 
 
 @dataclass(frozen=True)

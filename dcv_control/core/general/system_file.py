@@ -32,6 +32,8 @@ One YAML mapping with three sections (``docs/general_systems.md`` has an example
       Y: [...]                           # (m,)
       z: {sin: [a1, a2, ...], cos: [b0, b1, ...]}   # z(x) = sum a_k sin(k pi x) + b_k cos(k pi x)
       w: {sin: [...], cos: [...]}
+    run:       # optional: what dcv-sim --system reports
+      energy_density: 8.02               # the PDE energy is energy_density L/4 int (z^2 + w^2)
 
 Loading validates everything: the shapes (:class:`SystemShapeError` naming the matrix),
 Assumptions 1-4 (:class:`dcv_control.core.model.AssumptionError` naming the condition), the
@@ -107,6 +109,7 @@ class SystemFile:
     initial: InitialData
     report: AssumptionReport
     path: Path | None = None
+    energy_density: float = 1.0
 
 
 def _section(data: dict[str, Any], name: str, allowed: tuple[str, ...]) -> dict[str, Any]:
@@ -153,7 +156,7 @@ def parse_system(data: Any, path: Path | None = None) -> SystemFile:
     """
     if not isinstance(data, dict):
         raise SystemFileError("a system file must be a mapping with system, gains, initial")
-    unknown = sorted(set(data) - {"system", "gains", "initial"})
+    unknown = sorted(set(data) - {"system", "gains", "initial", "run"})
     if unknown:
         raise SystemFileError(f"unknown top-level key(s) {unknown}")
     sec = _section(data, "system", _SYSTEM_KEYS)
@@ -178,7 +181,13 @@ def parse_system(data: Any, path: Path | None = None) -> SystemFile:
             raise SystemFileError(f"initial.{key} must be a mapping with keys sin and/or cos")
         series[key] = {k: [float(v) for v in s[k]] for k in s}
     initial = InitialData(X=X, Y=Y, z=series["z"], w=series["w"])
-    return SystemFile(system=system, gains=gains, initial=initial, report=report, path=path)
+    density = float(_section(data, "run", ("energy_density",)).get("energy_density", 1.0))
+    if not (np.isfinite(density) and density > 0.0):
+        raise SystemFileError(f"run.energy_density = {density!r} must be positive")
+    return SystemFile(
+        system=system, gains=gains, initial=initial, report=report, path=path,
+        energy_density=density,
+    )  # fmt: skip
 
 
 def load_system_file(path: str | Path) -> SystemFile:
