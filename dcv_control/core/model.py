@@ -45,6 +45,7 @@ __all__ = [
     "PayloadSign",
     "PhysicalParameters",
     "SandwichedSystem",
+    "check_assumption_1",
     "check_assumptions",
     "derived_constants",
     "design_matrices",
@@ -369,6 +370,24 @@ def invariant_zeros(a: FloatArray, b: FloatArray, c: FloatArray) -> NDArray[np.c
     return np.asarray(finite, dtype=np.complex128)
 
 
+def check_assumption_1(p: float, q: float, q1: float, q2: float, c1: float, c2: float) -> float:
+    """Assumption 1: ``|p q| < exp(c1/q1 + c2/q2)`` and ``q != 0``; returns the bound.
+
+    Raises
+    ------
+    AssumptionError
+        Naming the condition that fails.
+    """
+    bound = math.exp(c1 / q1 + c2 / q2)
+    if q == 0.0:
+        raise AssumptionError("Assumption 1: q = 0 is not allowed (q must be non-zero)")
+    if not abs(p * q) < bound:
+        raise AssumptionError(
+            f"Assumption 1: |p q| = {abs(p * q):.6g} must be below exp(c1/q1 + c2/q2) = {bound:.6g}"
+        )
+    return bound
+
+
 def check_assumptions(system: SandwichedSystem) -> None:
     """Check Assumptions 1-4 of the paper; raise :class:`AssumptionError` naming the broken one.
 
@@ -378,14 +397,7 @@ def check_assumptions(system: SandwichedSystem) -> None:
     4. (C1 e^{-tau A1}, A1, B1) has no invariant zero with Re(s) >= 0.
     """
     s = system
-    bound = math.exp(s.c1 / s.q1 + s.c2 / s.q2)
-    if s.q == 0.0:
-        raise AssumptionError("Assumption 1: q = 0 is not allowed (q must be non-zero)")
-    if not abs(s.p * s.q) < bound:
-        raise AssumptionError(
-            f"Assumption 1: |p q| = {abs(s.p * s.q):.6g} must be below "
-            f"exp(c1/q1 + c2/q2) = {bound:.6g}"
-        )
+    check_assumption_1(s.p, s.q, s.q1, s.q2, s.c1, s.c2)
     for name, a, b, ctrb in (
         ("(A0, B0) stabilisable", s.A0, s.B0, True),
         ("(A1, B1) stabilisable", s.A1, s.B1, True),

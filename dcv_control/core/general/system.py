@@ -44,6 +44,7 @@ from dcv_control.core.model import (
     PayloadSign,
     PhysicalParameters,
     SandwichedSystem,
+    check_assumption_1,
     invariant_zeros,
     sandwiched_system,
 )
@@ -370,14 +371,7 @@ def check_system(system: GeneralSystem) -> AssumptionReport:
         Naming the assumption, the matrices and the condition that fails.
     """
     s = system
-    if s.q == 0.0:
-        raise AssumptionError("Assumption 1: q = 0 is not allowed (q must be non-zero)")
-    bound = math.exp(s.c1 / s.q1 + s.c2 / s.q2)
-    if not abs(s.p * s.q) < bound:
-        raise AssumptionError(
-            f"Assumption 1: |p q| = {abs(s.p * s.q):.6g} must be below "
-            f"exp(c1/q1 + c2/q2) = {bound:.6g}"
-        )
+    bound = check_assumption_1(s.p, s.q, s.q1, s.q2, s.c1, s.c2)
     for label, a, b, dual in (
         ("(A0, B0) stabilisable: rank [sI - A0, B0]", s.A0, s.B0, False),
         ("(A1, B1) stabilisable: rank [sI - A1, B1]", s.A1, s.B1, False),
