@@ -62,6 +62,7 @@ __all__ = [
     "VectorFunctionals",
     "VectorTarget",
     "eq_w_margin",
+    "first_transformation_vector",
     "law_realisation",
     "m_max",
     "precompose_vector",
@@ -305,6 +306,16 @@ def _quadrature_kernels(kern: VectorControllerKernels) -> tuple[FloatArray, ...]
     W[:, N] *= 0.5
     W[N, N] = 0.0
     return tuple(W * a for a in (kern.K3, kern.J3, kern.K2, kern.J2))
+
+
+def first_transformation_vector(
+    kern: VectorControllerKernels, z: FloatArray, w: FloatArray, Y: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """alpha, beta of ``eq:contran1a``-``eq:contran1b`` on the nodes (O(N^2), for checks)."""
+    TK3, TJ3, TK2, TJ2 = _quadrature_kernels(kern)
+    alpha = z - TK3 @ z - TJ3 @ w - kern.gamma @ Y
+    beta = w - TK2 @ z - TJ2 @ w - kern.lam @ Y
+    return alpha, beta
 
 
 def precompose_vector(
