@@ -137,7 +137,12 @@ def test_batch_bookkeeping_and_wire_round_trip() -> None:
     back = wire.decode_accel_batch(wire.accel_batch(msg))
     assert back == msg
     assert b.flush()[1] == []
-    _label, v = wire.decode_float64_array(wire.accel_batch(msg))
+    stamped = replace(msg, stamp_ns=7_000_000, run_id="3f9c")
+    assert wire.decode_accel_batch(wire.accel_batch(stamped)) == stamped
+    # the old layout (std_msgs/Float64MultiArray) of the same batch
+    v = np.array([ks, len(samples), kf, len(forces), 1e-3, 2, 0.004, 3.5, *samples, *forces])
+    old = wire.float64_array(v)
+    assert wire.decode_accel_batch(old, wire.LEGACY_ARRAY_TYPE) == msg
     with pytest.raises(wire.WireError, match="expected"):
         wire.batch_from_vector(np.asarray(v[:-1]))
 

@@ -81,7 +81,7 @@ def _rclpy_cases() -> list[tuple[str, bytes, Callable[[], Any]]]:
             )
         )
     rng = np.random.default_rng(3)
-    for n, label in [(0, ""), (1, "a"), (3, "ab"), (8, wire.TRUTH_SUMMARY_LABEL), (17, "xyz")]:
+    for n, label in [(0, ""), (1, "a"), (3, "ab"), (8, "t,crane_velocity"), (17, "xyz")]:
         data = rng.normal(size=n).tolist()
         cases.append(
             (
@@ -90,6 +90,92 @@ def _rclpy_cases() -> list[tuple[str, bytes, Callable[[], Any]]]:
                 partial(array_msg, data, label),
             )
         )
+    return cases + _typed_cases()
+
+
+def _typed_cases() -> list[tuple[str, bytes, Callable[[], Any]]]:
+    """The dcv_crane_msgs messages: our bytes and the equal rclpy message."""
+    from functools import partial
+
+    from dcv_control.ros import interfaces as msgs
+
+    def header(m: Any, stamp_ns: int, frame: str) -> Any:
+        m.header.stamp = _rclpy_time(stamp_ns)
+        m.header.frame_id = frame
+        return m
+
+    def batch_msg(b: wire.AccelBatch) -> Any:
+        m = msgs.AccelBatch(
+            run_id=b.run_id,
+            k_sample=b.k_sample,
+            samples=list(b.samples),
+            k_force=b.k_force,
+            forces=list(b.forces),
+            dt=b.dt,
+            deadline_misses=b.deadline_misses,
+            latency_s=b.latency_s,
+            wall_s=b.wall_s,
+        )
+        return header(m, b.stamp_ns, "payload")
+
+    def summary_msg(rows: np.ndarray, stamp_ns: int) -> Any:
+        from dcv_crane_msgs.msg import TruthSample
+
+        names = [n for n, _u in TRUTH_SUMMARY_LAYOUT]
+        steps = [TruthSample(**dict(zip(names, r, strict=True))) for r in rows.tolist()]
+        return header(msgs.TruthSummary(steps=steps), stamp_ns, "plant")
+
+    def state_msg(cls: Any, frame: str, fields: dict[str, Any]) -> Any:
+        return header(cls(**fields), wire.seconds_to_ns(fields["t"]), frame)
+
+    rng = np.random.default_rng(5)
+    cases: list[tuple[str, bytes, Callable[[], Any]]] = []
+    for i, (ns, nf, run_id) in enumerate([(1, 0, ""), (10, 10, "3f9c0a7e12b4d5c6"), (0, 3, "x")]):
+        b = wire.AccelBatch(
+            k_sample=100 + i,
+            samples=tuple(rng.normal(size=ns).tolist()),
+            k_force=99 + i,
+            forces=tuple(rng.normal(size=nf).tolist()),
+            dt=1e-3,
+            deadline_misses=i,
+            latency_s=float("nan") if i == 0 else 0.002,
+            wall_s=1.5 * i,
+            stamp_ns=STAMPS[i + 1],
+            run_id=run_id,
+        )
+        cases.append((f"batch{ns},{nf}", wire.accel_batch(b), partial(batch_msg, b)))
+    for n in (1, 10):
+        rows = rng.normal(size=(n, len(TRUTH_SUMMARY_LAYOUT)))
+        stamp = wire.seconds_to_ns(float(rows[-1, 0]))
+        cases.append((f"summary{n}", wire.truth_summary(rows), partial(summary_msg, rows, stamp)))
+    z, w, v = rng.normal(size=11), rng.normal(size=11), rng.normal(size=4)
+    est = {"t": 0.25, "crane_velocity": 1.0, "payload_velocity": -2.0}
+    est |= {"payload_displacement": 3.0, "z": z, "w": w, "v": v, "run_id": "ab"}
+    cases.append(
+        (
+            "estimate",
+            wire.estimate(0.25, 1.0, -2.0, 3.0, z, w, v, run_id="ab"),
+            partial(state_msg, msgs.ObserverEstimate, "cable", est),
+        )
+    )
+    phys = {"t": 0.25, "crane_velocity": 1.0, "payload_velocity": -2.0}
+    phys |= {"payload_displacement": 3.0, "cable_velocity": z, "cable_slope": w, "delay_line": v}
+    cases.append(
+        (
+            "physical",
+            wire.estimate_physical(0.25, 1.0, -2.0, 3.0, z, w, v),
+            partial(state_msg, msgs.ObserverPhysical, "cable", phys),
+        )
+    )
+    truth = {"t": 20.001, "crane_velocity": 1.0, "payload_velocity": -2.0}
+    truth |= {"crane_displacement": 0.5, "payload_displacement": 3.0, "z": z, "w": w}
+    cases.append(
+        (
+            "truth_state",
+            wire.truth_state(20.001, 1.0, -2.0, 0.5, 3.0, z, w),
+            partial(state_msg, msgs.TruthState, "plant", truth),
+        )
+    )
     return cases
 
 
@@ -103,7 +189,19 @@ def _assert_same_cdr(ours: bytes, theirs: bytes, msg: Any, name: str) -> None:
     # the differing bytes are padding: zeroing them in rclpy's bytes changes nothing
     msgtype = _msgtype(msg)
     assert wire.canonical(msgtype, theirs) == wire.canonical(msgtype, ours), name
-    assert deserialize_message(ours, type(msg)) == msg, name
+    back = deserialize_message(ours, type(msg))
+    assert back == msg or _nan_equal(back, msg), name
+
+
+def _nan_equal(a: Any, b: Any) -> bool:
+    """Messages equal field by field, NaN equal to NaN (latency_s of a batch)."""
+    fields = a.get_fields_and_field_types()
+    return all(
+        np.array_equal(np.asarray(getattr(a, f)), np.asarray(getattr(b, f)), equal_nan=True)
+        if isinstance(getattr(a, f), (float, np.ndarray, list))
+        else getattr(a, f) == getattr(b, f)
+        for f in fields
+    )
 
 
 def _msgtype(msg: Any) -> str:
@@ -282,20 +380,34 @@ def test_round_trips() -> None:
             0.5,
         )
         assert wire.decode_wrench(wire.wrench(s, 3.0e5)) == (s, 3.0e5)
-    values = np.linspace(-1, 1, len(TRUTH_SUMMARY_LAYOUT))
-    label, got = wire.decode_float64_array(wire.truth_summary(values))
-    assert label == wire.TRUTH_SUMMARY_LABEL
-    np.testing.assert_array_equal(got, values)
+    values = np.linspace(-1, 1, 2 * len(TRUTH_SUMMARY_LAYOUT))
+    summary = wire.truth_summary(values, stamp_ns=7)
+    np.testing.assert_array_equal(wire.decode_truth_summary(summary).reshape(-1), values)
+    np.testing.assert_array_equal(wire.layout_vector(wire.TRUTH_SUMMARY_TYPE, summary), values)
+    assert wire.decode(wire.TRUTH_SUMMARY_TYPE, summary).header.stamp.nanosec == 7
 
     z, w = np.linspace(0, 1, 11), np.linspace(1, 2, 11)
-    label, got = wire.decode_float64_array(wire.truth_state(0.5, 1.0, 2.0, 3.0, 4.0, z, w))
-    assert label == wire.truth_state_label(10)
-    np.testing.assert_array_equal(got, np.concatenate([[0.5, 1, 2, 3, 4, 10], z, w]))
+    state = wire.truth_state(0.5, 1.0, 2.0, 3.0, 4.0, z, w)
+    vec = np.concatenate([[0.5, 1, 2, 3, 4, 10], z, w])
+    np.testing.assert_array_equal(wire.layout_vector(wire.TRUTH_STATE_TYPE, state), vec)
+    assert wire.from_layout_vector(wire.TRUTH_STATE_TYPE, vec) == state
+    decoded = wire.decode_state(wire.TRUTH_STATE_TYPE, state)
+    assert (decoded.stamp_ns, decoded.frame_id, decoded.run_id) == (500_000_000, "plant", "")
 
     v = np.arange(4.0)
-    label, got = wire.decode_float64_array(wire.estimate(0.5, 1.0, 2.0, 4.0, z, w, v))
-    assert label == wire.estimate_label(10, 3)
-    np.testing.assert_array_equal(got, np.concatenate([[0.5, 1, 2, 4, 10, 3], z, w, v]))
+    est = wire.estimate(0.5, 1.0, 2.0, 4.0, z, w, v, run_id="r1")
+    vec = np.concatenate([[0.5, 1, 2, 4, 10, 3], z, w, v])
+    np.testing.assert_array_equal(wire.layout_vector(wire.ESTIMATE_TYPE, est), vec)
+    assert wire.decode_state(wire.ESTIMATE_TYPE, est).run_id == "r1"
+    assert wire.from_layout_vector(wire.ESTIMATE_TYPE, vec) == wire.estimate(
+        0.5, 1.0, 2.0, 4.0, z, w, v
+    )
+    phys = wire.estimate_physical(0.5, 1.0, 2.0, 4.0, z, w, v)
+    np.testing.assert_array_equal(wire.layout_vector(wire.ESTIMATE_PHYSICAL_TYPE, phys), vec)
+    assert wire.from_layout_vector(wire.ESTIMATE_PHYSICAL_TYPE, vec) == phys
+    # the old layout: the same vectors in a Float64MultiArray
+    old = wire.float64_array(vec, "t,X,Y,bL,N,n_delay,z[11],w[11],v[4]")
+    np.testing.assert_array_equal(wire.layout_vector(wire.LEGACY_ARRAY_TYPE, old), vec)
 
     diag = wire.decode(
         "diagnostic_msgs/msg/DiagnosticArray",
@@ -320,12 +432,19 @@ def test_builder_for_every_topic() -> None:
         "rosgraph_msgs/msg/Clock": wire.clock(1),
         "sensor_msgs/msg/Imu": wire.imu(1, 0.0),
         "geometry_msgs/msg/WrenchStamped": wire.wrench(1, 0.0),
-        "std_msgs/msg/Float64MultiArray": wire.truth_state(0, 0, 0, 0, 0, z, z),
+        wire.ACCEL_BATCH_TYPE: wire.accel_batch(wire.AccelBatch(0, (0.0,), 0, (), 1e-3)),
+        wire.ESTIMATE_TYPE: wire.estimate(0, 0, 0, 0, z, z, z[:2]),
+        wire.ESTIMATE_PHYSICAL_TYPE: wire.estimate_physical(0, 0, 0, 0, z, z, z[:2]),
+        wire.TRUTH_SUMMARY_TYPE: wire.truth_summary(np.zeros(8)),
+        wire.TRUTH_STATE_TYPE: wire.truth_state(0, 0, 0, 0, 0, z, z),
         "diagnostic_msgs/msg/DiagnosticArray": wire.diagnostic_array(1, []),
         "rcl_interfaces/msg/ParameterEvent": wire.parameter_event(1, "/n"),
     }
+    ts = wire.typestore()
     for spec in ALL_TOPICS:
         wire.decode(spec.msgtype, builders[spec.msgtype])
+        if spec.msgtype.startswith("dcv_crane_msgs/"):  # rosbags' strict decoder too
+            ts.deserialize_cdr(builders[spec.msgtype], spec.msgtype)
 
 
 def test_bad_bytes_raise_wire_error() -> None:
@@ -337,3 +456,14 @@ def test_bad_bytes_raise_wire_error() -> None:
         wire.truth_summary([1.0, 2.0])
     with pytest.raises(wire.WireError):
         wire.decode("std_msgs/msg/Float64MultiArray", b"\x00\x01\x00\x00\xff")
+    z = np.zeros(5)
+    with pytest.raises(wire.WireError, match="truncated"):
+        wire.decode_state(wire.ESTIMATE_TYPE, wire.estimate(0, 0, 0, 0, z, z, z)[:-1])
+    with pytest.raises(wire.WireError, match="truncated"):
+        wire.decode_accel_batch(wire.accel_batch(wire.AccelBatch(0, (1.0,), 0, (), 1e-3))[:-8])
+    with pytest.raises(wire.WireError, match="expected dcv_crane_msgs/msg/AccelBatch"):
+        wire.decode_accel_batch(wire.clock(0), "rosgraph_msgs/msg/Clock")
+    with pytest.raises(wire.WireError, match="not a dcv_crane_msgs state message"):
+        wire.layout_vector("rosgraph_msgs/msg/Clock", wire.clock(0))
+    with pytest.raises(wire.WireError, match="N \\+ 1 = 11"):
+        wire.from_layout_vector(wire.TRUTH_STATE_TYPE, np.array([0, 0, 0, 0, 0, 10.0, 1.0]))

@@ -43,6 +43,7 @@ from dcv_control.io.recording import ACTIVE_DIR, Salvage, salvage_mcap
 from dcv_control.io.scenario_record import CONTROL_KEY
 from dcv_control.io.topics import (
     ACCEL_BATCH,
+    ALL_TOPICS,
     ESTIMATE,
     ESTIMATE_HEADER,
     FORCE,
@@ -361,6 +362,20 @@ def _metadata_topics(info: dict[str, Any]) -> dict[str, int]:
     return out
 
 
+def metadata_types(info: dict[str, Any]) -> dict[str, str]:
+    """Topic -> message type as ``metadata.yaml`` lists them, the current type of
+    :mod:`dcv_control.io.topics` for a topic it does not list. A bag of the old layout
+    names ``std_msgs/msg/Float64MultiArray`` for the state topics; the decoders of
+    :mod:`dcv_control.io.wire` take either."""
+    out = {t.name: t.msgtype for t in ALL_TOPICS}
+    for entry in info.get("topics_with_message_count") or []:
+        try:
+            out[str(entry["topic_metadata"]["name"])] = str(entry["topic_metadata"]["type"])
+        except (KeyError, TypeError):
+            continue
+    return out
+
+
 def _stack(rows: list[FloatArray], width: int) -> FloatArray:
     if not rows:
         return np.zeros((0, width))
@@ -481,6 +496,7 @@ def load_run(
     n_summary = len(TRUTH_SUMMARY_LAYOUT)
 
     counts = _metadata_topics(info)
+    types = metadata_types(info)
     total = sum(counts.values())
     counts = dict.fromkeys(counts, 0)
     show = progress if progress is not None else (total > PROGRESS_MIN_MESSAGES and stream.isatty())
@@ -491,24 +507,24 @@ def load_run(
             counts[topic] = counts.get(topic, 0) + 1
             bar.update()
             if topic == TRUTH.name:  # one row per step, a period's rows per message
-                _label, data = wire.decode_float64_array(raw)
+                data = wire.layout_vector(types[topic], raw)
                 _check_len(data, n_summary, topic, bag)
                 rows = data[: data.size - data.size % n_summary].reshape(-1, n_summary)
                 summary_rows.extend(rows)
             elif topic == ACCEL_BATCH.name:
-                batches.append(wire.decode_accel_batch(raw))
+                batches.append(wire.decode_accel_batch(raw, types[topic]))
             elif topic == FORCE.name:
                 stamp, fx = wire.decode_wrench(raw)
                 force_t.append(stamp / wire.NS_PER_S)
                 force_v.append(fx)
             elif topic == TRUTH_STATE.name:
-                _label, data = wire.decode_float64_array(raw)
+                data = wire.layout_vector(types[topic], raw)
                 _check_len(data, _NH, topic, bag)
                 _check_len(data, _NH + 2 * (int(data[_N_TRUTH]) + 1), topic, bag)
                 truth_rows.append(data)
                 pairer.truth(data)
             elif topic == ESTIMATE.name:
-                _label, data = wire.decode_float64_array(raw)
+                data = wire.layout_vector(types[topic], raw)
                 _check_len(data, _NE, topic, bag)
                 est_t.append(float(data[0]))
                 est_head.append(data[1:4].copy())

@@ -257,7 +257,7 @@ def read_streams(bag: str | os.PathLike[str], scenario: Scenario) -> RecordedStr
         If the bag cannot be read, lacks either stream, or a stream has duplicate or
         missing steps.
     """
-    from dcv_control.apps.analyze import iter_messages
+    from dcv_control.apps.analyze import iter_messages, metadata_types
 
     path = Path(bag)
     custom = read_custom_data(path)
@@ -272,6 +272,7 @@ def read_streams(bag: str | os.PathLike[str], scenario: Scenario) -> RecordedStr
     wanted = {topics.ACCEL.name, topics.ACCEL_BATCH.name, topics.FORCE.name, topics.ESTIMATE.name}
     topic = ""
     info = _checked_metadata(path)
+    types = metadata_types(info)
     try:
         for topic, raw in iter_messages(path, info, warnings, wanted):
             if topic == topics.ACCEL.name:
@@ -281,7 +282,7 @@ def read_streams(bag: str | os.PathLike[str], scenario: Scenario) -> RecordedStr
                     raise ReplayError(f"bag {str(path)!r}: {topic} has two samples at step {k}")
                 accel[k] = sample.accel_x
             elif topic == topics.ACCEL_BATCH.name:
-                _add_batch(wire.decode_accel_batch(raw), accel, applied, path)
+                _add_batch(wire.decode_accel_batch(raw, types[topic]), accel, applied, path)
             elif topic == topics.FORCE.name:
                 stamp, fx = wire.decode_wrench(raw)
                 k = _step_of(stamp, dt_ns)
@@ -289,7 +290,7 @@ def read_streams(bag: str | os.PathLike[str], scenario: Scenario) -> RecordedStr
                     raise ReplayError(f"bag {str(path)!r}: {topic} has two forces at step {k}")
                 force[k] = fx
             else:
-                _label, data = wire.decode_float64_array(raw)
+                data = wire.layout_vector(types[topic], raw)
                 if data.size:
                     est_steps.add(round(float(data[0]) / grid.dt))
     except ReplayError:
@@ -730,17 +731,21 @@ def _write_open_loop_bag(
                     continue
                 data = wire.wrench(stamp, float(rep[k]))
             elif spec.name == topics.ACCEL_BATCH.name:  # the replayed force was applied
-                b = wire.decode_accel_batch(raw)
+                b = wire.decode_accel_batch(raw, conn.msgtype)
+                if conn.msgtype == wire.LEGACY_ARRAY_TYPE:
+                    b = replace(b, stamp_ns=ts)
                 forces = [float(rep[b.k_force + i]) for i in range(len(b.forces))]
                 if b.k_force + len(forces) > K:
                     forces = forces[: max(0, K - b.k_force)]
                 data = wire.accel_batch(replace(b, forces=tuple(forces)))
             elif spec.name == topics.ESTIMATE.name:
-                _label, arr = wire.decode_float64_array(raw)
+                arr = wire.layout_vector(conn.msgtype, raw)
                 k = round(float(arr[0]) / dt) if arr.size else -1
                 if k not in est_bytes:
                     continue
                 data = est_bytes[k]
+            elif conn.msgtype == wire.LEGACY_ARRAY_TYPE:  # an old bag: written typed
+                data = wire.from_layout_vector(spec.msgtype, wire.layout_vector(conn.msgtype, raw))
             rec.write(spec, ts, data)
 
 

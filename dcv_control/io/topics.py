@@ -1,8 +1,11 @@
 """Topic names, message types and QoS of the DCV system (one place, no ROS import).
 
-Every topic is documented index by index in ``msg_docs/topics.md``. Array
-layouts of the Float64MultiArray topics are defined here so that publishers,
-the recorder and ``dcv-analyze`` agree.
+Every topic is documented field by field in ``msg_docs/topics.md`` (generated here, the
+field tables from the ``.msg`` files of ``dcv_crane_msgs``). The state topics are typed
+``dcv_crane_msgs`` messages; the array layouts below are those of the same topics in bags
+recorded before (``std_msgs/Float64MultiArray``), which ``dcv-analyze`` and
+``dcv-replay`` still read, and the flat vectors the readers index
+(:func:`dcv_control.io.wire.layout_vector`).
 
 Names and namespaces
 --------------------
@@ -20,6 +23,8 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from typing import Literal
+
+from dcv_control.io import msg_types
 
 Reliability = Literal["reliable", "best_effort"]
 #: Topics that stay absolute whatever the node's namespace (ROS conventions).
@@ -101,14 +106,15 @@ ACCEL = TopicSpec(
 )
 ACCEL_BATCH = TopicSpec(
     "/dcv/payload/accel_batch",
-    "std_msgs/msg/Float64MultiArray",
+    "dcv_crane_msgs/msg/AccelBatch",
     depth=10,
     rate="once per control period (controller.period = m steps)",
     meaning=(
-        "the plant's report of one control period, layout ACCEL_BATCH_HEADER: the "
+        "the plant's report of one control period: the "
         "accelerometer samples that arrived during it (the observer's measurements, one "
         "delivery per period) and the force the plant actually held over each of its steps "
-        "(the observer's input; a late force never becomes a model error)"
+        "(the observer's input; a late force never becomes a model error); run_id: the "
+        "observer drops and counts (strangers) the batches of another run"
     ),
 )
 FORCE = TopicSpec(
@@ -126,31 +132,31 @@ FORCE = TopicSpec(
 )
 ESTIMATE = TopicSpec(
     "/dcv/observer/state",
-    "std_msgs/msg/Float64MultiArray",
+    "dcv_crane_msgs/msg/ObserverEstimate",
     depth=10,
     rate="once per control period (at its first step k = j m)",
-    meaning="observer estimate at t_k, layout ESTIMATE_LAYOUT",
+    meaning=(
+        "observer estimate at t_k; run_id: the controller drops and counts (strangers) "
+        "the estimates of another run"
+    ),
 )
 ESTIMATE_PHYSICAL = TopicSpec(
     "/dcv/observer/physical",
-    "std_msgs/msg/Float64MultiArray",
+    "dcv_crane_msgs/msg/ObserverPhysical",
     rate="every sim.truth_decimation steps",
-    meaning="observer estimate in physical terms at t_k, layout ESTIMATE_PHYSICAL_HEADER",
+    meaning="observer estimate in physical terms (cable velocity and slope) at t_k",
 )
 TRUTH = TopicSpec(
     "/dcv/truth/summary",
-    "std_msgs/msg/Float64MultiArray",
-    rate="once per control period, one row per step",
-    meaning=(
-        "plant ground truth: rows of TRUTH_SUMMARY_LAYOUT (8 values each), one per step "
-        "t_k of the period, in step order"
-    ),
+    "dcv_crane_msgs/msg/TruthSummary",
+    rate="once per control period, one sample per step",
+    meaning=("plant ground truth: one TruthSample per step t_k of the period, in step order"),
 )
 TRUTH_STATE = TopicSpec(
     "/dcv/truth/state",
-    "std_msgs/msg/Float64MultiArray",
+    "dcv_crane_msgs/msg/TruthState",
     rate="every sim.truth_decimation steps",
-    meaning="full plant state at t_k, layout TRUTH_STATE_LAYOUT",
+    meaning="full plant state at t_k",
 )
 DIAGNOSTICS = TopicSpec(
     "/diagnostics",
@@ -185,7 +191,7 @@ ALL_TOPICS: tuple[TopicSpec, ...] = (
     PARAMETER_EVENTS,
 )
 
-#: /dcv/truth/summary: index -> (name, unit)
+#: /dcv/truth/summary: the fields of TruthSample, and the columns of a row: (name, unit)
 TRUTH_SUMMARY_LAYOUT: tuple[tuple[str, str], ...] = (
     ("t", "s"),
     ("crane_velocity", "m/s"),  # X = b0'
@@ -197,7 +203,8 @@ TRUTH_SUMMARY_LAYOUT: tuple[tuple[str, str], ...] = (
     ("force", "N"),  # U applied over [t_k, t_k+dt) (previous step's before it is known)
 )
 
-#: /dcv/payload/accel_batch: the header, then n_samples samples, then n_forces forces.
+#: /dcv/payload/accel_batch of old bags: the header, then n_samples samples, then n_forces
+#: forces.
 ACCEL_BATCH_LAYOUT: tuple[tuple[str, str, str], ...] = (
     ("k_sample", "-", "step k at which the first sample arrives (taken at t_k - tau)"),
     ("n_samples", "-", "number of samples n_s (consecutive steps k_sample .. k_sample+n_s-1)"),
@@ -215,11 +222,12 @@ ACCEL_BATCH_HEADER: tuple[str, ...] = tuple(name for name, _u, _m in ACCEL_BATCH
 #: /dcv/truth/state: [t, X, Y, b0, b_L, N, z_0..z_N, w_0..w_N] (z, w in m/s on x_j = j L / N)
 TRUTH_STATE_HEADER: tuple[str, ...] = ("t", "X", "Y", "b0", "bL", "N")
 
-#: /dcv/observer/state: [t, X^, Y^, b_L^, N, n_delay, z^_0..z^_N, w^_0..w^_N, v^_0..v^_nd]
+#: /dcv/observer/state as a vector (old bags, layout_vector): [t, X^, Y^, b_L^, N, n_delay,
+#: z^_0..z^_N, w^_0..w^_N, v^_0..v^_nd]
 ESTIMATE_HEADER: tuple[str, ...] = ("t", "X", "Y", "bL", "N", "n_delay")
 
 
-#: /dcv/observer/physical: [t, X^, Y^, b_L^, N, n_delay, u_t^_0..u_t^_N, u_x^_0..u_x^_N,
+#: /dcv/observer/physical as a vector: [t, X^, Y^, b_L^, N, n_delay, u_t^_0..u_t^_N, u_x^_0..u_x^_N,
 #: v^_0..v^_nd] (u_t in m/s, u_x dimensionless, v in m/s)
 ESTIMATE_PHYSICAL_HEADER: tuple[str, ...] = ("t", "X", "Y", "bL", "N", "n_delay")
 
@@ -282,13 +290,45 @@ def truth_index(name: str) -> int:
     raise KeyError(f"{name!r} is not in TRUTH_SUMMARY_LAYOUT")
 
 
+def msg_fields(text: str) -> list[tuple[str, str, str]]:
+    """``(type, name, comment)`` of each field of a ``.msg`` text; the comment is the
+    block of ``#`` lines right above the field (blank lines end a block)."""
+    fields: list[tuple[str, str, str]] = []
+    comment: list[str] = []
+    for raw in text.splitlines():
+        line = raw.strip()
+        if not line:
+            comment = []
+        elif line.startswith("#"):
+            comment.append(line.lstrip("#").strip())
+        else:
+            ftype, name = line.split()[:2]
+            fields.append((ftype, name, " ".join(comment)))
+            comment = []
+    return fields
+
+
+def _message_section(spec: TopicSpec, texts: dict[str, str]) -> list[str]:
+    text = texts[spec.msgtype]
+    head = [line.lstrip("#").strip() for line in text.split("\n\n", 1)[0].splitlines()]
+    lines = [f"## `{spec.name}` (`{spec.msgtype}`)", "", " ".join(h for h in head if h), ""]
+    lines += ["| field | type | meaning (unit) |", "|---|---|---|"]
+    lines += [f"| `{n}` | `{t}` | {c} |" for t, n, c in msg_fields(text)]
+    return [*lines, ""]
+
+
+#: The typed topics, in the order of msg_docs/topics.md.
+TYPED_TOPICS: tuple[TopicSpec, ...] = (ACCEL_BATCH, ESTIMATE, ESTIMATE_PHYSICAL, TRUTH, TRUTH_STATE)
+
+
 def topics_markdown() -> str:
     """The topic reference ``msg_docs/topics.md`` (generated; a test keeps it in sync)."""
+    texts = msg_types.msg_texts()
     lines = [
         "# Topics of the DCV crane system",
         "",
-        "Generated from `dcv_control/io/topics.py` by `python -m dcv_control.io.topics`;"
-        " do not edit.",
+        "Generated from `dcv_control/io/topics.py` and the `.msg` files of `dcv_crane_msgs`"
+        " by `python -m dcv_control.io.topics`; do not edit.",
         "All stamps are simulation time (`/clock`, `use_sim_time`), none before t = 0. Units SI.",
         "",
         "Names are given in the root namespace. The nodes use them relative (`dcv/...`), so",
@@ -304,11 +344,45 @@ def topics_markdown() -> str:
         lines.append(f"| `{t.name}` | `{t.msgtype}` | {qos} | {t.rate} | {t.meaning} |")
     lines += [
         "",
-        "## `/dcv/payload/accel_batch` (std_msgs/Float64MultiArray), one per control period",
+        "The state topics are messages of the interface package `dcv_crane_msgs` (built by",
+        "`tools/setup.sh`; in a ROS install `ros2 interface show dcv_crane_msgs/msg/AccelBatch`",
+        "prints a definition). Every bag carries their `ros2msg` schemas, so rosbags,",
+        "mcap-ros2-support and Foxglove decode them by field name without the package.",
         "",
-        "Chosen over several `sensor_msgs/Imu` per period: one delivery per period whatever",
-        "its length, and it carries the applied forces too (`benchmarks/bench_lockstep.py`",
-        "and docs/performance.md: each extra delivery costs 0.1-0.3 ms on this machine).",
+    ]
+    for spec in TYPED_TOPICS:
+        lines += _message_section(spec, texts)
+        if spec is ACCEL_BATCH:
+            lines += [
+                "One message per period, not several `sensor_msgs/Imu`: one delivery per",
+                "period whatever its length, and it carries the applied forces too",
+                "(`benchmarks/bench_lockstep.py` and docs/performance.md: each extra delivery",
+                "costs 0.1-0.3 ms on this machine). In a lockstep run the batch after the force",
+                "of the period starting at step k holds the samples of steps k+1 .. k+m and",
+                "the forces of steps k .. k+m-1; the first batch (step 0) holds the sample of",
+                "step 0 and no force.",
+                "",
+            ]
+        if spec is TRUTH:
+            lines += ["`TruthSample` (one step):", "", "| field | type | meaning (unit) |"]
+            lines += ["|---|---|---|"]
+            sample = texts[msg_types.msg_type("TruthSample")]
+            lines += [f"| `{n}` | `{t}` | {c} |" for t, n, c in msg_fields(sample)]
+            lines += [""]
+    lines += _legacy_markdown()
+    return "\n".join(lines)
+
+
+def _legacy_markdown() -> list[str]:
+    """The array layouts of bags recorded before dcv_crane_msgs."""
+    lines = [
+        "## Bags of the old layout (`std_msgs/Float64MultiArray`)",
+        "",
+        "Bags recorded before `dcv_crane_msgs` carry the same topics as",
+        "`std_msgs/msg/Float64MultiArray` (counts stored as float64, no header); `dcv-analyze`",
+        "and `dcv-replay` read them as well as the typed ones. The layouts:",
+        "",
+        "### `/dcv/payload/accel_batch`",
         "",
         "| index | name | unit | meaning |",
         "|---|---|---|---|",
@@ -321,11 +395,7 @@ def topics_markdown() -> str:
         f"| {h}+n_s .. {h}+n_s+n_f-1 | U_i | N | force held over [t_(k_force+i), "
         "t_(k_force+i+1)) |",
         "",
-        "In a lockstep run the batch after the force of the period starting at step k",
-        "holds the samples of steps k+1 .. k+m and the forces of steps k .. k+m-1; the first",
-        "batch (step 0) holds the sample of step 0 and no force.",
-        "",
-        "## `/dcv/truth/summary` (std_msgs/Float64MultiArray), rows of one period",
+        "### `/dcv/truth/summary`, rows of one period",
         "",
         "| index | name | unit |",
         "|---|---|---|",
@@ -333,46 +403,27 @@ def topics_markdown() -> str:
     lines += [f"| {i} | {n} | {u} |" for i, (n, u) in enumerate(TRUTH_SUMMARY_LAYOUT)]
     lines += [
         "",
-        "## `/dcv/truth/state` (std_msgs/Float64MultiArray)",
+        "### `/dcv/truth/state`",
         "",
         "| index | content | unit |",
         "|---|---|---|",
-        "| 0 | t | s |",
-        "| 1 | X = crane velocity b0' | m/s |",
-        "| 2 | Y = payload velocity b_L' | m/s |",
-        "| 3 | b0 crane displacement | m |",
-        "| 4 | b_L payload displacement | m |",
-        "| 5 | N (number of cells) | - |",
-        "| 6 .. 6+N | z(x_j) = u_t - c u_x at depth x_j = j L/N, j = 0..N | m/s |",
-        "| 7+N .. 7+2N | w(x_j) = u_t + c u_x, j = 0..N | m/s |",
+        "| 0 .. 5 | t, X, Y, b0, b_L, N | s, m/s, m/s, m, m, - |",
+        "| 6 .. 6+N | z(x_j), j = 0..N | m/s |",
+        "| 7+N .. 7+2N | w(x_j), j = 0..N | m/s |",
         "",
-        "## `/dcv/observer/state` (std_msgs/Float64MultiArray), one per measurement",
+        "### `/dcv/observer/state` (and `/dcv/observer/physical`)",
         "",
         "| index | content | unit |",
         "|---|---|---|",
-        "| 0 | t (time of the estimate, = stamp of the force it feeds) | s |",
-        "| 1 | X^ crane velocity | m/s |",
-        "| 2 | Y^ payload velocity | m/s |",
-        "| 3 | b_L^ payload displacement | m |",
-        "| 4 | N | - |",
-        "| 5 | n_delay (delay line cells) | - |",
-        "| 6 .. 6+N | z^(x_j), j = 0..N | m/s |",
-        "| 7+N .. 7+2N | w^(x_j), j = 0..N | m/s |",
-        "| 8+2N .. 8+2N+n_delay | v^(1 + i/n_delay) = C1 Y^(t - i dt), i = 0..n_delay | m/s |",
-        "",
-        "## `/dcv/observer/physical` (std_msgs/Float64MultiArray), every truth_decimation steps",
-        "",
-        "| index | content | unit |",
-        "|---|---|---|",
-        "| 0 .. 5 | t, X^ crane velocity, Y^ payload velocity, b_L^, N, n_delay | s, m/s, m/s, m |",
-        "| 6 .. 6+N | cable velocity u_t^(x_j) = (z^+w^)/2 at depth x_j = j L/N | m/s |",
-        "| 7+N .. 7+2N | cable slope u_x^(x_j) = (w^-z^)/(2c) | - |",
-        "| 8+2N .. 8+2N+n_delay | delay line v^(1 + i/n_delay) = C1 Y^(t - i dt) | m/s |",
+        "| 0 .. 5 | t, X^, Y^, b_L^, N, n_delay | s, m/s, m/s, m, -, - |",
+        "| 6 .. 6+N | z^(x_j) (physical: u_t^(x_j)) | m/s |",
+        "| 7+N .. 7+2N | w^(x_j) (physical: u_x^(x_j), -) | m/s |",
+        "| 8+2N .. 8+2N+n_delay | v^(1 + i/n_delay) = C1 Y^(t - i dt) | m/s |",
         "",
         "Cable velocity and slope follow as u_t = (z+w)/2 and u_x = (w-z)/(2c).",
         "",
     ]
-    return "\n".join(lines)
+    return lines
 
 
 if __name__ == "__main__":

@@ -1,17 +1,18 @@
 """CDR bytes of every DCV topic, built and decoded without ROS.
 
-The offline runner writes bags through these builders; the ROS nodes serialise
-with ``rclpy.serialization.serialize_message`` and hand the recorder the same
-bytes. ``test/test_wire.py`` checks that the two agree byte for byte except in
-CDR alignment padding, which rclpy leaves uninitialised (garbage that changes
-from call to call) and these builders zero, as rosbags does; :func:`canonical`
-zeroes the padding of any message.
+The offline runner writes bags through these builders; the ROS nodes publish the
+same bytes (``Publisher.publish`` of serialised bytes) and hand the recorder the
+bytes they receive. ``test/test_wire.py`` checks that rclpy's serialisation and
+these builders agree byte for byte except in CDR alignment padding, which rclpy
+leaves uninitialised (garbage that changes from call to call) and these builders
+zero, as rosbags does; :func:`canonical` zeroes the padding of any message.
 
 Encoding is little-endian plain CDR (encapsulation header ``00 01 00 00``), the
 format rmw_fastrtps and rmw_cyclonedds put on the wire and rosbag2 records. The
-hot messages (Clock, Imu, WrenchStamped, Float64MultiArray) are packed with
-:mod:`struct` directly; DiagnosticArray and ParameterEvent go through the
-rosbags typestore (``Stores.ROS2_JAZZY``).
+hot messages (Clock, Imu, WrenchStamped and the ``dcv_crane_msgs`` types) are
+packed with :mod:`struct` and numpy directly; DiagnosticArray and ParameterEvent
+go through the rosbags typestore (``Stores.ROS2_JAZZY`` plus the ``dcv_crane_msgs``
+types registered from their ``.msg`` text, :mod:`dcv_control.io.msg_types`).
 
 Stamps are integer nanoseconds (``stamp_ns``) of simulation time. No message is stamped
 before ``t = 0`` (``rclpy.time.Time.from_msg`` and rclcpp tools refuse ``sec < 0``): the
@@ -20,11 +21,15 @@ taken before ``t = 0``; its signal reaches the ship at ``t = tau`` and reads 0 b
 (the observer takes that as known, ``observer_node``). The decoders still read
 ``sec < 0`` with ``0 <= nanosec < 1e9`` from older bags.
 
-Float64MultiArray labels
-------------------------
-Every array topic carries one ``MultiArrayDimension`` whose ``label`` names the
-layout (:data:`TRUTH_SUMMARY_LABEL`, :func:`truth_state_label`,
-:func:`estimate_label`), ``size = stride = len(data)``, ``data_offset = 0``.
+Typed messages and the old array layout
+---------------------------------------
+The state topics are ``dcv_crane_msgs`` messages (``AccelBatch``, ``ObserverEstimate``,
+``ObserverPhysical``, ``TruthState``, ``TruthSummary``; ``msg_docs/topics.md``). Bags
+recorded before them carry ``std_msgs/msg/Float64MultiArray`` with the array layouts of
+:mod:`dcv_control.io.topics`; the decoders take the message type a bag names
+(:data:`LEGACY_ARRAY_TYPE` or the typed one) and give the same result for both:
+:func:`decode_accel_batch` an :class:`AccelBatch`, :func:`layout_vector` the values in
+the array layout the readers index.
 """
 
 from __future__ import annotations
@@ -32,19 +37,15 @@ from __future__ import annotations
 import math
 import struct
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dcv_control.io.topics import (
-    ACCEL_BATCH_HEADER,
-    ESTIMATE_HEADER,
-    TRUTH_STATE_HEADER,
-    TRUTH_SUMMARY_LAYOUT,
-)
+from dcv_control.io import msg_types
+from dcv_control.io.topics import ACCEL_BATCH_HEADER, TRUTH_SUMMARY_LAYOUT
 
 FloatArray = NDArray[np.float64]
 
@@ -55,13 +56,21 @@ NS_PER_S = 1_000_000_000
 #: Frame ids of topics.py.
 PAYLOAD_FRAME = "payload"
 CRANE_FRAME = "crane"
+CABLE_FRAME = "cable"
+PLANT_FRAME = "plant"
+
+#: Message types of the state topics (dcv_crane_msgs).
+ACCEL_BATCH_TYPE = msg_types.msg_type("AccelBatch")
+ESTIMATE_TYPE = msg_types.msg_type("ObserverEstimate")
+ESTIMATE_PHYSICAL_TYPE = msg_types.msg_type("ObserverPhysical")
+TRUTH_STATE_TYPE = msg_types.msg_type("TruthState")
+TRUTH_SUMMARY_TYPE = msg_types.msg_type("TruthSummary")
+#: The type of the same topics in bags recorded before dcv_crane_msgs.
+LEGACY_ARRAY_TYPE = "std_msgs/msg/Float64MultiArray"
 
 #: Separates a frame id from the run id a ``dcv-run`` system carries in it
 #: (``payload@3f9c0a7e12b4d5c6``); a frame without it belongs to no particular run.
 RUN_SEPARATOR = "@"
-
-#: Label of the one dimension of /dcv/truth/summary.
-TRUTH_SUMMARY_LABEL = ",".join(name for name, _unit in TRUTH_SUMMARY_LAYOUT)
 
 #: DiagnosticStatus levels.
 DIAG_OK, DIAG_WARN, DIAG_ERROR, DIAG_STALE = 0, 1, 2, 3
@@ -81,16 +90,6 @@ PARAMETER_STRING_ARRAY = 9
 
 class WireError(ValueError):
     """CDR bytes do not hold the message they should, or a builder got a bad value."""
-
-
-def truth_state_label(n_cells: int) -> str:
-    """Label of /dcv/truth/state for N cells: ``t,X,Y,b0,bL,N,z[N+1],w[N+1]``."""
-    return ",".join(TRUTH_STATE_HEADER) + f",z[{n_cells + 1}],w[{n_cells + 1}]"
-
-
-def estimate_label(n_cells: int, n_delay: int) -> str:
-    """Label of /dcv/observer/state: ``t,X,Y,bL,N,n_delay,z[N+1],w[N+1],v[nd+1]``."""
-    return ",".join(ESTIMATE_HEADER) + f",z[{n_cells + 1}],w[{n_cells + 1}],v[{n_delay + 1}]"
 
 
 # --------------------------------------------------------------------------- time
@@ -159,6 +158,14 @@ class _Packer:
         self.align(8)
         self.buf += struct.pack(f"<{len(values)}d", *values)
 
+    def seq_f64(self, values: ArrayLike) -> None:
+        """``float64[]``: the length, then the values 8-aligned (aligned also when empty,
+        as rmw_fastrtps does)."""
+        arr = np.ascontiguousarray(np.asarray(values, dtype="<f8").reshape(-1))
+        self.u32(int(arr.size))
+        self.align(8)
+        self.buf += arr.tobytes()
+
 
 def _header(p: _Packer, stamp_ns: int, frame_id: str) -> None:
     p.stamp(stamp_ns)
@@ -224,7 +231,8 @@ def wrench(stamp_ns: int, force_x: float, *, frame_id: str = CRANE_FRAME) -> byt
 
 
 def float64_array(data: ArrayLike, label: str = "") -> bytes:
-    """std_msgs/msg/Float64MultiArray: one dimension ``label`` of size = stride = len(data)."""
+    """std_msgs/msg/Float64MultiArray (the state topics of old bags): one dimension ``label``
+    of size = stride = len(data)."""
     arr = np.ascontiguousarray(np.asarray(data, dtype="<f8").reshape(-1))
     n = int(arr.size)
     p = _Packer()
@@ -238,17 +246,15 @@ def float64_array(data: ArrayLike, label: str = "") -> bytes:
     return bytes(p.buf) + arr.tobytes()
 
 
-#: Label of /dcv/payload/accel_batch.
-ACCEL_BATCH_LABEL = ",".join(ACCEL_BATCH_HEADER) + ",a[n_samples],U[n_forces]"
-
-
 @dataclass(frozen=True)
 class AccelBatch:
     """One control period as the plant reports it (``/dcv/payload/accel_batch``).
 
     ``samples[i]`` arrives at step ``k_sample + i``; ``forces[i]`` was held over step
     ``k_force + i``. ``deadline_misses`` is cumulative, ``latency_s`` NaN if no new force
-    took effect, ``wall_s`` the plant's wall clock at publication.
+    took effect, ``wall_s`` the plant's wall clock at publication, ``stamp_ns`` its
+    simulation time then (the header stamp), ``run_id`` the ``dcv-run`` system's id
+    (``""`` outside one; always ``""`` in a batch of the old array layout).
     """
 
     k_sample: int
@@ -259,26 +265,32 @@ class AccelBatch:
     deadline_misses: int = 0
     latency_s: float = math.nan
     wall_s: float = 0.0
+    stamp_ns: int = 0
+    run_id: str = ""
 
 
 def accel_batch(batch: AccelBatch) -> bytes:
-    """/dcv/payload/accel_batch CDR (layout ``topics.ACCEL_BATCH_LAYOUT``)."""
-    head = (
-        float(batch.k_sample),
-        float(len(batch.samples)),
-        float(batch.k_force),
-        float(len(batch.forces)),
-        float(batch.dt),
-        float(batch.deadline_misses),
-        float(batch.latency_s),
-        float(batch.wall_s),
-    )
-    return float64_array([*head, *batch.samples, *batch.forces], ACCEL_BATCH_LABEL)
+    """``dcv_crane_msgs/msg/AccelBatch`` CDR of ``batch`` (frame ``'payload'``)."""
+    if batch.deadline_misses < 0:
+        raise WireError(f"accel batch: deadline_misses = {batch.deadline_misses} is < 0")
+    p = _Packer()
+    _header(p, batch.stamp_ns, PAYLOAD_FRAME)
+    p.string(batch.run_id)
+    p.align(8)
+    p.buf += struct.pack("<q", batch.k_sample)
+    p.seq_f64(batch.samples)
+    p.align(8)
+    p.buf += struct.pack("<q", batch.k_force)
+    p.seq_f64(batch.forces)
+    p.align(8)
+    p.buf += struct.pack("<dQdd", batch.dt, batch.deadline_misses, batch.latency_s, batch.wall_s)
+    return bytes(p.buf)
 
 
 def batch_from_vector(v: FloatArray, what: str = "accel batch") -> AccelBatch:
-    """The :class:`AccelBatch` of a /dcv/payload/accel_batch data vector (WireError if the
-    lengths do not add up or an index is not a whole number)."""
+    """The :class:`AccelBatch` of an old-layout /dcv/payload/accel_batch data vector
+    (``topics.ACCEL_BATCH_LAYOUT``; WireError if the lengths do not add up or an index is
+    not a whole number)."""
     nh = len(ACCEL_BATCH_HEADER)
     if v.size < nh:
         raise WireError(f"{what}: {v.size} values, the header alone has {nh}")
@@ -301,22 +313,137 @@ def batch_from_vector(v: FloatArray, what: str = "accel batch") -> AccelBatch:
     )
 
 
-def decode_accel_batch(data: bytes | memoryview) -> AccelBatch:
-    """/dcv/payload/accel_batch CDR -> :class:`AccelBatch`."""
-    _label, v = decode_float64_array(data)
-    return batch_from_vector(v)
+def decode_accel_batch(data: bytes | memoryview, msgtype: str = ACCEL_BATCH_TYPE) -> AccelBatch:
+    """/dcv/payload/accel_batch CDR -> :class:`AccelBatch`.
+
+    Parameters
+    ----------
+    data
+        The CDR bytes.
+    msgtype
+        The type the bag or the publisher names: ``dcv_crane_msgs/msg/AccelBatch`` or the
+        old layout's :data:`LEGACY_ARRAY_TYPE`.
+    """
+    if msgtype == LEGACY_ARRAY_TYPE:
+        _label, v = decode_float64_array(data)
+        return batch_from_vector(v)
+    _check_type(msgtype, ACCEL_BATCH_TYPE)
+    r = _Reader(data, ACCEL_BATCH_TYPE)
+    stamp = r.stamp()
+    r.string()
+    run_id = r.string()
+    k_sample = r.i64()
+    samples = tuple(r.seq_f64().tolist())
+    k_force = r.i64()
+    forces = tuple(r.seq_f64().tolist())
+    r.align(8)
+    dt, misses, latency, wall = struct.unpack_from("<dQdd", r.data, r.take(32))
+    return AccelBatch(
+        k_sample, samples, k_force, forces, dt, int(misses), latency, wall, stamp, run_id
+    )
 
 
-def truth_summary(values: ArrayLike) -> bytes:
-    """/dcv/truth/summary from rows of the values of TRUTH_SUMMARY_LAYOUT (in that order),
-    one row per step (a period's rows in one message)."""
-    arr = np.asarray(values, dtype=np.float64).reshape(-1)
-    if arr.size == 0 or arr.size % len(TRUTH_SUMMARY_LAYOUT):
+def _check_type(msgtype: str, expected: str) -> None:
+    if msgtype != expected:
+        raise WireError(f"message type {msgtype!r}: expected {expected} or {LEGACY_ARRAY_TYPE}")
+
+
+@dataclass(frozen=True)
+class _StateLayout:
+    """Fields of a typed state message after its header: run id, float64s, float64[]s;
+    the counts of the old array layout (``N`` from the first array, ``n_delay`` from the
+    last one when ``n_delay``)."""
+
+    run_id: bool
+    scalars: int
+    arrays: int
+    n_delay: bool
+
+
+_STATE_LAYOUTS = {
+    ESTIMATE_TYPE: _StateLayout(run_id=True, scalars=4, arrays=3, n_delay=True),
+    ESTIMATE_PHYSICAL_TYPE: _StateLayout(run_id=False, scalars=4, arrays=3, n_delay=True),
+    TRUTH_STATE_TYPE: _StateLayout(run_id=False, scalars=5, arrays=2, n_delay=False),
+}
+
+
+@dataclass(frozen=True)
+class StateMessage:
+    """A decoded ``ObserverEstimate``, ``ObserverPhysical`` or ``TruthState``.
+
+    ``scalars`` are the float64 fields in .msg order (``t`` first), ``arrays`` the
+    float64[] fields in .msg order (read-only views of the bytes).
+    """
+
+    stamp_ns: int
+    frame_id: str
+    run_id: str
+    scalars: tuple[float, ...]
+    arrays: tuple[FloatArray, ...]
+
+
+def _state(
+    msgtype: str,
+    frame_id: str,
+    run_id: str,
+    scalars: Sequence[float],
+    arrays: Sequence[ArrayLike],
+) -> bytes:
+    layout = _STATE_LAYOUTS[msgtype]
+    p = _Packer()
+    _header(p, seconds_to_ns(float(scalars[0])), frame_id)
+    if layout.run_id:
+        p.string(run_id)
+    p.f64s([float(x) for x in scalars])
+    for arr in arrays:
+        p.seq_f64(arr)
+    return bytes(p.buf)
+
+
+def decode_state(msgtype: str, data: bytes | memoryview) -> StateMessage:
+    """An ``ObserverEstimate``, ``ObserverPhysical`` or ``TruthState`` CDR -> its fields."""
+    layout = _STATE_LAYOUTS.get(msgtype)
+    if layout is None:
+        raise WireError(f"message type {msgtype!r} is not a dcv_crane_msgs state message")
+    r = _Reader(data, msgtype)
+    stamp = r.stamp()
+    frame = r.string()
+    run_id = r.string() if layout.run_id else ""
+    scalars = r.f64s(layout.scalars)
+    arrays = tuple(r.seq_f64() for _ in range(layout.arrays))
+    return StateMessage(stamp, frame, run_id, scalars, arrays)
+
+
+def truth_summary(values: ArrayLike, stamp_ns: int | None = None) -> bytes:
+    """/dcv/truth/summary (``dcv_crane_msgs/msg/TruthSummary``) from rows of the values of
+    TRUTH_SUMMARY_LAYOUT (in that order), one row per step (a period's rows in one
+    message); stamped ``stamp_ns``, by default the last row's ``t``."""
+    width = len(TRUTH_SUMMARY_LAYOUT)
+    arr = np.ascontiguousarray(np.asarray(values, dtype="<f8").reshape(-1))
+    if arr.size == 0 or arr.size % width:
         raise WireError(
-            f"truth summary needs rows of {len(TRUTH_SUMMARY_LAYOUT)} values "
-            f"({TRUTH_SUMMARY_LABEL}), got {arr.size}"
+            f"truth summary needs rows of {width} values "
+            f"({', '.join(n for n, _u in TRUTH_SUMMARY_LAYOUT)}), got {arr.size}"
         )
-    return float64_array(arr, TRUTH_SUMMARY_LABEL)
+    p = _Packer()
+    stamp = seconds_to_ns(float(arr[-width])) if stamp_ns is None else stamp_ns
+    _header(p, stamp, PLANT_FRAME)
+    p.u32(arr.size // width)
+    p.align(8)
+    p.buf += arr.tobytes()
+    return bytes(p.buf)
+
+
+def decode_truth_summary(data: bytes | memoryview) -> FloatArray:
+    """``TruthSummary`` CDR -> its rows, shape (steps, 8) in TRUTH_SUMMARY_LAYOUT order."""
+    width = len(TRUTH_SUMMARY_LAYOUT)
+    r = _Reader(data, TRUTH_SUMMARY_TYPE)
+    r.stamp()
+    r.string()
+    n = r.u32()
+    r.align(8)
+    start = r.take(8 * width * n)
+    return np.frombuffer(data, dtype="<f8", count=width * n, offset=start).reshape(n, width)
 
 
 def truth_state(
@@ -328,14 +455,13 @@ def truth_state(
     z: ArrayLike,
     w: ArrayLike,
 ) -> bytes:
-    """/dcv/truth/state: ``[t, X, Y, b0, bL, N, z_0..z_N, w_0..w_N]``."""
+    """/dcv/truth/state (``TruthState``) at ``t`` (s): velocities X, Y (m/s),
+    displacements b0, bL (m), Riemann variables z, w (m/s, N+1 nodes each)."""
     z_arr = np.asarray(z, dtype=np.float64).reshape(-1)
     w_arr = np.asarray(w, dtype=np.float64).reshape(-1)
     if z_arr.size != w_arr.size or z_arr.size < 2:
         raise WireError(f"truth state: z has {z_arr.size} nodes, w has {w_arr.size}")
-    n = z_arr.size - 1
-    head = np.array([t, X, Y, b0, bL, float(n)])
-    return float64_array(np.concatenate([head, z_arr, w_arr]), truth_state_label(n))
+    return _state(TRUTH_STATE_TYPE, PLANT_FRAME, "", (t, X, Y, b0, bL), (z_arr, w_arr))
 
 
 def estimate(
@@ -346,16 +472,85 @@ def estimate(
     z: ArrayLike,
     w: ArrayLike,
     v: ArrayLike,
+    *,
+    run_id: str = "",
 ) -> bytes:
-    """/dcv/observer/state: ``[t, X^, Y^, bL^, N, n_delay, z^.., w^.., v^_0..v^_nd]``."""
+    """/dcv/observer/state (``ObserverEstimate``) at ``t`` (s): X^, Y^ (m/s), b_L^ (m),
+    z^, w^ (m/s, N+1 nodes each), delay line v^ (m/s, n_delay+1 cells); ``run_id`` of the
+    ``dcv-run`` system."""
     z_arr = np.asarray(z, dtype=np.float64).reshape(-1)
     w_arr = np.asarray(w, dtype=np.float64).reshape(-1)
     v_arr = np.asarray(v, dtype=np.float64).reshape(-1)
     if z_arr.size != w_arr.size or z_arr.size < 2 or v_arr.size < 1:
         raise WireError(f"estimate: z has {z_arr.size} nodes, w {w_arr.size}, v {v_arr.size}")
-    n, nd = z_arr.size - 1, v_arr.size - 1
-    head = np.array([t, X, Y, bL, float(n), float(nd)])
-    return float64_array(np.concatenate([head, z_arr, w_arr, v_arr]), estimate_label(n, nd))
+    return _state(ESTIMATE_TYPE, CABLE_FRAME, run_id, (t, X, Y, bL), (z_arr, w_arr, v_arr))
+
+
+def estimate_physical(
+    t: float,
+    X: float,
+    Y: float,
+    bL: float,
+    u_t: ArrayLike,
+    u_x: ArrayLike,
+    v: ArrayLike,
+) -> bytes:
+    """/dcv/observer/physical (``ObserverPhysical``) at ``t`` (s): X^, Y^ (m/s), b_L^ (m),
+    cable velocity u_t^ (m/s) and slope u_x^ (-) at N+1 nodes, delay line v^ (m/s)."""
+    arrays = [np.asarray(a, dtype=np.float64).reshape(-1) for a in (u_t, u_x, v)]
+    if arrays[0].size != arrays[1].size or arrays[0].size < 2 or arrays[2].size < 1:
+        raise WireError(
+            f"physical estimate: u_t has {arrays[0].size} nodes, u_x {arrays[1].size}, "
+            f"v {arrays[2].size}"
+        )
+    return _state(ESTIMATE_PHYSICAL_TYPE, CABLE_FRAME, "", (t, X, Y, bL), arrays)
+
+
+def layout_vector(msgtype: str, data: bytes | memoryview) -> FloatArray:
+    """The values of a state topic in its array layout (:mod:`dcv_control.io.topics`).
+
+    ``ObserverEstimate`` -> ``[t, X, Y, bL, N, n_delay, z.., w.., v..]``, ``ObserverPhysical``
+    -> ``[t, X, Y, bL, N, n_delay, u_t.., u_x.., v..]``, ``TruthState`` -> ``[t, X, Y, b0,
+    bL, N, z.., w..]``, ``TruthSummary`` -> its rows, flattened; a message of the old
+    layout (:data:`LEGACY_ARRAY_TYPE`) -> its data as it is. What the readers index.
+    """
+    if msgtype == LEGACY_ARRAY_TYPE:
+        return decode_float64_array(data)[1]
+    if msgtype == TRUTH_SUMMARY_TYPE:
+        return decode_truth_summary(data).reshape(-1)
+    msg = decode_state(msgtype, data)
+    counts = [msg.arrays[0].size - 1]
+    if _STATE_LAYOUTS[msgtype].n_delay:
+        counts.append(msg.arrays[-1].size - 1)
+    return np.concatenate([np.asarray(msg.scalars + tuple(counts), dtype=np.float64), *msg.arrays])
+
+
+def from_layout_vector(msgtype: str, v: FloatArray, stamp_ns: int = 0) -> bytes:
+    """The typed message ``msgtype`` of a vector in its array layout (the inverse of
+    :func:`layout_vector`): what a message of an old bag becomes when it is rewritten.
+    ``stamp_ns`` stamps an ``AccelBatch`` (the old layout has no stamp)."""
+    try:
+        if msgtype == ACCEL_BATCH_TYPE:
+            return accel_batch(replace(batch_from_vector(v), stamp_ns=stamp_ns))
+        if msgtype == TRUTH_SUMMARY_TYPE:
+            return truth_summary(v)
+        layout = _STATE_LAYOUTS.get(msgtype)
+        if layout is None:
+            raise WireError(f"message type {msgtype!r} has no array layout")
+        n1 = int(v[layout.scalars]) + 1
+        head = layout.scalars + (2 if layout.n_delay else 1)
+        if v.size < head + 2 * n1 + (1 if layout.n_delay else 0):
+            raise WireError(f"{msgtype}: {v.size} values do not hold N + 1 = {n1} nodes")
+        arrays = [v[head : head + n1], v[head + n1 : head + 2 * n1]]
+        if layout.n_delay:
+            arrays.append(v[head + 2 * n1 :])
+        scalars = [float(x) for x in v[: layout.scalars]]
+        frame = PLANT_FRAME if msgtype == TRUTH_STATE_TYPE else CABLE_FRAME
+        return _state(msgtype, frame, "", scalars, arrays)
+    except (IndexError, ValueError) as exc:
+        if isinstance(exc, WireError):
+            raise
+        raise WireError(f"{msgtype}: cannot convert an old-layout vector: {exc}") from exc
 
 
 # --------------------------------------------------------------------------- typestore
@@ -363,10 +558,12 @@ def estimate(
 
 @cache
 def typestore() -> Any:
-    """The rosbags typestore of ROS 2 Jazzy (cached)."""
+    """The rosbags typestore of ROS 2 Jazzy plus the ``dcv_crane_msgs`` types (cached)."""
     from rosbags.typesys import Stores, get_typestore
 
-    return get_typestore(Stores.ROS2_JAZZY)
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    msg_types.register(ts)
+    return ts
 
 
 def _time(stamp_ns: int) -> Any:
@@ -585,6 +782,19 @@ class _Reader:
     def f64s(self, n: int) -> tuple[float, ...]:
         self.align(8)
         return struct.unpack_from(f"<{n}d", self.data, self.take(8 * n))
+
+    def i64(self) -> int:
+        self.align(8)
+        (v,) = struct.unpack_from("<q", self.data, self.take(8))
+        return int(v)
+
+    def seq_f64(self) -> FloatArray:
+        """``float64[]`` as a read-only view of the bytes."""
+        n = self.u32()
+        if n == 0:
+            return np.zeros(0)
+        self.align(8)
+        return np.frombuffer(self.data, dtype="<f8", count=n, offset=self.take(8 * n))
 
 
 def decode_clock(data: bytes | memoryview) -> int:

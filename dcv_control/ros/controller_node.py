@@ -64,7 +64,6 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.context import Context
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
-from std_msgs.msg import Float64MultiArray
 
 from dcv_control.core.estimate import ObserverEstimateLike
 from dcv_control.core.laws import ControlLaw, LawContext, law_class, make_law
@@ -73,7 +72,8 @@ from dcv_control.core.model import Gains
 from dcv_control.core.parameters import ParameterValue
 from dcv_control.core.schema import scope_names
 from dcv_control.io import topics, wire
-from dcv_control.io.estimate_msg import EstimateLayoutError, estimate_from_vector
+from dcv_control.io.estimate_msg import EstimateLayoutError, estimate_from_message
+from dcv_control.ros.interfaces import ObserverEstimate
 from dcv_control.ros.ros_io import (
     LiveTuning,
     RateMeter,
@@ -99,9 +99,10 @@ COUNT_NAMES = (
     "inactive_estimates",
     "safe_forces",
     "errors",
+    "strangers",
 )
 GAIN_NAMES = ("gains.L0", "gains.L1", "gains.F0", "gains.F1")
-WARN_COUNTS = ("nonfinite_forces", "bad_estimates", "stale_estimates", "errors")
+WARN_COUNTS = ("nonfinite_forces", "bad_estimates", "stale_estimates", "errors", "strangers")
 
 
 class ControllerNode(LifecycleNode):
@@ -189,7 +190,7 @@ class ControllerNode(LifecycleNode):
         # the estimate subscription before the force publisher: once the plant and the
         # observer see the force publisher, the subscription is already announced
         self._sub = self.create_subscription(
-            Float64MultiArray,
+            ObserverEstimate,
             topics.ESTIMATE.ros_name,
             self.on_estimate,
             qos_of(topics.ESTIMATE),
@@ -273,7 +274,7 @@ class ControllerNode(LifecycleNode):
 
     # -- callbacks -------------------------------------------------------------------------
     def on_estimate(self, data: bytes) -> None:
-        """Keep the newest estimate (Float64MultiArray CDR); forces go out once the force
+        """Keep the newest estimate (ObserverEstimate CDR); forces go out once the force
         topic has a subscriber (active nodes; an inactive one counts and drops it)."""
         if not self.active:
             self.counts["inactive_estimates"] += 1
@@ -326,13 +327,15 @@ class ControllerNode(LifecycleNode):
 
     # -- stepping --------------------------------------------------------------------------
     def control_step(self, data: bytes) -> None:
-        """One control step: estimate (Float64MultiArray CDR) -> force."""
+        """One control step: estimate (ObserverEstimate CDR) -> force."""
         try:
-            _label, values = wire.decode_float64_array(data)
-            est = estimate_from_vector(values, n_cells=self.grid.N, n_delay=self.grid.n_delay)
-        except (EstimateLayoutError, wire.WireError) as exc:
+            est = estimate_from_message(data, n_cells=self.grid.N, n_delay=self.grid.n_delay)
+        except EstimateLayoutError as exc:
             self.counts["bad_estimates"] += 1
             self.get_logger().error(str(exc))
+            return
+        if self.run_id and est.run_id != self.run_id:
+            self.counts["strangers"] += 1  # another run's observer on this domain
             return
         if not math.isfinite(est.t):
             self.counts["bad_estimates"] += 1

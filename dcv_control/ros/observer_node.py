@@ -56,7 +56,6 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu
-from std_msgs.msg import Float64MultiArray
 
 from dcv_control.core.model import Gains, ModelError, validate_design
 from dcv_control.core.observer import Estimate, Observer, ObserverError
@@ -65,12 +64,14 @@ from dcv_control.core.parameters import ParameterValue
 from dcv_control.core.schema import scope_names
 from dcv_control.core.sequencer import ObserverSequencer
 from dcv_control.io import topics, wire
-from dcv_control.io.estimate_msg import estimate_vector, physical_vector
+from dcv_control.io.estimate_msg import estimate_message, physical_message
 from dcv_control.io.wire import ImuSample
+from dcv_control.ros.interfaces import AccelBatch, ObserverEstimate, ObserverPhysical
 from dcv_control.ros.ros_io import (
     LiveTuning,
     RateMeter,
     declare_node_parameters,
+    declare_run_id,
     declare_scenario,
     diagnostics_msg,
     qos_of,
@@ -86,7 +87,16 @@ GAIN_NAMES = ("gains.L0", "gains.L1")
 #: Options applied at once.
 OPTION_NAMES = ("observer.accel_limit", "observer.sample_timeout")
 #: Counters that make the diagnostics WARN when they grew since the last report.
-WARN_COUNTS = ("rejected", "stale", "duplicate", "future", "missing", "force_holds", "errors")
+WARN_COUNTS = (
+    "rejected",
+    "stale",
+    "duplicate",
+    "future",
+    "missing",
+    "force_holds",
+    "errors",
+    "strangers",
+)
 
 
 class ObserverNode(Node):
@@ -101,6 +111,7 @@ class ObserverNode(Node):
         self.grid = self.scenario.grid
         self.m = self.scenario.period_steps
         self.gains = self.scenario.gains
+        self.run_id = declare_run_id(self)
         t0 = time.perf_counter()
         self.observer = self._new_observer(
             self.gains, float(self.options["observer.payload_velocity_at_start"])
@@ -112,17 +123,25 @@ class ObserverNode(Node):
         self.seq = ObserverSequencer(n_steps, timeout)
         self._consumers_ready = False
         self.counts = dict.fromkeys(
-            ("rejected", "rejected_frame", "nonfinite_forces", "errors", "published", "batches"),
+            (
+                "rejected",
+                "rejected_frame",
+                "nonfinite_forces",
+                "errors",
+                "published",
+                "batches",
+                "strangers",
+            ),
             0,
         )
         self._reported = self.all_counts()
         self._level = DiagnosticStatus.OK
         self.rate = RateMeter()
         self.pub = self.create_publisher(
-            Float64MultiArray, topics.ESTIMATE.ros_name, qos_of(topics.ESTIMATE)
+            ObserverEstimate, topics.ESTIMATE.ros_name, qos_of(topics.ESTIMATE)
         )
         self.pub_physical = self.create_publisher(
-            Float64MultiArray, topics.ESTIMATE_PHYSICAL.ros_name, qos_of(topics.ESTIMATE_PHYSICAL)
+            ObserverPhysical, topics.ESTIMATE_PHYSICAL.ros_name, qos_of(topics.ESTIMATE_PHYSICAL)
         )
         self.pub_diag = self.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS.ros_name, qos_of(topics.DIAGNOSTICS)
@@ -131,7 +150,7 @@ class ObserverNode(Node):
             Imu, topics.ACCEL.ros_name, self.on_accel, qos_of(topics.ACCEL), raw=True
         )
         self.create_subscription(
-            Float64MultiArray,
+            AccelBatch,
             topics.ACCEL_BATCH.ros_name,
             self.on_batch,
             qos_of(topics.ACCEL_BATCH),
@@ -182,6 +201,10 @@ class ObserverNode(Node):
         except wire.WireError as exc:
             self.counts["errors"] += 1
             self.get_logger().error(str(exc))
+            return
+        if self.run_id and batch.run_id != self.run_id:
+            self.counts["strangers"] += 1  # another run's plant on this domain
+            self.warn_now()
             return
         self.counts["batches"] += 1
         for i, force in enumerate(batch.forces):
@@ -333,15 +356,10 @@ class ObserverNode(Node):
 
     def publish(self, est: Estimate) -> None:
         """Publish the estimate (and diagnostics once per simulated second)."""
-        self.pub.publish(
-            wire.float64_array(
-                estimate_vector(est), wire.estimate_label(self.grid.N, self.grid.n_delay)
-            )
-        )
+        self.pub.publish(estimate_message(est, self.run_id))
         self.counts["published"] += 1
         if self.k % self.scenario.sim.truth_decimation == 0:
-            vec = physical_vector(est, self.scenario.constants.wave_speed)
-            self.pub_physical.publish(wire.float64_array(vec, "estimate_physical"))
+            self.pub_physical.publish(physical_message(est, self.scenario.constants.wave_speed))
         steps_per_s = max(1, round(1.0 / self.grid.dt))
         if self.k % steps_per_s < self.m or self.counts["published"] == 1:
             self.publish_diagnostics(float(est.t))

@@ -58,7 +58,6 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
-from std_msgs.msg import Float64MultiArray
 
 from dcv_control.core.config import (
     ConfigError,
@@ -72,6 +71,7 @@ from dcv_control.core.model import ModelError
 from dcv_control.io import topics, wire
 from dcv_control.io.recording import BagRecorder, RecordingError, check_output_path
 from dcv_control.io.scenario_record import scenario_custom_data
+from dcv_control.ros import interfaces
 from dcv_control.ros.ros_io import (
     PARENT_PID_ENV,
     RUN_ID_PARAMETER,
@@ -86,9 +86,9 @@ MESSAGE_CLASSES: dict[str, Any] = {
     "rosgraph_msgs/msg/Clock": Clock,
     "sensor_msgs/msg/Imu": Imu,
     "geometry_msgs/msg/WrenchStamped": WrenchStamped,
-    "std_msgs/msg/Float64MultiArray": Float64MultiArray,
     "diagnostic_msgs/msg/DiagnosticArray": DiagnosticArray,
     "rcl_interfaces/msg/ParameterEvent": ParameterEvent,
+    **interfaces.MESSAGE_CLASSES,
 }
 EXECUTABLES = ("plant_sim", "observer", "controller")
 #: Signals that stop a run: the children are stopped and reaped, the bag is closed.
@@ -258,6 +258,7 @@ def _ros_env() -> dict[str, str]:
         paths = [p for p in env.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
         if str(install) not in paths:
             env["AMENT_PREFIX_PATH"] = os.pathsep.join([str(install), *paths])
+    interfaces.workspace_environment(env, interfaces.PREFIX)  # the nodes' dcv_crane_msgs
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     note = ensure_log_dir(env)
     if note:

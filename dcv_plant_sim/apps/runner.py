@@ -50,7 +50,7 @@ from dcv_control.core.observer import Estimate
 from dcv_control.core.parameters import coerce
 from dcv_control.core.schema import SCHEMA
 from dcv_control.io import topics, wire
-from dcv_control.io.estimate_msg import physical_vector
+from dcv_control.io.estimate_msg import estimate_message, physical_message
 from dcv_plant_sim.core.bounds import check_run_resources
 from dcv_plant_sim.core.plant import Plant
 from dcv_plant_sim.core.schedule import PeriodBatch
@@ -402,11 +402,9 @@ class StepRecorder:
             return
         self.bag.write(topics.CLOCK, stamp, wire.clock(stamp))
         ks, samples, kf, forces, rows = self.batch.flush()
-        batch = wire.AccelBatch(ks, tuple(samples), kf, tuple(forces), self.dt)
+        batch = wire.AccelBatch(ks, tuple(samples), kf, tuple(forces), self.dt, stamp_ns=stamp)
         self.bag.write(topics.ACCEL_BATCH, stamp, wire.accel_batch(batch))
-        self.bag.write(
-            topics.TRUTH, stamp, wire.float64_array(np.concatenate(rows), wire.TRUTH_SUMMARY_LABEL)
-        )
+        self.bag.write(topics.TRUTH, stamp, wire.truth_summary(np.concatenate(rows), stamp))
 
     def step(
         self,
@@ -436,11 +434,9 @@ class StepRecorder:
 
     def _estimate(self, k: int, stamp: int, est: Estimate) -> None:
         if k % self.estimate_every == 0:
-            data = wire.estimate(est.t, est.X, est.Y, est.b_L_hat, est.z, est.w, est.v)
-            self.bag.write(topics.ESTIMATE, stamp, data)
+            self.bag.write(topics.ESTIMATE, stamp, estimate_message(est))
         if k % self.decim == 0:
-            vec = physical_vector(est, self.scenario.constants.wave_speed)
-            data = wire.float64_array(vec, "estimate_physical")
+            data = physical_message(est, self.scenario.constants.wave_speed)
             self.bag.write(topics.ESTIMATE_PHYSICAL, stamp, data)
 
     def recorded(self) -> int:

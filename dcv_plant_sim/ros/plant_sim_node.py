@@ -52,9 +52,9 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64MultiArray
 
 from dcv_control.io import topics, wire
+from dcv_control.ros.interfaces import AccelBatch, TruthState, TruthSummary
 from dcv_control.ros.ros_io import (
     RateMeter,
     declare_run_id,
@@ -69,7 +69,7 @@ from dcv_control.ros.ros_io import (
 )
 from dcv_plant_sim.core.plant import Plant
 from dcv_plant_sim.core.schedule import ForceSchedule, PeriodBatch
-from dcv_plant_sim.core.truth import truth_state_vector, truth_summary_vector
+from dcv_plant_sim.core.truth import truth_summary_vector
 
 #: Loop latencies kept for the p50/p99 of /diagnostics (the most recent ones).
 LATENCY_WINDOW = 1000
@@ -118,13 +118,13 @@ class PlantSimNode(Node):
         self._next_diag_k = 0
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK.ros_name, qos_of(topics.CLOCK))
         self.pub_batch = self.create_publisher(
-            Float64MultiArray, topics.ACCEL_BATCH.ros_name, qos_of(topics.ACCEL_BATCH)
+            AccelBatch, topics.ACCEL_BATCH.ros_name, qos_of(topics.ACCEL_BATCH)
         )
         self.pub_truth = self.create_publisher(
-            Float64MultiArray, topics.TRUTH.ros_name, qos_of(topics.TRUTH)
+            TruthSummary, topics.TRUTH.ros_name, qos_of(topics.TRUTH)
         )
         self.pub_state = self.create_publisher(
-            Float64MultiArray, topics.TRUTH_STATE.ros_name, qos_of(topics.TRUTH_STATE)
+            TruthState, topics.TRUTH_STATE.ros_name, qos_of(topics.TRUTH_STATE)
         )
         self.pub_diag = self.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS.ros_name, qos_of(topics.DIAGNOSTICS)
@@ -253,11 +253,8 @@ class PlantSimNode(Node):
             self.batch.sample(self.plant.k, self.plant.measurement())
         self.batch.row(truth_summary_vector(self.plant, self.last_force))
         if self.plant.k % self.scenario.sim.truth_decimation == 0:
-            self.pub_state.publish(
-                wire.float64_array(
-                    truth_state_vector(self.plant), wire.truth_state_label(self.grid.N)
-                )
-            )
+            p = self.plant
+            self.pub_state.publish(wire.truth_state(p.t, p.X, p.Y, p.b0, p.b_L, p.z, p.w))
 
     def publish_period(self) -> None:
         """/clock, the period's batch (samples and applied forces), its truth rows."""
@@ -274,12 +271,14 @@ class PlantSimNode(Node):
             self.schedule.counts["deadline_misses"],
             self._batch_latency,
             now - self._wall0,
+            wire.seconds_to_ns(t),
+            self.run_id,
         )
         self._batch_latency = math.nan
         self.pub_batch.publish(wire.accel_batch(batch))
         if samples:
             self.schedule.published(ks + len(samples) - 1, now)
-        self.pub_truth.publish(wire.float64_array(np.concatenate(rows), wire.TRUTH_SUMMARY_LABEL))
+        self.pub_truth.publish(wire.truth_summary(np.concatenate(rows), wire.seconds_to_ns(t)))
         if k >= self._next_diag_k or self.done:
             self._next_diag_k = k + max(1, round(1.0 / self.grid.dt))
             self.publish_diagnostics()
