@@ -61,6 +61,7 @@ def run_loop(scenario: str) -> dict[str, Any]:
     from sensor_msgs.msg import Imu
 
     from dcv_control.io import topics, wire
+    from dcv_control.ros import interfaces as msgs
     from dcv_control.ros.controller_node import ControllerNode
     from dcv_control.ros.observer_node import ObserverNode
     from dcv_control.ros.ros_io import qos_of, time_of
@@ -77,13 +78,13 @@ def run_loop(scenario: str) -> dict[str, Any]:
             self.force_fault: Callable[[WrenchStamped, float], bool] = lambda m, t: True
             self.pub_accel = self.create_publisher(Imu, topics.ACCEL.name, qos_of(topics.ACCEL))
             self.pub_batch = self.create_publisher(
-                type_of("std_msgs/Float64MultiArray"),
+                msgs.AccelBatch,
                 topics.ACCEL_BATCH.name,
                 qos_of(topics.ACCEL_BATCH),
             )
             self.pub_force = self.create_publisher(WrenchStamped, PLANT_FORCE, qos_of(topics.FORCE))
             self.create_subscription(
-                type_of("std_msgs/Float64MultiArray"),
+                msgs.AccelBatch,
                 RAW_BATCH,
                 self.on_raw_batch,
                 qos_of(topics.ACCEL_BATCH),
@@ -92,12 +93,8 @@ def run_loop(scenario: str) -> dict[str, Any]:
             self.create_subscription(
                 WrenchStamped, topics.FORCE.name, self.on_force, qos_of(topics.FORCE)
             )
-            self.create_subscription(
-                type_of("std_msgs/Float64MultiArray"), topics.TRUTH.name, self.on_truth, 100
-            )
-            self.create_subscription(
-                type_of("std_msgs/Float64MultiArray"), topics.ESTIMATE.name, self.on_est, 100
-            )
+            self.create_subscription(msgs.TruthSummary, topics.TRUTH.name, self.on_truth, 100)
+            self.create_subscription(msgs.ObserverEstimate, topics.ESTIMATE.name, self.on_est, 100)
             self.create_subscription(
                 type_of("diagnostic_msgs/DiagnosticArray"),
                 topics.DIAGNOSTICS.name,
@@ -135,13 +132,11 @@ def run_loop(scenario: str) -> dict[str, Any]:
                 self.pub_force.publish(msg)
 
         def on_truth(self, msg: Any) -> None:
-            for i in range(0, len(msg.data), 8):  # one row per step
-                d = msg.data[i : i + 8]
-                self.truth[round(d[0] / self.dt)] = (float(d[1]), float(d[2]), float(d[7]))
+            for s in msg.steps:  # one per step
+                self.truth[round(s.t / self.dt)] = (s.crane_velocity, s.payload_velocity, s.force)
 
         def on_est(self, msg: Any) -> None:
-            d = msg.data
-            self.est[round(d[0] / self.dt)] = (float(d[1]), float(d[2]))
+            self.est[round(msg.t / self.dt)] = (msg.crane_velocity, msg.payload_velocity)
 
         def on_diag(self, msg: Any) -> None:
             for st in msg.status:

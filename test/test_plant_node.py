@@ -18,10 +18,10 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from dcv_control.core.config import load_scenario  # noqa: E402
 from dcv_control.io import topics  # noqa: E402
+from dcv_control.ros.interfaces import AccelBatch, TruthSummary  # noqa: E402
 from dcv_control.ros.ros_io import force_msg, qos_of, time_of  # noqa: E402
 from dcv_plant_sim.apps.runner import run_scenario  # noqa: E402
 from dcv_plant_sim.ros.plant_sim_node import PlantSimNode  # noqa: E402
@@ -37,11 +37,11 @@ class ConstantForceController(Node):
         self.pub = self.create_publisher(WrenchStamped, topics.FORCE.name, qos_of(topics.FORCE))
         self.create_subscription(Clock, topics.CLOCK.name, self.on_clock, qos_of(topics.CLOCK))
         self.create_subscription(
-            Float64MultiArray, topics.TRUTH.name, self.on_truth, qos_of(topics.TRUTH)
+            TruthSummary, topics.TRUTH.name, self.on_truth, qos_of(topics.TRUTH)
         )
         # The plant only starts once its period batch has a subscriber.
         self.create_subscription(
-            Float64MultiArray,
+            AccelBatch,
             topics.ACCEL_BATCH.name,
             lambda m: None,
             qos_of(topics.ACCEL_BATCH),
@@ -51,9 +51,9 @@ class ConstantForceController(Node):
     def on_clock(self, msg: Clock) -> None:
         self.pub.publish(force_msg(CONSTANT_FORCE, time_of(msg.clock)))
 
-    def on_truth(self, msg: Float64MultiArray) -> None:
-        rows = np.asarray(msg.data, dtype=float).reshape(-1, 8)  # one row per step
-        self.truth.extend(rows.tolist())
+    def on_truth(self, msg: TruthSummary) -> None:
+        fields = [name for name, _unit in topics.TRUTH_SUMMARY_LAYOUT]
+        self.truth.extend([float(getattr(s, f)) for f in fields] for s in msg.steps)
 
 
 @pytest.fixture

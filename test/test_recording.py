@@ -271,9 +271,9 @@ def test_rclpy_bytes_recorded_and_read_back(tmp_path: Path) -> None:
     from geometry_msgs.msg import WrenchStamped
     from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterValue
     from rclpy.serialization import serialize_message
-    from std_msgs.msg import Float64MultiArray
 
     from dcv_control.apps.analyze import load_run
+    from dcv_control.ros.interfaces import TruthSummary
 
     bag = tmp_path / "ros"
     with BagRecorder(bag, handle_signals=False) as rec:
@@ -284,8 +284,10 @@ def test_rclpy_bytes_recorded_and_read_back(tmp_path: Path) -> None:
             m.header.frame_id = "crane"
             m.wrench.force.x = float(k)
             rec.write(FORCE, t, serialize_message(m))
-            a = Float64MultiArray()
-            a.data = [k / 1e3, 1.0, 2.0, 0.0, 3.0, 4.0, 0.0, float(k)]
+            from dcv_crane_msgs.msg import TruthSample
+
+            a = TruthSummary(steps=[TruthSample(t=k / 1e3, crane_velocity=1.0, force=float(k))])
+            a.header.stamp.nanosec = t
             rec.write(TRUTH, t, serialize_message(a))
         ev = ParameterEvent(node="/controller")
         ev.changed_parameters = [
