@@ -20,13 +20,13 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from std_msgs.msg import Float64MultiArray
 
 from dcv_control.core.config import load_params_files, scenario_from_params
 from dcv_control.core.laws import make_law
 from dcv_control.io import topics, wire
-from dcv_control.io.estimate_msg import estimate_vector
+from dcv_control.io.estimate_msg import estimate_message
 from dcv_control.ros.controller_node import SAFE_FORCE, ControllerNode
+from dcv_control.ros.interfaces import ObserverEstimate
 from dcv_control.ros.ros_io import qos_of
 
 #: A bound on the spins a wait may take (a hang guard, not a timing assertion).
@@ -49,7 +49,7 @@ class Harness:
             raw=True,
         )
         self.est_pub = self.node.create_publisher(
-            Float64MultiArray, topics.ESTIMATE.ros_name, qos_of(topics.ESTIMATE)
+            ObserverEstimate, topics.ESTIMATE.ros_name, qos_of(topics.ESTIMATE)
         )
         self.change = self.node.create_client(ChangeState, "controller/change_state")
         self.get = self.node.create_client(GetState, "controller/get_state")
@@ -80,8 +80,7 @@ class Harness:
 
     def send_estimate(self, est: Any, grid: Any) -> None:
         self.spin_until(lambda: self.est_pub.get_subscription_count() >= 1, "estimate matched")
-        label = wire.estimate_label(grid.N, grid.n_delay)
-        self.est_pub.publish(wire.float64_array(estimate_vector(est), label))
+        self.est_pub.publish(estimate_message(est))
 
 
 def _estimate(grid: Any, k: int) -> Any:

@@ -162,8 +162,8 @@ def test_remapped_force_topic(tmp_path: Path) -> None:
     rclpy = pytest.importorskip("rclpy")
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
-    from std_msgs.msg import Float64MultiArray
 
+    from dcv_control.ros.interfaces import AccelBatch
     from dcv_control.ros.ros_io import qos_of
 
     params = _params(tmp_path, **{"sim.start_subscribers": 2})  # observer and this test
@@ -176,7 +176,7 @@ def test_remapped_force_topic(tmp_path: Path) -> None:
     try:
         node = rclpy.create_node("remap_listener", context=context)
         node.create_subscription(
-            Float64MultiArray,
+            AccelBatch,
             topics.ACCEL_BATCH.ros_name,
             lambda data: batches.append(wire.decode_accel_batch(data)),
             qos_of(topics.ACCEL_BATCH),
