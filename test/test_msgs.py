@@ -393,3 +393,36 @@ def test_controller_drops_and_counts_estimates_of_another_run(ros_context: Any) 
         assert probe.diags["dcv/controller"].level == DiagnosticStatus.WARN
 
     _run_nodes(ros_context, [ctrl, probe.node], body)
+
+
+@pytest.mark.skipif(not HAVE_RCLPY, reason="rclpy not importable")
+def test_workspace_environment_alone_lets_a_child_use_the_messages(tmp_path: Path) -> None:
+    """The variables of ``interfaces.workspace_environment`` (what the colcon hooks set)
+    are enough for a process that never imports dcv_control: it imports the generated
+    module and rclpy finds its typesupport. Prepending is idempotent."""
+    from dcv_control.ros import interfaces
+
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "LD_LIBRARY_PATH")}
+    env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)  # the child sets up the wheels' path
+    env.pop("AMENT_PREFIX_PATH", None)
+    interfaces.workspace_environment(env, interfaces.PREFIX)
+    once = dict(env)
+    interfaces.workspace_environment(env, interfaces.PREFIX)
+    assert env == once
+    assert env["AMENT_PREFIX_PATH"] == str(interfaces.PREFIX)
+    assert env["LD_LIBRARY_PATH"].split(os.pathsep)[0] == str(interfaces.PREFIX / "lib")
+    code = (
+        "import sys, rclpy\n"
+        "from rclpy.serialization import serialize_message\n"
+        "from dcv_crane_msgs.msg import AccelBatch\n"
+        "assert 'dcv_control' not in sys.modules\n"
+        "rclpy.init(); node = rclpy.create_node('child')\n"
+        "node.create_publisher(AccelBatch, 'x', 1)\n"
+        "print(serialize_message(AccelBatch(run_id='r')).hex())\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, cwd=tmp_path, capture_output=True, text=True
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    theirs = wire.decode_accel_batch(bytes.fromhex(out.stdout.strip()))
+    assert theirs == wire.AccelBatch(0, (), 0, (), 0.0, latency_s=0.0, run_id="r")
