@@ -363,14 +363,17 @@ def _metadata_topics(info: dict[str, Any]) -> dict[str, int]:
 
 
 def metadata_types(info: dict[str, Any]) -> dict[str, str]:
-    """Topic -> message type as ``metadata.yaml`` lists them, the current type of
-    :mod:`dcv_control.io.topics` for a topic it does not list. A bag of the old layout
+    """Topic (``TopicSpec.name``, namespace removed) -> message type as ``metadata.yaml``
+    lists them, the current type of :mod:`dcv_control.io.topics` for a topic it does not
+    list. A bag of the old layout
     names ``std_msgs/msg/Float64MultiArray`` for the state topics; the decoders of
     :mod:`dcv_control.io.wire` take either."""
     out = {t.name: t.msgtype for t in ALL_TOPICS}
+    ns = str(info.get(NAMESPACE_KEY, "/"))
     for entry in info.get("topics_with_message_count") or []:
         try:
-            out[str(entry["topic_metadata"]["name"])] = str(entry["topic_metadata"]["type"])
+            name = _canonical(str(entry["topic_metadata"]["name"]), ns)
+            out[name] = str(entry["topic_metadata"]["type"])
         except (KeyError, TypeError):
             continue
     return out
