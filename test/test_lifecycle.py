@@ -98,7 +98,7 @@ def _estimate(grid: Any, k: int) -> Any:
 
 @pytest.fixture
 def context() -> Any:
-    os.environ["ROS_DOMAIN_ID"] = str(150 + os.getpid() % 20)
+    os.environ["ROS_DOMAIN_ID"] = str(195 + os.getpid() % 5)  # not test_bad_input's 150-189
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     ctx = Context()
     rclpy.init(context=ctx)

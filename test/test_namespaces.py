@@ -140,6 +140,7 @@ def test_two_namespaced_systems_on_one_domain(tmp_path: Path) -> None:
         assert all(t.startswith(f"/{ns}/") or t == "/parameter_events" for t in counts), counts
         run = load_run(tmp_path / ns, progress=False)
         assert run.counts["/clock"] == periods + 1  # not the other plant's as well
+        assert float(np.min(run.force_t)) == 0.0  # no message stamped before t = 0
         assert run.loop is not None and run.loop.applied.size == n
         assert float(np.max(np.abs(run.loop.applied - offline[:n]))) <= 1e-9 * scale
         assert float(np.max(np.abs(run.force - offline[:n:m]))) <= 1e-9 * scale
