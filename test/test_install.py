@@ -69,3 +69,19 @@ def test_share_holds_params_and_msg_docs(ament_env: dict[str, str]) -> None:
     assert (share / "params" / "dcv_paper.yaml").is_file()
     assert (share / "package.xml").is_file()
     assert any((share / "msg_docs").glob("*.md"))
+
+
+def test_package_xml_names_every_ros_interface_package_imported() -> None:
+    """Every ``<pkg>.msg`` / ``<pkg>.srv`` the package imports (and ``lifecycle_msgs``
+    behind ``rclpy.lifecycle``) is an ``exec_depend`` of package.xml (rosdep installs it)."""
+    deps = set(
+        re.findall(r"<exec_depend>([^<]+)</exec_depend>", (ROOT / "package.xml").read_text())
+    )
+    used: set[str] = set()
+    for folder in ("dcv_control", "dcv_plant_sim"):
+        for path in (ROOT / folder).rglob("*.py"):
+            text = path.read_text()
+            used |= set(re.findall(r"^\s*from ([a-z_]+)\.(?:msg|srv) import", text, re.M))
+            if re.search(r"^\s*from rclpy\.lifecycle import", text, re.M):
+                used.add("lifecycle_msgs")
+    assert used and not used - deps, f"missing exec_depend: {sorted(used - deps)}"
