@@ -70,6 +70,7 @@ from dcv_control.ros.interfaces import AccelBatch, ObserverEstimate, ObserverPhy
 from dcv_control.ros.ros_io import (
     LiveTuning,
     RateMeter,
+    all_matched,
     declare_node_parameters,
     declare_run_id,
     declare_scenario,
@@ -321,6 +322,7 @@ class ObserverNode(Node):
                 matched >= 1
                 and self.count_publishers(self.resolve_topic_name(topics.FORCE.ros_name)) >= 1
                 and matched >= self.count_subscribers(self.pub.topic_name)
+                and all_matched(self, self.pub_physical)
             )
         return self._consumers_ready
 

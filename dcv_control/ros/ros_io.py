@@ -153,6 +153,13 @@ def check_params_file(argv: Sequence[str], node: str | None = None) -> None:
         scenario_from_params(layered, validate=False)
 
 
+def all_matched(node: Node, publisher: Any) -> bool:
+    """Every subscriber of the publisher's (resolved, remapped) topic that the graph shows
+    is matched by the publisher itself. A subscriber's own match event can come before the
+    publisher's on a loaded machine; a volatile message published in between is lost to it."""
+    return bool(publisher.get_subscription_count() >= node.count_subscribers(publisher.topic_name))
+
+
 def steady_timer(node: Node, period_s: float, callback: Callable[[], None]) -> Timer:
     """A timer on the steady (wall) clock, whatever ``use_sim_time`` says.
 

@@ -57,6 +57,7 @@ from dcv_control.io import topics, wire
 from dcv_control.ros.interfaces import AccelBatch, TruthState, TruthSummary
 from dcv_control.ros.ros_io import (
     RateMeter,
+    all_matched,
     declare_run_id,
     declare_scenario,
     diagnostics_msg,
@@ -195,11 +196,17 @@ class PlantSimNode(Node):
         """Closed loop: the batch has its subscribers and someone publishes forces."""
         if self.mode == "open_loop":
             needed = self.scenario.sim.start_subscribers - 1
-            return self.pub_batch.get_subscription_count() >= needed
+            return self.pub_batch.get_subscription_count() >= needed and self.truth_matched()
         return (
             self.pub_batch.get_subscription_count() >= self.scenario.sim.start_subscribers
             and self.count_publishers(self.sub_force.topic_name) >= 1
+            and self.truth_matched()
         )
+
+    def truth_matched(self) -> bool:
+        """Every discovered subscriber of /clock and the truth topics is matched (a
+        recorder's first messages are not lost to a late match on this side)."""
+        return all(all_matched(self, p) for p in (self.pub_clock, self.pub_truth, self.pub_state))
 
     # -- stepping --------------------------------------------------------------------------
     def advance_while_ready(self) -> None:
