@@ -7,10 +7,13 @@ user's cache (:mod:`dcv_control.core.design_cache`) and one session shares its d
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -30,6 +33,23 @@ def install_prefix() -> Path:
         if entry and (Path(entry) / marker).is_file():
             return Path(entry)
     return ROOT / "install" / "dcv_crane"
+
+
+@contextlib.contextmanager
+def private_ros_context(domain: int) -> Iterator[Any]:
+    """A private rclpy ``Context`` on ``ROS_DOMAIN_ID = domain``, localhost discovery,
+    shut down on exit (rclpy's ``init`` is not a context manager)."""
+    import rclpy
+    from rclpy.context import Context
+
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        yield ctx
+    finally:
+        rclpy.shutdown(context=ctx)
 
 
 _PREVIOUS: dict[str, str | None] = {}

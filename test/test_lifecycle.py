@@ -12,7 +12,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-import rclpy
+from conftest import private_ros_context
 from geometry_msgs.msg import WrenchStamped
 from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
@@ -98,14 +98,8 @@ def _estimate(grid: Any, k: int) -> Any:
 
 @pytest.fixture
 def context() -> Any:
-    os.environ["ROS_DOMAIN_ID"] = str(195 + os.getpid() % 5)  # not test_bad_input's 150-189
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
+    with private_ros_context(195 + os.getpid() % 5) as ctx:  # not test_bad_input's 150-189
         yield ctx
-    finally:
-        rclpy.shutdown(context=ctx)
 
 
 def test_lifecycle_transitions(context: Context) -> None:

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
+from conftest import private_ros_context
 
 from dcv_control.io import msg_types, wire
 from dcv_control.io.topics import ACCEL_BATCH, ESTIMATE, TRUTH, TRUTH_STATE, TYPED_TOPICS
@@ -263,17 +264,9 @@ SMALL = {"sim.dt": 0.01, "controller.period": 0.01, "sim.duration": 1.0}
 
 @pytest.fixture
 def ros_context() -> Iterator[Any]:
-    import rclpy
-    from rclpy.context import Context
 
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    os.environ["ROS_DOMAIN_ID"] = str(150 + os.getpid() % 40)
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
+    with private_ros_context(150 + os.getpid() % 40) as ctx:
         yield ctx
-    finally:
-        rclpy.shutdown(context=ctx)
 
 
 def _spin_until(executor: Any, done: Callable[[], bool], what: str) -> None:

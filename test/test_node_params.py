@@ -15,7 +15,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from conftest import install_prefix
+from conftest import install_prefix, private_ros_context
 
 rclpy = pytest.importorskip("rclpy")
 
@@ -130,14 +130,8 @@ def test_dcv_run_refuses_existing_bag(tmp_path: Path) -> None:
 
 @pytest.fixture
 def context() -> Iterator[Context]:
-    os.environ["ROS_DOMAIN_ID"] = str(96 + os.getpid() % 5)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
+    with private_ros_context(96 + os.getpid() % 5) as ctx:
         yield ctx
-    finally:
-        rclpy.shutdown(context=ctx)
 
 
 def test_descriptors_and_live_sets_on_observer(context: Context) -> None:

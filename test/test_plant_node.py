@@ -12,6 +12,7 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
+from conftest import private_ros_context  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
@@ -58,14 +59,8 @@ class ConstantForceController(Node):
 
 @pytest.fixture
 def ros_context() -> Context:
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    os.environ["ROS_DOMAIN_ID"] = str(40 + os.getpid() % 50)
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
+    with private_ros_context(40 + os.getpid() % 50) as ctx:
         yield ctx
-    finally:
-        rclpy.shutdown(context=ctx)
 
 
 def run_against_constant_force(
