@@ -57,9 +57,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu
 
+from dcv_control.core import design_cache
 from dcv_control.core.model import Gains, ModelError, validate_design
 from dcv_control.core.observer import Estimate, Observer, ObserverError
-from dcv_control.core.observer_kernels import solve_observer_kernels
 from dcv_control.core.parameters import ParameterValue
 from dcv_control.core.schema import scope_names
 from dcv_control.core.sequencer import ObserverSequencer
@@ -179,7 +179,8 @@ class ObserverNode(Node):
         return {"gains.L0": g["L0"], "gains.L1": g["L1"]}
 
     def _new_observer(self, gains: Gains, payload_velocity: float) -> Observer:
-        kernels = solve_observer_kernels(self.scenario.system, gains.L0, self.grid.N)
+        # the on-disk design cache: a warm start reads O(N) numbers instead of solving
+        kernels = design_cache.observer_kernels(self.scenario.system, gains.L0, self.grid.N)
         return Observer(
             self.scenario.system,
             self.grid,
