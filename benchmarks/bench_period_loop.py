@@ -53,7 +53,8 @@ def main() -> None:
     parser.add_argument("--periods", default="0.01,0.001")
     args = parser.parse_args()
     base = 200 + os.getpid() % 25
-    for period in (float(p) for p in args.periods.split(",")):
+    periods = [float(p) for p in args.periods.split(",")] if args.lockstep_s > 0 else []
+    for period in periods:  # --lockstep-s 0: realtime only
         rtf = []
         for i in range(args.repeat):
             over = {"sim.duration": args.lockstep_s, "controller.period": period}

@@ -10,8 +10,11 @@ Run: ``.venv/bin/python benchmarks/bench_startup.py [--repeats 5] [--duration 20
   first run on a machine). Targets (issue 15): warm <= 2 s for D = 20, cold <= 10 s.
 * Node start-up to ready (warm design cache): a fresh process that imports rclpy and the
   node module, initialises rclpy and constructs the node (which builds its design) with
-  the installed params; the time from process start to the constructed node. Target
-  <= 1 s each. Skipped if rclpy cannot be imported.
+  the installed params; the time from process start to the constructed node, split into
+  interpreter start, imports (rclpy, the node module: numpy, numba, rclpy messages) and
+  rclpy init + construction (parameters, design from the cache, numba kernels loaded).
+  Target <= 1 s each. Skipped if rclpy cannot be imported. ``--nodes-only`` fills a
+  fresh cache with one short ``dcv-sim`` and times only the nodes.
 """
 
 from __future__ import annotations
@@ -37,16 +40,18 @@ NODES = {
 _NODE_SCRIPT = """
 import time, sys
 t0 = float(sys.argv[1])
+t_exec = time.time()
 import rclpy
 from importlib import import_module
 mod, _, cls = sys.argv[2].partition(":")
 node_cls = getattr(import_module(mod), cls)
+t_import = time.time()
 rclpy.init(args=["node", "--ros-args", "--params-file", sys.argv[3]])
 node = node_cls()
 ready = time.time() - t0
 node.destroy_node()
 rclpy.shutdown()
-print(ready)
+print(t_exec - t0, t_import - t_exec, ready)
 """
 
 
@@ -98,13 +103,22 @@ def bench_nodes(cache: str, repeats: int) -> None:
     params = str(default_params_path())
     env = os.environ | {"DCV_CACHE_DIR": cache}
     print("node start-up to ready (warm design cache; process start to constructed node)")
+    print(f"  (PYTHONDONTWRITEBYTECODE={os.environ.get('PYTHONDONTWRITEBYTECODE', '')!r}; "
+          f"load average {os.getloadavg()[0]:.1f} at the start)")  # fmt: skip
     for name, target in NODES.items():
-        walls = []
+        walls, phases = [], []
         for _ in range(repeats):
             cmd = [sys.executable, "-c", _NODE_SCRIPT, repr(time.time()), target, params]
             out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
-            walls.append(float(out.stdout.strip().splitlines()[-1]))
-        print(f"  {name:10s} best {min(walls):5.2f} s  median {statistics.median(walls):5.2f} s")
+            t_exec, t_import, ready = map(float, out.stdout.strip().splitlines()[-1].split())
+            walls.append(ready)
+            phases.append((t_exec, t_import, ready - t_exec - t_import))
+        med = [statistics.median(p[i] for p in phases) for i in range(3)]
+        print(
+            f"  {name:10s} best {min(walls):5.2f} s  median {statistics.median(walls):5.2f} s"
+            f"  (median: interpreter {med[0]:.2f} s, imports {med[1]:.2f} s, "
+            f"init + construct {med[2]:.2f} s)"
+        )
 
 
 def main() -> None:
@@ -113,8 +127,13 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--duration", type=float, default=20.0)
     p.add_argument("--no-nodes", action="store_true")
+    p.add_argument("--nodes-only", action="store_true", help="fill a cache, time the nodes")
     args = p.parse_args()
-    cache = bench_sim(args.duration, args.repeats)
+    if args.nodes_only:
+        cache = tempfile.mkdtemp(prefix="dcv-bench-cache-")
+        _run_sim(0.1, cache)  # fills the design cache (the same design as the nodes')
+    else:
+        cache = bench_sim(args.duration, args.repeats)
     try:
         if not args.no_nodes:
             bench_nodes(cache, args.repeats)

@@ -92,9 +92,9 @@ def run_against_constant_force(
             executor.spin_once(timeout_sec=0.05)
             if started is None and plant_node.started:
                 started = time.monotonic()
-        wall = time.monotonic() - (started or time.monotonic())
-        for _ in range(50):  # drain the last messages
+        for _ in range(50):  # drain the last messages (a realtime plant keeps stepping)
             executor.spin_once(timeout_sec=0.01)
+        wall = time.monotonic() - (started or time.monotonic())  # covers every step counted
     finally:
         executor.shutdown()
         plant_node.destroy_node()

@@ -14,6 +14,10 @@ fi
 touch .venv/COLCON_IGNORE
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -r requirements.txt -c constraints.txt
 .venv/bin/python -m pip install --quiet --disable-pip-version-check --no-deps -e .
+# bytecode of the package now (an editable install has none, and with
+# PYTHONDONTWRITEBYTECODE every process would compile its ~50 modules again: ~50 ms of
+# each node's start-up); a module edited later compiles from source until the next set-up
+.venv/bin/python -m compileall -q dcv_control dcv_plant_sim >/dev/null
 (
   # The wheels install ament_cmake, rosidl and the message packages into the venv's
   # prefix: CMake and ament find them there. colcon does not look for a package inside

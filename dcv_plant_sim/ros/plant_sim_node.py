@@ -14,10 +14,15 @@ tested). Modes (parameter ``sim.mode``):
   warning is logged, the timeout and a deadline miss are counted, and the last applied
   force is held over the period (zero-order hold; 0 N before any force arrived).
   Deterministic: the same inputs give the same numbers as the offline runner.
-- ``realtime``: paced by wall time (a timer steps the plant to the step wall time has
-  reached, at most two periods at once: the rest is counted as *overruns*). The newest
-  force received takes effect at the next step (one slot, nothing queues); a period whose
-  own force never took effect is a deadline miss (the previous force was held).
+- ``realtime``: paced by wall time, step k ending at wall time ``t_{k+1}`` after the start.
+  Event-driven: a timer at the control period steps the plant to the step wall time has
+  reached and publishes the period (at most two periods at once: the rest is counted as
+  *overruns*); a force wakes the plant at once: the steps that ended before it arrived
+  are stepped with the held force, then the step in progress with the new force, so it
+  takes effect on arrival instead of waiting for a tick (that step ends less than one
+  step ahead of wall time; its period is published by the timer, never early). The
+  newest force received wins (one slot, nothing queues); a period whose own force never
+  took effect is a deadline miss (the previous force was held).
 - ``open_loop``: no controller; the plant steps as fast as possible with U = 0.
 
 The loop latency (wall time from publishing the sample a force was computed from to
@@ -74,6 +79,9 @@ from dcv_plant_sim.core.truth import truth_summary_vector
 
 #: Loop latencies kept for the p50/p99 of /diagnostics (the most recent ones).
 LATENCY_WINDOW = 1000
+#: Realtime: a step is due when wall time is within this much (s) of its end (absorbs the
+#: rounding of elapsed / dt; the plant never runs further ahead than this on a tick).
+DUE_SLACK_S = 1.0e-6
 #: Counters that make the diagnostics WARN when they grew since the last report.
 WARN_COUNTS = (
     "timeouts",
@@ -116,6 +124,7 @@ class PlantSimNode(Node):
         self.done = False
         self._wait_started = 0.0
         self._wall0 = 0.0
+        self._unpublished = False  # realtime: a period stepped ahead of wall time
         self._next_diag_k = 0
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK.ros_name, qos_of(topics.CLOCK))
         self.pub_batch = self.create_publisher(
@@ -135,11 +144,12 @@ class PlantSimNode(Node):
         )
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.started = False
-        # realtime: the pacing timer (steps due by wall time); open_loop: one period per
+        # realtime: the pacing timer at the control period (the steps due by wall time, the
+        # period's batch; forces step the plant on arrival); open_loop: one period per
         # tick; lockstep: only the start-up check and the force timeout (steps are driven
         # by on_force).
-        period = {"realtime": self.grid.dt, "open_loop": 0.001}.get(self.mode, 0.02)
-        self.timer = steady_timer(self, period, self.on_timer)
+        period = {"realtime": realtime_tick_s(self.m * self.grid.dt), "open_loop": 0.001}
+        self.timer = steady_timer(self, period.get(self.mode, 0.02), self.on_timer)
 
     def all_counts(self) -> dict[str, int]:
         """The node's and the force schedule's counters."""
@@ -160,6 +170,8 @@ class PlantSimNode(Node):
         self.schedule.offer(k, value)
         if self.mode == "lockstep":
             self.advance_while_ready()
+        elif self.mode == "realtime" and self.started and not self.done:
+            self.apply_on_arrival()
 
     def on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """``sim.force_timeout`` may change on a running plant (range-checked by rclpy)."""
@@ -177,6 +189,8 @@ class PlantSimNode(Node):
                 return
             self.started = True
             self._wall0 = time.monotonic()
+            if self.mode == "realtime":  # step 0 starts at this tick's scheduled time
+                self._wall0 -= self._tick_lateness()
             self.record_sample()
             self.publish_period()
             return
@@ -214,18 +228,42 @@ class PlantSimNode(Node):
         while not self.done and self.started and self.schedule.waiting() == self.plant.k:
             self.step_period(None)
 
-    def step_due(self) -> None:
-        """Realtime: the steps wall time has reached (at most two periods at once; the
-        rest is an *overrun*, counted: simulation time then falls behind wall time)."""
-        due = int((time.monotonic() - self._wall0) / self.grid.dt) - self.plant.k
+    def _tick_lateness(self) -> float:
+        """Wall seconds since the pacing timer's scheduled call (0 if unknown)."""
+        until = self.timer.time_until_next_call()
+        if until is None:
+            return 0.0
+        return min(max(0.0, self.timer.timer_period_ns * 1e-9 - until * 1e-9), self.grid.dt)
+
+    def step_due(self) -> int:
+        """Realtime: the steps whose end wall time has reached (at most two periods at once;
+        the rest, whole periods, is an *overrun*, counted: simulation time then falls behind
+        wall time), then a period stepped ahead once its end is reached. Returns how many
+        steps were due (-1: the step in progress is already stepped)."""
+        elapsed = time.monotonic() - self._wall0 + DUE_SLACK_S
+        due = int(elapsed / self.grid.dt) - self.plant.k
         if due > 2 * self.m:
-            self.counts["overruns"] += due - 2 * self.m
-            self._wall0 += (due - 2 * self.m) * self.grid.dt
-            due = 2 * self.m
+            skip = -(-(due - 2 * self.m) // self.m) * self.m  # whole periods: timer phase kept
+            self.counts["overruns"] += skip
+            self._wall0 += skip * self.grid.dt
+            due -= skip
         for _ in range(max(0, due)):
             if self.done:
                 break
             self.step_one(None)
+        if self._unpublished and due >= 0:
+            self.publish_period()
+        return due
+
+    def apply_on_arrival(self) -> None:
+        """Realtime, a force arrived: the steps that ended before it (held force), then the
+        step in progress with the waiting force at once; that step ends less than dt ahead
+        of wall time, so its period (if it completes one) is published by the timer."""
+        if self.step_due() < 0 or self.done:
+            return
+        waiting = self.schedule.waiting()
+        if waiting is not None and waiting <= self.plant.k:
+            self.step_one(None, ahead=True)
 
     def step_period(self, force: float | None) -> None:
         """Step to the end of the current period with the schedule's force (or ``force``)."""
@@ -233,9 +271,10 @@ class PlantSimNode(Node):
         while not self.done and self.plant.k % self.m:
             self.step_one(force)
 
-    def step_one(self, force: float | None) -> None:
+    def step_one(self, force: float | None, *, ahead: bool = False) -> None:
         """One grid step with the schedule's force (``force`` overrides it), recorded in
-        the batch; the period's batch goes out at its last step."""
+        the batch; the period's batch goes out at its last step (``ahead``: the step ends
+        after wall time, its batch waits for :meth:`step_due`; the run's end goes out)."""
         k = self.plant.k
         U = self.schedule.force_at(k, time.monotonic()) if force is None else force
         for lat in self.schedule.take_latencies():
@@ -252,7 +291,10 @@ class PlantSimNode(Node):
             self.schedule.finish(self.plant.k)
         self.record_sample()
         if self.done or self.plant.k % self.m == 0:
-            self.publish_period()
+            if ahead and not self.done:
+                self._unpublished = True
+            else:
+                self.publish_period()
 
     def record_sample(self) -> None:
         """The sample arriving at the current step and the truth row, into the batch."""
@@ -266,6 +308,7 @@ class PlantSimNode(Node):
     def publish_period(self) -> None:
         """/clock, the period's batch (samples and applied forces), its truth rows."""
         k, t = self.plant.k, self.plant.t
+        self._unpublished = False
         self.pub_clock.publish(wire.clock(wire.seconds_to_ns(t)))
         ks, samples, kf, forces, rows = self.batch.flush()
         now = time.monotonic()
@@ -320,6 +363,13 @@ class PlantSimNode(Node):
         self.pub_diag.publish(
             diagnostics_msg("dcv/plant_sim", level, message, values, self.plant.t)
         )
+
+
+def realtime_tick_s(period_s: float) -> float:
+    """The realtime pacing timer's period: the control period rounded *up* to whole ns (the
+    timer is integer ns; a tick never comes before its period's end, it drifts later by
+    less than 1 ns per period), plus half a ns so that rclpy's truncation keeps it."""
+    return (math.ceil(period_s * 1e9) + 0.5) * 1e-9
 
 
 def spin_until_done(node: PlantSimNode) -> None:
