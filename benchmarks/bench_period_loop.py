@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import random
 import statistics
 import tempfile
 from pathlib import Path
@@ -52,7 +53,9 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--periods", default="0.01,0.001")
     args = parser.parse_args()
-    base = 200 + os.getpid() % 25
+    # a domain of its own: test_system.py uses 200-229, the other tests 1-101 and 130-189;
+    # another system on the same domain would exchange messages with this one
+    base = 102 + random.SystemRandom().randrange(26)
     periods = [float(p) for p in args.periods.split(",")] if args.lockstep_s > 0 else []
     for period in periods:  # --lockstep-s 0: realtime only
         rtf = []

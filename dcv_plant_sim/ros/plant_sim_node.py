@@ -20,7 +20,8 @@ tested). Modes (parameter ``sim.mode``):
   *overruns*); a force wakes the plant at once: the steps that ended before it arrived
   are stepped with the held force, then the step in progress with the new force, so it
   takes effect on arrival instead of waiting for a tick (that step ends less than one
-  step ahead of wall time; its period is published by the timer, never early). The
+  step ahead of wall time; its period is published by the timer, never early; only the
+  recorder's ``/dcv/truth/state`` of that step may go out up to dt early). The
   newest force received wins (one slot, nothing queues); a period whose own force never
   took effect is a deadline miss (the previous force was held).
 - ``open_loop``: no controller; the plant steps as fast as possible with U = 0.
@@ -193,6 +194,7 @@ class PlantSimNode(Node):
                 self._wall0 -= self._tick_lateness()
             self.record_sample()
             self.publish_period()
+            self.publish_truth_state()
             return
         if self.mode == "realtime":
             self.step_due()
@@ -295,12 +297,16 @@ class PlantSimNode(Node):
                 self._unpublished = True
             else:
                 self.publish_period()
+        self.publish_truth_state()  # after the batch: the loop's message goes out first
 
     def record_sample(self) -> None:
         """The sample arriving at the current step and the truth row, into the batch."""
         if not self.done:
             self.batch.sample(self.plant.k, self.plant.measurement())
         self.batch.row(truth_summary_vector(self.plant, self.last_force))
+
+    def publish_truth_state(self) -> None:
+        """The full truth state, every ``sim.truth_decimation`` steps."""
         if self.plant.k % self.scenario.sim.truth_decimation == 0:
             p = self.plant
             self.pub_state.publish(wire.truth_state(p.t, p.X, p.Y, p.b0, p.b_L, p.z, p.w))
