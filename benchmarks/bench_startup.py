@@ -12,7 +12,8 @@ Run: ``.venv/bin/python benchmarks/bench_startup.py [--repeats 5] [--duration 20
   node module, initialises rclpy and constructs the node (which builds its design) with
   the installed params; the time from process start to the constructed node, split into
   interpreter start, imports (rclpy, the node module: numpy, numba, rclpy messages) and
-  rclpy init + construction (parameters, design from the cache, numba kernels loaded).
+  rclpy init + construction (parameters, design from the cache, numba kernels loaded),
+  and the process's CPU time to ready (less sensitive to a loaded machine than wall time).
   Target <= 1 s each. Skipped if rclpy cannot be imported. ``--nodes-only`` fills a
   fresh cache with one short ``dcv-sim`` and times only the nodes.
 """
@@ -49,9 +50,10 @@ t_import = time.time()
 rclpy.init(args=["node", "--ros-args", "--params-file", sys.argv[3]])
 node = node_cls()
 ready = time.time() - t0
+cpu = time.process_time()
 node.destroy_node()
 rclpy.shutdown()
-print(t_exec - t0, t_import - t_exec, ready)
+print(t_exec - t0, t_import - t_exec, ready, cpu)
 """
 
 
@@ -110,14 +112,15 @@ def bench_nodes(cache: str, repeats: int) -> None:
         for _ in range(repeats):
             cmd = [sys.executable, "-c", _NODE_SCRIPT, repr(time.time()), target, params]
             out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
-            t_exec, t_import, ready = map(float, out.stdout.strip().splitlines()[-1].split())
+            t_exec, t_import, ready, cpu = map(float, out.stdout.strip().splitlines()[-1].split())
             walls.append(ready)
-            phases.append((t_exec, t_import, ready - t_exec - t_import))
-        med = [statistics.median(p[i] for p in phases) for i in range(3)]
+            phases.append((t_exec, t_import, ready - t_exec - t_import, cpu))
+        med = [statistics.median(p[i] for p in phases) for i in range(4)]
         print(
             f"  {name:10s} best {min(walls):5.2f} s  median {statistics.median(walls):5.2f} s"
             f"  (median: interpreter {med[0]:.2f} s, imports {med[1]:.2f} s, "
-            f"init + construct {med[2]:.2f} s)"
+            f"init + construct {med[2]:.2f} s; CPU to ready best "
+            f"{min(p[3] for p in phases):.2f} s, median {med[3]:.2f} s)"
         )
 
 
