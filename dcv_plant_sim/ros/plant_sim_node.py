@@ -249,12 +249,12 @@ class PlantSimNode(Node):
             self.counts["overruns"] += skip
             self._wall0 += skip * self.grid.dt
             due -= skip
+        if self._unpublished and due >= 0:  # before any later step joins its batch
+            self.publish_period()
         for _ in range(max(0, due)):
             if self.done:
                 break
             self.step_one(None)
-        if self._unpublished and due >= 0:
-            self.publish_period()
         return due
 
     def apply_on_arrival(self) -> None:
