@@ -24,7 +24,7 @@ from dcv_control.io import topics  # noqa: E402
 from dcv_control.ros.interfaces import AccelBatch, TruthSummary  # noqa: E402
 from dcv_control.ros.ros_io import force_msg, qos_of, time_of  # noqa: E402
 from dcv_plant_sim.apps.runner import run_scenario  # noqa: E402
-from dcv_plant_sim.ros.plant_sim_node import PlantSimNode  # noqa: E402
+from dcv_plant_sim.ros.plant_sim_node import PlantSimNode, realtime_tick_s  # noqa: E402
 
 CONSTANT_FORCE = 2.5e5
 
@@ -150,3 +150,12 @@ def test_realtime_mode_is_paced_and_holds_the_latest_force(ros_context: Context)
     assert set(np.unique(applied)) <= {0.0, CONSTANT_FORCE}
     first = int(np.argmax(applied == CONSTANT_FORCE))
     assert np.all(applied[first:] == CONSTANT_FORCE)  # once received, held
+
+
+@pytest.mark.parametrize("m", [1, 7, 10, 100])
+def test_realtime_tick_is_the_period_rounded_up_to_whole_ns(m: int) -> None:
+    """The realtime pacing timer never ticks before its period's end: rclpy truncates the
+    period to integer ns (``int(s * 1e9)``), and the tick rounds the period up, by < 1 ns."""
+    period = m * load_scenario().grid.dt
+    tick_ns = int(float(realtime_tick_s(period)) * 1e9)  # what rclpy.Timer does
+    assert 0.0 <= tick_ns - period * 1e9 < 1.0
