@@ -19,11 +19,13 @@ tested). Modes (parameter ``sim.mode``):
   reached and publishes the period (at most two periods at once: the rest is counted as
   *overruns*); a force wakes the plant at once: the steps that ended before it arrived
   are stepped with the held force, then the step in progress with the new force, so it
-  takes effect on arrival instead of waiting for a tick (that step ends less than one
-  step ahead of wall time; its period is published by the timer, never early; only the
-  recorder's ``/dcv/truth/state`` of that step may go out up to dt early). The
-  newest force received wins (one slot, nothing queues); a period whose own force never
-  took effect is a deadline miss (the previous force was held).
+  takes effect on arrival instead of waiting for a tick. If that force is the period's
+  own (stamped at its first step), nothing else can take effect before the period ends,
+  so the rest of the period is stepped at once as well (the plant is then up to one
+  period ahead of wall time). Steps stepped ahead are published by the timer with their
+  period, never early. The newest force received wins (one slot, nothing queues); a
+  period whose own force never took effect is a deadline miss (the previous force was
+  held).
 - ``open_loop``: no controller; the plant steps as fast as possible with U = 0.
 
 The loop latency (wall time from publishing the sample a force was computed from to
@@ -126,6 +128,7 @@ class PlantSimNode(Node):
         self._wait_started = 0.0
         self._wall0 = 0.0
         self._unpublished = False  # realtime: a period stepped ahead of wall time
+        self._ahead_truth: list[bytes] = []  # its truth states, sent with its batch
         self._next_diag_k = 0
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK.ros_name, qos_of(topics.CLOCK))
         self.pub_batch = self.create_publisher(
@@ -259,12 +262,19 @@ class PlantSimNode(Node):
 
     def apply_on_arrival(self) -> None:
         """Realtime, a force arrived: the steps that ended before it (held force), then the
-        step in progress with the waiting force at once; that step ends less than dt ahead
-        of wall time, so its period (if it completes one) is published by the timer."""
+        step in progress with the waiting force at once. If it is this period's own force
+        (stamped at its first step), no other force can take effect before the period
+        ends (an older or equal stamp is stale, a newer one belongs to a later period), so
+        the rest of the period is stepped now too: the timer then only publishes it, at
+        its end (nothing of it goes out earlier)."""
         if self.step_due() < 0 or self.done:
             return
         waiting = self.schedule.waiting()
-        if waiting is not None and waiting <= self.plant.k:
+        if waiting is None or waiting > self.plant.k:
+            return
+        own = waiting == self.plant.k - self.plant.k % self.m
+        self.step_one(None, ahead=True)
+        while own and not self.done and self.plant.k % self.m:
             self.step_one(None, ahead=True)
 
     def step_period(self, force: float | None) -> None:
@@ -297,7 +307,7 @@ class PlantSimNode(Node):
                 self._unpublished = True
             else:
                 self.publish_period()
-        self.publish_truth_state()  # after the batch: the loop's message goes out first
+        self.publish_truth_state(hold=ahead)  # after the batch: the loop's message first
 
     def record_sample(self) -> None:
         """The sample arriving at the current step and the truth row, into the batch."""
@@ -305,11 +315,16 @@ class PlantSimNode(Node):
             self.batch.sample(self.plant.k, self.plant.measurement())
         self.batch.row(truth_summary_vector(self.plant, self.last_force))
 
-    def publish_truth_state(self) -> None:
-        """The full truth state, every ``sim.truth_decimation`` steps."""
+    def publish_truth_state(self, *, hold: bool = False) -> None:
+        """The full truth state, every ``sim.truth_decimation`` steps (``hold``: a step
+        ahead of wall time, sent after its period's batch)."""
         if self.plant.k % self.scenario.sim.truth_decimation == 0:
             p = self.plant
-            self.pub_state.publish(wire.truth_state(p.t, p.X, p.Y, p.b0, p.b_L, p.z, p.w))
+            data = wire.truth_state(p.t, p.X, p.Y, p.b0, p.b_L, p.z, p.w)
+            if hold:
+                self._ahead_truth.append(data)
+            else:
+                self.pub_state.publish(data)
 
     def publish_period(self) -> None:
         """/clock, the period's batch (samples and applied forces), its truth rows."""
@@ -335,6 +350,9 @@ class PlantSimNode(Node):
         if samples:
             self.schedule.published(ks + len(samples) - 1, now)
         self.pub_truth.publish(wire.truth_summary(np.concatenate(rows), wire.seconds_to_ns(t)))
+        for data in self._ahead_truth:
+            self.pub_state.publish(data)
+        self._ahead_truth.clear()
         if k >= self._next_diag_k or self.done:
             self._next_diag_k = k + max(1, round(1.0 / self.grid.dt))
             self.publish_diagnostics()
