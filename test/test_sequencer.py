@@ -102,6 +102,28 @@ def test_overdue_force_is_held_after_the_plant_moved_on() -> None:
     assert seq.counts["force_holds"] == 1
 
 
+def test_a_running_plant_does_not_hold_the_wait_open() -> None:
+    """Realtime: the plant keeps reporting its clock (every 10 ms) while the force of
+    step 1 never comes (its batch was lost). The wait runs from when the clock passed
+    step 1, not from the latest report, so the observer holds the force 0.25 s later
+    instead of waiting for ever."""
+    seq, clock = _seq(n=1000, timeout=0.25)
+    seq.sample(0, 1.0)
+    seq.force(0, 7.0)
+    seq.sample(1, 1.0)
+    list(seq.actions())
+    held_at = None
+    for i in range(2, 200):  # the plant runs on: one clock report per 10 ms
+        clock.t = 0.01 * i
+        seq.clock(i)
+        if Action("advance", 1, 7.0) in list(seq.actions()):
+            held_at = clock.t
+            break
+    assert held_at is not None, "the observer waited for ever"
+    assert 0.26 <= held_at <= 0.28  # 0.25 s after the clock reached step 2 (t = 0.02)
+    assert seq.counts["force_holds"] == 1
+
+
 def test_zero_timeout_waits_for_evidence_only() -> None:
     seq, clock = _seq(timeout=0.0)
     seq.sample(0, 1.0)

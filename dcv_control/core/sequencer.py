@@ -24,6 +24,7 @@ Time enters only through the ``now`` callable (wall time in the node), so tests 
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Literal
@@ -75,7 +76,9 @@ class ObserverSequencer:
         self.updated = False
         self.clock_k = -1
         self.last_force = 0.0
-        self._clock_time = 0.0
+        #: (clock step, wall time it was first reported), increasing; entries below the
+        #: current step are dropped
+        self._clock_log: deque[tuple[int, float]] = deque()
         self._waiting_since = now()
         self.samples: dict[int, float | None] = {}
         self.forces: dict[int, float] = {}
@@ -92,7 +95,7 @@ class ObserverSequencer:
         """The plant reached step k (bounds *future* samples, starts the missing wait)."""
         if k > self.clock_k:
             self.clock_k = k
-            self._clock_time = self.now()
+            self._clock_log.append((k, self.now()))
 
     def drop_reason(self, k: int) -> str | None:
         """'stale', 'duplicate' or 'future' for a sample of step k to drop, else None."""
@@ -175,13 +178,23 @@ class ObserverSequencer:
         """The sample of step k will not come: a later one or the force did, or timeout."""
         if self.k in self.forces or any(j > self.k for j in self.samples):
             return True
-        return self.clock_k >= self.k and self._waited()
+        return self.clock_k >= self.k and self._waited(self.k)
 
     def _plant_moved_on(self) -> bool:
         """The plant is past step k (a later sample or clock) and the force is overdue."""
-        later = self.clock_k > self.k or any(j > self.k for j in self.samples)
-        return later and self._waited()
+        if any(j > self.k for j in self.samples):
+            return self._waited(None)
+        return self.clock_k > self.k and self._waited(self.k + 1)
 
-    def _waited(self) -> bool:
-        since = max(self._waiting_since, self._clock_time)
+    def _waited(self, clock_step: int | None) -> bool:
+        """``sample_timeout`` has passed since the observer reached step k and since the
+        plant's clock first reached ``clock_step``: measured from when the plant passed the
+        step, not from its latest clock, so a plant that keeps running (realtime) cannot
+        hold the wait open for ever."""
+        since = self._waiting_since
+        if clock_step is not None:
+            while len(self._clock_log) > 1 and self._clock_log[1][0] <= clock_step:
+                self._clock_log.popleft()  # keep the last report at or below clock_step
+            first = next((t for j, t in self._clock_log if j >= clock_step), None)
+            since = max(since, first if first is not None else self.now())
         return self.sample_timeout > 0.0 and self.now() - since > self.sample_timeout
