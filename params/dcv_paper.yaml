@@ -64,5 +64,6 @@
       force_timeout: 0.5 # lockstep wait for the force of a step (wall s)
       truth_decimation: 100  # full-state ground truth every this many steps
       start_subscribers: 1   # step 0 waits until the accelerometer has this many subscribers
+      recorders: 0           # recorders of every topic each publisher waits for (dcv-run: 1)
       measurement_noise_std: 0.0  # accelerometer noise (m/s^2)
       noise_seed: 2

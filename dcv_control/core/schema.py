@@ -84,6 +84,7 @@ class SimConfig:
     force_timeout: float = 0.5
     truth_decimation: int = 100
     start_subscribers: int = 1
+    recorders: int = 0
     measurement_noise_std: float = 0.0
     noise_seed: int = 2
 
@@ -176,6 +177,16 @@ _DESCRIBED: tuple[
         "sim.start_subscribers",
         "-",
         "step 0 waits for this many accelerometer subscribers",
+        (0, 1000),
+        None,
+        (),
+    ),
+    (
+        "sim.recorders",
+        "-",
+        "recorders of every topic (dcv-run's: 1); the plant's /clock and truth publishers, "
+        "the observer's estimates and the controller's force each wait until they have "
+        "matched this many subscribers besides the loop's own",
         (0, 1000),
         None,
         (),

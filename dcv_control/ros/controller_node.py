@@ -301,8 +301,9 @@ class ControllerNode(LifecycleNode):
         that no force of a short run is lost to a late match (checked until true)."""
         if not self._consumers_ready:
             matched = self.pub.get_subscription_count()
-            self._consumers_ready = matched >= 1 and matched >= self.count_subscribers(
-                self.pub.topic_name  # resolved and remapped, as the subscribers see it
+            self._consumers_ready = (
+                matched >= 1 + self.scenario.sim.recorders  # the plant and the recorders
+                and matched >= self.count_subscribers(self.pub.topic_name)  # resolved name
             )
         return self._consumers_ready
 

@@ -323,7 +323,9 @@ class ObserverNode(Node):
                 matched >= 1
                 and self.count_publishers(self.resolve_topic_name(topics.FORCE.ros_name)) >= 1
                 and matched >= self.count_subscribers(self.pub.topic_name)
+                and matched >= 1 + self.scenario.sim.recorders
                 and all_matched(self, self.pub_physical)
+                and self.pub_physical.get_subscription_count() >= self.scenario.sim.recorders
             )
         return self._consumers_ready
 

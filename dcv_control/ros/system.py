@@ -580,7 +580,9 @@ def _run_recorded(
     discovery_wait_s: float,
 ) -> RunOutcome:
     # the batch's subscribers before step 0: the observer and the recorder
-    run_params = write_run_params(params, {"sim.start_subscribers": 2, **overrides}, work)
+    run_params = write_run_params(
+        params, {"sim.start_subscribers": 2, "sim.recorders": 1, **overrides}, work
+    )
     env = _ros_env()
     os.environ.update({k: v for k, v in env.items() if k.startswith(("ROS_", "AMENT"))})
     context = Context()

@@ -225,7 +225,9 @@ class PlantSimNode(Node):
     def truth_matched(self) -> bool:
         """Every discovered subscriber of /clock and the truth topics is matched (a
         recorder's first messages are not lost to a late match on this side)."""
-        return all(all_matched(self, p) for p in (self.pub_clock, self.pub_truth, self.pub_state))
+        pubs = (self.pub_clock, self.pub_truth, self.pub_state)
+        recorders = self.scenario.sim.recorders
+        return all(all_matched(self, p) and p.get_subscription_count() >= recorders for p in pubs)
 
     # -- stepping --------------------------------------------------------------------------
     def advance_while_ready(self) -> None:
