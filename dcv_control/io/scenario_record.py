@@ -125,6 +125,11 @@ def parse_value(name: str, text: str, default: Any, where: str) -> Any:
     return text
 
 
+#: Parameters that change no number of a run (start-up coordination of the nodes), added
+#: after bags were recorded: a bag without them takes their defaults.
+DEFAULTED_IF_MISSING: frozenset[str] = frozenset({"sim.recorders"})
+
+
 def params_from_custom_data(custom: Mapping[str, Any], bag: str = "") -> dict[str, Any] | None:
     """The flattened parameters a bag's ``custom_data`` carries; None if it carries none.
 
@@ -137,11 +142,17 @@ def params_from_custom_data(custom: Mapping[str, Any], bag: str = "") -> dict[st
         return None
     where = f"bag {bag!r} custom_data"
     defaults = parameter_defaults()
-    missing = [name for name in known_parameter_names() if name not in custom]
+    missing = [
+        name
+        for name in known_parameter_names()
+        if name not in custom and name not in DEFAULTED_IF_MISSING
+    ]
     if missing:
         raise ScenarioRecordError(f"{where} lacks the scenario parameters {', '.join(missing)}")
-    return {
-        key: parse_value(key, str(text), defaults[key], where)
+    params = {n: defaults[n] for n in DEFAULTED_IF_MISSING if n in defaults}
+    params.update(
+        (key, parse_value(key, str(text), defaults[key], where))
         for key, text in custom.items()
         if key in defaults
-    }
+    )
+    return params
