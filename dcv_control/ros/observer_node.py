@@ -214,10 +214,10 @@ class ObserverNode(Node):
                 self.counts["nonfinite_forces"] += 1
             else:
                 self.seq.force(batch.k_force + i, force)
-        for i, a in enumerate(batch.samples):
-            self.queue_sample(batch.k_sample + i, self.checked_value(a))
         last = max(batch.k_sample + len(batch.samples) - 1, batch.k_force + len(batch.forces))
-        self.seq.clock(last)
+        self.seq.clock(last)  # before its samples: they are the plant's own, never *future*
+        for i, a in enumerate(batch.samples):  # (after a lost batch they are > 50 steps
+            self.queue_sample(batch.k_sample + i, self.checked_value(a))  # past the old clock)
         self.process()
 
     def on_accel(self, data: bytes) -> None:
