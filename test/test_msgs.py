@@ -57,6 +57,20 @@ def _analyze_json(bag: Path) -> dict[str, Any]:
     return doc
 
 
+def _assert_same_summary(old: dict[str, Any], new: dict[str, Any], path: str = "") -> None:
+    """Key by key: the same keys, equal values, floats to 1e-12 relative (the fixture bag
+    was written on another machine: numpy's SIMD paths may round the last bit apart)."""
+    assert sorted(old) == sorted(new), path
+    for key, a in old.items():
+        b, where = new[key], f"{path}/{key}"
+        if isinstance(a, dict):
+            _assert_same_summary(a, b, where)
+        elif isinstance(a, float) and isinstance(b, float):
+            assert math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-300), (where, a, b)
+        else:
+            assert a == b, (where, a, b)
+
+
 def test_old_layout_bag_analysed_as_the_typed_one(sim_bag: Path) -> None:
     """The committed Float64MultiArray bag (dcv-sim before dcv_crane_msgs) and today's
     typed bag of the same scenario give the same dcv-analyze summary, key by key."""
@@ -67,7 +81,7 @@ def test_old_layout_bag_analysed_as_the_typed_one(sim_bag: Path) -> None:
     old, new = _analyze_json(OLD_BAG), _analyze_json(sim_bag)
     old.pop("bag")
     new.pop("bag")
-    assert json.dumps(old, sort_keys=True) == json.dumps(new, sort_keys=True)
+    _assert_same_summary(old, new)
     assert old["steps"] == 51 and old["topics"][ACCEL_BATCH.name] == 26
 
 
