@@ -2,15 +2,16 @@
 
 A bag is a directory ``NAME/`` holding ``metadata.yaml`` and the MCAP files
 ``NAME_0.mcap``, ``NAME_1.mcap``, ... (a rosbag2 *split* bag, as
-``ros2 bag record --max-bag-duration`` makes). Every file is written by
-``rosbags.rosbag2.Writer`` with ``StoragePlugin.MCAP``: ros2msg schemas embedded,
-``cdr`` serialisation, the offered QoS of each :class:`~dcv_control.io.topics.TopicSpec`
-in the channel metadata and in ``metadata.yaml``.
+``ros2 bag record --max-bag-duration`` makes). Every file is written with the ``mcap``
+library in the layout of rosbag2's MCAP storage: ros2msg schemas embedded (the message
+definitions rosbags' typestore generates), ``cdr`` serialisation, the offered QoS of each
+:class:`~dcv_control.io.topics.TopicSpec` in the channel metadata and in ``metadata.yaml``;
+rosbags, ``mcap`` and mcap-ros2-support read them.
 
 Surviving a kill
 ----------------
-rosbags' MCAP writer keeps the open chunk (up to 1 MiB) in memory and writes the
-summary and footer only in ``close()``; ``metadata.yaml`` too is written only
+The MCAP writer keeps the open chunk (up to 1 MiB) in memory and writes the
+summary and footer only when the file is finished; ``metadata.yaml`` too is written only
 then. A bag whose writer never closed has no ``metadata.yaml`` (rosbags'
 ``AnyReader`` refuses the directory) and an MCAP file without footer (rosbags'
 reader and ``mcap``'s seeking reader refuse the file). Hence:
@@ -57,6 +58,10 @@ DEFAULT_SPLIT_NS = NS_PER_S
 #: Directory inside the bag that holds the file being written.
 ACTIVE_DIR = ".active"
 ROSBAG2_VERSION: Literal[9] = 9
+#: The ``library`` field of every MCAP file's header.
+MCAP_LIBRARY = "dcv_crane"
+#: libyaml's dumper where PyYAML has it (4x faster than the pure-Python one).
+_YAML_DUMPER: Any = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 
 class RecordingError(ValueError):
@@ -111,6 +116,58 @@ class _TopicDef:
     rihs01: str
     qos: Any
     topic: str  # the name in the bag (the system's namespace applied)
+    qos_v9: Any  # the offered QoS as metadata.yaml lists it (rosbag2 version 9)
+    qos_text: str  # the same as YAML text, the MCAP channel's ``offered_qos_profiles``
+
+
+def _topic_def(spec: TopicSpec, msgdef: str, rihs01: str, topic: str) -> _TopicDef:
+    from rosbags.rosbag2.metadata import dump_qos_v9
+
+    qos = offered_qos(spec)
+    qos_v9 = dump_qos_v9([qos])
+    text = qos_v9 if isinstance(qos_v9, str) else yaml.dump(qos_v9, Dumper=_YAML_DUMPER)
+    return _TopicDef(spec, msgdef, rihs01, qos, topic, qos_v9, text.strip())
+
+
+class _McapFile:
+    """One MCAP file of a bag, written with the ``mcap`` library (profile ``ros2``).
+
+    The layout rosbag2 and rosbags write: one ``ros2msg`` schema per message type, one
+    ``cdr`` channel per topic whose metadata holds the ``offered_qos_profiles``, messages
+    with log time = publish time, chunks of up to 1 MiB, no compression. Opening and closing
+    a file costs well under a millisecond (rosbags' ``Writer`` spent about 50 ms of YAML
+    on each, once per split: a burst that delayed the realtime loop every second).
+    """
+
+    def __init__(self, path: Path, topic_defs: Mapping[str, _TopicDef]) -> None:
+        from mcap.writer import CompressionType
+        from mcap.writer import Writer as McapWriter
+
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.path = path
+        self._stream = path.open("xb")
+        self._writer = McapWriter(self._stream, compression=CompressionType.NONE)
+        self._writer.start(profile="ros2", library=MCAP_LIBRARY)
+        schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        for name, t in topic_defs.items():
+            if t.spec.msgtype not in schemas:
+                schemas[t.spec.msgtype] = self._writer.register_schema(
+                    t.spec.msgtype, "ros2msg", t.msgdef.encode()
+                )
+            self._channels[name] = self._writer.register_channel(
+                t.topic, "cdr", schemas[t.spec.msgtype], {"offered_qos_profiles": t.qos_text}
+            )
+        #: messages written to this file, per topic name
+        self.counts: dict[str, int] = dict.fromkeys(topic_defs, 0)
+
+    def write(self, name: str, timestamp_ns: int, data: bytes | memoryview) -> None:
+        self._writer.add_message(self._channels[name], timestamp_ns, bytes(data), timestamp_ns)
+        self.counts[name] += 1
+
+    def close(self) -> None:
+        self._writer.finish()  # type: ignore[no-untyped-call]
+        self._stream.close()
 
 
 _OPEN: weakref.WeakSet[BagRecorder] = weakref.WeakSet()
@@ -224,12 +281,11 @@ class BagRecorder:
                 name = system_topic_name(spec, namespace)
             except NamespaceError as exc:
                 raise RecordingError(f"bag {str(self.path)!r}: {exc}") from exc
-            self._topics[spec.name] = _TopicDef(spec, msgdef, rihs01, offered_qos(spec), name)
+            self._topics[spec.name] = _topic_def(spec, msgdef, rihs01, name)
         self._custom = {str(k): str(v) for k, v in (custom_data or {}).items()}
         self._counts: dict[str, int] = dict.fromkeys(self._topics, 0)
         self._files: list[_FileInfo] = []
-        self._writer: Any = None
-        self._connections: dict[str, Any] = {}
+        self._writer: _McapFile | None = None
         self._segment: int | None = None
         self._current: _FileInfo | None = None
         self._closed = False
@@ -325,9 +381,9 @@ class BagRecorder:
             elif self._segment is not None and segment > self._segment:
                 self._finish_file()
                 self._open_file(ts, segment)
-            self._writer.write(self._connections[spec.name], ts, cdr_bytes)
-            cur = self._current
-            assert cur is not None
+            cur, writer = self._current, self._writer
+            assert cur is not None and writer is not None
+            writer.write(spec.name, ts, cdr_bytes)
             cur.count += 1
             cur.start_ns = min(cur.start_ns, ts)
             cur.end_ns = max(cur.end_ns, ts)
@@ -415,24 +471,8 @@ class BagRecorder:
         return f"{self.path.name}_{index}"
 
     def _open_file(self, ts: int, segment: int) -> None:
-        from rosbags.rosbag2 import StoragePlugin, Writer
-
         name = self._file_name(len(self._files))
-        stage = self.path / ACTIVE_DIR / name
-        writer = Writer(stage, version=ROSBAG2_VERSION, storage_plugin=StoragePlugin.MCAP)
-        writer.open()
-        self._connections = {
-            t.spec.name: writer.add_connection(
-                t.topic,
-                t.spec.msgtype,
-                msgdef=t.msgdef,
-                rihs01=t.rihs01,
-                serialization_format="cdr",
-                offered_qos_profiles=[t.qos],
-            )
-            for t in self._topics.values()
-        }
-        self._writer = writer
+        self._writer = _McapFile(self.path / ACTIVE_DIR / name / f"{name}.mcap", self._topics)
         self._segment = segment
         self._current = _FileInfo(f"{name}.mcap", ts, ts, 0)
 
@@ -441,15 +481,12 @@ class BagRecorder:
         cur, self._current = self._current, None
         assert writer is not None and cur is not None
         writer.close()
-        stage = writer.path
-        os.replace(stage / cur.name, self.path / cur.name)
-        shutil.rmtree(stage, ignore_errors=True)
+        os.replace(writer.path, self.path / cur.name)
+        shutil.rmtree(writer.path.parent, ignore_errors=True)
         self._files.append(cur)
         self._write_metadata()
 
     def _metadata(self) -> dict[str, Any]:
-        from rosbags.rosbag2.metadata import dump_qos_v9
-
         if self._files:
             start = min(f.start_ns for f in self._files)
             end = max(f.end_ns for f in self._files)
@@ -472,7 +509,7 @@ class BagRecorder:
                             "name": t.topic,
                             "type": t.spec.msgtype,
                             "serialization_format": "cdr",
-                            "offered_qos_profiles": dump_qos_v9([t.qos]),
+                            "offered_qos_profiles": t.qos_v9,
                             "type_description_hash": t.rihs01,
                         },
                         "message_count": per_topic[t.spec.name],
@@ -498,14 +535,15 @@ class BagRecorder:
     def _listed_counts(self) -> dict[str, int]:
         counts = dict(self._counts)
         if self._writer is not None:  # not yet listed: the open file's messages
-            for name, conn in self._connections.items():
-                counts[name] -= self._writer.counts[conn.id]
+            for name, count in self._writer.counts.items():
+                counts[name] -= count
         return counts
 
     def _write_metadata(self) -> None:
         target = self.path / "metadata.yaml"
         tmp = self.path / "metadata.yaml.tmp"
-        tmp.write_text(yaml.safe_dump(self._metadata(), sort_keys=False), encoding="utf-8")
+        text = yaml.dump(self._metadata(), Dumper=_YAML_DUMPER, sort_keys=False)
+        tmp.write_text(text, encoding="utf-8")
         os.replace(tmp, target)
 
 
