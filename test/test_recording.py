@@ -308,3 +308,23 @@ def test_rclpy_bytes_recorded_and_read_back(tmp_path: Path) -> None:
     assert (
         wire.decode(PARAMETER_EVENTS.msgtype, raw).changed_parameters[0].value.double_value == 2.0
     )
+
+
+@pytest.mark.parametrize("seconds", [0, 1, 5])
+def test_metadata_text_is_the_metadata(tmp_path: Path, seconds: int) -> None:
+    """metadata.yaml, spliced from per-file fragments, parses to exactly the document
+    rendered whole, with 0, 1 and 5 finished files and custom data."""
+    with BagRecorder(tmp_path / "b", custom_data={"k": "v: 1"}, handle_signals=False) as rec:
+        for s in range(seconds):
+            for k in range(3):
+                t = s * 1_000_000_000 + k * MS
+                rec.write(CLOCK, t, wire.clock(t))
+        if seconds:
+            rec.write(CLOCK, seconds * 1_000_000_000, wire.clock(seconds * 1_000_000_000))
+        text = (tmp_path / "b" / "metadata.yaml").read_text()
+        assert yaml.safe_load(text) == yaml.safe_load(yaml.safe_dump(rec._metadata()))
+        info = yaml.safe_load(text)["rosbag2_bagfile_information"]
+        assert len(info["files"]) == len(info["relative_file_paths"]) == seconds
+        assert [f["message_count"] for f in info["files"]] == [3] * seconds
+    final = yaml.safe_load((tmp_path / "b" / "metadata.yaml").read_text())
+    assert len(final["rosbag2_bagfile_information"]["files"]) == seconds + (1 if seconds else 0)

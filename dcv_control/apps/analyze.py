@@ -329,7 +329,9 @@ def iter_messages(
     else:
         for f in files:
             yield from _salvaged(f, f.name in truncated, warnings, wanted, ns)
-    active = sorted((bag / ACTIVE_DIR).glob("*/*.mcap")) if (bag / ACTIVE_DIR).is_dir() else []
+    # the open file: .active/NAME_k.mcap (.active/NAME_k/NAME_k.mcap before session 5)
+    stage = bag / ACTIVE_DIR
+    active = sorted([*stage.glob("*.mcap"), *stage.glob("*/*.mcap")]) if stage.is_dir() else []
     for f in active:
         yield from _salvaged(f, True, warnings, wanted, ns)
 

@@ -62,6 +62,8 @@ ROSBAG2_VERSION: Literal[9] = 9
 MCAP_LIBRARY = "dcv_crane"
 #: libyaml's dumper where PyYAML has it (4x faster than the pure-Python one).
 _YAML_DUMPER: Any = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+#: Placeholder of a per-file list in the rendered metadata (a plain YAML scalar).
+_LIST_MARK = "DCV_SPLICED_LIST_"
 
 
 class RecordingError(ValueError):
@@ -107,6 +109,24 @@ class _FileInfo:
     start_ns: int
     end_ns: int
     count: int
+    #: the file's items of metadata.yaml's two lists (rendered when the file is finished)
+    yaml_path: str = ""
+    yaml_entry: str = ""
+
+    def render(self) -> None:
+        """Render the file's ``relative_file_paths`` and ``files`` items (indent 2)."""
+        entry = {
+            "path": self.name,
+            "starting_time": {"nanoseconds_since_epoch": self.start_ns},
+            "duration": {"nanoseconds": self.end_ns - self.start_ns},
+            "message_count": self.count,
+        }
+        self.yaml_path = _indent(yaml.dump([self.name], Dumper=_YAML_DUMPER))
+        self.yaml_entry = _indent(yaml.dump([entry], Dumper=_YAML_DUMPER, sort_keys=False))
+
+
+def _indent(text: str) -> str:
+    return "".join("  " + line for line in text.splitlines(keepends=True))
 
 
 @dataclass(frozen=True)
@@ -472,7 +492,7 @@ class BagRecorder:
 
     def _open_file(self, ts: int, segment: int) -> None:
         name = self._file_name(len(self._files))
-        self._writer = _McapFile(self.path / ACTIVE_DIR / name / f"{name}.mcap", self._topics)
+        self._writer = _McapFile(self.path / ACTIVE_DIR / f"{name}.mcap", self._topics)
         self._segment = segment
         self._current = _FileInfo(f"{name}.mcap", ts, ts, 0)
 
@@ -482,7 +502,7 @@ class BagRecorder:
         assert writer is not None and cur is not None
         writer.close()
         os.replace(writer.path, self.path / cur.name)
-        shutil.rmtree(writer.path.parent, ignore_errors=True)
+        cur.render()
         self._files.append(cur)
         self._write_metadata()
 
@@ -532,6 +552,25 @@ class BagRecorder:
             }
         }
 
+    def _metadata_text(self) -> str:
+        """``metadata.yaml``'s text: :meth:`_metadata` as YAML, its two per-file lists
+        spliced in from fragments rendered once per file (rendering the whole document at
+        every split grew with the number of files: 10 ms at 50 files, seconds per split
+        after an hour of recording)."""
+        meta = self._metadata()
+        info = meta["rosbag2_bagfile_information"]
+        lists = {
+            "relative_file_paths": [f.yaml_path for f in self._files],
+            "files": [f.yaml_entry for f in self._files],
+        }
+        for key in lists:
+            info[key] = _LIST_MARK + key
+        text: str = yaml.dump(meta, Dumper=_YAML_DUMPER, sort_keys=False)
+        for key, fragments in lists.items():
+            body = ":\n" + "".join(fragments) if fragments else ": []\n"
+            text = text.replace(f"{key}: {_LIST_MARK}{key}\n", key + body, 1)
+        return text
+
     def _listed_counts(self) -> dict[str, int]:
         counts = dict(self._counts)
         if self._writer is not None:  # not yet listed: the open file's messages
@@ -542,8 +581,7 @@ class BagRecorder:
     def _write_metadata(self) -> None:
         target = self.path / "metadata.yaml"
         tmp = self.path / "metadata.yaml.tmp"
-        text = yaml.dump(self._metadata(), Dumper=_YAML_DUMPER, sort_keys=False)
-        tmp.write_text(text, encoding="utf-8")
+        tmp.write_text(self._metadata_text(), encoding="utf-8")
         os.replace(tmp, target)
 
 

@@ -28,6 +28,7 @@ start-up is refused.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import ctypes
 import json
 import math
@@ -40,7 +41,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
@@ -395,6 +396,43 @@ class RunOutcome:
     failure: str = ""
 
 
+#: Nice increment of dcv-run's own threads (the recorder) while a realtime run's nodes
+#: run in their own processes: a node that wakes takes a core from the recorder at once,
+#: and the recorder (keep-all, reliable) catches up between periods
+#: (``docs/performance.md``, "Realtime mode on this machine").
+RECORDER_NICE_REALTIME = 10
+
+
+def _own_threads() -> list[int]:
+    """Thread ids of this process (Linux keeps the nice value per thread); [0] elsewhere."""
+    try:
+        return [int(tid) for tid in os.listdir("/proc/self/task")]
+    except OSError:
+        return [0]
+
+
+@contextlib.contextmanager
+def lowered_priority(increment: int) -> Iterator[None]:
+    """Raise the nice value of every thread of this process by ``increment`` (capped at
+    19) for the block; restore it after where the OS allows (lowering a nice value back
+    may need privilege: then it stays raised). ``increment <= 0``: no change."""
+    before: dict[int, int] = {}
+    if increment > 0:
+        for tid in _own_threads():
+            try:
+                nice = os.getpriority(os.PRIO_PROCESS, tid)
+                os.setpriority(os.PRIO_PROCESS, tid, min(19, nice + increment))
+                before[tid] = nice
+            except OSError:  # the thread ended meanwhile
+                continue
+    try:
+        yield
+    finally:
+        for tid, nice in before.items():
+            with contextlib.suppress(OSError):
+                os.setpriority(os.PRIO_PROCESS, tid, nice)
+
+
 class _Run:
     """One ``dcv-run``: the recorder, the children, the supervision loop."""
 
@@ -620,7 +658,9 @@ def _run_recorded(
             nodes += run.start_composed(run_params, executor, context)
         else:
             run.start_processes(run_params, env)
-        run.supervise(executor, rec, stop, work)
+        realtime = run.mode == "processes" and run.scenario.sim.mode == "realtime"
+        with lowered_priority(RECORDER_NICE_REALTIME if realtime else 0):
+            run.supervise(executor, rec, stop, work)
         t_end = rec.now_ns / wire.NS_PER_S
         if t_end + 0.5 * run.scenario.grid.dt < run.end_s:
             raise ChildExitError(
