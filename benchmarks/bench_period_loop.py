@@ -42,6 +42,30 @@ def _run(overrides: dict[str, object], domain: int) -> tuple[dict[str, object], 
     return summarize(run), lat
 
 
+def _cpu_ticks() -> list[int]:
+    """The machine's ``cpu`` line of /proc/stat (user nice system idle iowait irq softirq
+    steal ...), in ticks; [] where there is none."""
+    try:
+        with open("/proc/stat") as f:
+            return [int(v) for v in f.readline().split()[1:]]
+    except OSError:
+        return []
+
+
+def _machine(before: list[int]) -> str:
+    """``busy B %, steal S %`` of all cores since ``before``: steal is the time the
+    hypervisor gave this VM's cores to others (a shared host), the figure that decides
+    whether a wake-up waits."""
+    after = _cpu_ticks()
+    if not before or len(after) < 8:
+        return "cpu n/a"
+    d = [a - b for a, b in zip(after, before, strict=False)]
+    total = max(1, sum(d[:8]))
+    busy = total - d[3] - d[4] - d[7]
+    load = os.getloadavg()[0]
+    return f"busy {100 * busy / total:.0f} %, steal {100 * d[7] / total:.1f} %, load {load:.1f}"
+
+
 def _fmt(x: object, scale: float = 1.0, spec: str = ".2f") -> str:
     return "n/a" if x is None else format(float(x) * scale, spec)  # type: ignore[arg-type]
 
@@ -75,7 +99,9 @@ def main() -> None:
         return
     for i in range(args.repeat):
         over = {"sim.duration": args.realtime_s, "sim.mode": "realtime"}
+        ticks = _cpu_ticks()
         s, lat = _run(over, base + 1)
+        machine = _machine(ticks)
         n10 = max(1, lat.size * 10 // max(1, int(args.realtime_s)))
         first, last = lat[:n10], lat[-n10:]
         periods = args.realtime_s / float(s["control_period_s"] or 0.01)  # type: ignore[arg-type]
@@ -87,7 +113,7 @@ def main() -> None:
             f"{_fmt(s['loop_latency_p99_s'], 1e3, '.3f')} ms; p99 first 10 s "
             f"{1e3 * np.percentile(first, 99):.3f} ms, last 10 s "
             f"{1e3 * np.percentile(last, 99):.3f} ms; deadline misses {miss} of "
-            f"{periods:.0f} periods ({100 * miss / periods:.3f} %)",
+            f"{periods:.0f} periods ({100 * miss / periods:.3f} %); machine {machine}",
             flush=True,
         )
 

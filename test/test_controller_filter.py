@@ -132,7 +132,7 @@ def test_G_at_zero_matches_static_gain() -> None:
     be = s.q * al[-1] * np.exp(-s.c2 * (1.0 - x) / s.q2)
     Y = -float(s.B1[0, 0]) * al[-1] / tc.Ahat1
     g0 = (
-        tc.kz * 1.0
+        tc.kz / float(s.C0[0, 0])  # xi^ = C0 Z^ = 1
         + tc.M_Y * Y
         + np.trapezoid(tc.M_alpha * al, x)
         + np.trapezoid(tc.M_beta * be, x)

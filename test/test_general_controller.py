@@ -66,9 +66,10 @@ def test_dcv_forces_through_the_vector_code_equal_the_paper_law() -> None:
 
 
 def test_scalar_target_coefficients_and_G() -> None:
-    """The target coefficients equal the scalar ones; G(s) differs from the scalar
-    ``transfer_G`` by a constant: the scalar adds kz = q1 Kbar1(0) (the coefficient of Z^)
-    where eq:Gs has q1 C0^+ Kbar1(0) (the coefficient of xi^ = C0 Z^)."""
+    """The target coefficients equal the scalar ones, and so does G(s): both take
+    eq:Gs's constant q1 C0^+ Kbar1(0) = kz / C0 (the coefficient of xi^ = C0 Z^; the scalar
+    ``transfer_G`` once added kz = q1 Kbar1(0), the coefficient of Z^, a factor C0 = 2 too
+    large for the DCV)."""
     dcv = GeneralSystem.dcv()
     vt = vector_target(dcv, DEFAULT_GAINS, solve_vector_controller_kernels(dcv, DEFAULT_GAINS, 203))
     st = target_coefficients(
@@ -88,9 +89,7 @@ def test_scalar_target_coefficients_and_G() -> None:
     om = np.linspace(0.0, 20.0, 41)
     gv = transfer_G_vector(dcv, vt, om)[:, 0]
     gs = transfer_G(dcv.sandwiched(), st, om)
-    c0 = dcv.C0[0, 0]
-    assert np.max(np.abs(gv - (gs - st.kz + st.kz / c0))) <= 1e-13 * np.max(np.abs(gs))
-    assert abs(st.kz - st.kz / c0) > 1e-2  # the difference is not rounding
+    assert np.max(np.abs(gv - gs)) <= 1e-13 * np.max(np.abs(gs))
 
 
 @pytest.mark.parametrize(("n", "m"), [(2, 3), (3, 2), (3, 3)])

@@ -216,7 +216,8 @@ def transfer_G(system: SandwichedSystem, tc: TargetCoefficients, omega: FloatArr
         ib = s_.q * ea[k0 : k0 + chunk] * (phase_b @ (wq * tc.M_beta))
         out[k0 : k0 + chunk] = ia + ib
     bracket = ym + out + tc.N1 * ea + tc.N2 * s_.q * eb * ea
-    return np.asarray(tc.kz + bracket / hs, dtype=np.complex128)
+    # G multiplies xi^ = C0 Z^: its constant is kz / C0 = q1 C0^+ Kbar1(0) (eq:Gs)
+    return np.asarray(tc.kz / _scalar(s_.C0) + bracket / hs, dtype=np.complex128)
 
 
 @dataclass(frozen=True)
@@ -269,12 +270,14 @@ def compute_M_max(
     k = int(np.argmax(mag))
     coarse = float(np.max(mag[::2]))
     short = float(np.max(mag[: n // 2 + 1]))
-    # non-decaying part: kz + (N1 e_a + N2 q e_a e_b)/h
+    # non-decaying part: kz / C0 + (N1 e_a + N2 q e_a e_b)/h
     om1 = np.linspace(0.0, period, 4 * points_per_period + 1)
     sv = 1j * om1
     ea = np.exp(-(s_.c1 + sv) / s_.q1)
     eb = np.exp(-(s_.c2 + sv) / s_.q2)
-    asym = tc.kz + (tc.N1 * ea + tc.N2 * s_.q * eb * ea) / (1.0 - s_.p * s_.q * ea * eb)
+    asym = tc.kz / _scalar(s_.C0) + (tc.N1 * ea + tc.N2 * s_.q * eb * ea) / (
+        1.0 - s_.p * s_.q * ea * eb
+    )
     return MmaxResult(
         M_max=float(mag[k]),
         omega_at_max=float(om[k]),

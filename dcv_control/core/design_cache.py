@@ -89,7 +89,7 @@ Arrays = dict[str, NDArray[Any]]
 #: Layout of an entry file (bump when the file layout changes).
 FORMAT_VERSION = 1
 #: Version of the cached computations (bump when any of them changes its numbers).
-CODE_VERSION = 1
+CODE_VERSION = 2
 #: Environment variable naming the cache directory (``off``: no cache).
 ENV_VAR = "DCV_CACHE_DIR"
 _OFF = ("off", "none", "0", "false", "no")
