@@ -6,7 +6,6 @@ imports rclpy; the numerical core never does.
 
 from __future__ import annotations
 
-import array
 import math
 import os
 import signal
@@ -42,7 +41,6 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.timer import Timer
 from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import Imu
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from dcv_control.core.config import (
     DCV_NODES,
@@ -107,20 +105,6 @@ def force_msg(force: float, stamp: float, frame_id: str = "crane") -> WrenchStam
     msg.header.frame_id = frame_id
     msg.wrench.force.x = float(force)
     return msg
-
-
-def array_msg(values: FloatArray | Sequence[float], label: str) -> Float64MultiArray:
-    """A flat Float64MultiArray with one labelled dimension."""
-    data = np.ascontiguousarray(values, dtype=np.float64)
-    msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label=label, size=int(data.size), stride=int(data.size))]
-    msg.data = array.array("d", data.tobytes())  # 40x faster than a list for 4k doubles
-    return msg
-
-
-def array_of(msg: Float64MultiArray) -> FloatArray:
-    """Float64MultiArray -> numpy array."""
-    return np.asarray(msg.data, dtype=np.float64)
 
 
 def stamp_seconds(stamp_ns: int) -> float:
