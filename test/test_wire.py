@@ -467,3 +467,25 @@ def test_bad_bytes_raise_wire_error() -> None:
         wire.layout_vector("rosgraph_msgs/msg/Clock", wire.clock(0))
     with pytest.raises(wire.WireError, match="N \\+ 1 = 11"):
         wire.from_layout_vector(wire.TRUTH_STATE_TYPE, np.array([0, 0, 0, 0, 0, 10.0, 1.0]))
+
+
+@pytest.mark.skipif(not HAVE_RCLPY, reason="rclpy not importable")
+def test_nodes_diagnostics_bytes_read_by_rclpy() -> None:
+    """The nodes publish their /diagnostics as CDR bytes (ros_io.diagnostics_msg): rclpy
+    reads back the level (given as rclpy's bytes constant or an int), the strings and
+    every value, stamped to the ns."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from rclpy.serialization import deserialize_message
+
+    from dcv_control.ros.ros_io import diagnostics_msg
+
+    values = {"steps": 3000, "rate": "998.5", "ünï": 1.5e-7}
+    for level, code in ((DiagnosticStatus.WARN, 1), (2, 2)):
+        msg = deserialize_message(
+            diagnostics_msg("dcv/x", level, "m é", values, 12.3), DiagnosticArray
+        )
+        (st,) = msg.status
+        assert st.level == bytes([code]) and (st.name, st.message) == ("dcv/x", "m é")
+        assert st.hardware_id == "sim"
+        assert {kv.key: kv.value for kv in st.values} == {k: str(v) for k, v in values.items()}
+        assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (12, 300_000_000)

@@ -20,7 +20,6 @@ from typing import Any, Generic, TypeVar
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from numpy.typing import NDArray
 from rcl_interfaces.msg import (
@@ -53,6 +52,7 @@ from dcv_control.core.config import (
 )
 from dcv_control.core.parameters import ParameterValue
 from dcv_control.core.schema import SCHEMA
+from dcv_control.io import wire
 from dcv_control.io.topics import TopicSpec
 
 FloatArray = NDArray[np.float64]
@@ -364,19 +364,16 @@ class LiveTuning(Generic[T]):
 
 
 def diagnostics_msg(
-    name: str, level: int, message: str, values: dict[str, Any], stamp: float
-) -> DiagnosticArray:
-    """One DiagnosticStatus (hardware_id 'sim') with the values as strings, stamped ``stamp``."""
-    status = DiagnosticStatus(
-        level=level,
-        name=name,
-        message=message,
-        hardware_id="sim",
-        values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
+    name: str, level: int | bytes, message: str, values: dict[str, Any], stamp: float
+) -> bytes:
+    """One DiagnosticStatus (hardware_id 'sim') with the values as strings, stamped
+    ``stamp`` (s): the DiagnosticArray's CDR bytes (:func:`wire.diagnostic_array`), which
+    a DiagnosticArray publisher sends as they are."""
+    code = level[0] if isinstance(level, bytes) else int(level)  # rclpy's constants: bytes
+    status = wire.DiagnosticStatus(
+        name, code, message, "sim", {k: str(v) for k, v in values.items()}
     )
-    diag = DiagnosticArray(status=[status])
-    diag.header.stamp = time_msg(stamp)
-    return diag
+    return wire.diagnostic_array(wire.seconds_to_ns(stamp), [status])
 
 
 class RateMeter:
