@@ -21,6 +21,8 @@ endforeach()
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AccelBatch.msg"
+  "msg/GeneralBatch.msg"
+  "msg/GeneralState.msg"
   "msg/ObserverEstimate.msg"
   "msg/ObserverPhysical.msg"
   "msg/TruthSample.msg"

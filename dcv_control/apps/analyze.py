@@ -47,6 +47,8 @@ from dcv_control.io.topics import (
     ESTIMATE,
     ESTIMATE_HEADER,
     FORCE,
+    GENERAL_ESTIMATE,
+    GENERAL_TRUTH_STATE,
     TRUTH,
     TRUTH_STATE,
     TRUTH_STATE_HEADER,
@@ -105,6 +107,54 @@ class StateSeries:
     bL: FloatArray
     z: FloatArray
     w: FloatArray
+
+
+@dataclass
+class GeneralStates:
+    """A general system's snapshots (``dcv-run --system``): (t, X (n,), Y (m,), z, w) of
+    the plant's truth and of the observer's estimates (those recorded)."""
+
+    truth: list[tuple[float, FloatArray, FloatArray, FloatArray, FloatArray]] = field(
+        default_factory=list
+    )
+    estimates: list[tuple[float, FloatArray, FloatArray, FloatArray, FloatArray]] = field(
+        default_factory=list
+    )
+
+    def add(self, topic: str, msg: Any) -> None:
+        """One decoded ``GeneralState`` of ``topic``."""
+        row = (
+            float(msg.t),
+            np.asarray(msg.x, dtype=np.float64),
+            np.asarray(msg.y, dtype=np.float64),
+            np.asarray(msg.z, dtype=np.float64),
+            np.asarray(msg.w, dtype=np.float64),
+        )
+        (self.truth if topic == GENERAL_TRUTH_STATE.name else self.estimates).append(row)
+
+    def error_final(self) -> tuple[float | None, float | None]:
+        """``(t, sup |estimate - truth|)`` over X, Y, z, w at the last time both exist."""
+        by_t = {round(e[0] / SAME_STEP_S): e for e in self.estimates}
+        for tr in reversed(self.truth):
+            est = by_t.get(round(tr[0] / SAME_STEP_S))
+            if est is not None:
+                err = max(
+                    float(np.max(np.abs(a - b))) for a, b in zip(est[1:], tr[1:], strict=True)
+                )
+                return tr[0], err
+        return None, None
+
+    def decay_rate(self, dt: float) -> float | None:
+        """:func:`~dcv_control.core.metrics.state_decay_rate` of the truth's norm
+        sqrt((|z|^2 + |w|^2)/N + |X|^2 + |Y|^2), windows of one round trip 2 N dt."""
+        if len(self.truth) < 2:
+            return None
+        t = np.array([r[0] for r in self.truth])
+        n = max(self.truth[0][3].size - 1, 1)
+        norms = np.array(
+            [math.sqrt((z @ z + w @ w) / n + X @ X + Y @ Y) for _t, X, Y, z, w in self.truth]
+        )
+        return state_decay_rate(t, norms, 2.0 * n * dt)
 
 
 @dataclass
@@ -169,6 +219,7 @@ class Run:
     loop: LoopStats | None = None
     custom: dict[str, str] = field(default_factory=dict)
     salvaged: bool = False
+    general: GeneralStates | None = None
 
     def column(self, name: str) -> FloatArray:
         """A column of the truth summary by its TRUTH_SUMMARY_LAYOUT name."""
@@ -499,6 +550,7 @@ def load_run(
     pairs = pairer.pairs
     batches: list[wire.AccelBatch] = []
     n_summary = len(TRUTH_SUMMARY_LAYOUT)
+    general = GeneralStates()
 
     counts = _metadata_topics(info)
     types = metadata_types(info)
@@ -534,6 +586,8 @@ def load_run(
                 est_t.append(float(data[0]))
                 est_head.append(data[1:4].copy())
                 pairer.estimate(data)
+            elif topic in (GENERAL_TRUTH_STATE.name, GENERAL_ESTIMATE.name):
+                general.add(topic, wire.decode(types[topic], raw))
         bar.finish()
     except AnalysisError:
         raise
@@ -563,6 +617,7 @@ def load_run(
         custom=custom,
         salvaged=bool(info.get(TRUNCATED_KEY)) or (bag / ACTIVE_DIR).is_dir(),
         loop=_loop_stats(batches, custom),
+        general=general if general.truth or general.estimates else None,
     )
 
 
@@ -634,6 +689,8 @@ def state_decay_rate_of(run: Run) -> float | None:
     windows of one round trip 2 N dt (N cells of the truth, dt the summary's step)."""
     tr = run.truth
     t = run.column("t")
+    if tr is None and run.general is not None and t.size > 1:
+        return run.general.decay_rate(float(np.median(np.diff(t))))
     if tr is None or tr.t.size < 2 or t.size < 2:
         return None
     dt = float(np.median(np.diff(t)))
@@ -670,7 +727,7 @@ def _f(x: float | np.floating[Any] | None) -> float | None:
 def observer_error_final(run: Run) -> tuple[float | None, float | None]:
     """``(t, max |estimate - truth|)`` over X, Y, z, w at the last time both exist."""
     if run.matched is None or run.matched_truth is None:
-        return None, None
+        return run.general.error_final() if run.general is not None else (None, None)
     e, tr = run.matched, run.matched_truth
     i = -1
     err = max(

@@ -224,6 +224,14 @@ _OTHER: tuple[ParameterSpec, ...] = (
                   "start-up; false: it waits for the lifecycle transitions (configure, "
                   "activate) of a lifecycle manager",
                   scope="controller"),
+    ParameterSpec("system.file", "", "-",
+                  "a general system file (params/systems/*.yaml, docs/general_systems.md): "
+                  "the three nodes run its vector plant, observer and law, a new force every "
+                  "step, instead of the DCV of the other parameters; '' = the DCV",
+                  scope="scenario"),
+    ParameterSpec("system.cells", 0, "-",
+                  "with system.file: grid cells N of the general system (dt = 1/(N q1)); "
+                  "0 = dt closest to 1 ms", bounds=(0, 100000), scope="scenario"),
     ParameterSpec("observer.payload_velocity_at_start", PAPER_PAYLOAD_VELOCITY_AT_START, "m/s",
                   "Y(0), start of the velocity integrated from the accelerometer; a restarted "
                   "observer (first sample after step 0) starts from 0 m/s",

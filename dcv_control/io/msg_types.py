@@ -26,6 +26,8 @@ MESSAGES = (
     "ObserverPhysical",
     "TruthState",
     "TruthSummary",
+    "GeneralBatch",
+    "GeneralState",
 )
 
 

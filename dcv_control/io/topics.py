@@ -191,6 +191,51 @@ ALL_TOPICS: tuple[TopicSpec, ...] = (
     PARAMETER_EVENTS,
 )
 
+GENERAL_BATCH = TopicSpec(
+    "/dcv/general/output_batch",
+    "dcv_crane_msgs/msg/GeneralBatch",
+    depth=10,
+    rate="once per step (a general system's force is new every step)",
+    meaning=(
+        "dcv-run --system: the vector plant's report of one step, the delayed output pair "
+        "(y, y') = (C1 Y, C1 Y')(t_k - tau) and the force it held (docs/general_systems.md)"
+    ),
+)
+GENERAL_ESTIMATE = TopicSpec(
+    "/dcv/general/estimate",
+    "dcv_crane_msgs/msg/GeneralState",
+    depth=10,
+    rate="once per step",
+    meaning="dcv-run --system: the vector observer's estimate (X^, Y^, z^, w^) at t_k",
+)
+GENERAL_TRUTH_STATE = TopicSpec(
+    "/dcv/general/truth_state",
+    "dcv_crane_msgs/msg/GeneralState",
+    rate="every sim.truth_decimation steps",
+    meaning="dcv-run --system: the vector plant's full state (X, Y, z, w) at t_k",
+)
+
+#: The topics of a general system (``dcv-run --system FILE``): the scalar DCV's state
+#: topics are replaced by the vector ones; /dcv/truth/summary keeps its rows (t, the PDE
+#: energy, the force; NaN in the DCV's scalar columns) and /dcv/crane/force its type.
+GENERAL_SYSTEM_TOPICS: tuple[TopicSpec, ...] = (
+    CLOCK,
+    GENERAL_BATCH,
+    FORCE,
+    GENERAL_ESTIMATE,
+    TRUTH,
+    GENERAL_TRUTH_STATE,
+    DIAGNOSTICS,
+    PARAMETER_EVENTS,
+)
+#: Every topic either system records (the DCV's and the general system's).
+KNOWN_TOPICS: tuple[TopicSpec, ...] = (
+    *ALL_TOPICS,
+    GENERAL_BATCH,
+    GENERAL_ESTIMATE,
+    GENERAL_TRUTH_STATE,
+)
+
 #: /dcv/truth/summary: the fields of TruthSample, and the columns of a row: (name, unit)
 TRUTH_SUMMARY_LAYOUT: tuple[tuple[str, str], ...] = (
     ("t", "s"),
@@ -269,7 +314,7 @@ def canonical_topic(topic: str) -> tuple[str, str | None]:
     """
     if topic in GLOBAL_TOPIC_NAMES:
         return topic, None
-    for spec in ALL_TOPICS:
+    for spec in KNOWN_TOPICS:
         rel = spec.name.lstrip("/")
         if topic == spec.name:
             return spec.name, "/" if spec.name not in GLOBAL_TOPIC_NAMES else None
@@ -319,6 +364,8 @@ def _message_section(spec: TopicSpec, texts: dict[str, str]) -> list[str]:
 
 #: The typed topics, in the order of msg_docs/topics.md.
 TYPED_TOPICS: tuple[TopicSpec, ...] = (ACCEL_BATCH, ESTIMATE, ESTIMATE_PHYSICAL, TRUTH, TRUTH_STATE)
+#: The typed topics of a general system (GENERAL_TRUTH_STATE has GENERAL_ESTIMATE's type).
+GENERAL_TYPED_TOPICS: tuple[TopicSpec, ...] = (GENERAL_BATCH, GENERAL_ESTIMATE)
 
 
 def topics_markdown() -> str:
@@ -339,7 +386,7 @@ def topics_markdown() -> str:
         "| topic | type | QoS | rate | meaning |",
         "|---|---|---|---|---|",
     ]
-    for t in ALL_TOPICS:
+    for t in KNOWN_TOPICS:
         qos = f"{t.reliability}, {t.durability}, keep last {t.depth}"
         lines.append(f"| `{t.name}` | `{t.msgtype}` | {qos} | {t.rate} | {t.meaning} |")
     lines += [
@@ -369,6 +416,24 @@ def topics_markdown() -> str:
             sample = texts[msg_types.msg_type("TruthSample")]
             lines += [f"| `{n}` | `{t}` | {c} |" for t, n, c in msg_fields(sample)]
             lines += [""]
+    lines += [
+        "## General systems (`dcv-run --system FILE`)",
+        "",
+        "A run of a general system (X in R^n, Y in R^m, docs/general_systems.md) records",
+        "`/clock`, `/dcv/crane/force`, `/dcv/truth/summary`, `/diagnostics`,",
+        "`/parameter_events` as above and replaces the scalar state topics by",
+        "`/dcv/general/output_batch`, `/dcv/general/estimate` and",
+        "`/dcv/general/truth_state`. The truth summary's rows keep their columns: `t`,",
+        "`cable_energy` (the PDE energy `energy_density L/4 int (z^2 + w^2)` of the file's",
+        "`run.energy_density`), `force`; the DCV's scalar columns (crane and payload",
+        "velocity and displacement, payload acceleration) are NaN. The measurement is the",
+        "pair (y, y') = (C1 Y, C1 Y') at t - tau, two scalars per step whatever m: a new",
+        "message rather than a second array in `AccelBatch`, whose layout old bags and",
+        "`dcv-replay` keep.",
+        "",
+    ]
+    for spec in GENERAL_TYPED_TOPICS:
+        lines += _message_section(spec, texts)
     lines += _legacy_markdown()
     return "\n".join(lines)
 

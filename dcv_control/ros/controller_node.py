@@ -73,6 +73,7 @@ from dcv_control.core.parameters import ParameterValue
 from dcv_control.core.schema import scope_names
 from dcv_control.io import topics, wire
 from dcv_control.io.estimate_msg import EstimateLayoutError, estimate_from_message
+from dcv_control.ros.general_nodes import GeneralControllerNode, selected_file
 from dcv_control.ros.interfaces import ObserverEstimate
 from dcv_control.ros.ros_io import (
     LiveTuning,
@@ -400,7 +401,8 @@ def main(argv: list[str] | None = None) -> None:
     if wants_help(args):
         print("usage: controller [--ros-args --params-file FILE]\nDCV boundary controller.")
         return
-    raise SystemExit(run_node(ControllerNode, args))
+    general = selected_file(args, "controller")
+    raise SystemExit(run_node(GeneralControllerNode if general else ControllerNode, args))
 
 
 if __name__ == "__main__":

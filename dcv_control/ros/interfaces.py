@@ -123,6 +123,8 @@ PREFIX = _load()
 
 from dcv_crane_msgs.msg import (  # noqa: E402  (after _load: the path and the libraries)
     AccelBatch,
+    GeneralBatch,
+    GeneralState,
     ObserverEstimate,
     ObserverPhysical,
     TruthState,
@@ -132,13 +134,23 @@ from dcv_crane_msgs.msg import (  # noqa: E402  (after _load: the path and the l
 #: ROS type name -> rclpy class of the package's topic messages.
 MESSAGE_CLASSES: dict[str, type] = {
     f"{PACKAGE}/msg/{cls.__name__}": cls
-    for cls in (AccelBatch, ObserverEstimate, ObserverPhysical, TruthState, TruthSummary)
+    for cls in (
+        AccelBatch,
+        GeneralBatch,
+        GeneralState,
+        ObserverEstimate,
+        ObserverPhysical,
+        TruthState,
+        TruthSummary,
+    )
 }
 
 __all__ = [
     "MESSAGE_CLASSES",
     "PREFIX",
     "AccelBatch",
+    "GeneralBatch",
+    "GeneralState",
     "InterfacesError",
     "ObserverEstimate",
     "ObserverPhysical",

@@ -68,6 +68,7 @@ from dcv_control.core.config import (
     load_params_files,
     scenario_from_params,
 )
+from dcv_control.core.general.roles import GeneralSetup, setup_from_file
 from dcv_control.core.model import ModelError
 from dcv_control.io import topics, wire
 from dcv_control.io.recording import BagRecorder, RecordingError, check_output_path
@@ -136,6 +137,14 @@ RECORDER_GATE_CLOSED_LOOP = (
     topics.ESTIMATE_PHYSICAL,
 )
 RECORDER_GATE_OPEN_LOOP = (topics.CLOCK, topics.TRUTH, topics.TRUTH_STATE)
+#: The gate of a general system (``--system``): its batch is subscribed last.
+RECORDER_GATE_GENERAL = (
+    topics.CLOCK,
+    topics.TRUTH,
+    topics.GENERAL_TRUTH_STATE,
+    topics.FORCE,
+    topics.GENERAL_ESTIMATE,
+)
 
 
 class RecorderNode(Node):
@@ -160,19 +169,28 @@ class RecorderNode(Node):
         context: Context | None = None,
         closed_loop: bool = True,
         namespace: str = "/",
+        general: bool = False,
     ) -> None:
         super().__init__("dcv_recorder", context=context, namespace=namespace)
+        #: the DCV's topics, or a general system's (``dcv-run --system``)
+        self.topic_set = topics.GENERAL_SYSTEM_TOPICS if general else topics.ALL_TOPICS
+        self.batch = topics.GENERAL_BATCH if general else topics.ACCEL_BATCH
+        self.estimate = topics.GENERAL_ESTIMATE if general else topics.ESTIMATE
         self.system_namespace = topics.normalise_namespace(namespace)
         self.strangers = 0  # parameter events of nodes outside the namespace (not recorded)
         #: None until the bag is created (messages before that are counted, not written)
         self.recorder = recorder
         self.now_ns = 0
         self.estimate_every = max(1, estimate_every)
-        self.received: dict[str, int] = {t.name: 0 for t in topics.ALL_TOPICS}
-        self.matched: dict[str, int] = {t.name: 0 for t in topics.ALL_TOPICS}
-        self.gate = RECORDER_GATE_CLOSED_LOOP if closed_loop else RECORDER_GATE_OPEN_LOOP
-        for spec in topics.ALL_TOPICS:
-            if spec.name != topics.ACCEL_BATCH.name:
+        self.received: dict[str, int] = {t.name: 0 for t in self.topic_set}
+        self.matched: dict[str, int] = {t.name: 0 for t in self.topic_set}
+        self.gate: tuple[topics.TopicSpec, ...] = (
+            RECORDER_GATE_CLOSED_LOOP if closed_loop else RECORDER_GATE_OPEN_LOOP
+        )
+        if general:
+            self.gate = RECORDER_GATE_GENERAL
+        for spec in self.topic_set:
+            if spec.name != self.batch.name:
                 self._subscribe(spec)
         self._gate_timer = steady_timer(self, 0.005, self._open_gate)
 
@@ -204,7 +222,7 @@ class RecorderNode(Node):
         if all(self.matched[t.name] >= 1 for t in self.gate):
             self._gate_timer.cancel()
             self.destroy_timer(self._gate_timer)
-            self._subscribe(topics.ACCEL_BATCH)
+            self._subscribe(self.batch)
 
     def _writer_for(self, spec: topics.TopicSpec) -> Any:
         def write(data: bytes) -> None:
@@ -218,7 +236,7 @@ class RecorderNode(Node):
         self.received[spec.name] = index + 1
         if spec.name == topics.CLOCK.name:
             self.now_ns = wire.decode_clock(data)
-        if spec.name == topics.ESTIMATE.name and index % self.estimate_every:
+        if spec.name == self.estimate.name and index % self.estimate_every:
             return
         if spec.name == topics.PARAMETER_EVENTS.name and not self._own_event(data):
             self.strangers += 1
@@ -282,6 +300,20 @@ def write_run_params(params: ParamsPaths, overrides: dict[str, Any], out_dir: Pa
     path = out_dir / "run_params.yaml"
     path.write_text(yaml.safe_dump({"/**": {"ros__parameters": tree}}, sort_keys=False))
     return path
+
+
+def general_custom_data(setup: GeneralSetup) -> dict[str, str]:
+    """What a general system's bag records beside the parameters: the file's system name,
+    n, m and the run's grid."""
+    s = setup.file.system
+    return {
+        "dcv.system": s.name,
+        "dcv.system_n": str(s.n),
+        "dcv.system_m": str(s.m),
+        "dcv.system_cells": str(setup.N),
+        "dcv.system_dt_s": repr(setup.dt),
+        "dcv.system_n_delay": str(setup.n_delay),
+    }
 
 
 def default_wall_timeout(duration_s: float) -> float:
@@ -437,16 +469,24 @@ class _Run:
     """One ``dcv-run``: the recorder, the children, the supervision loop."""
 
     def __init__(
-        self, scenario: Scenario, mode: str, wall_timeout_s: float, namespace: str = "/"
+        self,
+        scenario: Scenario,
+        mode: str,
+        wall_timeout_s: float,
+        namespace: str = "/",
+        general: GeneralSetup | None = None,
     ) -> None:
         self.scenario = scenario
+        #: the general system's grid (``--system``), None for the DCV
+        self.general = general
         self.mode = mode
         self.namespace = topics.normalise_namespace(namespace)
         self.wall_timeout_s = wall_timeout_s
         self.run_id = secrets.token_hex(8)
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
         self.plant_node: Any = None
-        self.end_s = round(scenario.sim.duration / scenario.grid.dt) * scenario.grid.dt
+        self.dt = scenario.grid.dt if general is None else general.dt
+        self.end_s = round(scenario.sim.duration / self.dt) * self.dt
 
     def start_processes(self, run_params: Path, env: dict[str, str]) -> None:
         """The three node processes, each in its own process group (a terminal's Ctrl-C
@@ -464,6 +504,11 @@ class _Run:
         from rclpy.parameter import Parameter
 
         from dcv_control.ros.controller_node import ControllerNode
+        from dcv_control.ros.general_nodes import (
+            GeneralControllerNode,
+            GeneralObserverNode,
+            GeneralPlantNode,
+        )
         from dcv_control.ros.observer_node import ObserverNode
         from dcv_plant_sim.ros.plant_sim_node import PlantSimNode
 
@@ -473,7 +518,10 @@ class _Run:
         nodes: list[Node] = []
         remaps = topics.system_remaps(self.namespace)
         cli = {"cli_args": ["--ros-args", *remaps]} if remaps else {}
-        for cls in (ObserverNode, ControllerNode, PlantSimNode):
+        classes: tuple[Any, ...] = (ObserverNode, ControllerNode, PlantSimNode)
+        if self.general is not None:
+            classes = (GeneralObserverNode, GeneralControllerNode, GeneralPlantNode)
+        for cls in classes:
             node: Node = cls(context=context, parameter_overrides=plist, **cli)
             nodes.append(node)
             executor.add_node(node)
@@ -590,12 +638,19 @@ def run_system(
     merged.update(overrides or {})
     scenario = scenario_from_params(merged)  # validate before starting anything
     check_run_resources(scenario)
+    general = None
+    if merged.get("system.file"):  # the file's system instead of the DCV (--system)
+        general = setup_from_file(
+            Path(str(merged["system.file"])),
+            duration=scenario.sim.duration,
+            cells=int(merged.get("system.cells", 0)),
+        )
     timeout = (
         default_wall_timeout(scenario.sim.duration) if wall_timeout_s is None else wall_timeout_s
     )
     if not (math.isfinite(timeout) and timeout > 0.0):
         raise SystemRunError(f"--wall-timeout = {timeout!r} s must be positive")
-    run = _Run(scenario, mode, timeout, namespace)
+    run = _Run(scenario, mode, timeout, namespace, general)
     stop = _StopFlag()
     stop.install()
     try:
@@ -630,7 +685,9 @@ def _run_recorded(
     # the recorder's subscriptions exist from the start (announced with the participant);
     # it writes nothing until the bag exists, after the check for another system
     # one estimate per control period: every truth_decimation steps, as offline
-    every = max(1, run.scenario.sim.truth_decimation // run.scenario.period_steps)
+    # (a general system: one estimate per step)
+    period_steps = 1 if run.general is not None else run.scenario.period_steps
+    every = max(1, run.scenario.sim.truth_decimation // period_steps)
     closed_loop = run.scenario.sim.mode != "open_loop"
     rec = RecorderNode(
         None,
@@ -638,6 +695,7 @@ def _run_recorded(
         context=context,
         closed_loop=closed_loop,
         namespace=run.namespace,
+        general=run.general is not None,
     )
     nodes: list[Node] = [Node(marker, context=context, namespace=run.namespace), rec]
     recorder = None
@@ -649,8 +707,14 @@ def _run_recorded(
         custom = scenario_custom_data(run.scenario, source="dcv-run", node_params=merged)
         custom |= completeness_data(False, 0.0, run.end_s) | {"dcv.run_id": run.run_id}
         custom["dcv.namespace"] = run.namespace
+        if run.general is not None:
+            custom |= general_custom_data(run.general)
         recorder = BagRecorder(
-            out, custom_data=custom, handle_signals=False, namespace=run.namespace
+            out,
+            custom_data=custom,
+            handle_signals=False,
+            namespace=run.namespace,
+            topics=rec.topic_set,
         )
         rec.received = dict.fromkeys(rec.received, 0)
         rec.recorder = recorder
@@ -662,7 +726,7 @@ def _run_recorded(
         with lowered_priority(RECORDER_NICE_REALTIME if realtime else 0):
             run.supervise(executor, rec, stop, work)
         t_end = rec.now_ns / wire.NS_PER_S
-        if t_end + 0.5 * run.scenario.grid.dt < run.end_s:
+        if t_end + 0.5 * run.dt < run.end_s:
             raise ChildExitError(
                 f"plant_sim stopped at t = {t_end:g} s, before the end t = {run.end_s:g} s"
             )
@@ -712,6 +776,16 @@ def command(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--duration", type=float, help="override sim.duration (s)")
     parser.add_argument(
+        "--system",
+        type=Path,
+        metavar="FILE",
+        help="run a general system file (params/systems/*.yaml, docs/general_systems.md) "
+        "instead of the DCV: sets system.file for all three nodes",
+    )
+    parser.add_argument(
+        "--cells", type=int, help="with --system: grid cells N (system.cells; default dt ~ 1 ms)"
+    )
+    parser.add_argument(
         "--wall-timeout",
         type=float,
         metavar="S",
@@ -722,6 +796,12 @@ def command(argv: Sequence[str] | None = None) -> int:
     overrides: dict[str, Any] = {}
     if args.duration is not None:
         overrides["sim.duration"] = float(args.duration)
+    if args.cells is not None and args.system is None:
+        parser.error("--cells needs --system")
+    if args.system is not None:
+        overrides["system.file"] = str(args.system.resolve())
+        if args.cells is not None:
+            overrides["system.cells"] = int(args.cells)
     try:
         start = time.perf_counter()
         outcome = run_system(

@@ -62,6 +62,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from dcv_control.io import topics, wire
+from dcv_control.ros.general_nodes import GeneralPlantNode, selected_file
 from dcv_control.ros.interfaces import AccelBatch, TruthState, TruthSummary
 from dcv_control.ros.ros_io import (
     RateMeter,
@@ -412,6 +413,10 @@ def main(argv: list[str] | None = None) -> None:
             "DCV plant simulator node (modes: lockstep, realtime, open_loop; see msg_docs)."
         )
         return
+    if selected_file(args, "plant_sim"):
+        raise SystemExit(
+            run_node(GeneralPlantNode, args, spin=lambda n: spin_node(n, lambda: n.done))
+        )
     raise SystemExit(run_node(PlantSimNode, args, spin=spin_until_done))
 
 

@@ -1,6 +1,8 @@
 """One offline run of a general system: plant, observer and law (``dcv-sim --system FILE``).
 
-The plant (:class:`dcv_control.core.general.plant.VectorPlant`, nominal: no disturbance
+The roles of :mod:`dcv_control.core.general.roles` in one loop (``dcv-run --system`` holds
+them in three nodes, the same calls in the same order). The plant
+(:class:`dcv_control.core.general.plant.VectorPlant`, nominal: no disturbance
 model), the observer (:class:`dcv_control.core.general.observer.VectorObserver`, fed
 (C1 Y, C1 Y') delayed by tau) and the law (:class:`dcv_control.core.general.controller.
 VectorController`), a new force every grid step. The summary keeps the DCV's keys where they
@@ -14,18 +16,23 @@ imports ROS.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
 
-from dcv_control.core.general.controller import VectorController, VectorEstimate
-from dcv_control.core.general.observer import VectorObserver
-from dcv_control.core.general.plant import VectorPlant, state_norm
+from dcv_control.core.general.controller import VectorEstimate
+from dcv_control.core.general.plant import state_norm
+from dcv_control.core.general.roles import (
+    DEFAULT_OMEGA_C,
+    PlantRole,
+    default_cells,
+    make_controller,
+    make_observer,
+    setup_from_file,
+)
 from dcv_control.core.general.system_file import SystemFile
-from dcv_control.core.grid import CharacteristicGrid
 from dcv_control.core.model import ModelError
 
 __all__ = ["GENERAL_CONTROLS", "GeneralControl", "GeneralRun", "default_cells", "run_system"]
@@ -33,11 +40,6 @@ __all__ = ["GENERAL_CONTROLS", "GeneralControl", "GeneralRun", "default_cells", 
 GeneralControl = Literal["paper", "full_state", "off"]
 #: paper: observer + law; full_state: the law on the plant's state; off: U = 0.
 GENERAL_CONTROLS: tuple[GeneralControl, ...] = ("paper", "full_state", "off")
-
-
-def default_cells(file: SystemFile, dt_nominal: float = 1.0e-3) -> int:
-    """N with dt = 1/(N q1) closest to ``dt_nominal`` (s) (the DCV: 2028), at least 16."""
-    return max(16, round(1.0 / (file.system.q1 * dt_nominal)))
 
 
 @dataclass(frozen=True)
@@ -88,7 +90,7 @@ def run_system(
     duration: float,
     control: GeneralControl = "paper",
     cells: int | None = None,
-    omega_c: float = 30.0,
+    omega_c: float = DEFAULT_OMEGA_C,
 ) -> GeneralRun:
     """Run the file's system from its initial data for ``duration`` s.
 
@@ -100,34 +102,23 @@ def run_system(
     """
     if control not in GENERAL_CONTROLS:
         raise ModelError(f"control = {control!r} must be one of {GENERAL_CONTROLS}")
-    if not (math.isfinite(duration) and duration > 0.0):
-        raise ModelError(f"duration = {duration!r} s must be positive")
-    N = default_cells(file) if cells is None else int(cells)
-    if N < 4:
-        raise ModelError(f"cells = {N} must be >= 4")
-    s = file.system
-    dt = 1.0 / (N * s.q1)
-    nd = round(s.tau / dt)
-    grid = CharacteristicGrid(N=N, dt=dt, dx=1.0 / N, n_delay=nd, tau=nd * dt, tau_requested=s.tau)
-    plant = VectorPlant(s, N, file.initial.state(N))
-    law = VectorController(s, grid, file.gains, omega_c=omega_c) if control != "off" else None
-    observer = VectorObserver(s, file.gains, N, nd) if control == "paper" else None
-    steps = max(1, round(duration / dt))
-    wq = np.full(N + 1, 1.0 / N)
-    wq[0] = wq[-1] = 0.5 / N
+    setup = setup_from_file(file, duration=duration, cells=cells)
+    if cells is not None and int(cells) < 4:
+        raise ModelError(f"cells = {cells} must be >= 4")
+    plant = PlantRole(setup)
+    law = make_controller(setup, omega_c) if control != "off" else None
+    observer = make_observer(setup) if control == "paper" else None
+    steps, N = setup.steps, setup.N
     out = {k: np.empty(steps + 1) for k in ("force", "norm", "energy")}
     errors: list[float] = []
-    samples: list[tuple[float, float]] = []
-    c1, a1, b1 = s.C1[0], s.A1, s.B1[:, 0]
     start = time.perf_counter()
     for k in range(steps + 1):
         st = plant.state
         out["norm"][k] = state_norm(st, N)
-        out["energy"][k] = file.energy_density * s.length / 4.0 * float(wq @ (st.z**2 + st.w**2))
+        out["energy"][k] = plant.energy()
         U = 0.0
         if observer is not None and law is not None:
-            samples.append((float(c1 @ st.Y), float(c1 @ (a1 @ st.Y + b1 * st.z[-1]))))
-            est = observer.update(samples[k - nd] if k >= nd else None)
+            est = observer.update(plant.arriving())
             errors.append(_sup_error(st, est))
             U = law.force(est)
             observer.advance(U)
@@ -137,12 +128,12 @@ def run_system(
         if k < steps:
             plant.step(U)
     return GeneralRun(
-        t=np.arange(steps + 1) * dt,
+        t=np.arange(steps + 1) * setup.dt,
         force=out["force"],
         state_norm=out["norm"],
         energy=out["energy"],
         observer_error=np.array(errors),
         control=control,
         wall_time_s=time.perf_counter() - start,
-        n_delay=nd,
+        n_delay=setup.n_delay,
     )
