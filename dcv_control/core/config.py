@@ -38,6 +38,7 @@ from dcv_control.core.schema import (
     DisturbanceConfig,
     InitialConfig,
     SimConfig,
+    SystemConfig,
     defaults,
     scope_names,
 )
@@ -50,6 +51,7 @@ __all__ = [
     "ParamsPaths",
     "Scenario",
     "SimConfig",
+    "SystemConfig",
     "check_node_parameters",
     "check_ros_types",
     "check_scenario",
@@ -224,6 +226,8 @@ class Scenario:
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     initial: InitialConfig = field(default_factory=InitialConfig)
     sim: SimConfig = field(default_factory=SimConfig)
+    #: ``system.*``: a general system file the nodes run instead of the DCV ('' = none)
+    general: SystemConfig = field(default_factory=SystemConfig)
     controller: Mapping[str, ParameterValue] = field(default_factory=lambda: defaults("controller"))
 
     @cached_property
@@ -323,6 +327,7 @@ def scenario_from_params(
         disturbance=_section("disturbance", DisturbanceConfig, params),
         initial=_section("initial", InitialConfig, params),
         sim=_section("sim", SimConfig, params),
+        general=_section("system", SystemConfig, params),
         controller={k: v for k, v in node_values.items() if SCHEMA[k].scope == "controller"},
     )
     check_scenario(scenario, validate_gains=validate and scenario.law == "paper")

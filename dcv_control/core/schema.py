@@ -33,6 +33,7 @@ __all__ = [
     "DisturbanceConfig",
     "InitialConfig",
     "SimConfig",
+    "SystemConfig",
     "defaults",
     "parameters_markdown",
     "scope_names",
@@ -89,11 +90,20 @@ class SimConfig:
     noise_seed: int = 2
 
 
+@dataclass(frozen=True)
+class SystemConfig:
+    """A general system run by the nodes instead of the DCV (``docs/general_systems.md``)."""
+
+    file: str = ""
+    cells: int = 0
+
+
 #: Sections of the scenario stated by a dataclass above.
 SECTIONS: dict[str, Any] = {
     "disturbance": DisturbanceConfig,
     "initial": InitialConfig,
     "sim": SimConfig,
+    "system": SystemConfig,
 }
 
 _OBS: tuple[str, ...] = ("observer",)
@@ -200,6 +210,25 @@ _DESCRIBED: tuple[
         (),
     ),
     ("sim.noise_seed", "-", "accelerometer noise random seed", _SEED, None, ()),
+    (
+        "system.file",
+        "-",
+        "a general system file (params/systems/*.yaml, docs/general_systems.md): the three "
+        "nodes run its vector plant, observer and law, a new force every step, instead of "
+        "the DCV of the other parameters; '' = the DCV",
+        None,
+        None,
+        (),
+    ),
+    (
+        "system.cells",
+        "-",
+        "with system.file: grid cells N of the general system (dt = 1/(N q1)); 0 = dt "
+        "closest to 1 ms",
+        (0, 100000),
+        None,
+        (),
+    ),
 )
 
 #: Parameters whose default is stated here: the payload sign, the delay, the node options.
@@ -224,14 +253,6 @@ _OTHER: tuple[ParameterSpec, ...] = (
                   "start-up; false: it waits for the lifecycle transitions (configure, "
                   "activate) of a lifecycle manager",
                   scope="controller"),
-    ParameterSpec("system.file", "", "-",
-                  "a general system file (params/systems/*.yaml, docs/general_systems.md): "
-                  "the three nodes run its vector plant, observer and law, a new force every "
-                  "step, instead of the DCV of the other parameters; '' = the DCV",
-                  scope="scenario"),
-    ParameterSpec("system.cells", 0, "-",
-                  "with system.file: grid cells N of the general system (dt = 1/(N q1)); "
-                  "0 = dt closest to 1 ms", bounds=(0, 100000), scope="scenario"),
     ParameterSpec("observer.payload_velocity_at_start", PAPER_PAYLOAD_VELOCITY_AT_START, "m/s",
                   "Y(0), start of the velocity integrated from the accelerometer; a restarted "
                   "observer (first sample after step 0) starts from 0 m/s",

@@ -26,6 +26,7 @@ The executables pick these classes when the params file sets ``system.file``
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections import deque
@@ -74,21 +75,23 @@ SYSTEM_FILE_PARAMETER = "system.file"
 
 
 def selected_file(argv: Sequence[str], node: str | None = None) -> str:
-    """``system.file`` of the ``--params-file`` files in ``argv`` (later files win; '' if
-    none sets it, or a file does not load: the node's own check then reports it): which
-    node class an executable starts."""
+    """``system.file`` of the ``--params-file`` files in ``argv`` (later files win) or of a
+    ``-p system.file:=FILE`` ('' if none sets it, or a file does not load: the node's own
+    check then reports it): which node class an executable starts."""
     value = ""
     for path in params_files_from_argv(argv):
         try:
             value = str(load_params_file(path, node).get(SYSTEM_FILE_PARAMETER, value))
         except ValueError:
             return ""
+    for flag, arg in itertools.pairwise(argv):  # -p system.file:=FILE wins
+        if flag in ("-p", "--param") and arg.startswith(SYSTEM_FILE_PARAMETER + ":="):
+            value = arg.split(":=", 1)[1].strip("'\"")
     return value
 
 
-def _setup(node: Node, scenario: Scenario) -> GeneralSetup:
-    path = str(node.get_parameter(SYSTEM_FILE_PARAMETER).value)
-    cells = int(node.get_parameter("system.cells").value)
+def _setup(scenario: Scenario) -> GeneralSetup:
+    path, cells = scenario.general.file, scenario.general.cells
     if not path:
         raise ValueError(f"{SYSTEM_FILE_PARAMETER} is empty: the general nodes need a file")
     if scenario.sim.mode != "lockstep":
@@ -147,7 +150,7 @@ class GeneralPlantNode(Node):
         super().__init__("plant_sim", context=context, **node_kwargs)
         self.scenario = declare_scenario(self, ("sim.force_timeout",))
         self.run_id = declare_run_id(self)
-        self.setup = _setup(self, self.scenario)
+        self.setup = _setup(self.scenario)
         self.role = PlantRole(self.setup)
         self.counts = dict.fromkeys(("timeouts", "stale_forces", "nonfinite_forces"), 0)
         self.counts["strangers"] = 0
@@ -259,7 +262,7 @@ class GeneralObserverNode(Node):
         super().__init__("observer", context=context, **node_kwargs)
         self.scenario = declare_scenario(self)
         self.run_id = declare_run_id(self)
-        self.setup = _setup(self, self.scenario)
+        self.setup = _setup(self.scenario)
         self.observer = make_observer(self.setup)
         self.counts = dict.fromkeys(("strangers", "out_of_order", "published"), 0)
         pub = self.create_publisher(
@@ -299,7 +302,7 @@ class GeneralControllerNode(Node):
         super().__init__("controller", context=context, **node_kwargs)
         self.scenario = declare_scenario(self)
         self.run_id = declare_run_id(self)
-        self.setup = _setup(self, self.scenario)
+        self.setup = _setup(self.scenario)
         self.law = make_controller(self.setup)
         self.frame = wire.tagged_frame(wire.CRANE_FRAME, self.run_id)
         self.counts = dict.fromkeys(("strangers", "stale_estimates", "nonfinite_forces"), 0)

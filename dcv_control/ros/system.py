@@ -639,11 +639,11 @@ def run_system(
     scenario = scenario_from_params(merged)  # validate before starting anything
     check_run_resources(scenario)
     general = None
-    if merged.get("system.file"):  # the file's system instead of the DCV (--system)
+    if scenario.general.file:  # the file's system instead of the DCV (--system)
         general = setup_from_file(
-            Path(str(merged["system.file"])),
+            Path(scenario.general.file),
             duration=scenario.sim.duration,
-            cells=int(merged.get("system.cells", 0)),
+            cells=scenario.general.cells,
         )
     timeout = (
         default_wall_timeout(scenario.sim.duration) if wall_timeout_s is None else wall_timeout_s
