@@ -107,3 +107,44 @@ def test_lockstep_run_gives_the_offline_forces(
         assert summary[key] is None, key
     assert summary["topics"]["/dcv/general/output_batch"] == steps + 1
     assert "/dcv/payload/accel_batch" not in summary["topics"]
+
+
+def test_the_general_bag_is_refused_by_replay_naming_the_file(tmp_path: Path) -> None:
+    from dcv_control.apps.replay import ReplayError, replay
+
+    bag, _summary = _run(tmp_path, "example_n2_m3.yaml", 0.25, "composed", 230)
+    with pytest.raises(ReplayError, match=r"system\.file = .*example_n2_m3\.yaml"):
+        replay(bag)
+
+
+def test_only_lockstep_and_cells_need_a_system(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Refused before anything starts (exit 2, naming the parameter)."""
+    from dcv_control.ros.system import command
+
+    example = str(SYSTEMS / "example_n2_m3.yaml")
+    params = write_run_params(
+        ROOT / "params" / "dcv_paper.yaml", {"sim.mode": "realtime"}, tmp_path
+    )
+    args = ["--params", str(params), "--system", example, "--out", str(tmp_path / "a")]
+    assert command(args) == 2
+    assert "sim.mode = 'realtime'" in capsys.readouterr().err
+    assert not (tmp_path / "a").exists()
+    with pytest.raises(SystemExit) as exc:
+        command(["--cells", "16", "--out", str(tmp_path / "b")])
+    assert exc.value.code == 2
+    assert "--cells needs --system" in capsys.readouterr().err
+
+
+def test_the_executables_pick_the_general_nodes_from_system_file(tmp_path: Path) -> None:
+    from dcv_control.ros.general_nodes import selected_file
+
+    params = write_run_params(
+        ROOT / "params" / "dcv_paper.yaml", {"system.file": "/x/s.yaml"}, tmp_path
+    )
+    assert selected_file(["plant_sim", "--ros-args", "--params-file", str(params)]) == "/x/s.yaml"
+    dcv = ROOT / "params" / "dcv_paper.yaml"
+    assert selected_file(["observer", "--ros-args", "--params-file", str(dcv)]) == ""
+    cli = ["controller", "--ros-args", "--params-file", str(dcv), "-p", "system.file:=/y.yaml"]
+    assert selected_file(cli) == "/y.yaml"

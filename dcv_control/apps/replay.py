@@ -491,6 +491,12 @@ def _plan(
     """Read the bag's scenario, layer ``params`` and ``set_values`` over it."""
     overrides = parse_set(set_values)
     custom = read_custom_data(path)
+    if custom.get("system.file"):  # dcv-run --system: no DCV measurement to replay
+        raise ReplayError(
+            f"bag {str(path)!r} records the general system of system.file = "
+            f"{custom['system.file']!r} (dcv-run --system): dcv-replay replays the DCV only; "
+            "dcv-sim --system FILE reproduces its forces (docs/general_systems.md section 9)"
+        )
     try:
         recorded = params_from_custom_data(custom, str(path))
     except ScenarioRecordError as exc:

@@ -640,6 +640,11 @@ def run_system(
     check_run_resources(scenario)
     general = None
     if scenario.general.file:  # the file's system instead of the DCV (--system)
+        if scenario.sim.mode != "lockstep":
+            raise SystemRunError(
+                f"sim.mode = {scenario.sim.mode!r}: a general system (--system, system.file) "
+                "runs in lockstep only"
+            )
         general = setup_from_file(
             Path(scenario.general.file),
             duration=scenario.sim.duration,
