@@ -99,3 +99,27 @@ def test_dcv_sim_runs_a_system_file(capsys: pytest.CaptureFixture[str]) -> None:
     assert "Assumption 2" in capsys.readouterr().err
     assert command(["--system", path, "--control", "constant"]) == 2
     assert "not available with --system" in capsys.readouterr().err
+
+
+def test_dcv_sim_takes_system_file_from_the_params(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A params file with system.file (as dcv-run --system writes it) runs the same as
+    --system FILE --cells --duration."""
+    import json
+
+    from dcv_plant_sim.apps.runner import command
+
+    path = str(SYSTEMS / "example_n2_m3.yaml")
+    params = tmp_path / "p.yaml"
+    params.write_text(
+        "/**:\n  ros__parameters:\n    sim: {duration: 0.5}\n"
+        f"    system: {{file: {path}, cells: 16}}\n"
+    )
+    assert command(["--params", str(params), "--json"]) == 0
+    via_params = json.loads(capsys.readouterr().out)
+    assert command(["--system", path, "--cells", "16", "--duration", "0.5", "--json"]) == 0
+    direct = json.loads(capsys.readouterr().out)
+    via_params.pop("real_time_factor")
+    direct.pop("real_time_factor")
+    assert via_params == direct and via_params["t_end_s"] == 0.5

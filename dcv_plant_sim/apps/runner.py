@@ -567,6 +567,18 @@ def command(argv: Sequence[str] | None = None) -> int:
         "--cells", type=int, help="with --system: grid cells N (default: dt ~ 1 ms)"
     )
     args = parser.parse_args(argv)
+    if args.system is None and args.params:  # a params file's system.file, as for dcv-run
+        try:
+            layered = load_params_files(args.params)
+        except ConfigError as exc:
+            print(f"dcv-sim: {exc}", file=sys.stderr)
+            return 2
+        if layered.get("system.file"):
+            args.system = str(layered["system.file"])
+            if args.cells is None and layered.get("system.cells"):
+                args.cells = int(layered["system.cells"])
+            if args.duration is None and "sim.duration" in layered:
+                args.duration = float(layered["sim.duration"])
     if args.system is not None:
         return _general_command(args)
     try:
