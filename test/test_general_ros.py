@@ -107,6 +107,24 @@ def test_lockstep_run_gives_the_offline_forces(
         assert summary[key] is None, key
     assert summary["topics"]["/dcv/general/output_batch"] == steps + 1
     assert "/dcv/payload/accel_batch" not in summary["topics"]
+    # each node reported its counters, none a fault
+    levels = _diagnostics(bag)
+    assert set(levels) == {"dcv/plant_sim", "dcv/observer", "dcv/controller"}, levels
+    assert all(level == 0 for seen in levels.values() for level in seen), levels
+
+
+def _diagnostics(bag: Path) -> dict[str, list[int]]:
+    from rosbags.rosbag2 import Reader
+
+    from dcv_control.io import wire
+
+    out: dict[str, list[int]] = {}
+    with Reader(bag) as reader:
+        conns = [c for c in reader.connections if c.topic == "/diagnostics"]
+        for _c, _t, raw in reader.messages(connections=conns):
+            for st in wire.decode("diagnostic_msgs/msg/DiagnosticArray", raw).status:
+                out.setdefault(st.name, []).append(int(st.level))
+    return out
 
 
 def test_the_general_bag_is_refused_by_replay_naming_the_file(tmp_path: Path) -> None:

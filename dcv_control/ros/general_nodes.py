@@ -18,10 +18,11 @@ makes its calls in the order of the offline loop (``dcv-sim --system``), lockste
 The run's grid comes from the file, ``system.cells`` and ``sim.duration``
 (:func:`~dcv_control.core.general.roles.setup_from_file`); a new force every step (the
 DCV's ``controller.period`` does not apply). Messages of another run id are dropped and
-counted (``strangers``). Each publisher of the loop holds its messages until it has
-matched its consumers (the loop's and ``sim.recorders``), so none is lost to a late match.
-The executables pick these classes when the params file sets ``system.file``
-(:func:`selected_file`).
+counted (``strangers``). ``/diagnostics``: each node's counters once per second of
+simulation time and at the last step (WARN while a fault counter grew). Each publisher
+of the loop holds its messages until it has matched its consumers (the loop's and
+``sim.recorders``), so none is lost to a late match. The executables pick these classes
+when the params file sets ``system.file`` (:func:`selected_file`).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from rclpy.context import Context
 from rclpy.node import Node
@@ -55,6 +57,7 @@ from dcv_control.ros.ros_io import (
     all_matched,
     declare_run_id,
     declare_scenario,
+    diagnostics_msg,
     params_files_from_argv,
     qos_of,
     stamp_seconds,
@@ -143,6 +146,32 @@ class _HeldPublisher:
             self.publisher.publish(self.queue.popleft())
 
 
+class _Diagnostics:
+    """``/diagnostics`` of a general node: its counters once per second of simulation time
+    (and when asked), WARN while a counter other than ``ok_counts`` grew since the last."""
+
+    def __init__(self, node: Node, name: str, dt: float, ok_counts: tuple[str, ...]) -> None:
+        self.node, self.name, self.ok = node, name, ok_counts
+        self.every = max(1, round(1.0 / dt))
+        self.dt = dt
+        self.next_k = 0
+        self.reported: dict[str, int] = {}
+        self.pub = node.create_publisher(
+            DiagnosticArray, topics.DIAGNOSTICS.ros_name, qos_of(topics.DIAGNOSTICS)
+        )
+
+    def at_step(self, k: int, counts: dict[str, int], *, force: bool = False) -> None:
+        """Report at step k if a second of simulation time passed (or ``force``)."""
+        if k < self.next_k and not force:
+            return
+        self.next_k = k + self.every
+        grew = [n for n, v in counts.items() if n not in self.ok and v > self.reported.get(n, 0)]
+        level = DiagnosticStatus.WARN if grew else DiagnosticStatus.OK
+        message = f"general system, step {k}" + (f"; new: {', '.join(grew)}" if grew else "")
+        self.reported = dict(counts)
+        self.pub.publish(diagnostics_msg(self.name, level, message, counts, k * self.dt))
+
+
 class GeneralPlantNode(Node):
     """The vector plant in lockstep (module docstring)."""
 
@@ -173,6 +202,8 @@ class GeneralPlantNode(Node):
             WrenchStamped, topics.FORCE.ros_name, self.on_force, qos_of(topics.FORCE), raw=True
         )
         self.timer = steady_timer(self, 0.02, self.on_timer)
+        self.diag = _Diagnostics(self, "dcv/plant_sim", self.setup.dt, ("steps",))
+        self.counts["steps"] = 0
 
     def ready_to_start(self) -> bool:
         """The batch has its subscribers, someone publishes forces, the recorders matched."""
@@ -225,9 +256,11 @@ class GeneralPlantNode(Node):
         """Hold U over the current step, then publish the next one."""
         self.role.step(U)
         self.last_force = U
+        self.counts["steps"] += 1
         if self.role.k >= self.setup.steps:
             self.done = True
         self.publish_step((U,))
+        self.diag.at_step(self.role.k, self.counts, force=self.done)
 
     def publish_step(self, forces: tuple[float, ...]) -> None:
         """/clock, the step's batch, its truth row, the truth state every decimation."""
@@ -273,6 +306,7 @@ class GeneralObserverNode(Node):
             GeneralBatch, topics.GENERAL_BATCH.ros_name, self.on_batch, qos_of(topics.GENERAL_BATCH)
         )
         self.timer = steady_timer(self, 0.005, self.out.flush)
+        self.diag = _Diagnostics(self, "dcv/observer", self.setup.dt, ("published",))
 
     def on_batch(self, msg: Any) -> None:
         """``advance`` with the held forces, ``update`` with the sample of step k."""
@@ -293,6 +327,7 @@ class GeneralObserverNode(Node):
         est = obs.update(sample)
         self.out.publish(state_message(k * self.setup.dt, est, self.run_id))
         self.counts["published"] += 1
+        self.diag.at_step(k, self.counts, force=k >= self.setup.steps)
 
 
 class GeneralControllerNode(Node):
@@ -306,6 +341,7 @@ class GeneralControllerNode(Node):
         self.law = make_controller(self.setup)
         self.frame = wire.tagged_frame(wire.CRANE_FRAME, self.run_id)
         self.counts = dict.fromkeys(("strangers", "stale_estimates", "nonfinite_forces"), 0)
+        self.counts["forces"] = 0
         self.last_k = -1
         pub = self.create_publisher(WrenchStamped, topics.FORCE.ros_name, qos_of(topics.FORCE))
         self.out = _HeldPublisher(self, pub, 1 + self.scenario.sim.recorders)
@@ -316,6 +352,7 @@ class GeneralControllerNode(Node):
             qos_of(topics.GENERAL_ESTIMATE),
         )
         self.timer = steady_timer(self, 0.005, self.out.flush)
+        self.diag = _Diagnostics(self, "dcv/controller", self.setup.dt, ("forces",))
 
     def on_estimate(self, msg: Any) -> None:
         """One force per step, in step order (an estimate for an answered step is dropped)."""
@@ -333,3 +370,5 @@ class GeneralControllerNode(Node):
             self.get_logger().error(f"non-finite force {U!r} at step {k}; sending 0")
             U = 0.0
         self.out.publish(wire.wrench(wire.seconds_to_ns(float(msg.t)), U, frame_id=self.frame))
+        self.counts["forces"] += 1
+        self.diag.at_step(k, self.counts, force=k >= self.setup.steps)
