@@ -570,15 +570,16 @@ def command(argv: Sequence[str] | None = None) -> int:
     if args.system is None and args.params:  # a params file's system.file, as for dcv-run
         try:
             layered = load_params_files(args.params)
-        except ConfigError as exc:
+            general = scenario_from_params(layered, validate=False)  # every value checked
+        except (ConfigError, ModelError) as exc:
             print(f"dcv-sim: {exc}", file=sys.stderr)
             return 2
-        if layered.get("system.file"):
-            args.system = str(layered["system.file"])
-            if args.cells is None and layered.get("system.cells"):
-                args.cells = int(layered["system.cells"])
+        if general.general.file:
+            args.system = general.general.file
+            if args.cells is None and general.general.cells:
+                args.cells = general.general.cells
             if args.duration is None and "sim.duration" in layered:
-                args.duration = float(layered["sim.duration"])
+                args.duration = general.sim.duration
     if args.system is not None:
         return _general_command(args)
     try:
