@@ -36,7 +36,12 @@ tau, N) must stay as recorded: the samples are on it.
 scenario with the (changed) parameters by the offline runner
 (:func:`dcv_plant_sim.apps.runner.run_scenario`, same loop, same numbers), for the
 recorded number of steps; U'_k is the new closed loop's force. Its response (b_L, cable
-energy) is in the result. Any parameter may change here, including the grid.
+energy) is in the result. Any parameter may change here, including the grid. A bag of a
+mismatched plant (``dcv-sim``/``dcv-run --plant-params``) records the plant's own values
+(``plant.*`` custom_data): the plant is re-simulated with them (its other values follow the
+replayed model's, as in the recorded run), on its own grid, and the recorded forces are
+reproduced; ``--params`` files may hold ``plant.*`` entries too. The open-loop replay of
+such a bag needs no plant: its samples are at the model's steps.
 
 A force message the recorder lost (``dcv-run --mode processes`` may miss the first) is
 bridged: the observer is advanced with U'_k there and the step is not compared
@@ -80,6 +85,7 @@ from dcv_control.core.config import (
 )
 from dcv_control.core.laws import DEFAULT_LAW, law_class, law_names
 from dcv_control.core.loop import ClosedLoop
+from dcv_control.core.schema import PLANT_PREFIX, PLANT_SCHEMA
 from dcv_control.io import topics, wire
 from dcv_control.io.scenario_record import (
     CONSTANT_FORCE_KEY,
@@ -93,6 +99,7 @@ from dcv_control.io.scenario_record import (
     scenario_custom_data,
     scenario_params,
 )
+from dcv_plant_sim.core.mismatch import plant_scenario
 
 FloatArray = NDArray[np.float64]
 ObserverInput = Literal["recorded", "replayed"]
@@ -118,7 +125,7 @@ def resolve_name(name: str) -> str:
         If the name is unknown (with the closest known name) or ambiguous.
     """
     defaults = parameter_defaults()
-    if name in defaults:
+    if name in defaults or name in PLANT_SCHEMA:  # plant.model.ML: the plant's own (closed loop)
         return name
     if name in GAIN_ALIASES:
         return GAIN_ALIASES[name]
@@ -157,7 +164,7 @@ def parse_set(entries: Sequence[str] | Mapping[str, Any]) -> dict[str, Any]:
             if not sep or not name.strip():
                 raise ReplayError(f"--set {entry!r} must be NAME=VALUE (e.g. L1=0.2)")
             items.append((name.strip(), value))
-    defaults = parameter_defaults()
+    defaults = parameter_defaults() | {k: s.default for k, s in PLANT_SCHEMA.items()}
     out: dict[str, Any] = {}
     for name, value in items:
         key = resolve_name(name)
@@ -466,6 +473,8 @@ class _Plan:
     changed: dict[str, tuple[Any, Any]]
     source: str
     expect: bool
+    #: the plant's own scenario (a mismatched plant: ``plant.*`` of the bag or the files)
+    plant: Scenario | None = None
 
 
 def _recorded_control(custom: Mapping[str, Any], path: Path) -> tuple[str, float]:
@@ -519,15 +528,21 @@ def _plan(
     # the scenario of the recorded run defines the grid the samples are on
     rec_scenario = scenario_from_params(recorded, validate=False) if recorded else None
     scenario = scenario_from_params(merged)
+    plant = plant_scenario(merged)
     effective = scenario_params(scenario)
     if recorded is not None:
         changed = {
             k: (recorded.get(k), v) for k, v in sorted(effective.items()) if recorded.get(k) != v
         }
+        own = sorted({k for k in [*recorded, *merged] if k.startswith(PLANT_PREFIX)})
+        changed |= {k: (recorded.get(k), merged.get(k)) for k in own
+                    if recorded.get(k) != merged.get(k)}  # fmt: skip
     else:  # nothing recorded to compare with: list what --set gave
         changed = {k: (None, effective.get(k, v)) for k, v in sorted(overrides.items())}
     expect = recorded is not None and not changed
-    return _Plan(path, custom, control, recorded, rec_scenario, scenario, changed, source, expect)
+    return _Plan(
+        path, custom, control, recorded, rec_scenario, scenario, changed, source, expect, plant
+    )
 
 
 def _check_recorded_grid(plan: _Plan) -> None:
@@ -768,7 +783,13 @@ def _replay_closed_loop(
         "dcv.source": "dcv-replay",
     }
     scenario = plan.scenario
-    run = run_scenario(scenario, duration=K * scenario.grid.dt, out=out, custom_data=custom)
+    run = run_scenario(
+        scenario,
+        duration=K * scenario.grid.dt,
+        out=out,
+        custom_data=custom,
+        plant_scenario=plan.plant,
+    )
     rep = np.asarray(run.force[:K], dtype=np.float64)
     if rep.size != K:
         raise ReplayError(

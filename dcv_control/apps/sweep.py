@@ -266,17 +266,13 @@ def run_id(
 
 def _plant_scenario(params: dict[str, Any], plant_values: dict[str, Any]) -> Any:
     """The plant's scenario: the run's parameters with the plant-only physics on top, on
-    its own grid (as ``dcv-sim --plant-params`` builds it)."""
-    from dataclasses import replace
+    its own grid (:func:`dcv_plant_sim.core.mismatch.plant_scenario`, as ``dcv-sim
+    --plant-params`` builds it)."""
+    from dcv_plant_sim.core.mismatch import plant_scenario
 
-    from dcv_control.core.config import scenario_from_params
-    from dcv_plant_sim.apps.runner import plant_grid_scenario
-
-    floats = {k: float(v) if isinstance(v, int) and not isinstance(v, bool) else v
+    floats = {PLANT + k: float(v) if isinstance(v, int) and not isinstance(v, bool) else v
               for k, v in plant_values.items()}  # fmt: skip
-    tau = scenario_from_params(params, validate=False).tau
-    merged = params | floats | {"delay.tau": 0.0}
-    return plant_grid_scenario(replace(scenario_from_params(merged, validate=False), tau=tau))
+    return plant_scenario(params | floats)
 
 
 def run_point(

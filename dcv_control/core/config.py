@@ -34,6 +34,8 @@ from dcv_control.core.model import (
 )
 from dcv_control.core.parameters import ConfigError, ParameterValue, Scope, coerce
 from dcv_control.core.schema import (
+    PLANT_PREFIX,
+    PLANT_SCHEMA,
     SCHEMA,
     DisturbanceConfig,
     InitialConfig,
@@ -52,6 +54,7 @@ __all__ = [
     "Scenario",
     "SimConfig",
     "SystemConfig",
+    "check_known",
     "check_node_parameters",
     "check_ros_types",
     "check_scenario",
@@ -60,6 +63,7 @@ __all__ = [
     "load_params_file",
     "load_params_files",
     "load_scenario",
+    "plant_values",
     "scenario_from_params",
 ]
 
@@ -283,12 +287,37 @@ def known_parameter_names() -> list[str]:
     return scope_names("scenario")
 
 
-def _check_known(params: Mapping[str, Any]) -> None:
+def check_known(params: Mapping[str, Any]) -> None:
+    """ConfigError naming the first key of ``params`` that is no parameter (with the
+    closest known name), or a ``plant.*`` name of no plant parameter."""
     for key in params:
-        if key not in SCHEMA:
+        if key not in SCHEMA and key not in PLANT_SCHEMA:
+            if key.startswith(PLANT_PREFIX):
+                plant = ", ".join(PLANT_SCHEMA)
+                raise ConfigError(
+                    f"parameter {key!r} is not a plant parameter: the plant's own values "
+                    f"are {plant}"
+                )
             close = difflib.get_close_matches(key, list(SCHEMA), n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
             raise ConfigError(f"unknown parameter {key!r}{hint}")
+
+
+def plant_values(params: Mapping[str, Any]) -> dict[str, ParameterValue]:
+    """The plant's own values of ``params`` (its ``plant.*`` entries) by the plain name
+    (``plant.model.ML`` -> ``model.ML``), checked by the schema.
+
+    Raises
+    ------
+    ConfigError
+        Naming the ``plant.*`` parameter: not a plant parameter, wrong type, out of range.
+    """
+    check_known({k: v for k, v in params.items() if k.startswith(PLANT_PREFIX)})
+    return {
+        key.removeprefix(PLANT_PREFIX): coerce(PLANT_SCHEMA[key], value)
+        for key, value in params.items()
+        if key.startswith(PLANT_PREFIX)
+    }
 
 
 def _section(prefix: str, cls: Any, params: Mapping[str, Any]) -> Any:
@@ -308,10 +337,13 @@ def scenario_from_params(
 
     Every value is checked against :data:`~dcv_control.core.schema.SCHEMA` (type, static
     range, choices). Unknown keys raise :class:`ConfigError` (with the closest known name),
-    unless ``allow_unknown``. Model and gain problems raise :class:`ModelError`.
+    unless ``allow_unknown``. Model and gain problems raise :class:`ModelError`. The
+    plant's own values (``plant.*``) are checked (:func:`plant_values`) and left out: this
+    is the model's scenario (the plant's: :func:`dcv_plant_sim.core.mismatch.plant_scenario`).
     """
     if not allow_unknown:
-        _check_known(params)
+        check_known(params)
+        plant_values(params)
     node_values = check_node_parameters(params)  # the observer's options are checked too
     sign = coerce(SCHEMA["model.payload_sign"], params.get("model.payload_sign", "paper"))
     tau = coerce(SCHEMA["delay.tau"], params.get("delay.tau", SCHEMA["delay.tau"].default))
@@ -390,7 +422,7 @@ def check_ros_types(params: Mapping[str, Any], where: str = "") -> None:
     """ROS parameters are typed: an integer written for a double parameter is an error
     (``1`` instead of ``1.0``), in a params file read by a node and offline alike."""
     for key, value in params.items():
-        spec = SCHEMA.get(key)
+        spec = SCHEMA.get(key) or PLANT_SCHEMA.get(key)
         is_int = isinstance(value, int) and not isinstance(value, bool)
         if spec is not None and spec.kind == "double" and is_int:
             raise ConfigError(

@@ -16,7 +16,7 @@ below, each law's parameters in its module (:mod:`dcv_control.core.laws`), the r
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 from dcv_control.core.laws import DEFAULT_LAW, law_names, law_parameters
@@ -29,6 +29,8 @@ from dcv_control.core.model import (
 from dcv_control.core.parameters import ParameterSpec, ParameterValue, Scope
 
 __all__ = [
+    "PLANT_PREFIX",
+    "PLANT_SCHEMA",
     "SCHEMA",
     "DisturbanceConfig",
     "InitialConfig",
@@ -36,6 +38,7 @@ __all__ = [
     "SystemConfig",
     "defaults",
     "parameters_markdown",
+    "plant_parameter_names",
     "scope_names",
 ]
 
@@ -302,6 +305,39 @@ def _build() -> dict[str, ParameterSpec]:
 SCHEMA: dict[str, ParameterSpec] = _build()
 
 
+#: Prefix of the plant's own parameters (model mismatch): ``plant.model.ML`` is the payload
+#: mass of plant_sim's plant; the observer and the controller keep ``model.ML``.
+PLANT_PREFIX = "plant."
+#: What the plant reads, so what a plant of its own may differ in: its physics, delay,
+#: disturbance, initial data, its step (its own grid) and its accelerometer noise.
+_PLANT_SECTIONS = ("model.", "delay.", "disturbance.", "initial.")
+_PLANT_SIM = ("sim.dt", "sim.measurement_noise_std", "sim.noise_seed")
+
+
+def plant_parameter_names() -> list[str]:
+    """The scenario parameters the plant reads (those a ``plant.*`` name may set), in
+    schema order: ``model.*``, ``delay.tau``, ``disturbance.*``, ``initial.*``, ``sim.dt``,
+    ``sim.measurement_noise_std``, ``sim.noise_seed``."""
+    return [
+        n
+        for n, s in SCHEMA.items()
+        if s.scope == "scenario" and (n.startswith(_PLANT_SECTIONS) or n in _PLANT_SIM)
+    ]
+
+
+def _plant_spec(name: str) -> ParameterSpec:
+    spec = SCHEMA[name]
+    text = f"the plant's own {name} (model mismatch, plant_sim only); default: {name}"
+    return replace(spec, name=PLANT_PREFIX + name, description=text, tunable=())
+
+
+#: ``plant.<name>`` -> its spec (type, unit and static range of ``<name>``): the plant's
+#: own value of a parameter of :func:`plant_parameter_names`; unset, the model's.
+PLANT_SCHEMA: dict[str, ParameterSpec] = {
+    PLANT_PREFIX + n: _plant_spec(n) for n in plant_parameter_names()
+}
+
+
 def scope_names(*scopes: Scope) -> list[str]:
     """Names of the parameters of the given scopes, in schema order."""
     return [n for n, s in SCHEMA.items() if s.scope in scopes]
@@ -342,6 +378,27 @@ def parameters_markdown() -> str:
             f"| `{spec.name}` | {spec.kind} | `{spec.default!r}` | {spec.unit} | "
             f"{_bounds_text(spec)} | {spec.scope} | {tun} | {spec.description} |"
         )
+    plant = ", ".join(f"`{n}`" for n in plant_parameter_names())
+    lines += [
+        "",
+        "## The plant's own parameters (model mismatch)",
+        "",
+        f"`{PLANT_PREFIX}<name>` (read-only, `plant_sim` only) is the plant's own value of "
+        f"`<name>`, for these names: {plant}. Type, unit and range are those of `<name>`; "
+        "unset, the plant takes the model's value. The observer and the controller never "
+        "read them: they keep the model's. A plant whose physics change its travel time "
+        "(`model.ML` through T0 and c, `model.L`) runs on its own grid, "
+        "N_p = round((L/c)_p / sim.dt), its delay rounded to whole plant steps, and "
+        "exchanges samples and forces with the loop at the model's step through a "
+        "zero-order hold (`dcv_plant_sim/core/mismatch.py`). `dcv-sim --plant-params FILE` "
+        "and `dcv-run --plant-params FILE` (repeatable, later files win) read plain names "
+        "(`model: {ML: 4.8e5}`) from FILE, layered over `--params`, and give them to the "
+        "plant as `plant.*`; a FILE value of a parameter the plant does not read (a gain, "
+        "`controller.*`, `sim.duration`, ...) that differs from the model's is refused. A "
+        "params file may also hold `plant.*` directly (the observer and the controller "
+        "ignore them). A run's bag records the plant's values that differ from the model's "
+        "as `plant.*` entries of its `custom_data`.",
+    ]
     return "\n".join(lines) + "\n"
 
 

@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import Any
 
 from dcv_control.core.config import NODE_PARAMETERS, Scenario, known_parameter_names
+from dcv_control.core.schema import PLANT_PREFIX, PLANT_SCHEMA, plant_parameter_names
 
 __all__ = [
     "CONSTANT_FORCE_KEY",
@@ -24,6 +26,7 @@ __all__ = [
     "parameter_defaults",
     "params_from_custom_data",
     "parse_value",
+    "plant_params",
     "scenario_custom_data",
     "scenario_params",
 ]
@@ -59,6 +62,22 @@ def scenario_params(scenario: Scenario) -> dict[str, Any]:
     return out
 
 
+def plant_params(scenario: Scenario, plant: Scenario | None) -> dict[str, Any]:
+    """The plant's values that differ from the model's, as ``plant.<name>`` entries (empty
+    without a plant of its own): what a run's bag records of a mismatched plant. Its delay
+    only if it is not the model's rounded to the plant's own grid
+    (:func:`~dcv_plant_sim.core.mismatch.plant_grid_scenario`), which the plant's other
+    values give again."""
+    if plant is None:
+        return {}
+    from dcv_plant_sim.core.mismatch import plant_grid_scenario
+
+    model, own = scenario_params(scenario), scenario_params(plant)
+    if own["delay.tau"] == plant_grid_scenario(replace(plant, tau=scenario.tau)).tau:
+        own["delay.tau"] = model["delay.tau"]
+    return {PLANT_PREFIX + n: own[n] for n in plant_parameter_names() if own[n] != model[n]}
+
+
 def parameter_defaults() -> dict[str, Any]:
     """Default value (and so type) of every parameter a bag or ``--set`` may name."""
     return scenario_params(Scenario()) | dict(NODE_PARAMETERS)
@@ -78,16 +97,20 @@ def scenario_custom_data(
     *,
     source: str = "",
     node_params: Mapping[str, Any] | None = None,
+    plant: Scenario | None = None,
 ) -> dict[str, str]:
     """``custom_data`` that lets a bag carry its scenario (``BagRecorder(custom_data=...)``).
 
     One entry per flattened parameter (``"gains.L1": "0.1"``; doubles as their shortest
     exact ``repr``, bools ``true``/``false``) including the law and its parameters
     (``controller.law``, ``controller.saturation``, ...), the observer's node parameters
-    given in ``node_params``, and ``dcv.scenario_format``, ``dcv.control`` (the law's
-    name), ``dcv.constant_force``, ``dcv.source`` (the recording program).
+    given in ``node_params``, the plant's own values (``plant``: a mismatched plant's
+    scenario; :func:`plant_params`, ``"plant.model.ML": "480000.0"``), and
+    ``dcv.scenario_format``, ``dcv.control`` (the law's name), ``dcv.constant_force``,
+    ``dcv.source`` (the recording program).
     """
     data = {k: encode_value(v) for k, v in scenario_params(scenario).items()}
+    data |= {k: encode_value(v) for k, v in plant_params(scenario, plant).items()}
     for k, v in (node_params or {}).items():
         if k in NODE_PARAMETERS and k not in scenario.controller:
             data[k] = encode_value(v)
@@ -133,6 +156,7 @@ DEFAULTED_IF_MISSING: frozenset[str] = frozenset({"sim.recorders", "system.file"
 
 def params_from_custom_data(custom: Mapping[str, Any], bag: str = "") -> dict[str, Any] | None:
     """The flattened parameters a bag's ``custom_data`` carries; None if it carries none.
+    A mismatched plant's values are among them as ``plant.*`` entries.
 
     Raises
     ------
@@ -155,5 +179,10 @@ def params_from_custom_data(custom: Mapping[str, Any], bag: str = "") -> dict[st
         (key, parse_value(key, str(text), defaults[key], where))
         for key, text in custom.items()
         if key in defaults
+    )
+    params.update(
+        (key, parse_value(key, str(text), PLANT_SCHEMA[key].default, where))
+        for key, text in custom.items()
+        if key in PLANT_SCHEMA
     )
     return params

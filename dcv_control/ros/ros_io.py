@@ -1,4 +1,5 @@
-"""ROS plumbing shared by the nodes: QoS, parameters, message <-> numpy.
+"""ROS plumbing shared by the nodes: QoS, parameters (the scenario's, the plant's own
+``plant.*``), message <-> numpy.
 
 This is the only module of ``dcv_control`` besides the ``*_node`` modules that
 imports rclpy; the numerical core never does.
@@ -51,9 +52,10 @@ from dcv_control.core.config import (
     scenario_from_params,
 )
 from dcv_control.core.parameters import ParameterValue
-from dcv_control.core.schema import SCHEMA
+from dcv_control.core.schema import PLANT_PREFIX, PLANT_SCHEMA, SCHEMA, plant_parameter_names
 from dcv_control.io import wire
 from dcv_control.io.topics import TopicSpec
+from dcv_plant_sim.core.mismatch import plant_scenario
 
 FloatArray = NDArray[np.float64]
 
@@ -135,6 +137,7 @@ def check_params_file(argv: Sequence[str], node: str | None = None) -> None:
         layered.update(params)
     if layered:
         scenario_from_params(layered, validate=False)
+        plant_scenario(layered)  # the plant's own values (plant.*), if any
 
 
 def all_matched(node: Node, publisher: Any) -> bool:
@@ -163,7 +166,7 @@ def tunable_on(node_name: str) -> tuple[str, ...]:
 def parameter_descriptor(name: str, *, read_only: bool) -> ParameterDescriptor:
     """The descriptor of a DCV parameter from the schema: description with units, static
     range (or the allowed strings), read_only."""
-    spec = SCHEMA[name]
+    spec = SCHEMA[name] if name in SCHEMA else PLANT_SCHEMA[name]
     text = spec.description + (f" ({spec.unit})" if spec.unit != "-" else "")
     if spec.choices is not None:
         text += f"; one of {', '.join(spec.choices)}"
@@ -194,6 +197,27 @@ def declare_scenario(node: Node, tunable: Sequence[str] = ()) -> Scenario:
         desc = parameter_descriptor(name, read_only=name not in tunable)
         values[name] = node.declare_parameter(name, SCHEMA[name].default, desc).value
     return scenario_from_params(values)
+
+
+def declare_plant(node: Node, scenario: Scenario) -> Scenario:
+    """Declare the plant's own parameters ``plant.<name>`` (read-only; default: the model's
+    ``<name>``, declared by :func:`declare_scenario` before) and build the plant's scenario.
+
+    Returns ``scenario`` itself when no value differs from the model's; else the plant's
+    scenario on its own grid (:func:`dcv_plant_sim.core.mismatch.plant_scenario`).
+    Raises ConfigError / ModelError naming the ``plant.*`` parameter.
+    """
+    model = {n: node.get_parameter(n).value for n in known_parameter_names()}
+    values: dict[str, Any] = {}
+    for name in plant_parameter_names():
+        key = PLANT_PREFIX + name
+        desc = parameter_descriptor(key, read_only=True)
+        values[key] = node.declare_parameter(key, model[name], desc).value
+    if all(values[PLANT_PREFIX + n] == model[n] for n in plant_parameter_names()):
+        return scenario
+    own = plant_scenario(model | values)
+    assert own is not None  # values has plant.* entries
+    return own
 
 
 def declare_node_parameters(

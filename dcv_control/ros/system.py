@@ -70,6 +70,7 @@ from dcv_control.core.config import (
 )
 from dcv_control.core.general.roles import GeneralSetup, setup_from_file
 from dcv_control.core.model import ModelError
+from dcv_control.core.schema import PLANT_PREFIX
 from dcv_control.io import topics, wire
 from dcv_control.io.recording import BagRecorder, RecordingError, check_output_path
 from dcv_control.io.scenario_record import scenario_custom_data
@@ -83,6 +84,7 @@ from dcv_control.ros.ros_io import (
 )
 from dcv_plant_sim.apps.runner import completeness_data
 from dcv_plant_sim.core.bounds import check_run_resources
+from dcv_plant_sim.core.mismatch import plant_overrides_from_files, plant_scenario
 
 MESSAGE_CLASSES: dict[str, Any] = {
     "rosgraph_msgs/msg/Clock": Clock,
@@ -286,10 +288,7 @@ def _ros_env() -> dict[str, str]:
     return env
 
 
-def write_run_params(params: ParamsPaths, overrides: dict[str, Any], out_dir: Path) -> Path:
-    """Merge params file(s) with dotted overrides into one file (nested keys), for all nodes."""
-    flat = load_params_files(params)
-    flat.update(overrides)
+def _nested(flat: dict[str, Any]) -> dict[str, Any]:
     tree: dict[str, Any] = {}
     for key, value in flat.items():
         node = tree
@@ -297,8 +296,22 @@ def write_run_params(params: ParamsPaths, overrides: dict[str, Any], out_dir: Pa
         for part in parts[:-1]:
             node = node.setdefault(part, {})
         node[parts[-1]] = value
+    return tree
+
+
+def write_run_params(params: ParamsPaths, overrides: dict[str, Any], out_dir: Path) -> Path:
+    """Merge params file(s) with dotted overrides into one file (nested keys): the section
+    ``/**`` for all nodes; the plant's own values (``plant.*``) in a section
+    ``/**/plant_sim`` for the plant alone (in any namespace)."""
+    flat = load_params_files(params)
+    flat.update(overrides)
+    plant = {k: v for k, v in flat.items() if k.startswith(PLANT_PREFIX)}
+    common = {k: v for k, v in flat.items() if not k.startswith(PLANT_PREFIX)}
+    doc: dict[str, Any] = {"/**": {"ros__parameters": _nested(common)}}
+    if plant:
+        doc["/**/plant_sim"] = {"ros__parameters": _nested(plant)}
     path = out_dir / "run_params.yaml"
-    path.write_text(yaml.safe_dump({"/**": {"ros__parameters": tree}}, sort_keys=False))
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
     return path
 
 
@@ -475,10 +488,12 @@ class _Run:
         wall_timeout_s: float,
         namespace: str = "/",
         general: GeneralSetup | None = None,
+        plant: Scenario | None = None,
     ) -> None:
         self.scenario = scenario
         #: the general system's grid (``--system``), None for the DCV
         self.general = general
+        self.plant = plant  # the plant's own scenario (plant.*), None: the model's
         self.mode = mode
         self.namespace = topics.normalise_namespace(namespace)
         self.wall_timeout_s = wall_timeout_s
@@ -512,16 +527,16 @@ class _Run:
         from dcv_control.ros.observer_node import ObserverNode
         from dcv_plant_sim.ros.plant_sim_node import PlantSimNode
 
-        flat = load_params_file(run_params)
-        plist = [Parameter(k, value=v) for k, v in flat.items()]
-        plist.append(Parameter(RUN_ID_PARAMETER, value=self.run_id))
         nodes: list[Node] = []
         remaps = topics.system_remaps(self.namespace)
         cli = {"cli_args": ["--ros-args", *remaps]} if remaps else {}
         classes: tuple[Any, ...] = (ObserverNode, ControllerNode, PlantSimNode)
         if self.general is not None:
             classes = (GeneralObserverNode, GeneralControllerNode, GeneralPlantNode)
-        for cls in classes:
+        for name, cls in zip(("observer", "controller", "plant_sim"), classes, strict=True):
+            flat = load_params_file(run_params, name)  # the plant's own values: plant_sim's
+            plist = [Parameter(k, value=v) for k, v in flat.items()]
+            plist.append(Parameter(RUN_ID_PARAMETER, value=self.run_id))
             node: Node = cls(context=context, parameter_overrides=plist, **cli)
             nodes.append(node)
             executor.add_node(node)
@@ -611,12 +626,19 @@ def run_system(
     wall_timeout_s: float | None = None,
     discovery_wait_s: float = DISCOVERY_WAIT_S,
     namespace: str = "/",
+    plant_params: ParamsPaths = None,
 ) -> RunOutcome:
     """Run the three nodes until the plant finishes; record to ``out``.
 
     ``namespace`` (e.g. ``ship1``) puts the nodes and their topics under ``/ship1``, with
     ``/clock`` and ``/diagnostics`` remapped into it (:func:`topics.system_remaps`), so that
     systems in two namespaces share one ROS domain without exchanging a message.
+
+    ``plant_params`` (model mismatch, ``--plant-params``): parameter files layered over
+    ``params`` for the plant alone, later files winning, as ``dcv-sim --plant-params``
+    (:func:`~dcv_plant_sim.core.mismatch.plant_overrides_from_files`): plant_sim gets
+    their values as ``plant.*`` parameters and runs on its own grid; the observer and
+    the controller keep the model's. The bag's custom_data records them (``plant.*``).
 
     Raises
     ------
@@ -650,18 +672,37 @@ def run_system(
             duration=scenario.sim.duration,
             cells=scenario.general.cells,
         )
+    if plant_params:
+        plant_files = load_params_files(plant_params)
+        merged |= plant_overrides_from_files(merged, plant_files)
+    plant = plant_scenario(merged)  # the plant's own values, checked naming plant.*
+    if plant is not None and general is not None:
+        raise SystemRunError(
+            "--plant-params / plant.* parameters: a general system (--system, system.file) "
+            "has no plant of its own"
+        )
+    if plant is not None:
+        check_run_resources(plant, scenario.sim.duration)
     timeout = (
         default_wall_timeout(scenario.sim.duration) if wall_timeout_s is None else wall_timeout_s
     )
     if not (math.isfinite(timeout) and timeout > 0.0):
         raise SystemRunError(f"--wall-timeout = {timeout!r} s must be positive")
-    run = _Run(scenario, mode, timeout, namespace, general)
+    run = _Run(scenario, mode, timeout, namespace, general, plant)
     stop = _StopFlag()
     stop.install()
+    plant_values = {k: v for k, v in merged.items() if k.startswith(PLANT_PREFIX)}
     try:
         with tempfile.TemporaryDirectory(prefix="dcv-run-", ignore_cleanup_errors=True) as work:
             return _run_recorded(
-                run, params, overrides or {}, merged, Path(work), out, stop, discovery_wait_s
+                run,
+                params,
+                (overrides or {}) | plant_values,
+                merged,
+                Path(work),
+                out,
+                stop,
+                discovery_wait_s,
             )
     finally:
         stop.restore()
@@ -709,7 +750,9 @@ def _run_recorded(
             executor.add_node(node)
         check_domain_is_free(nodes[0], executor, marker, discovery_wait_s)
         stop.check()
-        custom = scenario_custom_data(run.scenario, source="dcv-run", node_params=merged)
+        custom = scenario_custom_data(
+            run.scenario, source="dcv-run", node_params=merged, plant=run.plant
+        )
         custom |= completeness_data(False, 0.0, run.end_s) | {"dcv.run_id": run.run_id}
         custom["dcv.namespace"] = run.namespace
         if run.general is not None:
@@ -771,6 +814,13 @@ def command(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--params", action="append", help="ROS parameter YAML; repeat to layer files"
     )
+    parser.add_argument(
+        "--plant-params",
+        action="append",
+        help="parameter YAML layered over --params for plant_sim's plant only (model "
+        "mismatch, as dcv-sim --plant-params: the observer and the controller keep the "
+        "--params model; only what the plant reads may differ); repeat, later files win",
+    )
     parser.add_argument("--out", type=Path, required=True, help="bag directory to create")
     parser.add_argument("--mode", choices=["processes", "composed"], default="processes")
     parser.add_argument(
@@ -816,6 +866,7 @@ def command(argv: Sequence[str] | None = None) -> int:
             overrides=overrides,
             wall_timeout_s=args.wall_timeout,
             namespace=args.namespace,
+            plant_params=args.plant_params,
         )
         wall = time.perf_counter() - start
     except RunInterruptedError as exc:

@@ -47,11 +47,15 @@ from dcv_control.core.metrics import (
 )
 from dcv_control.core.model import PAYLOAD_TOLERANCE_M, ModelError
 from dcv_control.core.observer import Estimate
-from dcv_control.core.parameters import coerce
-from dcv_control.core.schema import SCHEMA
 from dcv_control.io import topics, wire
 from dcv_control.io.estimate_msg import estimate_message, physical_message
 from dcv_plant_sim.core.bounds import check_run_resources
+from dcv_plant_sim.core.mismatch import (
+    ZeroOrderHold,
+    plant_grid_scenario,
+    plant_overrides_from_files,
+    plant_scenario,
+)
 from dcv_plant_sim.core.plant import Plant
 from dcv_plant_sim.core.schedule import PeriodBatch
 from dcv_plant_sim.core.truth import truth_state_vector, truth_summary_vector
@@ -178,11 +182,15 @@ def _step_count(scenario: Scenario, duration: float | None) -> int:
 
 
 def _open_recorder(
-    out: str | Path | None, scenario: Scenario, n_steps: int, extra: dict[str, str] | None
+    out: str | Path | None,
+    scenario: Scenario,
+    n_steps: int,
+    extra: dict[str, str] | None,
+    plant: Scenario,
 ) -> StepRecorder | None:
     if out is None:
         return None
-    return StepRecorder(_checked_out(out), scenario, n_steps, extra)
+    return StepRecorder(_checked_out(out), scenario, n_steps, extra, plant)
 
 
 def run_scenario(
@@ -212,10 +220,12 @@ def run_scenario(
         ``scenario.sim.truth_decimation``); the full estimate is 33 kB per step.
     custom_data : extra ``metadata.yaml`` custom_data entries; the bag always carries its
         scenario there (:func:`dcv_control.io.scenario_record.scenario_custom_data`).
-    plant_scenario : the plant's own scenario (model mismatch, ``--plant-params``); None:
-        the plant runs the model's. The observer and the law always use ``scenario``. The
-        plant then runs on its own grid (:func:`plant_grid_scenario`) and exchanges samples
-        and forces with the loop at the model's step (:class:`ZeroOrderHold`).
+    plant_scenario : the plant's own scenario (model mismatch, ``--plant-params``; from
+        :func:`dcv_plant_sim.core.mismatch.plant_scenario`); None: the plant runs the
+        model's. The observer and the law always use ``scenario``. The plant then runs on
+        its own grid and exchanges samples and forces with the loop at the model's step
+        (:class:`~dcv_plant_sim.core.mismatch.ZeroOrderHold`); the bag records its values
+        that differ from the model's as ``plant.*`` custom_data.
     """
     scenario = with_control(scenario, control, constant_force)
     if out is not None:
@@ -228,7 +238,7 @@ def run_scenario(
     plant = Plant(plant_grid_scenario(plant_scenario or scenario), track_displacement=False)
     hold = ZeroOrderHold(plant, scenario.grid.dt)
     loop = build_loop(scenario)
-    recorder = _open_recorder(out, scenario, n_steps, custom_data)
+    recorder = _open_recorder(out, scenario, n_steps, custom_data, plant.scenario)
     if recorder is not None and record_estimate_every is not None:
         recorder.estimate_every = int(record_estimate_every)
     series = _Series(n_steps + 1)
@@ -246,49 +256,6 @@ def run_scenario(
     if recorder is not None:
         counts["recorded"] = recorder.recorded()
     return series.result(wall, Path(out) if out is not None else None, counts, scenario.law)
-
-
-def plant_grid_scenario(scenario: Scenario) -> Scenario:
-    """The plant's scenario with its delay rounded to a whole number of its own steps.
-
-    A plant with other physics than the model (ML changes T0 and so the wave speed; L the
-    travel time) has its own grid, N_p = round((L/c)_p / sim.dt), dt_p = (L/c)_p / N_p; its
-    delay tau is rounded to n dt_p (error <= dt_p / 2) so that the grid exists. For the
-    model's own physics this is the scenario itself.
-    """
-    travel = scenario.constants.travel_time
-    n_cells = max(1, round(travel / scenario.sim.dt))
-    dt_p = travel / n_cells
-    tau = round(scenario.tau / dt_p) * dt_p
-    if abs(tau - scenario.tau) <= 1e-12 * max(scenario.tau, 1.0):
-        return scenario
-    return replace(scenario, tau=tau)
-
-
-class ZeroOrderHold:
-    """The plant seen at the model's step dt_m: sample and hold both ways.
-
-    At model step k (t_k = k dt_m) the loop reads the plant's accelerometer at its current
-    node (the plant node nearest t_k); the force U_k is held over the plant steps j with
-    round(k dt_m / dt_p) <= j < round((k+1) dt_m / dt_p). With the same grid it is exactly
-    one plant step per model step.
-    """
-
-    def __init__(self, plant: Plant, dt_model: float) -> None:
-        self.plant = plant
-        self.ratio = float(dt_model) / plant.dt
-        self.k = 0
-
-    def measurement(self) -> float:
-        """The plant's accelerometer sample at its current node (m/s^2)."""
-        return self.plant.measurement()
-
-    def step(self, U: float) -> None:
-        """Hold U (N) over the plant steps up to the model time t_{k+1}."""
-        self.k += 1
-        target = round(self.k * self.ratio)
-        while self.plant.k < target:
-            self.plant.step(U)
 
 
 def _run_steps(
@@ -317,7 +284,7 @@ def _run_steps(
         if est is not None and k % decim == 0:
             series.observer_error.append(_estimate_error(est, plant))
         if recorder is not None:
-            recorder.step(k, plant.t, est if start else None, U, loop, start)
+            recorder.step(k, hold.t, est if start else None, U, loop, start)
         hold.step(U)
         series.force[k] = last_force = U
         if progress is not None and k % 1000 == 0:
@@ -369,12 +336,17 @@ class StepRecorder:
     """Writes one offline run to a bag: the topics and layouts of the ROS run."""
 
     def __init__(
-        self, out: Path, scenario: Scenario, n_steps: int, extra: dict[str, str] | None
+        self,
+        out: Path,
+        scenario: Scenario,
+        n_steps: int,
+        extra: dict[str, str] | None,
+        plant: Scenario | None = None,
     ) -> None:
         from dcv_control.io.recording import BagRecorder
         from dcv_control.io.scenario_record import scenario_custom_data
 
-        custom = scenario_custom_data(scenario, source="dcv-sim")
+        custom = scenario_custom_data(scenario, source="dcv-sim", plant=plant)
         custom |= completeness_data(False, 0.0, n_steps * scenario.grid.dt)
         self.bag = BagRecorder(out, custom_data=custom | (extra or {}))
         self.scenario = scenario
@@ -390,8 +362,9 @@ class StepRecorder:
     ) -> None:
         """The truth row and the sample (None at the end) of step k into the period's
         batch, the full truth (decimated); at a period boundary (``flush``) ``/clock``, the
-        batch and the truth rows, as plant_sim publishes them."""
-        stamp = wire.seconds_to_ns(plant.t)
+        batch and the truth rows, as plant_sim publishes them, stamped t_k = k dt (the
+        model's step; a plant on its own grid is at its node nearest t_k)."""
+        stamp = wire.seconds_to_ns(k * self.dt)
         if accel is not None:
             self.batch.sample(k, accel)
         self.batch.row(truth_summary_vector(plant, last_force))
@@ -493,35 +466,47 @@ def _estimate_error(est: Estimate, plant: Plant) -> float:
     )
 
 
-def _scenario_for(args: argparse.Namespace, extra: Sequence[str] = ()) -> Scenario:
-    params = load_params_files([*(args.params or [default_params_path()]), *extra])
-    if extra:  # the plant's grid is its own: its delay is rounded to it below
-        tau = float(coerce(SCHEMA["delay.tau"], params.get("delay.tau", Scenario().tau)))
-        scenario = scenario_from_params(params | {"delay.tau": 0.0}, validate=False)
-        scenario = replace(scenario, tau=tau)
-    else:
-        scenario = scenario_from_params(params, validate=False)  # every value checked
-    dist = replace(scenario.disturbance, enabled=args.disturbance != "off")
-    if args.disturbance in ("literal", "per_mass"):
-        dist = replace(dist, scale=args.disturbance)
-    if args.seed is not None:
-        dist = replace(dist, seed=args.seed)
-    scenario = replace(scenario, disturbance=dist)
-    if args.payload_sign is not None:
-        scenario = replace(scenario, payload_sign=args.payload_sign)
-    scenario = with_control(scenario, args.control)
-    if extra:
-        scenario = plant_grid_scenario(scenario)
+def _cli_adjust(args: argparse.Namespace) -> Callable[[Scenario], Scenario]:
+    """The command-line overrides (``--disturbance``, ``--seed``, ``--payload-sign``), for
+    the model's scenario and the plant's alike."""
+
+    def adjust(scenario: Scenario) -> Scenario:
+        dist = replace(scenario.disturbance, enabled=args.disturbance != "off")
+        if args.disturbance in ("literal", "per_mass"):
+            dist = replace(dist, scale=args.disturbance)
+        if args.seed is not None:
+            dist = replace(dist, seed=args.seed)
+        scenario = replace(scenario, disturbance=dist)
+        if args.payload_sign is not None:
+            scenario = replace(scenario, payload_sign=args.payload_sign)
+        return scenario
+
+    return adjust
+
+
+def _params_of(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``--params`` files layered, with the ``--plant-params`` files' values as
+    ``plant.*`` entries on top (:func:`plant_overrides_from_files`)."""
+    params = load_params_files(args.params or [default_params_path()])
+    if args.plant_params:
+        params |= plant_overrides_from_files(params, load_params_files(args.plant_params))
+    return params
+
+
+def _scenario_for(args: argparse.Namespace) -> Scenario:
+    """The model's scenario: the ``--params`` files, then the command-line overrides."""
+    params = load_params_files(args.params or [default_params_path()])
+    scenario = scenario_from_params(params, validate=False)  # every value checked
+    scenario = with_control(_cli_adjust(args)(scenario), args.control)
     check_scenario(scenario, validate_gains=scenario.law == "paper")
     return scenario
 
 
 def plant_scenario_for(args: argparse.Namespace) -> Scenario | None:
-    """The plant's scenario of ``--plant-params`` (the ``--params`` files, then these,
-    later files winning, with the same command-line overrides); None without them."""
-    if not args.plant_params:
-        return None
-    return _scenario_for(args, args.plant_params)
+    """The plant's scenario of ``--plant-params`` (their values over the ``--params`` files,
+    later files winning, and any ``plant.*`` entries of those, with the same command-line
+    overrides; :func:`dcv_plant_sim.core.mismatch.plant_scenario`); None without them."""
+    return plant_scenario(_params_of(args), adjust=_cli_adjust(args))
 
 
 def command(argv: Sequence[str] | None = None) -> int:
@@ -539,7 +524,8 @@ def command(argv: Sequence[str] | None = None) -> int:
         "--plant-params",
         action="append",
         help="parameter YAML layered over --params for the plant only (model mismatch: the "
-        "observer and the law keep the --params model); repeat to layer, later files win",
+        "observer and the law keep the --params model; only what the plant reads may "
+        "differ, docs/parameters.md); repeat to layer, later files win",
     )
     parser.add_argument("--duration", type=float, help="run length in s (default: sim.duration)")
     parser.add_argument(

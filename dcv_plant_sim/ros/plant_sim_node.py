@@ -39,6 +39,14 @@ Forces that are non-finite or not newer than the last one (stale) are dropped an
 counted; with a ``run_id`` parameter (set by ``dcv-run``) forces whose frame id carries
 another run id (``crane@<run_id>``), or none, are dropped and counted (``strangers``).
 ``sim.force_timeout`` is the only live-tunable parameter.
+
+Model mismatch: the read-only parameters ``plant.<name>`` (``plant.model.ML``, ...;
+``docs/parameters.md``; default: the model's ``<name>``) are the plant's own values; the
+plant then runs on its own grid behind a zero-order hold at the model's step
+(:class:`dcv_plant_sim.core.mismatch.ZeroOrderHold`, as ``dcv-sim --plant-params``): steps,
+stamps (t_k = k dt of the model) and batches count the model's steps, each batch carries
+the plant's samples at the model's steps and the force held over each of them, as the
+observer expects; the truth topics are the plant's own (its nodes, its time).
 ``/diagnostics`` (1 Hz of simulation time): WARN while timeouts, dropped forces, deadline
 misses or overruns grew since the last report; counts, steps per wall second, the
 largest |force| applied, the control period, latency quantiles.
@@ -67,6 +75,7 @@ from dcv_control.ros.interfaces import AccelBatch, TruthState, TruthSummary
 from dcv_control.ros.ros_io import (
     RateMeter,
     all_matched,
+    declare_plant,
     declare_run_id,
     declare_scenario,
     diagnostics_msg,
@@ -77,6 +86,7 @@ from dcv_control.ros.ros_io import (
     steady_timer,
     wants_help,
 )
+from dcv_plant_sim.core.mismatch import ZeroOrderHold
 from dcv_plant_sim.core.plant import Plant
 from dcv_plant_sim.core.schedule import ForceSchedule, PeriodBatch
 from dcv_plant_sim.core.truth import truth_summary_vector
@@ -103,10 +113,14 @@ class PlantSimNode(Node):
     def __init__(self, *, context: Context | None = None, **node_kwargs: Any) -> None:
         super().__init__("plant_sim", context=context, **node_kwargs)
         self.scenario = declare_scenario(self, ("sim.force_timeout",))
+        #: the plant's own scenario (``plant.*``; the model's without them)
+        self.plant_scenario = declare_plant(self, self.scenario)
         self.run_id = declare_run_id(self)
         self.force_timeout = self.scenario.sim.force_timeout
         self.mode = self.scenario.sim.mode
-        self.plant = Plant(self.scenario)
+        self.plant = Plant(self.plant_scenario)
+        #: the plant at the model's step: steps, stamps and batches count model steps
+        self.hold = ZeroOrderHold(self.plant, self.scenario.grid.dt)
         self.grid = self.scenario.grid
         self.m = self.scenario.period_steps
         self.n_steps = round(self.scenario.sim.duration / self.grid.dt)
@@ -207,7 +221,7 @@ class PlantSimNode(Node):
         elif time.monotonic() - self._wait_started > self.force_timeout:
             self.counts["timeouts"] += 1
             self.get_logger().warning(
-                f"no force for step {self.plant.k} within {self.force_timeout} s; "
+                f"no force for step {self.hold.k} within {self.force_timeout} s; "
                 f"holding the last force {self.last_force:.6g} N"
             )
             self.step_period(None)
@@ -233,7 +247,7 @@ class PlantSimNode(Node):
     # -- stepping --------------------------------------------------------------------------
     def advance_while_ready(self) -> None:
         """Lockstep: step whole periods while the force of the current period is there."""
-        while not self.done and self.started and self.schedule.waiting() == self.plant.k:
+        while not self.done and self.started and self.schedule.waiting() == self.hold.k:
             self.step_period(None)
 
     def _tick_lateness(self) -> float:
@@ -249,7 +263,7 @@ class PlantSimNode(Node):
         wall time), then a period stepped ahead once its end is reached. Returns how many
         steps were due (-1: the step in progress is already stepped)."""
         elapsed = time.monotonic() - self._wall0 + DUE_SLACK_S
-        due = int(elapsed / self.grid.dt) - self.plant.k
+        due = int(elapsed / self.grid.dt) - self.hold.k
         if due > 2 * self.m:
             skip = -(-(due - 2 * self.m) // self.m) * self.m  # whole periods: timer phase kept
             self.counts["overruns"] += skip
@@ -273,24 +287,25 @@ class PlantSimNode(Node):
         if self.step_due() < 0 or self.done:
             return
         waiting = self.schedule.waiting()
-        if waiting is None or waiting > self.plant.k:
+        if waiting is None or waiting > self.hold.k:
             return
-        own = waiting == self.plant.k - self.plant.k % self.m
+        own = waiting == self.hold.k - self.hold.k % self.m
         self.step_one(None, ahead=True)
-        while own and not self.done and self.plant.k % self.m:
+        while own and not self.done and self.hold.k % self.m:
             self.step_one(None, ahead=True)
 
     def step_period(self, force: float | None) -> None:
         """Step to the end of the current period with the schedule's force (or ``force``)."""
         self.step_one(force)
-        while not self.done and self.plant.k % self.m:
+        while not self.done and self.hold.k % self.m:
             self.step_one(force)
 
     def step_one(self, force: float | None, *, ahead: bool = False) -> None:
-        """One grid step with the schedule's force (``force`` overrides it), recorded in
-        the batch; the period's batch goes out at its last step (``ahead``: the step ends
-        after wall time, its batch waits for :meth:`step_due`; the run's end goes out)."""
-        k = self.plant.k
+        """One model step with the schedule's force (``force`` overrides it; held over the
+        plant's own steps up to t_{k+1}, :class:`ZeroOrderHold`), recorded in the batch; the
+        period's batch goes out at its last step (``ahead``: the step ends after wall time,
+        its batch waits for :meth:`step_due`; the run's end goes out)."""
+        k = self.hold.k
         U = self.schedule.force_at(k, time.monotonic()) if force is None else force
         for lat in self.schedule.take_latencies():
             self.latencies.append(lat)
@@ -298,14 +313,14 @@ class PlantSimNode(Node):
         self.last_force = U
         self.max_abs_force = max(self.max_abs_force, abs(U))
         self.batch.force(k, U)
-        self.plant.step(U)
+        self.hold.step(U)
         self.counts["steps"] += 1
         self.rate.tick()
-        if self.plant.k >= self.n_steps:
+        if self.hold.k >= self.n_steps:
             self.done = True
-            self.schedule.finish(self.plant.k)
+            self.schedule.finish(self.hold.k)
         self.record_sample()
-        if self.done or self.plant.k % self.m == 0:
+        if self.done or self.hold.k % self.m == 0:
             if ahead and not self.done:
                 self._unpublished = True
             else:
@@ -315,13 +330,13 @@ class PlantSimNode(Node):
     def record_sample(self) -> None:
         """The sample arriving at the current step and the truth row, into the batch."""
         if not self.done:
-            self.batch.sample(self.plant.k, self.plant.measurement())
+            self.batch.sample(self.hold.k, self.hold.measurement())
         self.batch.row(truth_summary_vector(self.plant, self.last_force))
 
     def publish_truth_state(self, *, hold: bool = False) -> None:
         """The full truth state, every ``sim.truth_decimation`` steps (``hold``: a step
         ahead of wall time, sent after its period's batch)."""
-        if self.plant.k % self.scenario.sim.truth_decimation == 0:
+        if self.hold.k % self.scenario.sim.truth_decimation == 0:
             p = self.plant
             data = wire.truth_state(p.t, p.X, p.Y, p.b0, p.b_L, p.z, p.w)
             if hold:
@@ -331,7 +346,7 @@ class PlantSimNode(Node):
 
     def publish_period(self) -> None:
         """/clock, the period's batch (samples and applied forces), its truth rows."""
-        k, t = self.plant.k, self.plant.t
+        k, t = self.hold.k, self.hold.t
         self._unpublished = False
         self.pub_clock.publish(wire.clock(wire.seconds_to_ns(t)))
         ks, samples, kf, forces, rows = self.batch.flush()
@@ -373,7 +388,7 @@ class PlantSimNode(Node):
         counts = self.all_counts()
         grew = [n for n in WARN_COUNTS if counts[n] > self._reported[n]]
         level = DiagnosticStatus.WARN if grew else DiagnosticStatus.OK
-        message = f"mode {self.mode}, step {self.plant.k}/{self.n_steps}"
+        message = f"mode {self.mode}, step {self.hold.k}/{self.n_steps}"
         if grew:
             message += f"; new since last report: {', '.join(grew)}"
         p50, p99 = self.latency_quantiles()
@@ -387,9 +402,7 @@ class PlantSimNode(Node):
             "loop_latency_p99_s": f"{p99:.6g}",
         }
         self._reported = counts
-        self.pub_diag.publish(
-            diagnostics_msg("dcv/plant_sim", level, message, values, self.plant.t)
-        )
+        self.pub_diag.publish(diagnostics_msg("dcv/plant_sim", level, message, values, self.hold.t))
 
 
 def realtime_tick_s(period_s: float) -> float:
