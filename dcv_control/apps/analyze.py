@@ -38,9 +38,10 @@ from dcv_control.core.metrics import (
     state_norm,
 )
 from dcv_control.core.model import PAYLOAD_TOLERANCE_M
+from dcv_control.core.schema import PLANT_SCHEMA
 from dcv_control.io import wire
 from dcv_control.io.recording import ACTIVE_DIR, Salvage, salvage_mcap
-from dcv_control.io.scenario_record import CONTROL_KEY
+from dcv_control.io.scenario_record import CONTROL_KEY, ScenarioRecordError, parse_value
 from dcv_control.io.topics import (
     ACCEL_BATCH,
     ALL_TOPICS,
@@ -785,7 +786,9 @@ def summarize(run: Run) -> dict[str, Any]:
     bag records), ``payload_displacement_max_abs_after_12s_m`` (max |b_L| for t >= 12 s),
     ``state_decay_rate_per_s`` (the §7 fit of the truth state norm,
     :mod:`dcv_control.core.metrics`: window [40 s, t_end] if t_end >= 80 s, else
-    [t_end/2, t_end]), ``topics``; from the
+    [t_end/2, t_end]), ``plant_params`` (a mismatched plant's own values, ``plant.*`` of
+    the bag's custom_data, :func:`plant_params_of`; empty: the plant ran the model's),
+    ``topics``; from the
     plant's batches: ``control_period_s``, ``real_time_factor`` (simulated over the
     plant's wall time between the first and the last batch: the loop without start-up),
     ``loop_latency_p50_s``, ``loop_latency_p99_s``, ``deadline_misses``.
@@ -835,9 +838,23 @@ def summarize(run: Run) -> dict[str, Any]:
             max_abs_after(t, b_l, PAYLOAD_CHECK_AFTER_S)
         ),
         "state_decay_rate_per_s": _f(state_decay_rate_of(run)),
+        "plant_params": plant_params_of(run),
         **_loop_summary(run.loop),
         "topics": dict(run.counts),
     }
+
+
+def plant_params_of(run: Run) -> dict[str, Any]:
+    """The plant's own values a bag records (``plant.model.ML`` -> 480000.0; model
+    mismatch, ``--plant-params``), typed by the schema (a malformed one stays text)."""
+    out: dict[str, Any] = {}
+    for key, text in sorted(run.custom.items()):
+        if key in PLANT_SCHEMA:
+            try:
+                out[key] = parse_value(key, text, PLANT_SCHEMA[key].default, "custom_data")
+            except ScenarioRecordError:
+                out[key] = text
+    return out
 
 
 def _loop_summary(loop: LoopStats | None) -> dict[str, Any]:
@@ -1120,6 +1137,7 @@ def observer_scalar_errors(run: Run) -> tuple[FloatArray, FloatArray]:
 
 _TABLE = (
     ("control_law", "control law", ""),
+    ("plant_params", "plant's own parameters (mismatch)", ""),
     ("complete", "complete run", ""),
     ("t_end_s", "end time", "s"),
     ("duration_requested_s", "duration requested", "s"),
@@ -1146,6 +1164,8 @@ def _fmt(v: Any) -> str:
         return "yes" if v else "NO"
     if isinstance(v, (int, str)):
         return str(v)
+    if isinstance(v, dict):
+        return ", ".join(f"{k.split('.', 1)[1]} = {_fmt(x)}" for k, x in v.items()) or "-"
     return f"{v:.6g}"
 
 
