@@ -83,3 +83,56 @@ def test_cli_layers_plant_files(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert b_final("--plant-params", heavy) != nominal
     only_d_l = b_final("--plant-params", yaml("dl.yaml", "    model:\n      d_L: 1.0e5\n"))
     assert b_final("--plant-params", heavy, "--plant-params", back) == only_d_l
+
+
+def test_plant_entries_in_a_params_file_are_the_plant_files(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``plant.model.ML`` in a --params file (as plant_sim reads it) is --plant-params'
+    ``model.ML``; the bag records it and the plant is rebuilt from the bag exactly."""
+    from dcv_control.apps.replay import read_custom_data
+    from dcv_control.core.config import load_params_files
+    from dcv_control.io.scenario_record import params_from_custom_data
+    from dcv_plant_sim.core.mismatch import plant_scenario
+
+    coarse = tmp_path / "coarse.yaml"
+    coarse.write_text("/**:\n  ros__parameters:\n    sim:\n      dt: 0.01\n")
+    heavy = tmp_path / "heavy.yaml"
+    heavy.write_text("/**:\n  ros__parameters:\n    model:\n      L: 1100.0\n")
+    direct = tmp_path / "direct.yaml"
+    direct.write_text("/**:\n  ros__parameters:\n    plant:\n      model:\n        L: 1100.0\n")
+    base = ["--params", str(coarse), "--control", "off", "--duration", "2", "--json"]
+    finals = []
+    for extra, bag in ((["--plant-params", str(heavy)], "a"), (["--params", str(direct)], "b")):
+        assert command([*base, *extra, "--out", str(tmp_path / bag)]) == 0
+        finals.append(json.loads(capsys.readouterr().out)["payload_displacement_final_m"])
+    assert finals[0] == finals[1]
+    custom = read_custom_data(tmp_path / "a")
+    assert {k: v for k, v in custom.items() if k.startswith("plant.")} == {
+        "plant.model.L": "1100.0"
+    }  # its delay is the model's, rounded to its grid: not recorded
+    recorded = params_from_custom_data(custom)
+    assert recorded is not None and recorded["plant.model.L"] == 1100.0
+    rebuilt = plant_scenario(recorded)
+    direct_sc = plant_scenario(load_params_files([str(coarse), str(direct)]))
+    assert rebuilt is not None and direct_sc is not None
+    assert rebuilt.grid == direct_sc.grid and rebuilt.physical == direct_sc.physical
+    assert rebuilt.grid.tau != 0.1 and abs(rebuilt.grid.tau - 0.1) <= rebuilt.grid.dt / 2
+
+
+def test_plant_files_refuse_what_the_plant_does_not_read(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A gain in a plant file, different from the model's, is refused naming it (it was
+    silently ignored); the same value as the model's is accepted (a full params file)."""
+    other = tmp_path / "gain.yaml"
+    other.write_text("/**:\n  ros__parameters:\n    gains:\n      L1: 0.5\n")
+    args = ["--control", "off", "--duration", "0.5", "--json", "--plant-params"]
+    assert command([*args, str(other)]) == 2
+    err = capsys.readouterr().err
+    assert "parameter gains.L1 = 0.5 is not read by the plant" in err
+    assert command([*args, "params/dcv_paper.yaml"]) == 0
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    plant:\n      gains:\n        L1: 0.5\n")
+    assert command(["--params", str(bad), "--control", "off", "--duration", "0.5"]) == 2
+    assert "'plant.gains.L1' is not a plant parameter" in capsys.readouterr().err

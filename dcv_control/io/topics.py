@@ -409,6 +409,15 @@ def topics_markdown() -> str:
                 "the forces of steps k .. k+m-1; the first batch (step 0) holds the sample of",
                 "step 0 and no force.",
                 "",
+                "A mismatched plant (plant_sim's `plant.*` parameters, `dcv-run --plant-params`,",
+                "docs/parameters.md) runs on its own grid; steps, `dt` and stamps here are the",
+                "model's all the same: sample i is the plant's accelerometer at its node nearest",
+                "t_(k_sample + i), force i was held over the plant's steps within",
+                "[t_(k_force + i), t_(k_force + i + 1)) (zero-order hold,",
+                "`dcv_plant_sim/core/mismatch.py`). The truth topics are the plant's own: its",
+                "nodes (`/dcv/truth/state`), its time `t` in each sample, one sample per model",
+                "step.",
+                "",
             ]
         if spec is TRUTH:
             lines += ["`TruthSample` (one step):", "", "| field | type | meaning (unit) |"]

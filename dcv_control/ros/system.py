@@ -11,7 +11,12 @@ Two ways to host the nodes:
 The recorder (and in composed mode the nodes) spin on
 :func:`dcv_control.ros.ros_io.make_executor`, like the node processes.
 
-Lockstep by default (``sim.mode`` in the params file). The recorder subscribes to every
+Lockstep by default (``sim.mode`` in the params file). Model mismatch: ``--plant-params
+FILE`` (repeatable, later files win, as ``dcv-sim --plant-params``) gives plant_sim alone
+the plant's own values, as ``plant.*`` parameters in a ``/**/plant_sim`` section of the
+merged params file; the observer and the controller keep the model's. They are checked
+before anything starts (errors name the parameter) and recorded in the bag (``plant.*``
+custom_data). The recorder subscribes to every
 topic of :mod:`dcv_control.io.topics` (reliable, keep-all) and writes the raw CDR bytes with
 the latest ``/clock`` time as the bag timestamp; ``/dcv/observer/state`` (33 kB, one per
 control period) is recorded every ``sim.truth_decimation`` steps, like the offline runner. At the
