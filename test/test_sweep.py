@@ -151,3 +151,14 @@ def test_plant_only_mismatch_is_dcv_sim_plant_params(
     want = json.loads(capsys.readouterr().out)
     key = "payload_displacement_final_m"
     assert row[key] == want[key] != nominal[key]
+
+
+def test_any_plant_parameter_varies_the_plant_alone(coarse: Path) -> None:
+    """Every ``plant.*`` name of the schema is a --vary name; values keep their type (an
+    integer seed stays one, a mass read as an integer becomes a double)."""
+    assert sweep.parse_vary("plant.disturbance.seed=3") == ("plant.disturbance.seed", (3,))
+    with pytest.raises(sweep.SweepError, match="plant.gains.L1"):
+        sweep.parse_vary("plant.gains.L1=0.5")
+    base = load_params_files([str(coarse)])
+    plant = sweep._plant_scenario(base, {"disturbance.seed": 3, "model.ML": 500000})
+    assert plant.disturbance.seed == 3 and plant.physical.ML == 5.0e5

@@ -6,8 +6,9 @@
               [--duration S] [--scheduler ADDRESS] [--workers N] [--map X,Y] --out DIR
 
 NAME is a flat parameter name of the params YAML (``gains.F0``, ``model.ML``,
-``disturbance.seed``, ``disturbance.enabled``, ``sim.dt``, ...; ``plant.model.ML`` for a
-physical parameter of the plant only, the model keeping its value; see
+``disturbance.seed``, ``disturbance.enabled``, ``sim.dt``, ...; ``plant.model.ML`` (any
+``plant.*`` name of docs/parameters.md) for a value of the plant only, the model keeping
+its own; see
 :func:`dcv_control.core.config.known_parameter_names`) or ``control`` (the law: ``paper``
 or ``off``). The grid is the Cartesian product of the values (``--grid`` is a YAML
 mapping NAME -> list, merged under the ``--vary`` options). Every point is one
@@ -155,10 +156,9 @@ def _parse_value(text: str) -> Any:
 
 
 def _check_name(name: str) -> None:
-    from dcv_control.core.schema import scope_names
+    from dcv_control.core.schema import PLANT_SCHEMA, scope_names
 
-    model = [n for n in scope_names("scenario") if n.startswith("model.")]
-    known = [*scope_names("scenario", "controller"), CONTROL, *(PLANT + n for n in model)]
+    known = [*scope_names("scenario", "controller"), CONTROL, *PLANT_SCHEMA]
     if name not in known:
         close = difflib.get_close_matches(name, known, n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
@@ -268,11 +268,16 @@ def _plant_scenario(params: dict[str, Any], plant_values: dict[str, Any]) -> Any
     """The plant's scenario: the run's parameters with the plant-only physics on top, on
     its own grid (:func:`dcv_plant_sim.core.mismatch.plant_scenario`, as ``dcv-sim
     --plant-params`` builds it)."""
+    from dcv_control.core.schema import PLANT_SCHEMA
     from dcv_plant_sim.core.mismatch import plant_scenario
 
-    floats = {PLANT + k: float(v) if isinstance(v, int) and not isinstance(v, bool) else v
-              for k, v in plant_values.items()}  # fmt: skip
-    return plant_scenario(params | floats)
+    def typed(key: str, v: Any) -> Any:  # 5e5 read as an int is a double parameter's value
+        double = PLANT_SCHEMA[key].kind == "double"
+        return float(v) if double and isinstance(v, int) and not isinstance(v, bool) else v
+
+    return plant_scenario(
+        params | {PLANT + k: typed(PLANT + k, v) for k, v in plant_values.items()}
+    )
 
 
 def run_point(
