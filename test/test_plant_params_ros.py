@@ -105,8 +105,10 @@ def test_mismatched_ros_run_gives_dcv_sim_forces(
     # replay reproduces the bag: open loop (the samples are at the model's steps) and
     # closed loop (the plant re-simulated with the recorded plant.* values)
     for closed in (False, True):
-        r = replay(bag, closed_loop=closed)
+        copy = tmp_path / f"replay_{closed}"
+        r = replay(bag, closed_loop=closed, out=copy)
         assert r.status == 0 and r.expect_reproduction and r.rel_diff <= 1e-9, r.message
+        assert _plant_entries(copy) == recorded  # its truth is the mismatched plant's
     name = next(iter(recorded))
     model_value = float(read_custom_data(bag)[name.removeprefix("plant.")])
     what_if = replay(bag, closed_loop=True, set_values={name: model_value})

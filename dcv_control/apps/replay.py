@@ -707,7 +707,9 @@ def _replay_open_loop(
         if out is not None and k in streams.estimate_steps:
             est_bytes[k] = wire.estimate(est.t, est.X, est.Y, est.b_L_hat, est.z, est.w, est.v)
     if out is not None:
-        custom = scenario_custom_data(scenario, source="dcv-replay")
+        # the truth topics are copied: those of the recorded plant (its own values, if any)
+        recorded_plant = plant_scenario(plan.recorded) if plan.recorded else None
+        custom = scenario_custom_data(scenario, source="dcv-replay", plant=recorded_plant)
         custom |= {
             "dcv.replay.bag": str(plan.path),
             "dcv.replay.mode": "open-loop",
