@@ -47,9 +47,11 @@ plant then runs on its own grid behind a zero-order hold at the model's step
 stamps (t_k = k dt of the model) and batches count the model's steps, each batch carries
 the plant's samples at the model's steps and the force held over each of them, as the
 observer expects; the truth topics are the plant's own (its nodes, its time).
+
 ``/diagnostics`` (1 Hz of simulation time): WARN while timeouts, dropped forces, deadline
 misses or overruns grew since the last report; counts, steps per wall second, the
-largest |force| applied, the control period, latency quantiles.
+largest |force| applied, the control period, latency quantiles, the plant's own grid
+(``plant_cells``, ``plant_dt_s``: the model's unless ``plant.*`` change it).
 """
 
 from __future__ import annotations
@@ -398,6 +400,8 @@ class PlantSimNode(Node):
             "force_timeout_s": self.force_timeout,
             "control_period_s": f"{self.scenario.control_period:.9g}",
             "period_steps": self.m,
+            "plant_cells": self.plant.grid.N,
+            "plant_dt_s": f"{self.plant.dt:.9g}",
             "loop_latency_p50_s": f"{p50:.6g}",
             "loop_latency_p99_s": f"{p99:.6g}",
         }
