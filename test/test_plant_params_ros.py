@@ -102,6 +102,7 @@ def test_mismatched_ros_run_gives_dcv_sim_forces(
     assert _plant_entries(bag) == _plant_entries(offline_bag) == recorded
     assert _plant_entries(nominal_bag) == {}
     assert analyze.summarize(run)["plant_params"] == {k: float(v) for k, v in recorded.items()}
+    assert run.length_m == float(recorded.get("plant.model.L", model.physical.L))  # truth plots
     # replay reproduces the bag: open loop (the samples are at the model's steps) and
     # closed loop (the plant re-simulated with the recorded plant.* values)
     for closed in (False, True):

@@ -196,7 +196,8 @@ class Run:
     matched : observer estimates at the truth-state times (truth-state series of
         the *estimate*, same times as ``matched_truth``), None if none matched.
     matched_truth : the truth snapshots those estimates pair with.
-    length_m : cable length L from ``custom_data['model.L']`` (None: plot x / L).
+    length_m : the plant's cable length L from ``custom_data['plant.model.L']`` or
+        ``['model.L']`` (None: plot x / L).
     control_law : ``custom_data['controller.law']`` (or ``dcv.control``); None if absent.
     warnings : notes for stderr (bag not closed cleanly...).
     loop : the plant's batches (applied forces, latencies, misses); None if absent.
@@ -670,9 +671,12 @@ def _matched_series(
 
 
 def _length_of(custom: dict[str, Any]) -> float | None:
-    """Cable length L (m) of ``custom_data['model.L']``; None if absent or not a number."""
+    """Cable length L (m) of the plant (the depth axis of the truth plots):
+    ``custom_data['plant.model.L']`` of a mismatched plant, else ``['model.L']``; None if
+    absent or not a number."""
+    key = "plant.model.L" if "plant.model.L" in custom else "model.L"
     try:
-        return float(custom["model.L"]) if "model.L" in custom else None
+        return float(custom[key]) if key in custom else None
     except (TypeError, ValueError):
         return None
 
