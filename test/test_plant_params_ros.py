@@ -137,6 +137,13 @@ def test_bad_plant_params_are_refused_naming_them(tmp_path: Path) -> None:
         assert out.returncode == 2, out.stderr[-2000:]
         assert named in out.stderr, out.stderr[-2000:]
         assert not bag.exists()
+    # a general system has no plant of its own
+    plant = _yaml(tmp_path / "ml.yaml", "    model:\n      ML: 4.8e5\n")
+    system = str(ROOT / "params" / "systems" / "example_n2_m3.yaml")
+    argv = ["--system", system, "--plant-params", str(plant), "--out", str(tmp_path / "g")]
+    out = _dcv_run(argv, 232)
+    assert out.returncode == 2 and "a general system" in out.stderr, out.stderr[-2000:]
+    assert not (tmp_path / "g").exists()
 
 
 def test_plant_sim_refuses_bad_plant_parameters(tmp_path: Path) -> None:
