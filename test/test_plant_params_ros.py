@@ -1,6 +1,7 @@
 """``dcv-run --plant-params``: the ROS system with a mismatched plant gives ``dcv-sim``'s forces.
 
-ROS domains 230-232 (Fast DDS refuses domain ids above 232: the ports overflow).
+ROS domains 19, 90 and 101 (free between the other files' ranges; test_general_ros.py has
+230-232, and Fast DDS refuses domain ids above 232: the ports overflow).
 """
 
 from __future__ import annotations
@@ -60,9 +61,9 @@ def _plant_entries(bag: Path) -> dict[str, str]:
     ("mode", "body", "recorded", "domain"),
     [
         # ML +20 %: T0 and so c change, the plant's grid has N_p != N
-        ("composed", "    model:\n      ML: 4.8e5\n", {"plant.model.ML": "480000.0"}, 230),
+        ("composed", "    model:\n      ML: 4.8e5\n", {"plant.model.ML": "480000.0"}, 19),
         # L +10 %: the travel time changes; the delay is rounded to the plant's grid
-        ("processes", "    model:\n      L: 1100.0\n", {"plant.model.L": "1100.0"}, 231),
+        ("processes", "    model:\n      L: 1100.0\n", {"plant.model.L": "1100.0"}, 90),
     ],
 )
 def test_mismatched_ros_run_gives_dcv_sim_forces(
@@ -133,7 +134,7 @@ def test_bad_plant_params_are_refused_naming_them(tmp_path: Path) -> None:
         plant = _yaml(tmp_path / f"bad{i}.yaml", "    " + body)
         bag = tmp_path / f"bag{i}"
         argv = ["--params", str(params), "--plant-params", str(plant), "--out", str(bag)]
-        out = _dcv_run(argv, 232)
+        out = _dcv_run(argv, 101)
         assert out.returncode == 2, out.stderr[-2000:]
         assert named in out.stderr, out.stderr[-2000:]
         assert not bag.exists()
@@ -141,7 +142,7 @@ def test_bad_plant_params_are_refused_naming_them(tmp_path: Path) -> None:
     plant = _yaml(tmp_path / "ml.yaml", "    model:\n      ML: 4.8e5\n")
     system = str(ROOT / "params" / "systems" / "example_n2_m3.yaml")
     argv = ["--system", system, "--plant-params", str(plant), "--out", str(tmp_path / "g")]
-    out = _dcv_run(argv, 232)
+    out = _dcv_run(argv, 101)
     assert out.returncode == 2 and "a general system" in out.stderr, out.stderr[-2000:]
     assert not (tmp_path / "g").exists()
 
@@ -150,7 +151,7 @@ def test_plant_sim_refuses_bad_plant_parameters(tmp_path: Path) -> None:
     """The node itself: a params file (checked before rclpy starts) and a ``-p`` override
     (checked when the node declares it) of a plant value it cannot run; exit 2."""
     exe = str(resolve_executable("plant_sim"))
-    env = dict(os.environ, ROS_DOMAIN_ID="232", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env = dict(os.environ, ROS_DOMAIN_ID="101", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     bad = _yaml(tmp_path / "bad.yaml", "    plant:\n      model:\n        L: 0.0\n")
     for args in (["--params-file", str(bad)], ["-p", "plant.model.ML:=0.0"]):
         out = subprocess.run(
