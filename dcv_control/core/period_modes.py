@@ -28,8 +28,9 @@ For a left eigenvector w of A (w^H A = lambda w^H) the coordinate zeta = w^H x o
 The sum ``sum_{i<m} lambda^i`` vanishes when lambda^m = 1, lambda != 1: the held force has
 no content at the frequencies k / T. The characteristic grid has an undamped mode at its
 Nyquist frequency 1 / (2 dt) (z_j = -w_j = (-1)^j: the velocity z + w vanishes at the
-nodes, so the damping c1, c2 does not act), lambda = -1 to within 1e-8 (N = 40) to 1e-10
-(N = 203); for an even m it is uncontrollable to that accuracy. Derivation and figures:
+nodes, so the damping c1, c2 does not act), lambda = -1 to within 9e-9 (N = 40), 7e-11
+(N = 203), 9e-14 (N = 2028); for an even m it is uncontrollable to that accuracy
+(N = 2028, m = 10: controllability 3.7e-15) and does not decay. Derivation and figures:
 ``docs/positioning.md`` (the decay rate at the 10 ms period).
 
 Cost: one dense eigendecomposition of size 2N + 4 (N = 2028: 4060, minutes); use for
