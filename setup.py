@@ -2,7 +2,7 @@
 
 from glob import glob
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 PACKAGE = "dcv_crane"
 
@@ -19,10 +19,23 @@ CONSOLE_SCRIPTS = [
     "dcv-sweep = dcv_control.apps.sweep:main",
 ]
 
+# The hot loops compiled ahead of time (dcv_control/core/_native.c; dcv_control.core.jit
+# uses them instead of numba, whose import and first dispatch cost 0.4-0.6 s of every
+# process). Built for this machine's CPU, without fast-math and without fused
+# multiply-add, so the numbers are numba's bit for bit. Optional: without a C compiler
+# the build goes on and the package uses numba.
+NATIVE = Extension(
+    "dcv_control.core._native",
+    sources=["dcv_control/core/_native.c"],
+    extra_compile_args=["-O3", "-march=native", "-ffp-contract=off", "-fno-fast-math"],
+    optional=True,
+)
+
 setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*"]),
+    ext_modules=[NATIVE],
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

@@ -200,11 +200,11 @@ def _weighted_sums(
 
 
 #: The step of :func:`_characteristic_step`, compiled when numba is importable.
-characteristic_step = jit.compiled(_characteristic_step)
+characteristic_step = jit.compiled(_characteristic_step, "characteristic_step")
 #: ``buf += c @ E`` (:func:`_add_combination`), compiled when numba is importable.
-add_combination = jit.compiled(_add_combination)
+add_combination = jit.compiled(_add_combination, "add_combination")
 #: The two sums of :func:`_weighted_sums`, compiled when numba is importable.
-weighted_sums = jit.compiled(_weighted_sums)
+weighted_sums = jit.compiled(_weighted_sums, "weighted_sums")
 #: Whether :func:`characteristic_step` is compiled (else callers use the numpy step).
 AVAILABLE = jit.AVAILABLE
 

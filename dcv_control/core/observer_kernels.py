@@ -50,7 +50,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 from dcv_control.core import jit
@@ -255,7 +254,7 @@ def _recursion_loop(r: float, drive: FloatArray, out: FloatArray) -> None:
         out[i] = acc
 
 
-_recursion_compiled = jit.compiled(_recursion_loop)
+_recursion_compiled = jit.compiled(_recursion_loop, "recursion_loop")
 
 
 def first_order_recursion(r: float, drive: FloatArray) -> FloatArray:
@@ -306,6 +305,8 @@ def _solve(co: KernelCoefficients) -> ObserverKernels:
     wk = h / (2.0 * co.q1)
     Mk = np.eye(n) - wk * Ac
     Pk = np.eye(n) + wk * Ac
+    import scipy.linalg  # imported here: ~0.15 s, a warm start reads the kernels from the cache
+
     Mk_lu = scipy.linalg.lu_factor(Mk)
     ke = -wk * scipy.linalg.lu_solve(Mk_lu, E0)  # K1_d = kr + ke psi0_d
     C0ke = float(C0 @ ke)

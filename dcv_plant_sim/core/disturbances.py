@@ -122,7 +122,7 @@ def _lower_source_row(
         ca, sa = ca * cB + sa * sB, sa * cB - ca * sB
 
 
-_lower_source_row_compiled = jit.compiled(_lower_source_row)
+_lower_source_row_compiled = jit.compiled(_lower_source_row, "lower_source_row")
 
 
 class DisturbanceError(ModelError):
