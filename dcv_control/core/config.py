@@ -18,6 +18,7 @@ from typing import Any, cast
 
 import yaml
 
+from dcv_control.core import design_cache
 from dcv_control.core.grid import CharacteristicGrid, characteristic_grid, period_steps
 from dcv_control.core.laws import LawContext
 from dcv_control.core.model import (
@@ -30,7 +31,6 @@ from dcv_control.core.model import (
     SandwichedSystem,
     derived_constants,
     sandwiched_system,
-    validate_design,
 )
 from dcv_control.core.parameters import ConfigError, ParameterValue, Scope, coerce
 from dcv_control.core.schema import (
@@ -410,7 +410,7 @@ def check_scenario(scenario: Scenario, *, validate_gains: bool = True) -> None:
     scenario.period_steps  # noqa: B018  raises ModelError naming controller.period
     if validate_gains:
         try:
-            validate_design(system, scenario.gains)
+            design_cache.validate_design(system, scenario.gains)
         except ModelError as exc:
             raise ModelError(f"gains rejected: {exc}") from exc
 

@@ -47,7 +47,6 @@ from dataclasses import dataclass, field
 from typing import TypeVar
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 from dcv_control.core import characteristic_kernel, design_cache
@@ -624,7 +623,7 @@ class Controller:
         aug = np.zeros((3, 3))
         aug[:2, :2] = Af * self.period
         aug[:2, 2] = Bf * self.period
-        ex = scipy.linalg.expm(aug)
+        ex = cached_expm(aug)
         self._Ad = ex[:2, :2].copy()
         self._Bd = ex[:2, 2].copy()
         self._direct = False
@@ -763,6 +762,18 @@ def cached_smallest_omega_c(M_max: float, Ahat0: float, C0: float, zeta: float) 
 
     parts = (float(M_max), float(Ahat0), float(C0), float(zeta))
     return float(design_cache.cached_arrays("controller-omega-c", parts, build)["omega_c"][0])
+
+
+def cached_expm(a: FloatArray) -> FloatArray:
+    """``scipy.linalg.expm(a)``, cached on disk (the exact array; a warm start of a node
+    does not import ``scipy.linalg``, about 0.15 s)."""
+
+    def build() -> design_cache.Arrays:
+        import scipy.linalg
+
+        return {"expm": np.asarray(scipy.linalg.expm(a), dtype=np.float64)}
+
+    return design_cache.cached_arrays("expm", (np.asarray(a, dtype=np.float64),), build)["expm"]
 
 
 _RESIDUAL_CACHE: dict[object, dict[str, float]] = {}

@@ -38,6 +38,10 @@ What is cached (kind: what it holds; the key inputs)
 * ``controller-omega-c``: the eq:w cut-off search of the filter design.
 * ``observer-kernels``: K1 and the traces of psi, phi the injections need;
   ``observer-kernel-fields``: psi, phi (loaded on first access only).
+* ``assumptions``: that :func:`~dcv_control.core.model.check_assumptions` passed for
+  these system matrices (a failing check raises and stores nothing; the check's
+  invariant zeros need ``scipy.linalg``, about 0.15 s of a node's start to import).
+* ``expm``: ``scipy.linalg.expm`` of a matrix (the controller filter's zero-order hold).
 
 Bump :data:`CODE_VERSION` whenever a cached computation changes its numbers.
 
@@ -61,8 +65,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dcv_control.core import controller_kernels as ck
+from dcv_control.core import model
 from dcv_control.core import observer_kernels as ok
-from dcv_control.core.model import Gains, SandwichedSystem
+from dcv_control.core.model import DesignMatrices, Gains, SandwichedSystem
 
 __all__ = [
     "CODE_VERSION",
@@ -72,6 +77,7 @@ __all__ = [
     "DesignCacheError",
     "cache_dir",
     "cached_arrays",
+    "check_assumptions",
     "clear_memory",
     "controller_kernels",
     "design_key",
@@ -81,6 +87,7 @@ __all__ = [
     "observer_kernels",
     "stats",
     "store",
+    "validate_design",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -283,6 +290,30 @@ def cached_arrays(kind: str, parts: object, build: Callable[[], Arrays]) -> Arra
     arrays = build()
     store(kind, key, arrays)
     return arrays
+
+
+def check_assumptions(system: SandwichedSystem) -> None:
+    """:func:`dcv_control.core.model.check_assumptions`, run once per system on disk.
+
+    Raises
+    ------
+    AssumptionError
+        As the uncached check (a failing check is never stored).
+    """
+    s = system
+    parts = (s.p, s.q, s.q1, s.q2, s.c1, s.c2, s.tau, s.A0, s.B0, s.C0, s.A1, s.B1, s.C1)
+
+    def build() -> Arrays:
+        model.check_assumptions(system)
+        return {"passed": np.ones(1)}
+
+    cached_arrays("assumptions", parts, build)
+
+
+def validate_design(system: SandwichedSystem, gains: Gains) -> DesignMatrices:
+    """:func:`dcv_control.core.model.validate_design` with the assumption check cached."""
+    check_assumptions(system)
+    return model.design_matrices(system, gains)
 
 
 def _upper(a: FloatArray) -> FloatArray:

@@ -25,7 +25,6 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 __all__ = [
@@ -49,6 +48,7 @@ __all__ = [
     "check_assumptions",
     "derived_constants",
     "design_matrices",
+    "expm",
     "invariant_zeros",
     "sandwiched_system",
     "scalar_gain_bounds",
@@ -339,6 +339,20 @@ class DesignMatrices:
     Ahat1: FloatArray
 
 
+def expm(a: FloatArray) -> FloatArray:
+    """``scipy.linalg.expm(a)`` of a square matrix; a (1, 1) matrix without scipy.
+
+    ``np.exp(a)`` for shape (1, 1) is what ``scipy.linalg.expm`` itself returns there
+    (its scalar case), so the numbers are the same; importing ``scipy.linalg`` costs about
+    0.15 s of a process's start (the scalar crane model never needs it).
+    """
+    if a.shape == (1, 1):
+        return np.asarray(np.exp(a), dtype=np.float64)
+    import scipy.linalg
+
+    return np.asarray(scipy.linalg.expm(a), dtype=np.float64)
+
+
 def _max_real_eig(a: FloatArray) -> float:
     return float(np.max(np.linalg.eigvals(a).real))
 
@@ -365,6 +379,8 @@ def invariant_zeros(a: FloatArray, b: FloatArray, c: FloatArray) -> NDArray[np.c
     k = b.shape[1]
     pencil_a = np.block([[a, -b], [-c, np.zeros((c.shape[0], k))]])
     pencil_e = np.block([[np.eye(n), np.zeros((n, k))], [np.zeros((c.shape[0], n + k))]])
+    import scipy.linalg  # here: ~0.15 s to import; a warm start has this check cached
+
     vals = scipy.linalg.eigvals(pencil_a, pencil_e)
     finite = vals[np.isfinite(vals)]
     return np.asarray(finite, dtype=np.complex128)
@@ -412,7 +428,7 @@ def check_assumptions(system: SandwichedSystem) -> None:
         raise AssumptionError(
             f"Assumption 3: (C0, A0, B0) has invariant zeros {z0.tolist()} with Re(s) >= 0"
         )
-    c1d = s.C1 @ scipy.linalg.expm(-s.tau * s.A1)
+    c1d = s.C1 @ expm(-s.tau * s.A1)
     z1 = invariant_zeros(s.A1, s.B1, c1d)
     if np.any(z1.real >= 0.0):
         raise AssumptionError(
@@ -454,8 +470,8 @@ def design_matrices(system: SandwichedSystem, gains: Gains) -> DesignMatrices:
     L1 = _matrix(gains.L1, s.m, 1, "L1")
     F0 = _matrix(gains.F0, 1, s.n, "F0")
     F1 = _matrix(gains.F1, 1, s.m, "F1")
-    e_plus = scipy.linalg.expm(s.tau * s.A1)
-    e_minus = scipy.linalg.expm(-s.tau * s.A1)
+    e_plus = expm(s.tau * s.A1)
+    e_minus = expm(-s.tau * s.A1)
     mats = DesignMatrices(
         Abar0=s.A0 - L0 @ s.C0,
         Abar1=s.A1 - e_plus @ L1 @ s.C1 @ e_minus,
