@@ -33,9 +33,11 @@ def _pair(python_fn: Callable[..., Any], name: str) -> tuple[Callable[..., Any],
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
-    b = a.copy()
-    b.flags.writeable = False
-    return b
+    """A read-only, misaligned copy (buffer format "=d", at an offset of 4 bytes), as the
+    arrays decoded from CDR bytes (``np.frombuffer(data, "<f8", offset=...)``)."""
+    out = np.frombuffer(b"1234" + a.astype("<f8").tobytes(), dtype="<f8", offset=4)
+    assert (a.size == 0 or not out.flags.aligned) and not out.flags.writeable
+    return out
 
 
 @pytest.mark.parametrize("n1", [1, 2, 3, 17, 1015])
@@ -121,10 +123,16 @@ def test_bad_arguments_are_refused() -> None:
     e = ck.EMPTY
     with pytest.raises(TypeError, match="zo must be a C-contiguous writable"):
         native.characteristic_step(ok, ok, _readonly(ok), ok, e, e, e, co, 0, 0, 0, 0, 0)
+    misaligned = np.frombuffer(bytearray(8 * n + 4), dtype="<f8", offset=4)
+    assert misaligned.flags.writeable and not misaligned.flags.aligned
+    with pytest.raises(TypeError, match="wo must be an aligned"):
+        native.characteristic_step(ok, ok, ok, misaligned, e, e, e, co, 0, 0, 0, 0, 0)
     with pytest.raises(TypeError, match="z must be a C-contiguous"):
         native.characteristic_step(np.zeros(2 * n)[::2], ok, ok, ok, e, e, e, co, 0, 0, 0, 0, 0)
     with pytest.raises(TypeError, match="w must be a 1-D float64"):
         native.characteristic_step(ok, ok.astype(np.float32), ok, ok, e, e, e, co, 0, 0, 0, 0, 0)
+    with pytest.raises(TypeError, match="w must be a 1-D float64"):
+        native.characteristic_step(ok, ok.astype(">f8"), ok, ok, e, e, e, co, 0, 0, 0, 0, 0)
     with pytest.raises(ValueError, match="one length N"):
         native.characteristic_step(ok, np.zeros(n + 1), ok, ok, e, e, e, co, 0, 0, 0, 0, 0)
     with pytest.raises(TypeError, match="13 arguments"):

@@ -15,18 +15,27 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
 
 typedef struct {
     Py_buffer view;
     int held;
+    double *copy; /* an aligned copy of a misaligned read-only buffer, or NULL */
 } Buf;
 
-/* 1-D (ndim 1) or 2-D C-contiguous float64 buffer of obj; writable if asked. */
+/* 1-D (ndim 1) or 2-D C-contiguous float64 buffer of obj; writable if asked.
+ *
+ * Arrays decoded from CDR bytes are read-only and may be misaligned (8-byte values at an
+ * odd multiple of 4): a misaligned read-only buffer is copied to aligned memory (or,
+ * with keep_unaligned, left as it is for a caller that loads through memcpy); a
+ * misaligned writable one is refused. */
 static int
-get_buf(PyObject *obj, Buf *b, int ndim, int writable, const char *name)
+get_buf_ex(PyObject *obj, Buf *b, int ndim, int writable, const char *name, int keep_unaligned)
 {
     int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
     b->held = 0;
+    b->copy = NULL;
     if (PyObject_GetBuffer(obj, &b->view, flags) != 0) {
         PyErr_Format(PyExc_TypeError,
                      "%s must be a C-contiguous%s float64 array", name,
@@ -34,12 +43,34 @@ get_buf(PyObject *obj, Buf *b, int ndim, int writable, const char *name)
         return -1;
     }
     b->held = 1;
-    if (b->view.ndim != ndim || b->view.itemsize != 8 || b->view.format == NULL ||
-        strcmp(b->view.format, "d") != 0) {
+    /* "d", or with a native byte-order prefix ("=d", "<d": numpy's explicit "<f8") */
+    const char *f = b->view.format;
+    if (f != NULL && (*f == '@' || *f == '=' || (*f == '<' && PY_LITTLE_ENDIAN) ||
+                      (*f == '>' && PY_BIG_ENDIAN)))
+        f++;
+    if (b->view.ndim != ndim || b->view.itemsize != 8 || f == NULL || strcmp(f, "d") != 0) {
         PyErr_Format(PyExc_TypeError, "%s must be a %d-D float64 array", name, ndim);
         return -1;
     }
+    if (((uintptr_t)b->view.buf) % _Alignof(double) != 0 && !keep_unaligned) {
+        if (writable) {
+            PyErr_Format(PyExc_TypeError, "%s must be an aligned float64 array", name);
+            return -1;
+        }
+        b->copy = PyMem_Malloc(b->view.len > 0 ? (size_t)b->view.len : 1);
+        if (b->copy == NULL) {
+            PyErr_NoMemory();
+            return -1;
+        }
+        memcpy(b->copy, b->view.buf, (size_t)b->view.len);
+    }
     return 0;
+}
+
+static int
+get_buf(PyObject *obj, Buf *b, int ndim, int writable, const char *name)
+{
+    return get_buf_ex(obj, b, ndim, writable, name, 0);
 }
 
 static void
@@ -50,10 +81,14 @@ release(Buf *bufs, int n)
             PyBuffer_Release(&bufs[i].view);
             bufs[i].held = 0;
         }
+        if (bufs[i].copy != NULL) {
+            PyMem_Free(bufs[i].copy);
+            bufs[i].copy = NULL;
+        }
     }
 }
 
-#define DPTR(b) ((double *)(b).view.buf)
+#define DPTR(b) ((b).copy != NULL ? (b).copy : (double *)(b).view.buf)
 #define LEN(b) ((b).view.shape[0])
 
 static int
@@ -81,7 +116,7 @@ characteristic_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     static const char *names[8] = {"z", "w", "zo", "wo", "s_now", "s_next", "acc", "co"};
     static const int writable[8] = {0, 0, 1, 1, 0, 0, 1, 0};
     double X, Y, U, yi0, yi1;
-    for (int i = 0; i < 8; i++) b[i].held = 0;
+    for (int i = 0; i < 8; i++) b[i].held = 0, b[i].copy = NULL;
     if (check_nargs(nargs, 13, "characteristic_step") < 0) return NULL;
     for (int i = 0; i < 8; i++) {
         if (get_buf(args[i], &b[i], 1, writable[i], names[i]) < 0) goto fail;
@@ -181,7 +216,7 @@ static PyObject *
 add_combination(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     Buf b[3];
-    for (int i = 0; i < 3; i++) b[i].held = 0;
+    for (int i = 0; i < 3; i++) b[i].held = 0, b[i].copy = NULL;
     if (check_nargs(nargs, 3, "add_combination") < 0) return NULL;
     if (get_buf(args[0], &b[0], 1, 1, "buf") < 0 || get_buf(args[1], &b[1], 2, 0, "E") < 0 ||
         get_buf(args[2], &b[2], 1, 0, "c") < 0)
@@ -213,10 +248,11 @@ weighted_sums(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     Buf b[4];
     double a = 0.0, s = 0.0;
-    for (int i = 0; i < 4; i++) b[i].held = 0;
+    for (int i = 0; i < 4; i++) b[i].held = 0, b[i].copy = NULL;
     if (check_nargs(nargs, 4, "weighted_sums") < 0) return NULL;
     if (get_buf(args[0], &b[0], 2, 0, "Wz") < 0 || get_buf(args[1], &b[1], 2, 0, "Ww") < 0 ||
-        get_buf(args[2], &b[2], 1, 0, "z") < 0 || get_buf(args[3], &b[3], 1, 0, "w") < 0)
+        get_buf_ex(args[2], &b[2], 1, 0, "z", 1) < 0 ||
+        get_buf_ex(args[3], &b[3], 1, 0, "w", 1) < 0)
         goto fail;
     {
         const Py_ssize_t n = LEN(b[2]);
@@ -227,9 +263,14 @@ weighted_sums(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
                             "weighted_sums: Wz, Ww must have shape (2, n), z and w (n,)");
             goto fail;
         }
-        const double *Wz = DPTR(b[0]), *Ww = DPTR(b[1]), *z = DPTR(b[2]), *w = DPTR(b[3]);
+        const double *Wz = DPTR(b[0]), *Ww = DPTR(b[1]);
+        /* z, w may be misaligned (estimates decoded from CDR bytes): loaded through memcpy,
+           which compiles to plain loads */
+        const char *z = (const char *)b[2].view.buf, *w = (const char *)b[3].view.buf;
         for (Py_ssize_t i = 0; i < n; i++) {
-            const double zi = z[i], wi = w[i];
+            double zi, wi;
+            memcpy(&zi, z + 8 * i, 8);
+            memcpy(&wi, w + 8 * i, 8);
             a += Wz[i] * zi + Ww[i] * wi;
             s += Wz[nz + i] * zi + Ww[nw + i] * wi;
         }
@@ -248,6 +289,7 @@ recursion_loop(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     Buf b[2];
     double r, acc = 0.0;
     b[0].held = b[1].held = 0;
+    b[0].copy = b[1].copy = NULL;
     if (check_nargs(nargs, 3, "recursion_loop") < 0) return NULL;
     if (get_double(args[0], &r) < 0 || get_buf(args[1], &b[0], 1, 0, "drive") < 0 ||
         get_buf(args[2], &b[1], 1, 1, "out") < 0)
@@ -279,7 +321,7 @@ lower_source_row(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     Buf b[4];
     Py_ssize_t n_upper;
     double upper, scale, alpha0, psi;
-    for (int i = 0; i < 4; i++) b[i].held = 0;
+    for (int i = 0; i < 4; i++) b[i].held = 0, b[i].copy = NULL;
     if (check_nargs(nargs, 9, "lower_source_row") < 0) return NULL;
     n_upper = PyNumber_AsSsize_t(args[1], PyExc_OverflowError);
     if (n_upper == -1 && PyErr_Occurred()) return NULL;
