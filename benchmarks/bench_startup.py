@@ -6,16 +6,22 @@ Run: ``.venv/bin/python benchmarks/bench_startup.py [--repeats 5] [--duration 20
 * ``dcv-sim --duration D --control paper --disturbance off --json`` as a fresh process:
   cold (a new empty ``DCV_CACHE_DIR``: solves, residual check, M_max sweep, writes) and
   warm (the same directory again), best and median wall time of ``--repeats`` processes.
-  The numba on-disk cache is warm in both (it lives beside the sources, like after the
-  first run on a machine). Targets (issue 15): warm <= 2 s for D = 20, cold <= 10 s.
+  The compiled kernels are ready in both (the extension built by ``tools/setup.sh``, or
+  numba's on-disk cache beside the sources after a first run). Targets (issue 15): warm
+  <= 2 s for D = 20, cold <= 10 s.
+* The whole command ``dcv-sim --duration D --out DIR`` as a user types it (the params'
+  law and disturbance, its MCAP bag written), warm cache: the console script's body
+  (``dcv_plant_sim.apps.runner.main``) in a fresh process from the source tree.
 * Node start-up to ready (warm design cache): a fresh process that imports rclpy and the
   node module, initialises rclpy and constructs the node (which builds its design) with
   the installed params; the time from process start to the constructed node, split into
-  interpreter start, imports (rclpy, the node module: numpy, numba, rclpy messages) and
-  rclpy init + construction (parameters, design from the cache, numba kernels loaded),
-  and the process's CPU time to ready (less sensitive to a loaded machine than wall time).
+  interpreter start, imports (rclpy, the node module: numpy, rclpy messages) and rclpy
+  init + construction (parameters, publishers, the design from the cache), and the
+  process's CPU time to ready (less sensitive to a loaded machine than wall time).
   Target <= 1 s each. Skipped if rclpy cannot be imported. ``--nodes-only`` fills a
   fresh cache with one short ``dcv-sim`` and times only the nodes.
+
+The load average (1 min) is printed beside each block.
 """
 
 from __future__ import annotations
@@ -65,6 +71,24 @@ def _run_sim(duration: float, cache: str) -> tuple[float, dict[str, object]]:
     return time.perf_counter() - t0, json.loads(out.stdout)
 
 
+def _run_command(duration: float, cache: str) -> float:
+    """Wall time of ``dcv-sim --duration D --out DIR`` (defaults otherwise), warm cache."""
+    env = os.environ | {"DCV_CACHE_DIR": cache}
+    with tempfile.TemporaryDirectory(prefix="dcv-bench-bag-") as tmp:
+        args = ["--duration", str(duration), "--out", str(Path(tmp) / "bag")]
+        t0 = time.perf_counter()
+        subprocess.run([*SIM, *args], env=env, capture_output=True, text=True, check=True)
+        return time.perf_counter() - t0
+
+
+def bench_command(duration: float, repeats: int, cache: str) -> None:
+    """The whole ``dcv-sim --duration D`` command (bag written), warm design cache."""
+    print(f"dcv-sim --duration {duration:g} --out DIR (the command as typed; warm cache; "
+          f"load average {os.getloadavg()[0]:.1f})")  # fmt: skip
+    _run_command(duration, cache)  # the params' design (disturbance on) into the cache
+    _report("warm", [_run_command(duration, cache) for _ in range(repeats)], duration)
+
+
 def _report(label: str, walls: list[float], duration: float) -> None:
     best, median = min(walls), statistics.median(walls)
     print(
@@ -75,7 +99,10 @@ def _report(label: str, walls: list[float], duration: float) -> None:
 
 def bench_sim(duration: float, repeats: int) -> str:
     """Cold and warm dcv-sim; returns the warm cache directory (for the node figures)."""
-    print(f"dcv-sim --duration {duration:g} --control paper --disturbance off --json")
+    print(
+        f"dcv-sim --duration {duration:g} --control paper --disturbance off --json "
+        f"(load average {os.getloadavg()[0]:.1f})"
+    )
     cold, warm = [], []
     keep = tempfile.mkdtemp(prefix="dcv-bench-cache-")
     for i in range(repeats):
@@ -137,6 +164,7 @@ def main() -> None:
         _run_sim(0.1, cache)  # fills the design cache (the same design as the nodes')
     else:
         cache = bench_sim(args.duration, args.repeats)
+        bench_command(args.duration, args.repeats, cache)
     try:
         if not args.no_nodes:
             bench_nodes(cache, args.repeats)
