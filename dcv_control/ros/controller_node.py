@@ -73,7 +73,6 @@ from dcv_control.core.parameters import ParameterValue
 from dcv_control.core.schema import scope_names
 from dcv_control.io import topics, wire
 from dcv_control.io.estimate_msg import EstimateLayoutError, estimate_from_message
-from dcv_control.ros.general_nodes import GeneralControllerNode, selected_file
 from dcv_control.ros.interfaces import ObserverEstimate
 from dcv_control.ros.ros_io import (
     LiveTuning,
@@ -84,6 +83,7 @@ from dcv_control.ros.ros_io import (
     diagnostics_msg,
     qos_of,
     run_node,
+    selected_file,
     steady_timer,
     tunable_on,
     wants_help,
@@ -401,8 +401,12 @@ def main(argv: list[str] | None = None) -> None:
     if wants_help(args):
         print("usage: controller [--ros-args --params-file FILE]\nDCV boundary controller.")
         return
-    general = selected_file(args, "controller")
-    raise SystemExit(run_node(GeneralControllerNode if general else ControllerNode, args))
+    if selected_file(args, "controller"):
+        # imported only for a general system (its imports take ~0.9 s: scipy.signal)
+        from dcv_control.ros.general_nodes import GeneralControllerNode
+
+        raise SystemExit(run_node(GeneralControllerNode, args))
+    raise SystemExit(run_node(ControllerNode, args))
 
 
 if __name__ == "__main__":

@@ -27,11 +27,9 @@ when the params file sets ``system.file`` (:func:`selected_file`).
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from collections import deque
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -42,7 +40,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from dcv_control.core.config import Scenario, load_params_file
+from dcv_control.core.config import Scenario
 from dcv_control.core.general.controller import VectorEstimate
 from dcv_control.core.general.roles import (
     GeneralSetup,
@@ -54,12 +52,13 @@ from dcv_control.core.general.roles import (
 from dcv_control.io import topics, wire
 from dcv_control.ros.interfaces import GeneralBatch, GeneralState, TruthSummary
 from dcv_control.ros.ros_io import (
+    SYSTEM_FILE_PARAMETER,
     all_matched,
     declare_run_id,
     declare_scenario,
     diagnostics_msg,
-    params_files_from_argv,
     qos_of,
+    selected_file,
     stamp_seconds,
     steady_timer,
     time_msg,
@@ -73,24 +72,6 @@ __all__ = [
     "selected_file",
     "state_message",
 ]
-
-SYSTEM_FILE_PARAMETER = "system.file"
-
-
-def selected_file(argv: Sequence[str], node: str | None = None) -> str:
-    """``system.file`` of the ``--params-file`` files in ``argv`` (later files win) or of a
-    ``-p system.file:=FILE`` ('' if none sets it, or a file does not load: the node's own
-    check then reports it): which node class an executable starts."""
-    value = ""
-    for path in params_files_from_argv(argv):
-        try:
-            value = str(load_params_file(path, node).get(SYSTEM_FILE_PARAMETER, value))
-        except ValueError:
-            return ""
-    for flag, arg in itertools.pairwise(argv):  # -p system.file:=FILE wins
-        if flag in ("-p", "--param") and arg.startswith(SYSTEM_FILE_PARAMETER + ":="):
-            value = arg.split(":=", 1)[1].strip("'\"")
-    return value
 
 
 def _setup(scenario: Scenario) -> GeneralSetup:

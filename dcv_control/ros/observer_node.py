@@ -66,7 +66,6 @@ from dcv_control.core.sequencer import ObserverSequencer
 from dcv_control.io import topics, wire
 from dcv_control.io.estimate_msg import estimate_message, physical_message
 from dcv_control.io.wire import ImuSample
-from dcv_control.ros.general_nodes import GeneralObserverNode, selected_file
 from dcv_control.ros.interfaces import AccelBatch, ObserverEstimate, ObserverPhysical
 from dcv_control.ros.ros_io import (
     LiveTuning,
@@ -78,6 +77,7 @@ from dcv_control.ros.ros_io import (
     diagnostics_msg,
     qos_of,
     run_node,
+    selected_file,
     stamp_seconds,
     steady_timer,
     tunable_on,
@@ -399,8 +399,12 @@ def main(argv: list[str] | None = None) -> None:
     if wants_help(args):
         print("usage: observer [--ros-args --params-file FILE]\nDCV delay-compensated observer.")
         return
-    general = selected_file(args, "observer")
-    raise SystemExit(run_node(GeneralObserverNode if general else ObserverNode, args))
+    if selected_file(args, "observer"):
+        # imported only for a general system (its imports take ~0.9 s: scipy.signal)
+        from dcv_control.ros.general_nodes import GeneralObserverNode
+
+        raise SystemExit(run_node(GeneralObserverNode, args))
+    raise SystemExit(run_node(ObserverNode, args))
 
 
 if __name__ == "__main__":

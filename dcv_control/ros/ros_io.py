@@ -7,6 +7,7 @@ imports rclpy; the numerical core never does.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import signal
@@ -120,6 +121,27 @@ def params_files_from_argv(argv: Sequence[str]) -> list[str]:
     as rcl layers them)."""
     args = list(argv)
     return [args[i + 1] for i, a in enumerate(args[:-1]) if a == "--params-file"]
+
+
+SYSTEM_FILE_PARAMETER = "system.file"
+
+
+def selected_file(argv: Sequence[str], node: str | None = None) -> str:
+    """``system.file`` of the ``--params-file`` files in ``argv`` (later files win) or of a
+    ``-p system.file:=FILE`` ('' if none sets it, or a file does not load: the node's own
+    check then reports it): which node class an executable starts. Here, not in
+    ``general_nodes``: the DCV nodes' executables call it before they import the
+    general nodes, whose imports include ``scipy.signal`` (~0.9 s)."""
+    value = ""
+    for path in params_files_from_argv(argv):
+        try:
+            value = str(load_params_file(path, node).get(SYSTEM_FILE_PARAMETER, value))
+        except ValueError:
+            return ""
+    for flag, arg in itertools.pairwise(argv):  # -p system.file:=FILE wins
+        if flag in ("-p", "--param") and arg.startswith(SYSTEM_FILE_PARAMETER + ":="):
+            value = arg.split(":=", 1)[1].strip("'\"")
+    return value
 
 
 def check_params_file(argv: Sequence[str], node: str | None = None) -> None:

@@ -72,7 +72,6 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from dcv_control.io import topics, wire
-from dcv_control.ros.general_nodes import GeneralPlantNode, selected_file
 from dcv_control.ros.interfaces import AccelBatch, TruthState, TruthSummary
 from dcv_control.ros.ros_io import (
     RateMeter,
@@ -83,6 +82,7 @@ from dcv_control.ros.ros_io import (
     diagnostics_msg,
     qos_of,
     run_node,
+    selected_file,
     spin_node,
     stamp_seconds,
     steady_timer,
@@ -431,6 +431,9 @@ def main(argv: list[str] | None = None) -> None:
         )
         return
     if selected_file(args, "plant_sim"):
+        # imported only for a general system (its imports take ~0.9 s: scipy.signal)
+        from dcv_control.ros.general_nodes import GeneralPlantNode
+
         raise SystemExit(
             run_node(GeneralPlantNode, args, spin=lambda n: spin_node(n, lambda: n.done))
         )
