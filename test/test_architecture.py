@@ -140,3 +140,27 @@ def test_names_are_defined_once(name: str) -> None:
             if isinstance(node, (ast.ClassDef, ast.FunctionDef)) and node.name == name:
                 where.append(mod)
     assert len(where) <= 1, f"{name} defined in {where}"
+
+
+def test_dcv_node_modules_do_not_import_numba_or_scipy() -> None:
+    """Importing the three DCV node modules (what their executables do before a node is
+    built) imports neither numba (the hot loops come from the built ``_native``
+    extension) nor scipy (solved designs only; a general system's nodes are imported
+    only when ``system.file`` is set): these imports were 0.4-0.9 s of every start."""
+    import subprocess
+    import sys
+
+    from dcv_control.core import jit
+
+    if jit.NATIVE is None:
+        pytest.skip("the _native extension is not built (numba is then the kernels)")
+    code = (
+        "import sys\n"
+        "import dcv_control.ros.controller_node, dcv_control.ros.observer_node\n"
+        "import dcv_plant_sim.ros.plant_sim_node\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('numba', 'scipy')))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
+    )
+    assert out.stdout.strip() == "[]", out.stdout[:500]
