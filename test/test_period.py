@@ -177,6 +177,29 @@ def test_batches_in_order_give_the_applied_forces_step_by_step() -> None:
     assert advances == [(k, 100.0 + k // 3) for k in range(12)]
 
 
+def test_a_lost_batch_costs_one_timeout_not_one_per_step() -> None:
+    """Realtime at m = 10: the batch of period 2 is lost. The next batch (its clock past
+    the gap) starts one wait of sample_timeout for all ten lost forces; before this fix
+    each of them waited sample_timeout again (2.5 s without estimates per lost batch)."""
+    m, timeout = 10, 0.25
+    b = _batches(m, 6)
+    now = [0.0]
+    seq = ObserverSequencer(6 * m, timeout, now=lambda: now[0])
+    for j, batch in enumerate(b):
+        now[0] = 0.01 * j  # one batch per control period
+        if j != 3:  # b[3] is period 2 (steps 20-29)
+            _feed(seq, batch)
+        list(seq.actions())
+    assert seq.k == 2 * m  # at the lost period's first step
+    now[0] = 0.04 + timeout - 0.001  # b[4] came at t = 0.04: not yet
+    assert [a.kind for a in seq.actions()] == []
+    now[0] = 0.04 + timeout + 0.001
+    acts = list(seq.actions())
+    assert [a.k for a in acts if a.kind == "advance"] == list(range(2 * m, 6 * m))
+    assert seq.done and seq.counts["force_holds"] == m
+    assert seq.counts["missing"] == m  # its samples 21..30 (sample 20 came with b[2])
+
+
 def test_batches_out_of_order_and_a_lost_batch() -> None:
     b = _batches(2, 4)
     now = [0.0]
@@ -186,9 +209,8 @@ def test_batches_out_of_order_and_a_lost_batch() -> None:
         _feed(seq, batch)
         actions += list(seq.actions())
     assert seq.k == 4  # waits for the force of step 4 (lost with b[3])
-    for t in (1.0, 2.0):  # the injected clock passes sample_timeout, once per held force
-        now[0] = t
-        actions += list(seq.actions())
+    now[0] = 1.0  # the injected clock passes sample_timeout: both lost forces are held
+    actions += list(seq.actions())
     advances = [a.k for a in actions if a.kind == "advance"]
     updates = {a.k: a.value for a in actions if a.kind == "update"}
     # out of order is reordered; the lost batch's samples are missing (predicted) and its

@@ -15,8 +15,9 @@ Fault policy (counted in :attr:`ObserverSequencer.counts`):
 - a sample that does not come is *missing* once a later sample or the step's force shows
   it, or ``sample_timeout`` seconds (of the injected ``now`` clock) after the plant's clock
   reached the step: the observer then predicts without it;
-- a force that does not come while the plant has moved on for ``sample_timeout`` is
-  replaced by the last one (the plant's own fallback): a *force hold*.
+- a force that does not come while the plant has moved on for ``sample_timeout`` (from
+  when its clock first passed the step) is replaced by the last one (the plant's own
+  fallback): a *force hold*; the forces of a lost batch are held together.
 
 Time enters only through the ``now`` callable (wall time in the node), so tests drive it.
 """
@@ -181,10 +182,31 @@ class ObserverSequencer:
         return self.clock_k >= self.k and self._waited(self.k)
 
     def _plant_moved_on(self) -> bool:
-        """The plant is past step k (a later sample or clock) and the force is overdue."""
+        """The plant is past step k (its clock, or a later sample) and the force is overdue.
+
+        With the clock, the wait runs from when the clock first passed the step, not from
+        when the observer reached it: the force came in the batch that carried that clock,
+        so a lost batch's forces are all held one ``sample_timeout`` after the next batch
+        (before this, each of its m forces waited ``sample_timeout`` again: 2.5 s of no
+        estimates per lost batch at m = 10, a realtime "stall")."""
+        if self.clock_k > self.k:
+            return self._clock_passed_for(self.k + 1)
         if any(j > self.k for j in self.samples):
             return self._waited(None)
-        return self.clock_k > self.k and self._waited(self.k + 1)
+        return False
+
+    def _clock_passed_for(self, clock_step: int) -> bool:
+        """``sample_timeout`` has passed since the plant's clock first reached
+        ``clock_step``."""
+        first = self._first_clock_at(clock_step)
+        since = first if first is not None else self.now()
+        return self.sample_timeout > 0.0 and self.now() - since > self.sample_timeout
+
+    def _first_clock_at(self, clock_step: int) -> float | None:
+        """Wall time of the first clock report at or after ``clock_step`` (None: none)."""
+        while len(self._clock_log) > 1 and self._clock_log[1][0] <= clock_step:
+            self._clock_log.popleft()  # keep the last report at or below clock_step
+        return next((t for j, t in self._clock_log if j >= clock_step), None)
 
     def _waited(self, clock_step: int | None) -> bool:
         """``sample_timeout`` has passed since the observer reached step k and since the
@@ -193,8 +215,6 @@ class ObserverSequencer:
         hold the wait open for ever."""
         since = self._waiting_since
         if clock_step is not None:
-            while len(self._clock_log) > 1 and self._clock_log[1][0] <= clock_step:
-                self._clock_log.popleft()  # keep the last report at or below clock_step
-            first = next((t for j, t in self._clock_log if j >= clock_step), None)
+            first = self._first_clock_at(clock_step)
             since = max(since, first if first is not None else self.now())
         return self.sample_timeout > 0.0 and self.now() - since > self.sample_timeout
