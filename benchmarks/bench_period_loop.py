@@ -6,7 +6,9 @@ recorder in this process) records a bag, and ``dcv-analyze``'s summary of it giv
 ``control_period_s``, ``real_time_factor`` (simulated over the plant's wall time between
 its first and last batch), ``loop_latency_p50_s``/``p99_s`` (measured by the plant: sample
 out -> force taking effect) and ``deadline_misses``. For realtime runs, also the p99 of
-the latencies of the first and the last 10 s and the miss ratio (misses over periods).
+the latencies of the first and the last 10 s, the miss ratio (misses over periods), the
+machine's busy and steal share during the run and the nodes' nonzero fault counters
+(``node_faults``: a lost batch shows as the observer's ``missing``/``force_holds``).
 
 Usage::
 
@@ -113,7 +115,8 @@ def main() -> None:
             f"{_fmt(s['loop_latency_p99_s'], 1e3, '.3f')} ms; p99 first 10 s "
             f"{1e3 * np.percentile(first, 99):.3f} ms, last 10 s "
             f"{1e3 * np.percentile(last, 99):.3f} ms; deadline misses {miss} of "
-            f"{periods:.0f} periods ({100 * miss / periods:.3f} %); machine {machine}",
+            f"{periods:.0f} periods ({100 * miss / periods:.3f} %); machine {machine}; "
+            f"faults {s['node_faults'] or 'none'}",
             flush=True,
         )
 

@@ -17,7 +17,15 @@ from dcv_control.apps.analyze import CSV_COLUMNS, command, load_run, summarize
 from dcv_control.core.config import load_scenario
 from dcv_control.io import wire
 from dcv_control.io.recording import BagRecorder
-from dcv_control.io.topics import ALL_TOPICS, CLOCK, ESTIMATE, FORCE, TRUTH, TRUTH_STATE
+from dcv_control.io.topics import (
+    ALL_TOPICS,
+    CLOCK,
+    DIAGNOSTICS,
+    ESTIMATE,
+    FORCE,
+    TRUTH,
+    TRUTH_STATE,
+)
 
 STEPS = 2500
 DECIMATION = 100
@@ -154,6 +162,32 @@ def test_zero_order_hold_on_force_time_base(tmp_path: Path) -> None:
     assert rows.shape == (50, 6)
     np.testing.assert_array_equal(rows[:, 1], (np.arange(50) // 10) * 10)
     np.testing.assert_array_equal(rows[:, 5], np.arange(50))
+
+
+def test_node_faults_are_the_last_reports_nonzero_fault_counters(tmp_path: Path) -> None:
+    """Two /diagnostics reports per node written, read back: node_faults holds the fault
+    counters (not other values) of each node's last report that are nonzero."""
+    bag = tmp_path / "diag"
+
+    def status(name: str, **values: int) -> wire.DiagnosticStatus:
+        return wire.DiagnosticStatus(name, values={k: str(v) for k, v in values.items()})
+
+    reports = [
+        [status("dcv/observer", missing=3, published=7), status("dcv/plant_sim", overruns=1)],
+        [
+            status("dcv/observer", missing=10, force_holds=10, stale=0, published=99),
+            status("dcv/plant_sim", overruns=0, deadline_misses=0, steps=500),
+            status("dcv/controller", stale_estimates=0),
+        ],
+    ]
+    with BagRecorder(bag, handle_signals=False) as rec:
+        for k, statuses in enumerate(reports):
+            ns = k * 1_000_000_000
+            rec.write(TRUTH, ns, wire.truth_summary([float(k), 0, 0, 0, 0, 1, 0, 0]))
+            rec.write(DIAGNOSTICS, ns, wire.diagnostic_array(ns, statuses))
+    doc = summarize(load_run(bag, progress=False))
+    assert doc["node_faults"] == {"dcv/observer": {"missing": 10, "force_holds": 10}}
+    assert json.loads(json.dumps(doc))["node_faults"] == doc["node_faults"]
 
 
 def _csv(bag: Path, tmp_path: Path) -> Path:

@@ -48,6 +48,8 @@ STAMP_WINDOW = (0.35, 0.45)  # duplicates, stale (old) and future stamps
 GAP_WINDOW = (1.0, 1.5)
 FORCE_LOSS_WINDOW = (0.5, 0.55)
 RESTART_AT = 1.5
+LINK_DOWN_AT = 1.0  # simulation time (s) at which the plant's link goes down ...
+LINK_DOWN_S = 1.6  # ... for this many wall seconds (no batch reaches the observer)
 
 
 def run_loop(scenario: str) -> dict[str, Any]:
@@ -76,6 +78,7 @@ def run_loop(scenario: str) -> dict[str, Any]:
             self.dt, self.tau = dt, tau
             self.accel_fault: Callable[[Imu, float], list[Imu]] = lambda m, t: [m]
             self.force_fault: Callable[[WrenchStamped, float], bool] = lambda m, t: True
+            self.batch_fault: Callable[[wire.AccelBatch], bool] = lambda b: True
             self.pub_accel = self.create_publisher(Imu, topics.ACCEL.name, qos_of(topics.ACCEL))
             self.pub_batch = self.create_publisher(
                 msgs.AccelBatch,
@@ -111,6 +114,8 @@ def run_loop(scenario: str) -> dict[str, Any]:
             """The plant's batch split: each sample as an Imu through the fault hook, the
             applied forces as a batch without samples."""
             batch = wire.decode_accel_batch(data)
+            if not self.batch_fault(batch):
+                return  # the link is down
             n_delay = round(self.tau / self.dt)
             for i, a in enumerate(batch.samples):
                 if batch.k_sample + i < n_delay:
@@ -175,6 +180,14 @@ def run_loop(scenario: str) -> dict[str, Any]:
             return []
         return [msg]
 
+    link: dict[str, float] = {}
+
+    def link_down(batch: wire.AccelBatch) -> bool:
+        """Relay nothing for LINK_DOWN_S wall seconds from sim time LINK_DOWN_AT on."""
+        if batch.k_force * 0.001 >= LINK_DOWN_AT and "down" not in link:
+            link["down"] = time.monotonic()
+        return "down" not in link or time.monotonic() - link["down"] > LINK_DOWN_S
+
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     context = Context()
     rclpy.init(context=context)
@@ -194,6 +207,8 @@ def run_loop(scenario: str) -> dict[str, Any]:
             inj.accel_fault = bad_samples
         elif scenario == "force_loss_restart":
             inj.force_fault = lambda m, t: not in_window(t, FORCE_LOSS_WINDOW)
+        elif scenario == "link_down":
+            inj.batch_fault = link_down
         for n in (observer, controller, inj):
             nodes.append(n)
             executor.add_node(n)
@@ -251,7 +266,7 @@ def run_loop(scenario: str) -> dict[str, Any]:
     return result
 
 
-SCENARIOS = ("samples", "force_loss_restart")
+SCENARIOS = ("samples", "force_loss_restart", "link_down")
 
 
 @pytest.fixture(scope="module")
@@ -374,6 +389,30 @@ def test_force_loss_and_observer_restart(results: dict[str, dict[str, Any]]) -> 
         f"{synced}"
     )
     assert rec < DURATION - RESTART_AT
+
+
+def test_link_down_is_reported_and_recovered(results: dict[str, dict[str, Any]]) -> None:
+    """No batch reaches the observer for 1.6 wall s: it says so in /diagnostics (WARN,
+    waiting_s >= 1) while nothing comes, then predicts without the lost samples, holds the
+    lost forces and runs to the end."""
+    res = results["link_down"]
+    check_loop_health(res)
+    c = res["observer_counts"]
+    waits = [
+        float(v["waiting_s"])
+        for name, level, v in res["diag"]
+        if name == "dcv/observer" and level == 1 and "waiting_s" in v
+    ]
+    assert waits and max(waits) >= 1.0, "no WARN while the observer waited"
+    # (more forces are held on a loaded machine: with samples as Imu messages, a sample
+    # ahead of its force batch by sample_timeout holds the force; test_period.py has the
+    # exact bookkeeping of a lost batch)
+    assert c["missing"] > 0 and c["force_holds"] > 0
+    assert c["published"] == round(DURATION / res["dt"])  # every step has its estimate
+    print(
+        f"\nlink down: observer waited {max(waits):.2f} s (reported), then {c['missing']} "
+        f"samples missing, {c['force_holds']} forces held"
+    )
 
 
 def estimate_error(res: dict[str, Any]) -> tuple[list[float], list[float]]:

@@ -14,7 +14,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from dcv_control.apps.analyze import load_run
+from dcv_control.apps.analyze import load_run, summarize
 from dcv_control.core.config import load_params_file, scenario_from_params
 from dcv_control.ros.system import write_run_params
 from dcv_plant_sim.apps.runner import run_scenario
@@ -108,6 +108,7 @@ def test_ros_run_reproduces_offline_forces(
     assert run.counts["/dcv/crane/force"] == received["/dcv/crane/force"]
     assert run.counts["/dcv/payload/accel_batch"] == received["/dcv/payload/accel_batch"]
     assert received["/dcv/payload/accel_batch"] == periods + 1
+    assert summarize(run)["node_faults"] == {}  # no node reported a fault
     assert run.counts["/clock"] == periods + 1  # once per period, not per step
     assert run.loop is not None and ref.loop is not None
     assert run.loop.applied.size == n and run.loop.deadline_misses == 0

@@ -45,8 +45,10 @@ from dcv_control.io.scenario_record import CONTROL_KEY, ScenarioRecordError, par
 from dcv_control.io.topics import (
     ACCEL_BATCH,
     ALL_TOPICS,
+    DIAGNOSTICS,
     ESTIMATE,
     ESTIMATE_HEADER,
+    FAULT_COUNTERS,
     FORCE,
     GENERAL_ESTIMATE,
     GENERAL_TRUTH_STATE,
@@ -201,6 +203,7 @@ class Run:
     control_law : ``custom_data['controller.law']`` (or ``dcv.control``); None if absent.
     warnings : notes for stderr (bag not closed cleanly...).
     loop : the plant's batches (applied forces, latencies, misses); None if absent.
+    diagnostics : each node's last /diagnostics status, key -> value (by status name).
     custom : metadata.yaml custom_data (strings).
     salvaged : some data came from a truncated file (see :func:`iter_messages`).
     """
@@ -222,6 +225,7 @@ class Run:
     custom: dict[str, str] = field(default_factory=dict)
     salvaged: bool = False
     general: GeneralStates | None = None
+    diagnostics: dict[str, dict[str, str]] = field(default_factory=dict)
 
     def column(self, name: str) -> FloatArray:
         """A column of the truth summary by its TRUTH_SUMMARY_LAYOUT name."""
@@ -553,6 +557,7 @@ def load_run(
     batches: list[wire.AccelBatch] = []
     n_summary = len(TRUTH_SUMMARY_LAYOUT)
     general = GeneralStates()
+    diagnostics: dict[str, dict[str, str]] = {}
 
     counts = _metadata_topics(info)
     types = metadata_types(info)
@@ -590,6 +595,9 @@ def load_run(
                 pairer.estimate(data)
             elif topic in (GENERAL_TRUTH_STATE.name, GENERAL_ESTIMATE.name):
                 general.add(topic, wire.decode(types[topic], raw))
+            elif topic == DIAGNOSTICS.name:
+                for st in wire.decode(types[topic], raw).status:
+                    diagnostics[st.name] = {kv.key: kv.value for kv in st.values}
         bar.finish()
     except AnalysisError:
         raise
@@ -620,6 +628,7 @@ def load_run(
         salvaged=bool(info.get(TRUNCATED_KEY)) or (bag / ACTIVE_DIR).is_dir(),
         loop=_loop_stats(batches, custom),
         general=general if general.truth or general.estimates else None,
+        diagnostics=diagnostics,
     )
 
 
@@ -795,7 +804,8 @@ def summarize(run: Run) -> dict[str, Any]:
     ``topics``; from the
     plant's batches: ``control_period_s``, ``real_time_factor`` (simulated over the
     plant's wall time between the first and the last batch: the loop without start-up),
-    ``loop_latency_p50_s``, ``loop_latency_p99_s``, ``deadline_misses``.
+    ``loop_latency_p50_s``, ``loop_latency_p99_s``, ``deadline_misses``; from
+    /diagnostics: ``node_faults`` (:func:`node_faults_of`).
     Unavailable values are None (JSON null; an offline bag has no wall time or latency).
 
     Raises
@@ -844,8 +854,25 @@ def summarize(run: Run) -> dict[str, Any]:
         "state_decay_rate_per_s": _f(state_decay_rate_of(run)),
         "plant_params": plant_params_of(run),
         **_loop_summary(run.loop),
+        "node_faults": node_faults_of(run),
         "topics": dict(run.counts),
     }
+
+
+def node_faults_of(run: Run) -> dict[str, dict[str, int]]:
+    """The nonzero fault counters (:data:`~dcv_control.io.topics.FAULT_COUNTERS`) of each
+    node's last /diagnostics report, e.g. ``{"dcv/observer": {"missing": 10,
+    "force_holds": 10}}`` for a lost batch; ``{}``: no node reported a fault (or the bag
+    has no diagnostics). A node reports once per simulated second, so faults of the last
+    second of a run may be missing."""
+    out: dict[str, dict[str, int]] = {}
+    for node, names in FAULT_COUNTERS.items():
+        values = run.diagnostics.get(node, {})
+        counts = {n: values.get(n, "0") for n in names}
+        nonzero = {n: int(v) for n, v in counts.items() if v.isdigit() and int(v)}
+        if nonzero:
+            out[node] = nonzero
+    return out
 
 
 def plant_params_of(run: Run) -> dict[str, Any]:

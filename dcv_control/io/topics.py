@@ -170,6 +170,37 @@ DIAGNOSTICS = TopicSpec(
         "and solve time, swap_step (docs/faults.md)"
     ),
 )
+#: The fault counters of each node's /diagnostics status, by status name: the level is
+#: WARN while one of them grew since the node's last report (docs/faults.md), and
+#: ``dcv-analyze`` reports the nonzero ones of each node's last report (``node_faults``).
+FAULT_COUNTERS: dict[str, tuple[str, ...]] = {
+    "dcv/plant_sim": (
+        "timeouts",
+        "stale_forces",
+        "nonfinite_forces",
+        "deadline_misses",
+        "overruns",
+        "strangers",
+    ),
+    "dcv/observer": (
+        "rejected",
+        "rejected_frame",
+        "stale",
+        "duplicate",
+        "future",
+        "missing",
+        "force_holds",
+        "errors",
+        "strangers",
+    ),
+    "dcv/controller": (
+        "nonfinite_forces",
+        "bad_estimates",
+        "stale_estimates",
+        "errors",
+        "strangers",
+    ),
+}
 PARAMETER_EVENTS = TopicSpec(
     "/parameter_events",
     "rcl_interfaces/msg/ParameterEvent",

@@ -103,7 +103,7 @@ COUNT_NAMES = (
     "strangers",
 )
 GAIN_NAMES = ("gains.L0", "gains.L1", "gains.F0", "gains.F1")
-WARN_COUNTS = ("nonfinite_forces", "bad_estimates", "stale_estimates", "errors", "strangers")
+WARN_COUNTS = topics.FAULT_COUNTERS["dcv/controller"]
 
 
 class ControllerNode(LifecycleNode):

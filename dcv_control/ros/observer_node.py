@@ -28,7 +28,9 @@ Bad input never reaches the numerics:
   shows it, or ``observer.sample_timeout`` wall seconds after the plant's ``/clock``
   reached the step, the observer predicts without it;
 - a force that does not arrive while the plant has moved on for ``observer.sample_timeout``
-  is replaced by the last one (the plant's own fallback), counted as ``force_holds``.
+  is replaced by the last one (the plant's own fallback), counted as ``force_holds``;
+- an observer that cannot advance for ``STALL_REPORT_S`` wall seconds (nothing came)
+  publishes a WARN status once per such interval: ``waiting_s`` at ``step``.
 
 Live tuning (:class:`~dcv_control.ros.ros_io.LiveTuning`, shared with the controller):
 ``gains.L0``, ``gains.L1`` are checked with the model's assumption checks
@@ -88,17 +90,10 @@ from dcv_control.ros.ros_io import (
 GAIN_NAMES = ("gains.L0", "gains.L1")
 #: Options applied at once.
 OPTION_NAMES = ("observer.accel_limit", "observer.sample_timeout")
+#: Wall seconds without a step before the diagnostics say the observer is waiting.
+STALL_REPORT_S = 1.0
 #: Counters that make the diagnostics WARN when they grew since the last report.
-WARN_COUNTS = (
-    "rejected",
-    "stale",
-    "duplicate",
-    "future",
-    "missing",
-    "force_holds",
-    "errors",
-    "strangers",
-)
+WARN_COUNTS = topics.FAULT_COUNTERS["dcv/observer"]
 
 
 class ObserverNode(Node):
@@ -138,6 +133,7 @@ class ObserverNode(Node):
         )
         self._reported = self.all_counts()
         self._level = DiagnosticStatus.OK
+        self._progress = (0, time.monotonic(), 0.0)  # (step, wall time reached, reported)
         self.rate = RateMeter()
         self.pub = self.create_publisher(
             ObserverEstimate, topics.ESTIMATE.ros_name, qos_of(topics.ESTIMATE)
@@ -251,6 +247,17 @@ class ObserverNode(Node):
         if self.tuning.check_failure():
             self.counts["errors"] += 1
         self.process()
+        self.report_waiting()
+
+    def report_waiting(self) -> None:
+        """A WARN status every ``STALL_REPORT_S`` while a started run makes no step."""
+        k, since, reported = self._progress
+        now = time.monotonic()
+        if self.k != k or not self.seq.started or self.seq.done:
+            self._progress = (self.k, now, 0.0)
+        elif now - since >= STALL_REPORT_S and now - reported >= STALL_REPORT_S:
+            self._progress = (k, since, now)
+            self.publish_diagnostics(self.k * self.grid.dt, waiting_s=now - since)
 
     def on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Validate a live change; gains start a background rebuild (see module docstring)."""
@@ -370,14 +377,16 @@ class ObserverNode(Node):
         if self.k % steps_per_s < self.m or self.counts["published"] == 1:
             self.publish_diagnostics(float(est.t))
 
-    def publish_diagnostics(self, t: float) -> None:
-        """Level (WARN if a fault counter grew since the last report), counts, rates, kernels."""
+    def publish_diagnostics(self, t: float, waiting_s: float = 0.0) -> None:
+        """Level (WARN if a fault counter grew since the last report, a failed build or a
+        wait of ``waiting_s`` > 0 without a step), counts, rates, kernels."""
         counts = self.all_counts()
         grew = [n for n in WARN_COUNTS if counts[n] > self._reported[n]]
-        grew += ["rejected_frame"] * (counts["rejected_frame"] > self._reported["rejected_frame"])
         failed = self.tuning.status.startswith("failed")
-        level = DiagnosticStatus.WARN if (grew or failed) else DiagnosticStatus.OK
+        level = DiagnosticStatus.WARN if (grew or failed or waiting_s) else DiagnosticStatus.OK
         message = f"step {self.k}" + (f"; new since last report: {', '.join(grew)}" if grew else "")
+        if waiting_s:
+            message += f"; no step for {waiting_s:.1f} s (waiting for its sample or force)"
         values: dict[str, Any] = dict(counts)
         g = self.gains.as_dict()
         values.update(self.tuning.values())
@@ -385,6 +394,7 @@ class ObserverNode(Node):
             step=self.k,
             start_step=self.seq.k0,
             samples_per_wall_s=f"{self.rate.rate():.1f}",
+            waiting_s=f"{waiting_s:.3f}",
             L0=g["L0"],
             L1=g["L1"],
         )

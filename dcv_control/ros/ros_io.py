@@ -7,6 +7,7 @@ imports rclpy; the numerical core never does.
 
 from __future__ import annotations
 
+import gc
 import itertools
 import math
 import os
@@ -579,6 +580,19 @@ class StopSignals:
             raise _Stop
 
 
+def freeze_startup_objects() -> None:
+    """Exempt what start-up left alive (modules, kernels, the node) from the cyclic
+    garbage collector (``gc.collect()`` then ``gc.freeze()``).
+
+    A full (generation 2) collection walks every tracked object: with rclpy and the
+    nodes' modules loaded that is ~36,000 objects and 18-26 ms here (measured under load),
+    all of it inside one control period whenever the loop's survivors trigger one. Frozen,
+    a full collection walks only what the loop allocated since (~0.003 ms measured).
+    """
+    gc.collect()
+    gc.freeze()
+
+
 def run_node(
     node_factory: Callable[[], NodeT],
     argv: Sequence[str] | None = None,
@@ -609,6 +623,7 @@ def run_node(
         except (ValueError, ParameterException) as exc:
             print(f"{name}: {exc}", file=sys.stderr)
             return 2
+        freeze_startup_objects()
         (spin or spin_node)(node)
     except (KeyboardInterrupt, _Stop, rclpy.executors.ExternalShutdownException):
         pass

@@ -84,6 +84,7 @@ from dcv_control.ros.ros_io import (
     PARENT_PID_ENV,
     RUN_ID_PARAMETER,
     ensure_log_dir,
+    freeze_startup_objects,
     make_executor,
     steady_timer,
 )
@@ -776,6 +777,7 @@ def _run_recorded(
         else:
             run.start_processes(run_params, env)
         realtime = run.mode == "processes" and run.scenario.sim.mode == "realtime"
+        freeze_startup_objects()
         with lowered_priority(RECORDER_NICE_REALTIME if realtime else 0):
             run.supervise(executor, rec, stop, work)
         t_end = rec.now_ns / wire.NS_PER_S

@@ -99,14 +99,7 @@ LATENCY_WINDOW = 1000
 #: rounding of elapsed / dt; the plant never runs further ahead than this on a tick).
 DUE_SLACK_S = 1.0e-6
 #: Counters that make the diagnostics WARN when they grew since the last report.
-WARN_COUNTS = (
-    "timeouts",
-    "stale_forces",
-    "nonfinite_forces",
-    "deadline_misses",
-    "overruns",
-    "strangers",
-)
+WARN_COUNTS = topics.FAULT_COUNTERS["dcv/plant_sim"]
 
 
 class PlantSimNode(Node):
