@@ -13,7 +13,7 @@ machine's busy and steal share during the run and the nodes' nonzero fault count
 Usage::
 
     .venv/bin/python benchmarks/bench_period_loop.py [--lockstep-s 10] [--realtime-s 60]
-        [--repeat 3]
+        [--repeat 3] [--priority 0,20]
 """
 
 from __future__ import annotations
@@ -78,6 +78,12 @@ def main() -> None:
     parser.add_argument("--realtime-s", type=float, default=60.0)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--periods", default="0.01,0.001")
+    parser.add_argument(
+        "--priority",
+        default="0",
+        help="sim.realtime_priority of the realtime runs, e.g. 0,20: each run of --repeat "
+        "once per value, alternated (SCHED_FIFO needs root)",
+    )
     args = parser.parse_args()
     # a domain of its own: test_system.py uses 200-229, the other tests 1-101 and 130-189;
     # another system on the same domain would exchange messages with this one
@@ -99,8 +105,10 @@ def main() -> None:
               f"{statistics.median(rtf):.2f}", flush=True)  # fmt: skip
     if args.realtime_s <= 0:
         return
-    for i in range(args.repeat):
+    priorities = [int(p) for p in args.priority.split(",")]
+    for i, priority in ((i, p) for i in range(args.repeat) for p in priorities):
         over = {"sim.duration": args.realtime_s, "sim.mode": "realtime"}
+        over["sim.realtime_priority"] = priority
         ticks = _cpu_ticks()
         s, lat = _run(over, base + 1)
         machine = _machine(ticks)
@@ -109,7 +117,7 @@ def main() -> None:
         periods = args.realtime_s / float(s["control_period_s"] or 0.01)  # type: ignore[arg-type]
         miss = int(s["deadline_misses"] or 0)  # type: ignore[call-overload]
         print(
-            f"realtime {args.realtime_s:g} s run {i + 1}: RTF "
+            f"realtime {args.realtime_s:g} s priority {priority} run {i + 1}: RTF "
             f"{_fmt(s['real_time_factor'], 1.0, '.3f')}, latency p50 "
             f"{_fmt(s['loop_latency_p50_s'], 1e3, '.3f')} ms, p99 "
             f"{_fmt(s['loop_latency_p99_s'], 1e3, '.3f')} ms; p99 first 10 s "

@@ -91,6 +91,7 @@ class SimConfig:
     recorders: int = 0
     measurement_noise_std: float = 0.0
     noise_seed: int = 2
+    realtime_priority: int = 0
 
 
 @dataclass(frozen=True)
@@ -213,6 +214,16 @@ _DESCRIBED: tuple[
         (),
     ),
     ("sim.noise_seed", "-", "accelerometer noise random seed", _SEED, None, ()),
+    (
+        "sim.realtime_priority",
+        "-",
+        "sim.mode realtime: SCHED_FIFO priority of every thread of the three nodes (1-99; "
+        "needs root or CAP_SYS_NICE, else a warning and normal scheduling); 0 = normal "
+        "scheduling",
+        (0, 99),
+        None,
+        (),
+    ),
     (
         "system.file",
         "-",

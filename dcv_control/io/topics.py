@@ -107,7 +107,7 @@ ACCEL = TopicSpec(
 ACCEL_BATCH = TopicSpec(
     "/dcv/payload/accel_batch",
     "dcv_crane_msgs/msg/AccelBatch",
-    depth=10,
+    depth=100,  # 1 s at the 10 ms period: a reader held up that long loses no batch
     rate="once per control period (controller.period = m steps)",
     meaning=(
         "the plant's report of one control period: the "

@@ -294,6 +294,7 @@ class BackgroundBuild(Generic[T]):
             self.running = True
 
         def work() -> None:
+            normal_scheduling()  # a solve of seconds must not compete with the loop
             t0 = time.perf_counter()
             try:
                 design = build()
@@ -580,6 +581,52 @@ class StopSignals:
             raise _Stop
 
 
+def realtime_scheduling(priority: int) -> str | None:
+    """Run every thread of this process (the executor's and the middleware's receive
+    threads) under ``SCHED_FIFO`` at ``priority`` (1-99).
+
+    A woken FIFO thread preempts every normal one at once, so the loop's deliveries no
+    longer wait behind other processes (the recorder, a build, another user's job).
+    Threads started later inherit it; :func:`normal_scheduling` takes a background
+    thread back out. The kernel still keeps 5 % of each second for normal threads
+    (``sched_rt_runtime_us``). Returns None, or why it could not (e.g. no permission: the
+    threads keep normal scheduling).
+    """
+    if not 1 <= priority <= 99:
+        raise ValueError(f"sim.realtime_priority = {priority} must be in [1, 99]")
+    try:
+        tasks = [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError as exc:
+        return f"sim.realtime_priority {priority} not applied: {exc}"
+    param = os.sched_param(priority)
+    try:
+        for tid in tasks:
+            os.sched_setscheduler(tid, os.SCHED_FIFO, param)
+    except OSError as exc:  # PermissionError without CAP_SYS_NICE
+        return f"sim.realtime_priority {priority} not applied (normal scheduling): {exc}"
+    return None
+
+
+def normal_scheduling() -> None:
+    """The calling thread back to normal (``SCHED_OTHER``) scheduling; no-op if it is."""
+    if os.sched_getscheduler(0) != os.SCHED_OTHER:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+
+
+def apply_realtime_priority(node: Node) -> None:
+    """:func:`realtime_scheduling` for a node of a realtime run with
+    ``sim.realtime_priority`` > 0 (a warning in its log if it cannot)."""
+    scenario = getattr(node, "scenario", None)
+    sim = getattr(scenario, "sim", None)
+    if sim is None or sim.mode != "realtime" or sim.realtime_priority <= 0:
+        return
+    note = realtime_scheduling(int(sim.realtime_priority))
+    if note:
+        node.get_logger().warning(note)
+    else:
+        node.get_logger().info(f"SCHED_FIFO priority {sim.realtime_priority}")
+
+
 def freeze_startup_objects() -> None:
     """Exempt what start-up left alive (modules, kernels, the node) from the cyclic
     garbage collector (``gc.collect()`` then ``gc.freeze()``).
@@ -624,6 +671,7 @@ def run_node(
             print(f"{name}: {exc}", file=sys.stderr)
             return 2
         freeze_startup_objects()
+        apply_realtime_priority(node)
         (spin or spin_node)(node)
     except (KeyboardInterrupt, _Stop, rclpy.executors.ExternalShutdownException):
         pass
