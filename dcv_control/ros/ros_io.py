@@ -34,6 +34,7 @@ from rcl_interfaces.msg import (
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
 from rclpy.context import Context
+from rclpy.duration import Duration as RclpyDuration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
@@ -627,6 +628,30 @@ def apply_realtime_priority(node: Node) -> None:
         node.get_logger().info(f"SCHED_FIFO priority {sim.realtime_priority}")
 
 
+#: Longest wait (s) at a node's normal end for its subscribers to acknowledge everything.
+ACK_WAIT_S = 5.0
+
+
+def wait_for_acks(node: Node, timeout_s: float = ACK_WAIT_S) -> list[str]:
+    """At a node's normal end, wait until every reliable subscriber (a lagging recorder)
+    has acknowledged all it was sent, at most ``timeout_s`` in all: a process that exits
+    at once takes its unacknowledged messages along (measured: a realtime run's recorder
+    missed the plant's last 3 ms). Returns the topics still unacknowledged (logged)."""
+    end = time.monotonic() + timeout_s
+    late = []
+    for pub in list(node.publishers):
+        if pub.qos_profile.reliability != ReliabilityPolicy.RELIABLE:
+            continue
+        left = max(0.0, end - time.monotonic())
+        if not pub.wait_for_all_acked(RclpyDuration(seconds=left)):
+            late.append(pub.topic_name)
+    if late:
+        node.get_logger().warning(
+            f"not acknowledged within {timeout_s:g} s by every subscriber: {', '.join(late)}"
+        )
+    return late
+
+
 def freeze_startup_objects() -> None:
     """Exempt what start-up left alive (modules, kernels, the node) from the cyclic
     garbage collector (``gc.collect()`` then ``gc.freeze()``).
@@ -673,6 +698,8 @@ def run_node(
         freeze_startup_objects()
         apply_realtime_priority(node)
         (spin or spin_node)(node)
+        if StopSignals.signum is None and node.context.ok():
+            wait_for_acks(node)  # the work is done: deliver its last messages
     except (KeyboardInterrupt, _Stop, rclpy.executors.ExternalShutdownException):
         pass
     finally:
