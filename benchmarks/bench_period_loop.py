@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from dcv_control.apps.analyze import load_run, summarize
+from dcv_control.core.schema import SimConfig
 from dcv_control.ros.system import run_system
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -80,9 +81,9 @@ def main() -> None:
     parser.add_argument("--periods", default="0.01,0.001")
     parser.add_argument(
         "--priority",
-        default="0",
-        help="sim.realtime_priority of the realtime runs, e.g. 0,20: each run of --repeat "
-        "once per value, alternated (SCHED_FIFO needs root)",
+        default=str(SimConfig().realtime_priority),
+        help="sim.realtime_priority of the realtime runs (default: the schema's), e.g. "
+        "0,20: each run of --repeat once per value, alternated (SCHED_FIFO needs root)",
     )
     args = parser.parse_args()
     # a domain of its own: test_system.py uses 200-229, the other tests 1-101 and 130-189;

@@ -91,7 +91,7 @@ class SimConfig:
     recorders: int = 0
     measurement_noise_std: float = 0.0
     noise_seed: int = 2
-    realtime_priority: int = 0
+    realtime_priority: int = 20
 
 
 @dataclass(frozen=True)
@@ -218,8 +218,8 @@ _DESCRIBED: tuple[
         "sim.realtime_priority",
         "-",
         "sim.mode realtime: SCHED_FIFO priority of every thread of the three nodes (1-99; "
-        "needs root or CAP_SYS_NICE, else a warning and normal scheduling); 0 = normal "
-        "scheduling",
+        "needs root or CAP_SYS_NICE, else a warning and normal scheduling, as "
+        "ros2_control's thread_priority); 0 = normal scheduling",
         (0, 99),
         None,
         (),
