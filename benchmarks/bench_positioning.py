@@ -2,7 +2,8 @@
 
     python benchmarks/bench_positioning.py               # timings (N = 2028)
     python benchmarks/bench_positioning.py --tables      # + nominal, frontier, robustness,
-                                                         #   disturbance tables (markdown)
+                                                         #   disturbance, decay tables (markdown)
+    python benchmarks/bench_positioning.py --only decay  # the issue's decay-rate criterion
     options: --table-dt 0.002 (grid of the many runs), --seeds 20
 
 Timings: one ``force`` call at N = 2028 (best and median of 5 x 10000 calls on the
@@ -126,6 +127,24 @@ def frontier_rows(nom: dict[tuple[str, str], dict[str, float]]) -> None:
               f"{6.7e6 / f.u_max_for_zero:.2f} |")  # fmt: skip
 
 
+def decay(dt: float = 0.01, duration: float = 120.0) -> None:
+    """The issue's rate criterion: 120 s runs, the controller.md section 7 fit of the state
+    norm over [40, 120] s (``state_decay_rate_per_s``), on its grid (N = 203: dt = 0.01,
+    one step per control period), both signs, each law."""
+    print("\n| sign | law | N | rate [40, 120] s (1/s) | b_L(120 s) (m) |\n|---|---|---|---|---|")
+    for sg, law in itertools.product(SIGNS, LAWS):
+        sc = base(sg, dt)
+        sc = replace(sc, sim=replace(sc.sim, duration=duration))
+        s = run_scenario(sc, control=law).summary()
+        rate = s["state_decay_rate_per_s"]
+        print(f"| {sg} | {law} | {sc.grid.N} | {_num(rate, '.3f')} | "
+              f"{s['payload_displacement_final_m']:+.3g} |")  # fmt: skip
+
+
+def _num(x: float | None, spec: str) -> str:
+    return "n/a" if x is None else format(x, spec)
+
+
 def robustness(dt: float) -> None:
     changes = {"ML": (0.8, 1.2), "d_L": (0.8, 1.2), "d_c": (0.8, 1.2), "L": (0.9, 1.1)}
     singles = [((k, f),) for k, fs in changes.items() for f in fs]
@@ -181,7 +200,9 @@ def main() -> None:
     p.add_argument("--tables", action="store_true")
     p.add_argument("--table-dt", type=float, default=2.0e-3)
     p.add_argument("--seeds", type=int, default=20)
-    p.add_argument("--only", choices=("nominal", "robustness", "disturbance"), default=None)
+    p.add_argument(
+        "--only", choices=("nominal", "robustness", "disturbance", "decay"), default=None
+    )
     a = p.parse_args()
     if a.only is None:
         timings()
@@ -192,6 +213,8 @@ def main() -> None:
             robustness(a.table_dt)
         if a.only in (None, "disturbance"):
             disturbance(a.table_dt, a.seeds)
+        if a.only in (None, "decay"):
+            decay()
 
 
 if __name__ == "__main__":
