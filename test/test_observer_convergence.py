@@ -172,3 +172,26 @@ def test_validation(scenario) -> None:  # type: ignore[no-untyped-def]
         obs.update(0.0)
     with pytest.raises(ObserverError, match="finite"):
         obs.advance(math.inf)
+
+
+def test_consume_is_update_without_the_estimate(scenario) -> None:  # type: ignore[no-untyped-def]
+    """consume() leaves the same state as update(), bit for bit (random samples, missing
+    ones, random forces); its estimate is built on demand until advance(), not after."""
+    a = Observer(scenario.system, scenario.grid, scenario.gains)
+    b = Observer(scenario.system, scenario.grid, scenario.gains)
+    rng = np.random.default_rng(3)
+    for k in range(scenario.grid.n_delay + 300):
+        accel = None if k % 11 == 5 else float(rng.normal())
+        ea = a.update(accel)
+        b.consume(accel)
+        if k % 10 == 0:
+            assert np.array_equal(ea.as_array(), b.estimate.as_array())
+        U = float(rng.normal()) * 1.0e5
+        a.advance(U)
+        b.advance(U)
+    assert np.array_equal(a.update(0.0).as_array(), b.update(0.0).as_array())
+    a.advance(0.0)
+    a.consume(0.0)
+    a.advance(0.0)
+    with pytest.raises(ObserverError, match="consume"):
+        _ = a.estimate

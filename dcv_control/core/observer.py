@@ -461,7 +461,7 @@ class Observer:
         self._U = np.zeros(self.n_delay + 1)
         self._updated = False
         self.missing_samples = 0
-        self._last = self._make_estimate()
+        self._last: Estimate | None = self._make_estimate()  # None: after consume()
 
     # ------------------------------------------------------------------ helpers
     def _flat_buffers(self, s: SandwichState) -> FloatArray:
@@ -533,7 +533,18 @@ class Observer:
 
     @property
     def estimate(self) -> Estimate:
-        """The estimate returned by the last :meth:`update` (or the initial one)."""
+        """The estimate returned by the last :meth:`update` (or the initial one); after
+        :meth:`consume`, the estimate at t_k built on first access before :meth:`advance`.
+
+        Raises
+        ------
+        ObserverError
+            If the last step was :meth:`consume` and :meth:`advance` has been called since.
+        """
+        if self._last is None:
+            if not self._updated:
+                raise ObserverError("consume() keeps no estimate past advance(); use update()")
+            self._last = self._make_estimate()
         return self._last
 
     @property
@@ -568,6 +579,20 @@ class Observer:
         ObserverError
             If called twice without :meth:`advance`, or ``accel`` is not finite.
         """
+        self.consume(accel)
+        self._last = self._make_estimate()
+        return self._last
+
+    def consume(self, accel: float | None) -> None:
+        """:meth:`update` without building the :class:`Estimate` (two O(N) copies): the same
+        state, bit for bit, for a step whose estimate nobody reads (a node publishes one
+        per control period). :attr:`estimate` still gives it until :meth:`advance`.
+
+        Raises
+        ------
+        ObserverError
+            As :meth:`update`.
+        """
         if self._updated:
             raise ObserverError("update() called twice at t_k; call advance(U) in between")
         missing = accel is None
@@ -582,8 +607,7 @@ class Observer:
                 self.missing_samples += 1
             self._delayed_update(j, None if missing else a)
         self._updated = True
-        self._last = self._make_estimate()
-        return self._last
+        self._last = None
 
     def _delayed_update(self, j: int, a: float | None) -> None:
         co = self.coefficients

@@ -338,18 +338,20 @@ class ObserverNode(Node):
         return self._consumers_ready
 
     def update(self, accel: float | None) -> None:
-        """Observer update at t_k; the estimate is published at the first step of each
-        control period (k a multiple of m: the controller's one force per period)."""
+        """Observer update at t_k; the estimate is built and published at the first step of
+        each control period only (k a multiple of m: the controller's one force per
+        period; :meth:`Observer.consume` at the other steps, the same state)."""
+        publish = self.k % self.m == 0
+        step = self.observer.update if publish else self.observer.consume
         try:
-            est = self.observer.update(accel)
+            step(accel)
         except ObserverError as exc:  # not reachable with checked input; never crash
             self.counts["errors"] += 1
             self.get_logger().error(f"observer update at step {self.k}: {exc}")
-            est = self.observer.update(None)
-        if self.seq.k0:
-            est = replace(est, t=self.k * self.grid.dt)
-        if self.k % self.m == 0:
-            self.publish(est)
+            step(None)
+        if publish:
+            est = self.observer.estimate
+            self.publish(replace(est, t=self.k * self.grid.dt) if self.seq.k0 else est)
 
     def maybe_swap(self) -> None:
         """Between two steps: swap in a finished gain design, carrying the estimate over."""
