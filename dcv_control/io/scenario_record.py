@@ -151,7 +151,9 @@ def parse_value(name: str, text: str, default: Any, where: str) -> Any:
 
 #: Parameters that change no number of a run (start-up coordination of the nodes), added
 #: after bags were recorded: a bag without them takes their defaults.
-DEFAULTED_IF_MISSING: frozenset[str] = frozenset({"sim.recorders", "system.file", "system.cells"})
+DEFAULTED_IF_MISSING: frozenset[str] = frozenset(
+    {"sim.recorders", "sim.realtime_priority", "system.file", "system.cells"}
+)
 
 
 def params_from_custom_data(custom: Mapping[str, Any], bag: str = "") -> dict[str, Any] | None:
