@@ -14,18 +14,21 @@ tested). Modes (parameter ``sim.mode``):
   warning is logged, the timeout and a deadline miss are counted, and the last applied
   force is held over the period (zero-order hold; 0 N before any force arrived).
   Deterministic: the same inputs give the same numbers as the offline runner.
-- ``realtime``: paced by wall time, step k ending at wall time ``t_{k+1}`` after the start.
-  Event-driven: a timer at the control period steps the plant to the step wall time has
-  reached and publishes the period (at most two periods at once: the rest is counted as
-  *overruns*); a force wakes the plant at once: the steps that ended before it arrived
-  are stepped with the held force, then the step in progress with the new force, so it
-  takes effect on arrival instead of waiting for a tick. If that force is the period's
-  own (stamped at its first step), nothing else can take effect before the period ends,
-  so the rest of the period is stepped at once as well (the plant is then up to one
-  period ahead of wall time). Steps stepped ahead are published by the timer with their
-  period, never early. The newest force received wins (one slot, nothing queues); a
-  period whose own force never took effect is a deadline miss (the previous force was
-  held).
+- ``realtime``: paced by wall time, step k ending at wall time ``t_{k+1}`` after the
+  start. The start is the first force's arrival (the loop has closed once; its first pass
+  pays first-call costs, up to 80 ms measured, that would otherwise be deadline misses
+  of the first periods), or ``sim.force_timeout`` after step 0's batch if none comes; the
+  pacing timer restarts there. Event-driven: a timer at the control period steps the
+  plant to the step wall time has reached and publishes the period (at most two periods
+  at once: the rest is counted as *overruns*); a force wakes the plant at once: the
+  steps that ended before it arrived are stepped with the held force, then the step in
+  progress with the new force, so it takes effect on arrival instead of waiting for a
+  tick. If that force is the period's own (stamped at its first step), nothing else can
+  take effect before the period ends, so the rest of the period is stepped at once as
+  well (the plant is then up to one period ahead of wall time). Steps stepped ahead are
+  published by the timer with their period, never early. The newest force received wins
+  (one slot, nothing queues); a period whose own force never took effect is a deadline
+  miss (the previous force was held).
 - ``open_loop``: no controller; the plant steps as fast as possible with U = 0.
 
 The loop latency (wall time from publishing the sample a force was computed from to
@@ -138,6 +141,7 @@ class PlantSimNode(Node):
         self._wait_started = 0.0
         self._wall0 = 0.0
         self._unpublished = False  # realtime: a period stepped ahead of wall time
+        self._paced = False  # realtime: the wall clock of the run has started
         self._ahead_truth: list[bytes] = []  # its truth states, sent with its batch
         self._next_diag_k = 0
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK.ros_name, qos_of(topics.CLOCK))
@@ -185,6 +189,8 @@ class PlantSimNode(Node):
         if self.mode == "lockstep":
             self.advance_while_ready()
         elif self.mode == "realtime" and self.started and not self.done:
+            if not self._paced:
+                self.start_pacing()
             self.apply_on_arrival()
 
     def on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
@@ -202,14 +208,16 @@ class PlantSimNode(Node):
             if not self.ready_to_start():
                 return
             self.started = True
-            self._wall0 = time.monotonic()
-            if self.mode == "realtime":  # step 0 starts at this tick's scheduled time
-                self._wall0 -= self._tick_lateness()
+            self._wall0 = time.monotonic()  # realtime: when step 0's batch went out
             self.record_sample()
             self.publish_period()
             self.publish_truth_state()
             return
         if self.mode == "realtime":
+            if not self._paced:  # no force yet: start the clock after sim.force_timeout
+                if time.monotonic() - self._wall0 > self.force_timeout:
+                    self.start_pacing()
+                return
             self.step_due()
         elif self.mode == "open_loop":
             self.step_period(0.0)
@@ -240,17 +248,16 @@ class PlantSimNode(Node):
         return all(all_matched(self, p) and p.get_subscription_count() >= recorders for p in pubs)
 
     # -- stepping --------------------------------------------------------------------------
+    def start_pacing(self) -> None:
+        """Realtime: step 0 starts now, and the pacing timer's ticks from now on."""
+        self._paced = True
+        self._wall0 = time.monotonic()
+        self.timer.reset()
+
     def advance_while_ready(self) -> None:
         """Lockstep: step whole periods while the force of the current period is there."""
         while not self.done and self.started and self.schedule.waiting() == self.hold.k:
             self.step_period(None)
-
-    def _tick_lateness(self) -> float:
-        """Wall seconds since the pacing timer's scheduled call (0 if unknown)."""
-        until = self.timer.time_until_next_call()
-        if until is None:
-            return 0.0
-        return min(max(0.0, self.timer.timer_period_ns * 1e-9 - until * 1e-9), self.grid.dt)
 
     def step_due(self) -> int:
         """Realtime: the steps whose end wall time has reached (at most two periods at once;
