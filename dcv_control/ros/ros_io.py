@@ -635,8 +635,9 @@ ACK_WAIT_S = 5.0
 def wait_for_acks(node: Node, timeout_s: float = ACK_WAIT_S) -> list[str]:
     """At a node's normal end, wait until every reliable subscriber (a lagging recorder)
     has acknowledged all it was sent, at most ``timeout_s`` in all: a process that exits
-    at once takes its unacknowledged messages along (measured: a realtime run's recorder
-    missed the plant's last 3 ms). Returns the topics still unacknowledged (logged)."""
+    at once can take its unacknowledged messages along (seen once: a realtime run's
+    recorder lacked the plant's last 3 ms, the likely cause). Returns the topics still
+    unacknowledged (logged)."""
     end = time.monotonic() + timeout_s
     late = []
     for pub in list(node.publishers):
