@@ -68,6 +68,7 @@
       measurement_noise_std: 0.0  # accelerometer noise (m/s^2)
       noise_seed: 2
       realtime_priority: 20  # realtime mode: SCHED_FIFO priority of the nodes (1-99; without root: a warning); 0 = off
+      plant: linear      # plant backend: linear (the exact characteristic plant of the design model)
     system:
       file: ""           # a general system (params/systems/*.yaml) run by the nodes instead of the DCV; "" = the DCV
       cells: 0           # with file: grid cells N (0 = dt closest to 1 ms)

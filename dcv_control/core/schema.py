@@ -27,6 +27,7 @@ from dcv_control.core.model import (
     PhysicalParameters,
 )
 from dcv_control.core.parameters import ParameterSpec, ParameterValue, Scope
+from dcv_control.core.plant_backends import plant_backend_names
 
 __all__ = [
     "PLANT_PREFIX",
@@ -92,6 +93,7 @@ class SimConfig:
     measurement_noise_std: float = 0.0
     noise_seed: int = 2
     realtime_priority: int = 20
+    plant: str = "linear"
 
 
 @dataclass(frozen=True)
@@ -222,6 +224,15 @@ _DESCRIBED: tuple[
         "ros2_control's thread_priority); 0 = normal scheduling",
         (0, 99),
         None,
+        (),
+    ),
+    (
+        "sim.plant",
+        "-",
+        "the plant backend (dcv_control/core/plant_backends.py): linear = the exact "
+        "characteristic plant of the design model (the paper's)",
+        None,
+        plant_backend_names(),
         (),
     ),
     (

@@ -149,10 +149,11 @@ def parse_value(name: str, text: str, default: Any, where: str) -> Any:
     return text
 
 
-#: Parameters that change no number of a run (start-up coordination of the nodes), added
-#: after bags were recorded: a bag without them takes their defaults.
+#: Parameters added after bags were recorded whose default is what those bags ran: the
+#: nodes' start-up coordination (no number of a run) and ``sim.plant`` (every earlier bag
+#: ran the linear plant). A bag without them takes their defaults.
 DEFAULTED_IF_MISSING: frozenset[str] = frozenset(
-    {"sim.recorders", "sim.realtime_priority", "system.file", "system.cells"}
+    {"sim.recorders", "sim.realtime_priority", "sim.plant", "system.file", "system.cells"}
 )
 
 

@@ -1,0 +1,214 @@
+"""The plant seam: the base class every plant backend derives from.
+
+A backend is the physical plant seen at the model's step dt (the loop's clock: the
+observer's grid step): at each node time t_k = k dt it gives the accelerometer sample that
+arrives then, takes the crane force the controller commanded over [t_k, t_{k+1}), turns it
+into the force the crane applies (its :class:`CraneDrive`), and exposes the truth: crane
+and payload velocity and position, the payload acceleration, the cable's Riemann variables
+z, w on its own nodes (z = u_t - c u_x, w = u_t + c u_x, the model's wave speed c) and
+its energy. Everything downstream (truth topics, the estimate error, full-state feedback,
+the recorded batch) reads only this.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import ClassVar, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dcv_control.core.config import Scenario
+from dcv_control.core.model import ModelError
+
+__all__ = [
+    "CraneDrive",
+    "PeriodOutput",
+    "PlantBackend",
+    "PlantBackendError",
+    "TruthView",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+class PlantBackendError(ModelError):
+    """A plant backend cannot be built or run (unknown name, bad parameter, divergence)."""
+
+
+class TruthView(Protocol):
+    """The plant's truth at its current node time (what the truth topics carry).
+
+    ``t`` (s), crane and payload velocity ``X``, ``Y`` (m/s) and displacement ``b0``,
+    ``b_L`` (m), ``payload_acceleration`` (m/s^2), Riemann variables ``z``, ``w`` (m/s,
+    shape (N_p + 1,) on the plant's own nodes) and :meth:`cable_energy` (J).
+    """
+
+    @property
+    def t(self) -> float: ...
+
+    @property
+    def X(self) -> float: ...
+
+    @property
+    def Y(self) -> float: ...
+
+    @property
+    def b0(self) -> float: ...
+
+    @property
+    def b_L(self) -> float: ...
+
+    @property
+    def payload_acceleration(self) -> float: ...
+
+    @property
+    def z(self) -> FloatArray: ...
+
+    @property
+    def w(self) -> FloatArray: ...
+
+    def cable_energy(self) -> float: ...
+
+
+class CraneDrive:
+    """The crane's drive: the commanded force (N) in, the applied force (N) out.
+
+    This drive holds the commanded force over the step (zero-order hold) and refuses a
+    non-finite one; a drive with force, rate, speed or stroke limits derives from it and
+    overrides :meth:`apply`.
+    """
+
+    def __init__(self, dt: float) -> None:
+        self.dt = float(dt)
+        #: The force applied over the last step (N).
+        self.applied = 0.0
+
+    def apply(self, commanded: float, crane_velocity: float) -> float:
+        """The force applied over the next step for ``commanded`` (N) at the crane velocity
+        ``crane_velocity`` (m/s)."""
+        U = float(commanded)
+        if not math.isfinite(U):
+            raise PlantBackendError(f"commanded crane force U = {commanded!r} N must be finite")
+        self.applied = U
+        return U
+
+
+@dataclass
+class PeriodOutput:
+    """What :meth:`PlantBackend.advance` produced over the steps it took.
+
+    ``samples[i]`` is the accelerometer sample arriving at the node time after step i,
+    ``applied[i]`` the force held over step i (N), ``k_end`` the model step reached.
+    """
+
+    k_end: int
+    samples: list[float] = field(default_factory=list)
+    applied: list[float] = field(default_factory=list)
+
+
+class PlantBackend(ABC):
+    """Base class of the plant backends (the pattern of scipy's ``OdeSolver``).
+
+    Parameters
+    ----------
+    model : the design model's scenario: its grid step dt is the loop's step.
+    plant : the plant's own scenario (model mismatch, ``plant.*`` parameters; the
+        backend's physics, delay, disturbance, initial data), None: the model's.
+
+    To add a backend:
+
+    1. Write one module in ``dcv_plant_sim/core/backends/`` with a subclass that sets
+       :attr:`name` (the ``sim.plant`` value) and implements :meth:`_advance` (one model
+       step under the applied force), :meth:`measurement` (the accelerometer sample that
+       arrives at t_k) and :attr:`truth` (a :class:`TruthView` at t_k). Its physical
+       parameters belong to the one schema (``dcv_control/core/schema.py``), read from
+       ``plant`` (a scenario); validate them in ``__init__`` and raise
+       :class:`PlantBackendError` naming the parameter and the bound.
+    2. Add one line to ``PLANT_BACKENDS`` in ``dcv_control/core/plant_backends.py``
+       (``"name": "module:Class"``), or call ``register_plant_backend`` from a module named
+       by ``DCV_PLUGINS``. ``dcv-sim --plant``, ``dcv-run --plant``, plant_sim, ``dcv-sweep``
+       (``--vary sim.plant=...``) and ``dcv-replay --closed-loop`` pick it up from there.
+    3. Test it: against an analytic reference, a convergence study, and a run through
+       ``dcv-sim`` and the nodes (``test/test_plant_seam.py`` shows the pattern).
+    """
+
+    #: The ``sim.plant`` value that selects this backend.
+    name: ClassVar[str]
+
+    def __init__(self, model: Scenario, plant: Scenario | None = None) -> None:
+        self.model = model
+        self.scenario = plant if plant is not None else model
+        #: The loop's step (s): the model's grid step.
+        self.dt = float(model.grid.dt)
+        #: Model steps taken.
+        self.k = 0
+        self.drive = CraneDrive(self.dt)
+
+    @property
+    def t(self) -> float:
+        """The model's time t_k = k dt (s): the clock of the loop's messages."""
+        return self.k * self.dt
+
+    @property
+    def last_force(self) -> float:
+        """The force applied over the last step (N; 0 before the first)."""
+        return self.drive.applied
+
+    @property
+    @abstractmethod
+    def truth(self) -> TruthView:
+        """The truth at the current node time."""
+
+    @abstractmethod
+    def measurement(self) -> float:
+        """The accelerometer sample arriving at t_k (m/s^2)."""
+
+    @abstractmethod
+    def _advance(self, U: float) -> None:
+        """One model step t_k -> t_{k+1} under the applied force ``U`` (N)."""
+
+    def step(self, commanded: float) -> float:
+        """One model step under the commanded force; returns the applied force (N)."""
+        U = self.drive.apply(commanded, self.truth.X)
+        self._advance(U)
+        self.k += 1
+        return U
+
+    def advance(self, commanded: float, steps: int) -> PeriodOutput:
+        """``steps`` model steps under one commanded force (a control period): the samples
+        that arrived and the forces applied."""
+        if int(steps) != steps or steps < 0:
+            raise PlantBackendError(f"steps = {steps!r} must be a whole number >= 0")
+        out = PeriodOutput(self.k)
+        for _ in range(int(steps)):
+            out.applied.append(self.step(commanded))
+            out.samples.append(self.measurement())
+        out.k_end = self.k
+        return out
+
+    @property
+    def X(self) -> float:
+        """Crane velocity (m/s): with Y, z, w the backend is a full-state estimate."""
+        return self.truth.X
+
+    @property
+    def Y(self) -> float:
+        """Payload velocity (m/s)."""
+        return self.truth.Y
+
+    @property
+    def z(self) -> FloatArray:
+        """z on the plant's nodes (m/s)."""
+        return self.truth.z
+
+    @property
+    def w(self) -> FloatArray:
+        """w on the plant's nodes (m/s)."""
+        return self.truth.w
+
+    def metadata(self) -> dict[str, str]:
+        """What a bag records of the backend beside the scenario (``custom_data``)."""
+        return {"plant_backend": self.name}

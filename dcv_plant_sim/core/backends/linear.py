@@ -1,0 +1,55 @@
+"""``sim.plant: linear`` — the exact characteristic plant of the design model (the paper's).
+
+:class:`dcv_plant_sim.core.plant.Plant` (the lateral string with uniform tension, the
+characteristic-grid step) on the plant's own grid, seen at the model's step through a
+:class:`~dcv_plant_sim.core.mismatch.ZeroOrderHold`. Model mismatch is its property: the
+plant scenario (``plant.*`` parameters) may differ from the model's in physics, delay,
+disturbance, initial data and step; with the model's own scenario it is one plant step per
+model step, the numbers of the design model itself.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from dcv_control.core.config import Scenario
+from dcv_plant_sim.core.backends.base import PlantBackend, TruthView
+from dcv_plant_sim.core.mismatch import ZeroOrderHold, plant_grid_scenario
+from dcv_plant_sim.core.plant import Plant
+
+__all__ = ["LinearPlant"]
+
+
+class LinearPlant(PlantBackend):
+    """The characteristic-grid plant behind a zero-order hold at the model's step.
+
+    Parameters
+    ----------
+    model, plant : as :class:`~dcv_plant_sim.core.backends.base.PlantBackend`.
+    track_displacement : integrate u(x, t) too (one O(N) update per step; the truth
+        topics do not need it).
+    """
+
+    name: ClassVar[str] = "linear"
+
+    def __init__(
+        self, model: Scenario, plant: Scenario | None = None, *, track_displacement: bool = False
+    ) -> None:
+        super().__init__(model, plant)
+        self.plant = Plant(
+            plant_grid_scenario(self.scenario), track_displacement=track_displacement
+        )
+        self.scenario = self.plant.scenario
+        self.hold = ZeroOrderHold(self.plant, self.dt)
+
+    @property
+    def truth(self) -> TruthView:
+        """The characteristic plant itself (its node nearest t_k)."""
+        return self.plant
+
+    def measurement(self) -> float:
+        """The plant's delayed accelerometer at its node nearest t_k (m/s^2)."""
+        return self.hold.measurement()
+
+    def _advance(self, U: float) -> None:
+        self.hold.step(U)
