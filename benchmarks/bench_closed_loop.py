@@ -1,7 +1,7 @@
 """Closed-loop benchmark: offline plant + observer + controller, 20 s paper scenario.
 
 Run: ``.venv/bin/python benchmarks/bench_closed_loop.py [--repeats 3]``. Prints the
-real-time factor of :func:`dcv_plant_sim.apps.runner.run_scenario` (``control="paper"``, no
+real-time factor of :func:`dcv_control.apps.runner.run_scenario` (``control="paper"``, no
 recording) with and without the disturbance, and the cost per step of each part (plant,
 observer update + advance, controller) from a separately timed loop. Best of the repeats
 and the spread (the machine is shared: figures fluctuate). Asserts nothing. Targets: the
@@ -15,9 +15,9 @@ import dataclasses
 import statistics
 import time
 
+from dcv_control.apps.runner import build_loop, run_scenario
 from dcv_control.core import jit
 from dcv_control.core.config import Scenario, load_scenario
-from dcv_plant_sim.apps.runner import build_loop, run_scenario
 from dcv_plant_sim.core.plant import Plant
 
 

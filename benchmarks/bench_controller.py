@@ -66,10 +66,10 @@ def bench_kernels() -> None:
 
 
 def full_loop() -> None:
+    from dcv_control.apps.runner import feedback_step
     from dcv_control.core.laws import make_law
     from dcv_control.core.loop import ClosedLoop
     from dcv_control.core.observer import Observer
-    from dcv_plant_sim.apps.runner import feedback_step
     from dcv_plant_sim.core.plant import Plant
 
     for sign in ("paper", "passive"):

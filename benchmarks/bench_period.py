@@ -14,9 +14,9 @@ from __future__ import annotations
 import argparse
 from dataclasses import replace
 
+from dcv_control.apps.runner import run_scenario
 from dcv_control.core.config import load_scenario
 from dcv_control.core.laws import law_class, law_names
-from dcv_plant_sim.apps.runner import run_scenario
 
 
 def main() -> None:

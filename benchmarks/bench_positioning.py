@@ -9,7 +9,7 @@
 Timings: one ``force`` call at N = 2028 (best and median of 5 x 10000 calls on the
 observer's estimate, at t = 0 (LQR) and past the absorber's ramp (blend)), the design
 (placing and hold gains) without and with the cache, and the 20 s offline closed loop
-(real-time factor). The tables run :func:`dcv_plant_sim.apps.runner.run_scenario` (output
+(real-time factor). The tables run :func:`dcv_control.apps.runner.run_scenario` (output
 feedback through the delay, the observer from its default initial estimate).
 """
 
@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from dcv_control.apps.runner import plant_grid_scenario, run_scenario
 from dcv_control.core.config import Scenario, load_scenario
 from dcv_control.core.laws.positioning import (
     DEFAULT_R_HOLD,
@@ -32,7 +33,6 @@ from dcv_control.core.laws.positioning import (
     design_positioning,
 )
 from dcv_control.core.loop import ClosedLoop
-from dcv_plant_sim.apps.runner import plant_grid_scenario, run_scenario
 
 LAWS = ("off", "paper", "positioning")
 SIGNS = ("paper", "passive")

@@ -11,7 +11,7 @@ Run: ``.venv/bin/python benchmarks/bench_startup.py [--repeats 5] [--duration 20
   <= 2 s for D = 20, cold <= 10 s.
 * The whole command ``dcv-sim --duration D --out DIR`` as a user types it (the params'
   law and disturbance, its MCAP bag written), warm cache: the console script's body
-  (``dcv_plant_sim.apps.runner.main``) in a fresh process from the source tree.
+  (``dcv_control.apps.sim_cli.main``) in a fresh process from the source tree.
 * Node start-up to ready (warm design cache): a fresh process that imports rclpy and the
   node module, initialises rclpy and constructs the node (which builds its design) with
   the installed params; the time from process start to the constructed node, split into
@@ -38,7 +38,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-SIM = [sys.executable, "-c", "from dcv_plant_sim.apps.runner import main; main()"]
+SIM = [sys.executable, "-c", "from dcv_control.apps.sim_cli import main; main()"]
 NODES = {
     "controller": "dcv_control.ros.controller_node:ControllerNode",
     "observer": "dcv_control.ros.observer_node:ObserverNode",

@@ -16,7 +16,6 @@ LAYERS = {
     "dcv_plant_sim.core": 1,
     "dcv_control.io": 2,
     "dcv_control.apps": 3,
-    "dcv_plant_sim.apps": 3,
     "dcv_control.ros": 4,
     "dcv_plant_sim.ros": 4,
 }

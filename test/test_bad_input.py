@@ -30,7 +30,7 @@ def _params(tmp_path: Path, body: str, name: str = "p.yaml") -> Path:
 
 def _sim(*argv: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "dcv_plant_sim.apps.runner", *argv],
+        [sys.executable, "-m", "dcv_control.apps.sim_cli", *argv],
         capture_output=True,
         text=True,
         timeout=timeout,
@@ -120,7 +120,7 @@ def test_killed_dcv_sim_is_incomplete_and_not_scored(tmp_path: Path) -> None:
     dcv-analyze exits 3 with no verdict."""
     bag = tmp_path / "bag"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "dcv_plant_sim.apps.runner", "--duration", "60", "--out", str(bag)],
+        [sys.executable, "-m", "dcv_control.apps.sim_cli", "--duration", "60", "--out", str(bag)],
         cwd=ROOT,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,

@@ -145,7 +145,7 @@ import json, sys
 from dcv_control.core import jit
 from dcv_control.core.config import load_scenario
 from dcv_plant_sim.core.plant import Plant
-from dcv_plant_sim.apps.runner import build_loop, feedback_step
+from dcv_control.apps.runner import build_loop, feedback_step
 sc = load_scenario(validate=False)
 plant = Plant(sc)
 loop = build_loop(sc)

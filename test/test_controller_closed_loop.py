@@ -9,11 +9,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from dcv_control.apps.runner import feedback_step
 from dcv_control.core.config import load_scenario
 from dcv_control.core.controller import TUNED_GAINS, best_target_rate
 from dcv_control.core.laws import make_law
 from dcv_control.core.loop import ClosedLoop
-from dcv_plant_sim.apps.runner import feedback_step
 from dcv_plant_sim.core.plant import Plant
 
 DT = 0.01  # N = 203 characteristic grid (the default grid is exercised by the benchmark)

@@ -80,7 +80,7 @@ def test_errors_name_the_key() -> None:
 def test_dcv_sim_runs_a_system_file(capsys: pytest.CaptureFixture[str]) -> None:
     import json
 
-    from dcv_plant_sim.apps.runner import command
+    from dcv_control.apps.sim_cli import command
 
     path = str(SYSTEMS / "example_n2_m3.yaml")
     rc = command(["--system", path, "--duration", "12", "--cells", "64", "--json"])
@@ -108,7 +108,7 @@ def test_dcv_sim_takes_system_file_from_the_params(
     --system FILE --cells --duration."""
     import json
 
-    from dcv_plant_sim.apps.runner import command
+    from dcv_control.apps.sim_cli import command
 
     path = str(SYSTEMS / "example_n2_m3.yaml")
     params = tmp_path / "p.yaml"

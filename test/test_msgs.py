@@ -40,7 +40,7 @@ def sim_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """dcv-sim of the old fixture's scenario, written with the typed messages."""
     bag = tmp_path_factory.mktemp("msgs") / "typed"
     params = ROOT / "params" / "dcv_paper.yaml"
-    cmd = [sys.executable, "-m", "dcv_plant_sim.apps.runner", "--params", str(params)]
+    cmd = [sys.executable, "-m", "dcv_control.apps.sim_cli", "--params", str(params)]
     cmd += ["--params", str(OLD_PARAMS), "--out", str(bag)]
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     return bag

@@ -18,10 +18,10 @@ import yaml
 from conftest import install_prefix
 
 from dcv_control.apps.analyze import AnalysisError, _bag_metadata, iter_messages, load_run
+from dcv_control.apps.runner import run_scenario
 from dcv_control.core.config import load_params_file, scenario_from_params
 from dcv_control.io import topics, wire
 from dcv_control.io.recording import BagRecorder, RecordingError, read_counts
-from dcv_plant_sim.apps.runner import run_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 DURATION = 0.3

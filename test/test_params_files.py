@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from dcv_control.apps import sim_cli as runner
 from dcv_control.core.config import ConfigError, load_params_file, scenario_from_params
-from dcv_plant_sim.apps import runner
 
 LAUNCH_STYLE = """\
 /**:

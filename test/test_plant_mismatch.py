@@ -10,13 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dcv_control.apps.runner import plant_grid_scenario, run_scenario
+from dcv_control.apps.sim_cli import command
 from dcv_control.core.config import Scenario, load_scenario
-from dcv_plant_sim.apps.runner import (
-    ZeroOrderHold,
-    command,
-    plant_grid_scenario,
-    run_scenario,
-)
+from dcv_plant_sim.core.mismatch import ZeroOrderHold
 from dcv_plant_sim.core.plant import Plant
 
 DT = 0.01

@@ -20,11 +20,11 @@ from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 
+from dcv_control.apps.runner import run_scenario  # noqa: E402
 from dcv_control.core.config import load_scenario  # noqa: E402
 from dcv_control.io import topics  # noqa: E402
 from dcv_control.ros.interfaces import AccelBatch, TruthSummary  # noqa: E402
 from dcv_control.ros.ros_io import force_msg, qos_of, time_of  # noqa: E402
-from dcv_plant_sim.apps.runner import run_scenario  # noqa: E402
 from dcv_plant_sim.ros.plant_sim_node import PlantSimNode, realtime_tick_s  # noqa: E402
 
 CONSTANT_FORCE = 2.5e5

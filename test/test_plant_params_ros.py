@@ -17,11 +17,11 @@ import pytest
 pytest.importorskip("rclpy")
 
 from dcv_control.apps import analyze
+from dcv_control.apps import sim_cli as runner
 from dcv_control.apps.analyze import load_run
 from dcv_control.apps.replay import read_custom_data, replay
 from dcv_control.core.config import load_scenario
 from dcv_control.ros.system import resolve_executable, write_run_params
-from dcv_plant_sim.apps import runner
 
 ROOT = Path(__file__).resolve().parent.parent
 DURATION = 0.3  # simulated s: 300 model steps, 30 control periods

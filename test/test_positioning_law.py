@@ -11,6 +11,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from dcv_control.apps.runner import feedback_step, run_scenario
 from dcv_control.core.config import ConfigError, Scenario, load_scenario
 from dcv_control.core.laws import LAWS, SAFE_FORCE, LawContext, LawError, make_law
 from dcv_control.core.laws.positioning import (
@@ -23,7 +24,6 @@ from dcv_control.core.laws.positioning import (
     transfer_weights,
 )
 from dcv_control.core.loop import ClosedLoop
-from dcv_plant_sim.apps.runner import feedback_step, run_scenario
 from dcv_plant_sim.core.plant import Plant
 
 DT = 0.01  # N = 203: the coarse test grid
@@ -360,7 +360,7 @@ def test_hold_gains_end_the_limit_cycle_of_a_mismatched_plant() -> None:
     """Plant ML +20 % (the wave speed the observer and law assume is 9 % off): with the
     placing gains throughout the loop limit-cycles at the force bound; with the default
     hand-over to the hold gains it decays (N = 203, 120 s, the absorber hands back)."""
-    from dcv_plant_sim.apps.runner import plant_grid_scenario
+    from dcv_control.apps.runner import plant_grid_scenario
 
     sc = _scenario("paper")
     plant = plant_grid_scenario(replace(sc, physical=replace(sc.physical, ML=sc.physical.ML * 1.2)))
@@ -380,7 +380,7 @@ def test_defaults_meet_the_energy_and_the_worst_robustness_pair(sign: str) -> No
     """Issue 12 on the coarse grid (N = 203) with the defaults: E(20) <= 1 % of the paper
     law's (0.87 % / 0.56 %), and the worst of the 32 mismatch cases, plant ML +20 % with
     d_L -20 %, within 2.5 m at 20 s (2.477 / 2.208 m; q_b = 1e6 gave 2.512 m)."""
-    from dcv_plant_sim.apps.runner import plant_grid_scenario
+    from dcv_control.apps.runner import plant_grid_scenario
 
     sc = _scenario(sign)
     mine = run_scenario(sc, control="positioning")

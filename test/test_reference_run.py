@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dcv_control.apps.runner import run_scenario
 from dcv_control.core.config import load_scenario
-from dcv_plant_sim.apps.runner import run_scenario
 
 REFERENCE = Path(__file__).parent / "data" / "reference_closed_loop.npz"
 DURATION_S = 1.5

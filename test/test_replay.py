@@ -44,7 +44,7 @@ class Recorded:
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory: pytest.TempPathFactory) -> Recorded:
-    from dcv_plant_sim.apps.runner import run_scenario
+    from dcv_control.apps.runner import run_scenario
 
     base = load_scenario()
     # a control period of two steps: the replay sees forces held over the period

@@ -13,9 +13,9 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from dcv_control.apps import sim_cli as runner
 from dcv_control.core.parameters import ParameterSpec
 from dcv_control.core.schema import SCHEMA
-from dcv_plant_sim.apps import runner
 
 #: Parameters with a static range, or a type to break (every one of the schema).
 NAMES = sorted(SCHEMA)

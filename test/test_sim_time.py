@@ -78,8 +78,8 @@ def run() -> dict[str, Any]:
 
 
 def test_sim_time_run_gives_the_offline_forces(tmp_path: Path) -> None:
+    from dcv_control.apps.runner import run_scenario
     from dcv_control.core.config import load_params_files, scenario_from_params
-    from dcv_plant_sim.apps.runner import run_scenario
 
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(130 + os.getpid() % 20)

@@ -11,8 +11,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from dcv_control.apps import sweep
+from dcv_control.apps.runner import run_scenario
 from dcv_control.core.config import load_params_files, scenario_from_params
-from dcv_plant_sim.apps.runner import run_scenario
 
 DURATION = 0.2  # s
 
@@ -137,7 +137,7 @@ def test_plant_only_mismatch_is_dcv_sim_plant_params(
     coarse: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """``plant.model.X`` varies the plant alone: the row equals ``dcv-sim --plant-params``."""
-    from dcv_plant_sim.apps.runner import command
+    from dcv_control.apps.sim_cli import command
 
     assert sweep.parse_vary("plant.model.d_L=1.6e5") == ("plant.model.d_L", (1.6e5,))
     base = load_params_files([str(coarse)])

@@ -15,9 +15,9 @@ import pytest
 pytest.importorskip("rclpy")
 
 from dcv_control.apps.analyze import load_run, summarize
+from dcv_control.apps.runner import run_scenario
 from dcv_control.core.config import load_params_file, scenario_from_params
 from dcv_control.ros.system import write_run_params
-from dcv_plant_sim.apps.runner import run_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 DURATION = 0.3

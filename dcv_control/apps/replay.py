@@ -34,7 +34,7 @@ tau, N) must stay as recorded: the samples are on it.
 
 **Closed-loop replay** (``--closed-loop``). The plant is re-simulated from the bag's
 scenario with the (changed) parameters by the offline runner
-(:func:`dcv_plant_sim.apps.runner.run_scenario`, same loop, same numbers), for the
+(:func:`dcv_control.apps.runner.run_scenario`, same loop, same numbers), for the
 recorded number of steps; U'_k is the new closed loop's force. Its response (b_L, cable
 energy) is in the result. Any parameter may change here, including the grid. A bag of a
 mismatched plant (``dcv-sim``/``dcv-run --plant-params``) records the plant's own values
@@ -775,7 +775,7 @@ def _write_open_loop_bag(
 def _replay_closed_loop(
     plan: _Plan, out: Path | None
 ) -> tuple[RecordedStreams, FloatArray, dict[str, Any]]:
-    from dcv_plant_sim.apps.runner import run_scenario
+    from dcv_control.apps.runner import run_scenario
 
     streams = read_streams(plan.path, plan.rec_scenario or plan.scenario)
     K = streams.force.size

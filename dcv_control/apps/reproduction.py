@@ -38,8 +38,8 @@ from numpy.typing import NDArray
 from dcv_control.core.model import PAPER_GAINS, PAYLOAD_TOLERANCE_M
 
 if TYPE_CHECKING:
+    from dcv_control.apps.runner import RunResult
     from dcv_control.core.config import Scenario
-    from dcv_plant_sim.apps.runner import RunResult
 
 __all__ = [
     "BASE_A_D",

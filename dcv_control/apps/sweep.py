@@ -12,7 +12,7 @@ its own; see
 :func:`dcv_control.core.config.known_parameter_names`) or ``control`` (the law: ``paper``
 or ``off``). The grid is the Cartesian product of the values (``--grid`` is a YAML
 mapping NAME -> list, merged under the ``--vary`` options). Every point is one
-:func:`dcv_plant_sim.apps.runner.run_scenario` of the layered params files with the
+:func:`dcv_control.apps.runner.run_scenario` of the layered params files with the
 point's values on top, run as a task on ``dask.distributed``: a ``LocalCluster`` of
 ``--workers`` processes by default, or the scheduler at ``--scheduler ADDRESS``.
 
@@ -21,14 +21,14 @@ Output (DIR): one row per run in ``results.parquet`` (pyarrow) and ``results.csv
 parameters, ``status`` (``ok``; ``failed``: the run ended with non-finite values;
 ``error``: it raised), ``error`` (the message), ``wall_s`` (the task's wall time, design
 included), ``cpu_s`` (its CPU time) and every key of
-:meth:`~dcv_plant_sim.apps.runner.RunResult.summary` (its ``status`` as ``exit_status``).
+:meth:`~dcv_control.apps.runner.RunResult.summary` (its ``status`` as ``exit_status``).
 Each finished row is appended to ``rows.jsonl`` at once, so an interrupted sweep keeps its
 rows; a sweep started again on the same DIR runs only the points with no row
 (``--retry-errors`` runs the error rows again).
 
 As a library, a :class:`SweepSpec` may also list explicit ``points`` (runs that are not a
 Cartesian product) and an ``extra`` function of the finished
-:class:`~dcv_plant_sim.apps.runner.RunResult`, called in the task: its scalars become
+:class:`~dcv_control.apps.runner.RunResult`, called in the task: its scalars become
 columns of the row, its numpy arrays (time series) are stored in
 ``DIR/series/<run_id>.npz`` (read back with :func:`read_series`).
 
@@ -57,7 +57,7 @@ from typing import TYPE_CHECKING, Any
 import yaml
 
 if TYPE_CHECKING:
-    from dcv_plant_sim.apps.runner import RunResult
+    from dcv_control.apps.runner import RunResult
 
 #: ``SweepSpec.extra``: more columns (scalars) and series (numpy arrays) of a finished run.
 Extra = Callable[["RunResult"], dict[str, Any]]
@@ -293,8 +293,8 @@ def run_point(
     t0, cpu0 = time.perf_counter(), time.process_time()
     row: dict[str, Any] = {"run_id": run_id(base, point, duration, extra), **point}
     try:
+        from dcv_control.apps.runner import run_scenario
         from dcv_control.core.config import scenario_from_params
-        from dcv_plant_sim.apps.runner import run_scenario
 
         plant_values = {k.removeprefix(PLANT): v for k, v in point.items() if k.startswith(PLANT)}
         model_point = {k: v for k, v in point.items() if not k.startswith(PLANT)}

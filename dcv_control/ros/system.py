@@ -65,6 +65,7 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 
+from dcv_control.apps.runner import completeness_data
 from dcv_control.core.config import (
     ConfigError,
     ParamsPaths,
@@ -88,7 +89,6 @@ from dcv_control.ros.ros_io import (
     make_executor,
     steady_timer,
 )
-from dcv_plant_sim.apps.runner import completeness_data
 from dcv_plant_sim.core.bounds import check_run_resources
 from dcv_plant_sim.core.mismatch import plant_overrides_from_files, plant_scenario
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from dcv_plant_sim.core.plant import Plant
+from dcv_plant_sim.core.backends.base import TruthView
 
 __all__ = [
     "FloatArray",
@@ -16,7 +16,7 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 
-def truth_summary_vector(plant: Plant, force: float) -> FloatArray:
+def truth_summary_vector(plant: TruthView, force: float) -> FloatArray:
     """``/dcv/truth/summary``: [t, X, Y, b0, b_L, cable energy, b_L''(t_k), U].
 
     ``force`` is the force held over the step that ended at t_k (0 N at k = 0).
@@ -36,9 +36,9 @@ def truth_summary_vector(plant: Plant, force: float) -> FloatArray:
     )
 
 
-def truth_state_vector(plant: Plant) -> FloatArray:
+def truth_state_vector(plant: TruthView) -> FloatArray:
     """``/dcv/truth/state``: [t, X, Y, b0, b_L, N, z_0..z_N, w_0..w_N]."""
     head = np.array(
-        [plant.t, plant.X, plant.Y, plant.b0, plant.b_L, float(plant.grid.N)], dtype=np.float64
+        [plant.t, plant.X, plant.Y, plant.b0, plant.b_L, float(plant.z.size - 1)], dtype=np.float64
     )
     return np.concatenate([head, plant.z, plant.w])

@@ -91,8 +91,7 @@ from dcv_control.ros.ros_io import (
     steady_timer,
     wants_help,
 )
-from dcv_plant_sim.core.mismatch import ZeroOrderHold
-from dcv_plant_sim.core.plant import Plant
+from dcv_plant_sim.core.backends import make_plant
 from dcv_plant_sim.core.schedule import ForceSchedule, PeriodBatch
 from dcv_plant_sim.core.truth import truth_summary_vector
 
@@ -116,9 +115,9 @@ class PlantSimNode(Node):
         self.run_id = declare_run_id(self)
         self.force_timeout = self.scenario.sim.force_timeout
         self.mode = self.scenario.sim.mode
-        self.plant = Plant(self.plant_scenario)
-        #: the plant at the model's step: steps, stamps and batches count model steps
-        self.hold = ZeroOrderHold(self.plant, self.scenario.grid.dt)
+        #: the plant backend (``sim.plant``) at the model's step: steps, stamps and batches
+        #: count model steps
+        self.plant = make_plant(self.scenario, self.plant_scenario)
         self.grid = self.scenario.grid
         self.m = self.scenario.period_steps
         self.n_steps = round(self.scenario.sim.duration / self.grid.dt)
@@ -224,7 +223,7 @@ class PlantSimNode(Node):
         elif time.monotonic() - self._wait_started > self.force_timeout:
             self.counts["timeouts"] += 1
             self.get_logger().warning(
-                f"no force for step {self.hold.k} within {self.force_timeout} s; "
+                f"no force for step {self.plant.k} within {self.force_timeout} s; "
                 f"holding the last force {self.last_force:.6g} N"
             )
             self.step_period(None)
@@ -256,7 +255,7 @@ class PlantSimNode(Node):
 
     def advance_while_ready(self) -> None:
         """Lockstep: step whole periods while the force of the current period is there."""
-        while not self.done and self.started and self.schedule.waiting() == self.hold.k:
+        while not self.done and self.started and self.schedule.waiting() == self.plant.k:
             self.step_period(None)
 
     def step_due(self) -> int:
@@ -265,7 +264,7 @@ class PlantSimNode(Node):
         wall time), then a period stepped ahead once its end is reached. Returns how many
         steps were due (-1: the step in progress is already stepped)."""
         elapsed = time.monotonic() - self._wall0 + DUE_SLACK_S
-        due = int(elapsed / self.grid.dt) - self.hold.k
+        due = int(elapsed / self.grid.dt) - self.plant.k
         if due > 2 * self.m:
             skip = -(-(due - 2 * self.m) // self.m) * self.m  # whole periods: timer phase kept
             self.counts["overruns"] += skip
@@ -289,40 +288,40 @@ class PlantSimNode(Node):
         if self.step_due() < 0 or self.done:
             return
         waiting = self.schedule.waiting()
-        if waiting is None or waiting > self.hold.k:
+        if waiting is None or waiting > self.plant.k:
             return
-        own = waiting == self.hold.k - self.hold.k % self.m
+        own = waiting == self.plant.k - self.plant.k % self.m
         self.step_one(None, ahead=True)
-        while own and not self.done and self.hold.k % self.m:
+        while own and not self.done and self.plant.k % self.m:
             self.step_one(None, ahead=True)
 
     def step_period(self, force: float | None) -> None:
         """Step to the end of the current period with the schedule's force (or ``force``)."""
         self.step_one(force)
-        while not self.done and self.hold.k % self.m:
+        while not self.done and self.plant.k % self.m:
             self.step_one(force)
 
     def step_one(self, force: float | None, *, ahead: bool = False) -> None:
         """One model step with the schedule's force (``force`` overrides it; held over the
-        plant's own steps up to t_{k+1}, :class:`ZeroOrderHold`), recorded in the batch; the
+        plant's own steps up to t_{k+1}, its crane drive applying it), recorded in the batch; the
         period's batch goes out at its last step (``ahead``: the step ends after wall time,
         its batch waits for :meth:`step_due`; the run's end goes out)."""
-        k = self.hold.k
+        k = self.plant.k
         U = self.schedule.force_at(k, time.monotonic()) if force is None else force
         for lat in self.schedule.take_latencies():
             self.latencies.append(lat)
             self._batch_latency = lat
+        U = self.plant.step(U)  # the force the crane applied
         self.last_force = U
         self.max_abs_force = max(self.max_abs_force, abs(U))
         self.batch.force(k, U)
-        self.hold.step(U)
         self.counts["steps"] += 1
         self.rate.tick()
-        if self.hold.k >= self.n_steps:
+        if self.plant.k >= self.n_steps:
             self.done = True
-            self.schedule.finish(self.hold.k)
+            self.schedule.finish(self.plant.k)
         self.record_sample()
-        if self.done or self.hold.k % self.m == 0:
+        if self.done or self.plant.k % self.m == 0:
             if ahead and not self.done:
                 self._unpublished = True
             else:
@@ -332,14 +331,14 @@ class PlantSimNode(Node):
     def record_sample(self) -> None:
         """The sample arriving at the current step and the truth row, into the batch."""
         if not self.done:
-            self.batch.sample(self.hold.k, self.hold.measurement())
-        self.batch.row(truth_summary_vector(self.plant, self.last_force))
+            self.batch.sample(self.plant.k, self.plant.measurement())
+        self.batch.row(truth_summary_vector(self.plant.truth, self.last_force))
 
     def publish_truth_state(self, *, hold: bool = False) -> None:
         """The full truth state, every ``sim.truth_decimation`` steps (``hold``: a step
         ahead of wall time, sent after its period's batch)."""
-        if self.hold.k % self.scenario.sim.truth_decimation == 0:
-            p = self.plant
+        if self.plant.k % self.scenario.sim.truth_decimation == 0:
+            p = self.plant.truth
             data = wire.truth_state(p.t, p.X, p.Y, p.b0, p.b_L, p.z, p.w)
             if hold:
                 self._ahead_truth.append(data)
@@ -348,7 +347,7 @@ class PlantSimNode(Node):
 
     def publish_period(self) -> None:
         """/clock, the period's batch (samples and applied forces), its truth rows."""
-        k, t = self.hold.k, self.hold.t
+        k, t = self.plant.k, self.plant.t
         self._unpublished = False
         self.pub_clock.publish(wire.clock(wire.seconds_to_ns(t)))
         ks, samples, kf, forces, rows = self.batch.flush()
@@ -390,7 +389,7 @@ class PlantSimNode(Node):
         counts = self.all_counts()
         grew = [n for n in WARN_COUNTS if counts[n] > self._reported[n]]
         level = DiagnosticStatus.WARN if grew else DiagnosticStatus.OK
-        message = f"mode {self.mode}, step {self.hold.k}/{self.n_steps}"
+        message = f"mode {self.mode}, step {self.plant.k}/{self.n_steps}"
         if grew:
             message += f"; new since last report: {', '.join(grew)}"
         p50, p99 = self.latency_quantiles()
@@ -400,13 +399,13 @@ class PlantSimNode(Node):
             "force_timeout_s": self.force_timeout,
             "control_period_s": f"{self.scenario.control_period:.9g}",
             "period_steps": self.m,
-            "plant_cells": self.plant.grid.N,
-            "plant_dt_s": f"{self.plant.dt:.9g}",
+            **self.plant.diagnostics(),
             "loop_latency_p50_s": f"{p50:.6g}",
             "loop_latency_p99_s": f"{p99:.6g}",
         }
         self._reported = counts
-        self.pub_diag.publish(diagnostics_msg("dcv/plant_sim", level, message, values, self.hold.t))
+        status = diagnostics_msg("dcv/plant_sim", level, message, values, self.plant.t)
+        self.pub_diag.publish(status)
 
 
 def realtime_tick_s(period_s: float) -> float:

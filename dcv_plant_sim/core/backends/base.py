@@ -209,6 +209,16 @@ class PlantBackend(ABC):
         """w on the plant's nodes (m/s)."""
         return self.truth.w
 
+    @property
+    def round_trip_s(self) -> float:
+        """2 L / c (s), the window of the decay-rate fit (the model's wave speed)."""
+        sc = self.scenario
+        return 2.0 * sc.physical.L / sc.constants.wave_speed
+
+    def diagnostics(self) -> dict[str, str | int]:
+        """Figures of the backend for ``/diagnostics``: its name and cable nodes."""
+        return {"plant_backend": self.name, "plant_cells": int(self.truth.z.size - 1)}
+
     def metadata(self) -> dict[str, str]:
         """What a bag records of the backend beside the scenario (``custom_data``)."""
         return {"plant_backend": self.name}

@@ -47,6 +47,15 @@ class LinearPlant(PlantBackend):
         """The characteristic plant itself (its node nearest t_k)."""
         return self.plant
 
+    @property
+    def round_trip_s(self) -> float:
+        """2 N dt (s) of the plant's own grid."""
+        return 2.0 * self.plant.grid.N * self.plant.dt
+
+    def diagnostics(self) -> dict[str, str | int]:
+        """The name, the cells and the step of the plant's own grid."""
+        return super().diagnostics() | {"plant_dt_s": f"{self.plant.dt:.9g}"}
+
     def measurement(self) -> float:
         """The plant's delayed accelerometer at its node nearest t_k (m/s^2)."""
         return self.hold.measurement()

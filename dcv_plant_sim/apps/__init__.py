@@ -1,1 +1,0 @@
-"""dcv_plant_sim.apps: see docs/architecture.md."""
