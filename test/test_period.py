@@ -35,7 +35,7 @@ class CountingLaw(ControlLaw):
         super().__init__(context)
         self.calls = 0
 
-    def force(self, est: EstimateLike) -> float:
+    def _force(self, est: EstimateLike) -> float:
         self.calls += 1
         return float(self.calls)
 

@@ -23,7 +23,7 @@ from dcv_control.core.config import (
     load_params_files,
     scenario_from_params,
 )
-from dcv_control.core.laws import law_names
+from dcv_control.core.laws import law_class, law_names
 from dcv_control.core.model import ModelError
 from dcv_plant_sim.core.mismatch import plant_overrides_from_files, plant_scenario
 
@@ -62,7 +62,7 @@ def _scenario_for(args: argparse.Namespace) -> Scenario:
     params = load_params_files(args.params or [default_params_path()])
     scenario = scenario_from_params(params, validate=False)  # every value checked
     scenario = with_control(_cli_adjust(args)(scenario), args.control)
-    check_scenario(scenario, validate_gains=scenario.law == "paper")
+    check_scenario(scenario, validate_gains=law_class(scenario.law).designs_on_gains)
     return scenario
 
 

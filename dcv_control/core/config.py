@@ -20,7 +20,7 @@ import yaml
 
 from dcv_control.core import design_cache
 from dcv_control.core.grid import CharacteristicGrid, characteristic_grid, period_steps
-from dcv_control.core.laws import LawContext
+from dcv_control.core.laws import LawContext, law_class
 from dcv_control.core.model import (
     DEFAULT_GAINS,
     DerivedConstants,
@@ -362,7 +362,7 @@ def scenario_from_params(
         general=_section("system", SystemConfig, params),
         controller={k: v for k, v in node_values.items() if SCHEMA[k].scope == "controller"},
     )
-    check_scenario(scenario, validate_gains=validate and scenario.law == "paper")
+    check_scenario(scenario, validate_gains=validate and law_class(scenario.law).designs_on_gains)
     return scenario
 
 

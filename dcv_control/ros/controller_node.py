@@ -67,7 +67,6 @@ from rclpy.parameter import Parameter
 
 from dcv_control.core.estimate import ObserverEstimateLike
 from dcv_control.core.laws import ControlLaw, LawContext, law_class, make_law
-from dcv_control.core.laws.paper import PaperLaw
 from dcv_control.core.model import Gains
 from dcv_control.core.parameters import ParameterValue
 from dcv_control.core.schema import scope_names
@@ -268,10 +267,7 @@ class ControllerNode(LifecycleNode):
     def screen(self, wanted: dict[str, ParameterValue]) -> None:
         """Cheap checks of a live change (raise with the model's or the law's message)."""
         law_class(self.law_name).screen(self.law_context(wanted))
-        wc = wanted.get("controller.filter_omega_c", 0.0)
-        running = self.tuning.running.get("controller.filter_omega_c")
-        if isinstance(self.law, PaperLaw) and float(wc) > 0.0 and wc != running:
-            self.law.check_filter(float(wc))
+        self.law.screen_live(wanted)
 
     # -- callbacks -------------------------------------------------------------------------
     def on_estimate(self, data: bytes) -> None:

@@ -71,8 +71,10 @@ class ControlLaw(ABC):
        :class:`~dcv_control.core.parameters.ParameterSpec`, prefixed by the law's name,
        e.g. ``positioning.q_b``; ``tunable=("controller",)`` for live-tunable ones) and
        implements ``__init__(context)`` (the design: validate, solve, precompose weight
-       vectors) and :meth:`force` (O(N), never non-finite: return :data:`SAFE_FORCE` and
-       count it instead).
+       vectors) and :meth:`_force` (O(N): the raw force of the estimate). The template
+       :meth:`force` checks the estimate, calls it, replaces a non-finite force by
+       :data:`SAFE_FORCE` and clips to ``controller.saturation`` (both counted); a law
+       never clips or counts itself.
     2. Add the class to ``LAWS`` in ``dcv_control/core/laws/__init__.py``. The schema, the
        nodes (``controller.law``), ``dcv-sim --control``, ``dcv-replay`` and the docs pick
        it up from there.
@@ -90,6 +92,9 @@ class ControlLaw(ABC):
     parameters: ClassVar[tuple[ParameterSpec, ...]] = ()
     #: Whether the law reads a state estimate (False: the loop runs no observer for it).
     needs_estimate: ClassVar[bool] = True
+    #: Whether the law's design reads the paper's gains F0, F1 (then a scenario's gains are
+    #: checked against the paper's Hurwitz and kernel conditions before a run).
+    designs_on_gains: ClassVar[bool] = False
 
     def __init__(self, context: LawContext) -> None:
         self.context = context
@@ -102,10 +107,29 @@ class ControlLaw(ABC):
         self.saturated_count = 0
         self.nonfinite_count = 0
 
-    @abstractmethod
     def force(self, est: EstimateLike) -> float:
-        """U_k (N) from the estimate at t_k; advances the law's internal state by one control
-        period (``context.period``)."""
+        """U_k (N) from the estimate at t_k, finite and within the saturation; advances the
+        law's internal state by one control period (``context.period``).
+
+        Raises
+        ------
+        LawError
+            If the law reads an estimate and its z, w do not have the N + 1 nodes of the
+            design's grid.
+        """
+        if self.needs_estimate:
+            n = self.context.grid.N + 1
+            if est.z.shape[0] != n or est.w.shape[0] != n:
+                raise LawError(
+                    f"estimate has {est.z.shape[0]}/{est.w.shape[0]} nodes; "
+                    f"the design of law {self.name!r} expects {n}"
+                )
+        return self.limit(self._force(est))
+
+    @abstractmethod
+    def _force(self, est: EstimateLike) -> float:
+        """The law's raw force U_k (N) from the estimate at t_k (the template :meth:`force`
+        checks, clips and counts it); advances the law's state by one control period."""
 
     def limit(self, U: float) -> float:
         """Count the step; ``SAFE_FORCE`` for a non-finite ``U``; clip to the saturation."""
@@ -141,6 +165,11 @@ class ControlLaw(ABC):
     def screen(cls, context: LawContext) -> None:
         """Cheap checks of a live change before the background build (raise LawError or
         ModelError naming the parameter). Default: none."""
+        return None
+
+    def screen_live(self, wanted: Mapping[str, ParameterValue]) -> None:
+        """Checks of a live change that need this running design (raise LawError naming the
+        parameter); ``wanted`` holds the requested values. Default: none."""
         return None
 
     def carry_state_from(self, other: ControlLaw) -> None:

@@ -10,6 +10,7 @@ numba kernels) is imported when a law is built, not when the registry is importe
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, ClassVar
 
 from dcv_control.core.estimate import EstimateLike
@@ -30,6 +31,7 @@ class PaperLaw(ControlLaw):
     """U = -F0 Z^ - (1/B0) (Omega * g): the paper's law (``docs/controller.md``)."""
 
     name: ClassVar[str] = "paper"
+    designs_on_gains: ClassVar[bool] = True
     parameters: ClassVar[tuple[ParameterSpec, ...]] = (
         ParameterSpec(
             "controller.filter_omega_c",
@@ -56,8 +58,9 @@ class PaperLaw(ControlLaw):
             period=context.period,
         )
 
-    def force(self, est: EstimateLike) -> float:
-        """The paper law's force (non-finite -> 0 N and the filter reset, then the clip)."""
+    def _force(self, est: EstimateLike) -> float:
+        """The paper law's force (non-finite -> 0 N and the filter reset, then the clip: the
+        controller clips inside its filter loop, so the template's clip finds nothing)."""
         return self.controller.force(est)
 
     def reset(self) -> None:
@@ -103,6 +106,12 @@ class PaperLaw(ControlLaw):
                 f"not usable (relative residual {worst:.3g} > {KERNEL_RESIDUAL_LIMIT:g} on a "
                 f"{SCREEN_CELLS}-cell solve; use a moderate F1)"
             )
+
+    def screen_live(self, wanted: Mapping[str, ParameterValue]) -> None:
+        """A new filter cut-off is checked against ``eq:w`` with this design's M_max."""
+        wc = float(wanted.get("controller.filter_omega_c", 0.0))
+        if wc > 0.0 and wc != self.context.values.get("controller.filter_omega_c"):
+            self.check_filter(wc)
 
     def check_filter(self, omega_c: float) -> None:
         """``eq:w`` at a requested cut-off with this design's M_max (LawError if it fails)."""

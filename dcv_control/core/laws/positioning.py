@@ -529,13 +529,8 @@ class PositioningLaw(ControlLaw):
             n_design=int(n),
         )
 
-    def force(self, est: EstimateLike) -> float:
-        """U_k (N): the clipped linear feedback; LawError if z, w do not have N + 1 nodes."""
-        z, w = est.z, est.w
-        if z.shape[0] != self._n or w.shape[0] != self._n:
-            raise LawError(
-                f"estimate has {z.shape[0]}/{w.shape[0]} nodes; the design expects {self._n}"
-            )
+    def _force(self, est: EstimateLike) -> float:
+        """U_k (N): the linear feedback, before the template's clip."""
         b_hat = payload_position(est)
         t_attr = getattr(est, "t", None)
         t = float(t_attr) if t_attr is not None else self.steps * self._period
@@ -557,7 +552,7 @@ class PositioningLaw(ControlLaw):
                 self.released = (t, sigma)  # the ramp down starts at this step's weight
             raw = (1.0 - sigma) * raw + sigma * u_abs
         self.last_unclipped = raw
-        return self.limit(raw)
+        return raw
 
     def diagnostics(self) -> dict[str, ParameterValue]:
         d = self.design

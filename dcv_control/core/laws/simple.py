@@ -19,9 +19,9 @@ class OffLaw(ControlLaw):
     name: ClassVar[str] = "off"
     needs_estimate: ClassVar[bool] = False
 
-    def force(self, est: EstimateLike) -> float:
+    def _force(self, est: EstimateLike) -> float:
         """0 N."""
-        return self.limit(0.0)
+        return 0.0
 
 
 class ConstantLaw(ControlLaw):
@@ -45,6 +45,6 @@ class ConstantLaw(ControlLaw):
         super().__init__(context)
         self.value = context.value("constant.force")
 
-    def force(self, est: EstimateLike) -> float:
+    def _force(self, est: EstimateLike) -> float:
         """The constant force (N)."""
-        return self.limit(self.value)
+        return self.value
