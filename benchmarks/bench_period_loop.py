@@ -27,8 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from dcv_control.apps.analyze import load_run, summarize
+from dcv_control.apps.run_summary import summarize
 from dcv_control.core.schema import SimConfig
+from dcv_control.io.recorded_run import load_run
 from dcv_control.ros.system import run_system
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -13,9 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dcv_control.apps.analyze import CSV_COLUMNS, command, load_run, summarize
+from dcv_control.apps.analyze import command
+from dcv_control.apps.run_summary import CSV_COLUMNS, summarize
 from dcv_control.core.config import load_scenario
 from dcv_control.io import wire
+from dcv_control.io.recorded_run import load_run
 from dcv_control.io.recording import BagRecorder
 from dcv_control.io.topics import (
     ALL_TOPICS,

@@ -14,8 +14,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from dcv_control.apps.analyze import EXIT_INCOMPLETE, load_run, summarize
+from dcv_control.apps.analyze import EXIT_INCOMPLETE
+from dcv_control.apps.run_summary import summarize
 from dcv_control.core.config import ConfigError, load_params_file
+from dcv_control.io.recorded_run import load_run
 from dcv_control.io.recording import RecordingError, check_output_path
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -17,10 +17,10 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from dcv_control.apps.analyze import load_run
 from dcv_control.core.general.roles import setup_from_file
 from dcv_control.core.general.run import run_system
 from dcv_control.core.general.system_file import load_system_file
+from dcv_control.io.recorded_run import load_run
 from dcv_control.ros.system import write_run_params
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -128,7 +128,8 @@ def _diagnostics(bag: Path) -> dict[str, list[int]]:
 
 
 def test_the_general_bag_is_refused_by_replay_naming_the_file(tmp_path: Path) -> None:
-    from dcv_control.apps.replay import ReplayError, replay
+    from dcv_control.apps.replay import replay
+    from dcv_control.apps.replay_params import ReplayError
 
     bag, _summary = _run(tmp_path, "example_n2_m3.yaml", 0.25, "composed", 230)
     with pytest.raises(ReplayError, match=r"system\.file = .*example_n2_m3\.yaml"):

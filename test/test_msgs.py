@@ -264,7 +264,7 @@ def test_rclpy_typed_messages_through_a_bag(tmp_path: Path) -> None:
             s.header.frame_id = wire.PLANT_FRAME
             rec.write(TRUTH, t_ns, serialize_message(s))
     _check_by_field_name(bag, batches)
-    from dcv_control.apps.analyze import load_run
+    from dcv_control.io.recorded_run import load_run
 
     run = load_run(bag, progress=False)
     np.testing.assert_array_equal(run.summary[:, -1], np.arange(12.0))

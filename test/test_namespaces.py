@@ -17,9 +17,10 @@ import pytest
 import yaml
 from conftest import install_prefix
 
-from dcv_control.apps.analyze import AnalysisError, _bag_metadata, iter_messages, load_run
 from dcv_control.core.config import load_params_file, scenario_from_params
 from dcv_control.io import topics, wire
+from dcv_control.io.bag_reader import AnalysisError, bag_metadata, iter_messages
+from dcv_control.io.recorded_run import load_run
 from dcv_control.io.recording import BagRecorder, RecordingError, read_counts
 from dcv_plant_sim.apps.runner import run_scenario
 
@@ -61,7 +62,7 @@ def test_namespaced_bag_reads_under_root_names(tmp_path: Path) -> None:
     counts = read_counts(bag)
     assert counts["/ship1/dcv/crane/force"] == 1 and counts["/ship1/clock"] == 1
     assert "/dcv/crane/force" not in counts
-    info = _bag_metadata(bag)
+    info = bag_metadata(bag)
     got = [(t, raw) for t, raw in iter_messages(bag, info, [])]
     assert sorted(t for t, _ in got) == ["/clock", "/dcv/crane/force"]
     assert wire.decode_wrench(dict(got)["/dcv/crane/force"]) == (0, 5.0)
@@ -79,7 +80,7 @@ def test_bag_mixing_two_namespaces_is_refused(tmp_path: Path) -> None:
     entries.append(other)
     meta.write_text(yaml.safe_dump(doc))
     with pytest.raises(AnalysisError, match=r"2 namespaces \(/a, /b\)"):
-        _bag_metadata(bag)
+        bag_metadata(bag)
 
 
 # ----------------------------------------------------------------------------- ROS
@@ -149,7 +150,7 @@ def test_two_namespaced_systems_on_one_domain(tmp_path: Path) -> None:
 
 
 def _parameter_event_nodes(bag: Path) -> set[str]:
-    info = _bag_metadata(bag)
+    info = bag_metadata(bag)
     return {
         wire.decode_parameter_event_node(raw)
         for _t, raw in iter_messages(bag, info, [], {topics.PARAMETER_EVENTS.name})

@@ -90,7 +90,7 @@ def test_plant_entries_in_a_params_file_are_the_plant_files(
 ) -> None:
     """``plant.model.ML`` in a --params file (as plant_sim reads it) is --plant-params'
     ``model.ML``; the bag records it and the plant is rebuilt from the bag exactly."""
-    from dcv_control.apps.replay import read_custom_data
+    from dcv_control.apps.replay_streams import read_custom_data
     from dcv_control.core.config import load_params_files
     from dcv_control.io.scenario_record import params_from_custom_data
     from dcv_plant_sim.core.mismatch import plant_scenario

@@ -16,10 +16,11 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from dcv_control.apps import analyze
-from dcv_control.apps.analyze import load_run
-from dcv_control.apps.replay import read_custom_data, replay
+from dcv_control.apps.replay import replay
+from dcv_control.apps.replay_streams import read_custom_data
+from dcv_control.apps.run_summary import summarize
 from dcv_control.core.config import load_scenario
+from dcv_control.io.recorded_run import load_run
 from dcv_control.ros.system import resolve_executable, write_run_params
 from dcv_plant_sim.apps import runner
 
@@ -102,7 +103,7 @@ def test_mismatched_ros_run_gives_dcv_sim_forces(
     # the bags record the plant's own values, the same ones
     assert _plant_entries(bag) == _plant_entries(offline_bag) == recorded
     assert _plant_entries(nominal_bag) == {}
-    assert analyze.summarize(run)["plant_params"] == {k: float(v) for k, v in recorded.items()}
+    assert summarize(run)["plant_params"] == {k: float(v) for k, v in recorded.items()}
     assert run.length_m == float(recorded.get("plant.model.L", model.physical.L))  # truth plots
     # replay reproduces the bag: open loop (the samples are at the model's steps) and
     # closed loop (the plant re-simulated with the recorded plant.* values)

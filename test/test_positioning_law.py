@@ -194,7 +194,8 @@ def test_law_refuses_bad_values_past_the_schema() -> None:
 def test_analyze_reports_the_law_and_the_new_keys(tmp_path: Path) -> None:
     """dcv-analyze --json and RunResult.summary(): control_law, the excursion after 12 s
     and the fitted state decay rate, from a bag of the positioning law."""
-    from dcv_control.apps.analyze import load_run, summarize
+    from dcv_control.apps.run_summary import summarize
+    from dcv_control.io.recorded_run import load_run
 
     sc = replace(_scenario("passive"), sim=replace(_scenario("passive").sim, truth_decimation=1))
     result = run_scenario(sc, control="positioning", out=tmp_path / "bag")

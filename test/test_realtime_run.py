@@ -17,7 +17,8 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from dcv_control.apps.analyze import load_run, summarize
+from dcv_control.apps.run_summary import summarize
+from dcv_control.io.recorded_run import load_run
 from dcv_control.ros.system import write_run_params
 
 ROOT = Path(__file__).resolve().parent.parent

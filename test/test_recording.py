@@ -272,7 +272,7 @@ def test_rclpy_bytes_recorded_and_read_back(tmp_path: Path) -> None:
     from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterValue
     from rclpy.serialization import serialize_message
 
-    from dcv_control.apps.analyze import load_run
+    from dcv_control.io.recorded_run import load_run
     from dcv_control.ros.interfaces import TruthSummary
 
     bag = tmp_path / "ros"

@@ -9,23 +9,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dcv_control.apps.analyze import load_run
-from dcv_control.apps.replay import (
-    DEFAULT_TOLERANCE,
-    ReplayError,
-    command,
-    params_from_custom_data,
-    parse_set,
-    read_custom_data,
-    replay,
-    scenario_custom_data,
-    scenario_params,
-)
+from dcv_control.apps.replay import DEFAULT_TOLERANCE, command, replay
+from dcv_control.apps.replay_params import ReplayError, parse_set
+from dcv_control.apps.replay_streams import read_custom_data
 from dcv_control.core.config import Scenario, known_parameter_names, load_scenario
 from dcv_control.core.model import ModelError
 from dcv_control.core.schema import scope_names
 from dcv_control.io import wire
+from dcv_control.io.recorded_run import load_run
 from dcv_control.io.recording import BagRecorder, read_counts
+from dcv_control.io.scenario_record import (
+    params_from_custom_data,
+    scenario_custom_data,
+    scenario_params,
+)
 from dcv_control.io.topics import ACCEL, CLOCK
 
 #: A coarser grid than the default (N = 507 instead of 2028) keeps the test fast.

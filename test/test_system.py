@@ -14,8 +14,9 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from dcv_control.apps.analyze import load_run, summarize
+from dcv_control.apps.run_summary import summarize
 from dcv_control.core.config import load_params_file, scenario_from_params
+from dcv_control.io.recorded_run import load_run
 from dcv_control.ros.system import write_run_params
 from dcv_plant_sim.apps.runner import run_scenario
 

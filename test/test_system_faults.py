@@ -22,7 +22,8 @@ import yaml
 
 pytest.importorskip("rclpy")
 
-from dcv_control.apps.analyze import load_run, summarize
+from dcv_control.apps.run_summary import summarize
+from dcv_control.io.recorded_run import load_run
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "params" / "dcv_paper.yaml"

@@ -64,522 +64,41 @@ Nothing here imports ROS.
 from __future__ import annotations
 
 import argparse
-import difflib
 import json
 import math
 import os
 import sys
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
+from dcv_control.apps.replay_params import ReplayError
+from dcv_control.apps.replay_plan import ReplayPlan, check_recorded_grid, plan_replay
+from dcv_control.apps.replay_result import ReplayResult, verdict
+from dcv_control.apps.replay_streams import RecordedStreams, read_streams, step_of
 from dcv_control.core.config import (
     Scenario,
-    load_params_files,
-    scenario_from_params,
 )
-from dcv_control.core.laws import DEFAULT_LAW, law_class, law_names
+from dcv_control.core.laws import DEFAULT_LAW, law_class
 from dcv_control.core.loop import ClosedLoop
-from dcv_control.core.schema import PLANT_PREFIX, PLANT_SCHEMA
 from dcv_control.io import topics, wire
 from dcv_control.io.scenario_record import (
-    CONSTANT_FORCE_KEY,
-    CONTROL_KEY,
-    SCENARIO_FORMAT_KEY,
-    ScenarioRecordError,
-    encode_value,
-    parameter_defaults,
-    params_from_custom_data,
-    parse_value,
     scenario_custom_data,
-    scenario_params,
 )
 from dcv_plant_sim.core.mismatch import plant_scenario
+
+__all__ = ["DEFAULT_TOLERANCE", "ObserverInput", "command", "main", "replay"]
 
 FloatArray = NDArray[np.float64]
 ObserverInput = Literal["recorded", "replayed"]
 
 #: Acceptance of a replay with the recorded parameters: max |U' - U| / max |U|.
 DEFAULT_TOLERANCE = 1.0e-9
-#: Short names accepted by ``--set`` besides the dotted parameter names.
-GAIN_ALIASES = {name: f"gains.{name}" for name in ("L0", "L1", "F0", "F1")}
-#: Parameters that define the grid the recorded samples are on (fixed in open loop).
-_GRID_FIELDS = ("N", "dt", "n_delay")
-
-
-class ReplayError(ScenarioRecordError):
-    """A replay could not be set up: bad bag, option, ``--set`` entry or output path."""
-
-
-def resolve_name(name: str) -> str:
-    """``--set`` name -> dotted parameter name (``L1`` -> ``gains.L1``, ``ML`` -> ``model.ML``).
-
-    Raises
-    ------
-    ReplayError
-        If the name is unknown (with the closest known name) or ambiguous.
-    """
-    defaults = parameter_defaults()
-    if name in defaults or name in PLANT_SCHEMA:  # plant.model.ML: the plant's own (closed loop)
-        return name
-    if name in GAIN_ALIASES:
-        return GAIN_ALIASES[name]
-    tails = [k for k in defaults if k.rsplit(".", 1)[-1] == name]
-    if len(tails) == 1:
-        return tails[0]
-    if len(tails) > 1:
-        raise ReplayError(f"--set {name}: ambiguous parameter name; one of {', '.join(tails)}")
-    tails = [k.rsplit(".", 1)[-1] for k in defaults]
-    close = (  # a case slip first, then the gains: L2 -> L1, not the cable length L
-        [t for t in [*GAIN_ALIASES, *tails] if t.lower() == name.lower()]
-        or difflib.get_close_matches(name, list(GAIN_ALIASES), n=1, cutoff=0.5)
-        or difflib.get_close_matches(name, tails, n=1)
-        or difflib.get_close_matches(name, list(defaults), n=1)
-    )
-    hint = f"; did you mean {close[0]!r}?" if close else ""
-    raise ReplayError(f"--set {name}: unknown parameter {name!r}{hint}")
-
-
-def parse_set(entries: Sequence[str] | Mapping[str, Any]) -> dict[str, Any]:
-    """``["L1=0.2", "F0=9e5"]`` (or a mapping) -> ``{"gains.L1": 0.2, "gains.F0": 9e5}``.
-
-    Values are read as the parameter's type; the model checks run later, on the scenario.
-
-    Raises
-    ------
-    ReplayError
-        Naming the entry: not ``NAME=VALUE``, unknown name, value of the wrong type.
-    """
-    items: list[tuple[str, Any]] = []
-    if isinstance(entries, Mapping):
-        items = list(entries.items())
-    else:
-        for entry in entries:
-            name, sep, value = str(entry).partition("=")
-            if not sep or not name.strip():
-                raise ReplayError(f"--set {entry!r} must be NAME=VALUE (e.g. L1=0.2)")
-            items.append((name.strip(), value))
-    defaults = parameter_defaults() | {k: s.default for k, s in PLANT_SCHEMA.items()}
-    out: dict[str, Any] = {}
-    for name, value in items:
-        key = resolve_name(name)
-        text = value if isinstance(value, str) else encode_value(value)
-        try:
-            out[key] = parse_value(key, text, defaults[key], f"--set {name}={text}")
-        except ScenarioRecordError as exc:
-            raise ReplayError(str(exc)) from None
-    return out
-
-
-# --------------------------------------------------------------------------- the bag
-
-
-@dataclass
-class RecordedStreams:
-    """The measurement and force streams of a bag, one entry per step k = 0..K-1.
-
-    Attributes
-    ----------
-    accel : a_k, ``linear_acceleration.x`` of the Imu stamped t_k - tau (m/s^2).
-    force : U_k, ``force.x`` of the wrench stamped t_k (N); NaN where the bag has none.
-    estimate_steps : steps at which the bag holds an ``/dcv/observer/state`` message.
-    custom : the bag's ``custom_data``.
-    warnings : notes (streams of different lengths, unclean bag...).
-    """
-
-    accel: FloatArray
-    force: FloatArray
-    estimate_steps: set[int]
-    custom: dict[str, Any]
-    warnings: list[str] = field(default_factory=list)
-
-
-def _checked_metadata(bag: Path) -> dict[str, Any]:
-    """The bag's metadata, checked like ``dcv-analyze`` does (ReplayError if bad)."""
-    from dcv_control.apps.analyze import AnalysisError, _bag_metadata
-
-    try:
-        return _bag_metadata(bag)
-    except AnalysisError as exc:
-        raise ReplayError(str(exc)) from None
-
-
-def read_custom_data(bag: str | os.PathLike[str]) -> dict[str, Any]:
-    """``custom_data`` of a bag's ``metadata.yaml`` (checked like ``dcv-analyze`` does)."""
-    info = _checked_metadata(Path(bag))
-    custom = info.get("custom_data") or {}
-    return dict(custom) if isinstance(custom, dict) else {}
-
-
-def _step_of(ns: int, dt_ns: float) -> int:
-    return round(ns / dt_ns)
-
-
-def _contiguous(steps: dict[int, float], what: str, bag: Path) -> int:
-    """Number of steps 0..K-1 present without a gap."""
-    k = 0
-    while k in steps:
-        k += 1
-    extra = [s for s in steps if s >= k]
-    if extra:
-        raise ReplayError(
-            f"bag {str(bag)!r}: {what} has a gap: step {k} is missing, "
-            f"{len(extra)} later samples follow"
-        )
-    return k
-
-
-def _add_batch(
-    batch: wire.AccelBatch, accel: dict[int, float], applied: dict[int, float], bag: Path
-) -> None:
-    """The samples and applied forces of one batch into the per-step maps."""
-    for i, a in enumerate(batch.samples):
-        k = batch.k_sample + i
-        if k in accel:
-            raise ReplayError(
-                f"bag {str(bag)!r}: {topics.ACCEL_BATCH.name} has two samples at step {k}"
-            )
-        accel[k] = a
-    for i, u in enumerate(batch.forces):
-        applied[batch.k_force + i] = u
-
-
-def read_streams(bag: str | os.PathLike[str], scenario: Scenario) -> RecordedStreams:
-    """Read the accelerometer and force streams of ``bag`` onto the grid of ``scenario``.
-
-    Steps come from the header stamps: k = round((stamp + tau) / dt) for the Imu,
-    k = round(stamp / dt) for the wrench (tau, dt of the grid, as the runner stamps them);
-    a ``/dcv/payload/accel_batch`` gives its steps explicitly. The force stream is the
-    force applied over each step (the batches' forces) if the bag has batches, else the
-    recorded ``/dcv/crane/force`` (one per step in bags made before the control period).
-
-    Raises
-    ------
-    ReplayError
-        If the bag cannot be read, lacks either stream, or a stream has duplicate or
-        missing steps.
-    """
-    from dcv_control.apps.analyze import iter_messages, metadata_types
-
-    path = Path(bag)
-    custom = read_custom_data(path)
-    grid = scenario.grid
-    dt_ns = grid.dt * wire.NS_PER_S
-    tau_ns = wire.seconds_to_ns(grid.tau)
-    accel: dict[int, float] = {}
-    force: dict[int, float] = {}
-    applied: dict[int, float] = {}
-    est_steps: set[int] = set()
-    warnings: list[str] = []
-    wanted = {topics.ACCEL.name, topics.ACCEL_BATCH.name, topics.FORCE.name, topics.ESTIMATE.name}
-    topic = ""
-    info = _checked_metadata(path)
-    types = metadata_types(info)
-    try:
-        for topic, raw in iter_messages(path, info, warnings, wanted):
-            if topic == topics.ACCEL.name:
-                sample = wire.decode_imu(raw)
-                k = _step_of(sample.stamp_ns + tau_ns, dt_ns)
-                if k in accel:
-                    raise ReplayError(f"bag {str(path)!r}: {topic} has two samples at step {k}")
-                accel[k] = sample.accel_x
-            elif topic == topics.ACCEL_BATCH.name:
-                _add_batch(wire.decode_accel_batch(raw, types[topic]), accel, applied, path)
-            elif topic == topics.FORCE.name:
-                stamp, fx = wire.decode_wrench(raw)
-                k = _step_of(stamp, dt_ns)
-                if k in force:
-                    raise ReplayError(f"bag {str(path)!r}: {topic} has two forces at step {k}")
-                force[k] = fx
-            else:
-                data = wire.layout_vector(types[topic], raw)
-                if data.size:
-                    est_steps.add(round(float(data[0]) / grid.dt))
-    except ReplayError:
-        raise
-    except wire.WireError as exc:
-        raise ReplayError(f"bag {str(path)!r}: corrupt {topic} message: {exc}") from exc
-    except Exception as exc:  # rosbags ReaderError, OSError ...
-        raise ReplayError(f"bag {str(path)!r} cannot be read: {type(exc).__name__}: {exc}") from exc
-    if applied:
-        force = applied
-    if not accel:
-        raise ReplayError(
-            f"bag {str(path)!r} has no {topics.ACCEL.name} messages: nothing to replay"
-        )
-    if not force:
-        raise ReplayError(
-            f"bag {str(path)!r} has no {topics.FORCE.name} messages: replay needs the "
-            "recorded force stream (to advance the observer and to compare with)"
-        )
-    n_delay = grid.n_delay
-    if accel and min(accel) == n_delay and not any(k < n_delay for k in accel):
-        accel.update(dict.fromkeys(range(n_delay), 0.0))  # Imu: nothing taken before t = 0
-    K = _contiguous(accel, topics.ACCEL.name, path)
-    if K == 0:
-        raise ReplayError(f"bag {str(path)!r}: {topics.ACCEL.name} does not start at step 0")
-    missing = [k for k in range(K) if k not in force]
-    if missing:
-        shown = ", ".join(str(k) for k in missing[:5]) + (", ..." if len(missing) > 5 else "")
-        warnings.append(
-            f"{topics.FORCE.name} lacks {len(missing)} of {K} steps ({shown}): there the "
-            "observer is advanced with the replayed force and the step is not compared"
-        )
-    later = sum(1 for k in force if not 0 <= k < K)
-    if later:
-        warnings.append(
-            f"{later} {topics.FORCE.name} messages after the last accelerometer step are ignored"
-        )
-    return RecordedStreams(
-        accel=np.array([accel[k] for k in range(K)], dtype=np.float64),
-        force=np.array([force.get(k, math.nan) for k in range(K)], dtype=np.float64),
-        estimate_steps={k for k in est_steps if 0 <= k < K},
-        custom=custom,
-        warnings=warnings,
-    )
-
-
-# --------------------------------------------------------------------------- result
-
-
-@dataclass
-class ReplayResult:
-    """Outcome of one replay.
-
-    Attributes
-    ----------
-    status : 0 ok; 1 if a replay with the recorded parameters did not reproduce the
-        recorded forces within ``tolerance``, or a force was not finite.
-    message : one line on the outcome.
-    mode : ``"open-loop"`` or ``"closed-loop"``.
-    observer_input : ``"recorded"`` / ``"replayed"`` (open loop), None (closed loop).
-    bag, out : the source bag and the bag written (None).
-    overrides : parameters that differ from the bag's scenario (name -> (recorded, replayed)).
-    expect_reproduction : True when the replay uses the recorded scenario and controller.
-    t : node times t_k (s), k = 0..K-1.
-    accel : the recorded measurement samples a_k.
-    recorded_force, replayed_force : U_k (NaN where the bag has none) and U'_k (N).
-    max_abs_diff, rel_diff : max |U' - U| and that over max |U| (inf if U = 0 and U' != 0).
-    estimate_X, estimate_Y, estimate_bL : the replayed observer's estimate (open loop).
-    b_L, cable_energy : the re-simulated plant at t_0..t_K (closed loop).
-    recorded_control : the recorded run's control (``paper``, ``off``, ``constant``).
-    """
-
-    status: int
-    message: str
-    mode: str
-    observer_input: str | None
-    bag: Path
-    out: Path | None
-    overrides: dict[str, tuple[Any, Any]]
-    expect_reproduction: bool
-    tolerance: float
-    t: FloatArray
-    accel: FloatArray
-    recorded_force: FloatArray
-    replayed_force: FloatArray
-    max_abs_diff: float
-    rel_diff: float
-    recorded_control: str
-    params_source: str
-    wall_time_s: float
-    estimate_X: FloatArray | None = None
-    estimate_Y: FloatArray | None = None
-    estimate_bL: FloatArray | None = None
-    b_L: FloatArray | None = None
-    cable_energy: FloatArray | None = None
-    warnings: list[str] = field(default_factory=list)
-
-    @property
-    def reproduced(self) -> bool:
-        """True if the replayed forces equal the recorded ones within ``tolerance``."""
-        return self.rel_diff <= self.tolerance
-
-    def summary(self) -> dict[str, Any]:
-        """Headline numbers (JSON-serialisable)."""
-        rec, rep = self.recorded_force, self.replayed_force
-        have = np.isfinite(rec)
-        out: dict[str, Any] = {
-            "status": self.status,
-            "message": self.message,
-            "mode": self.mode,
-            "observer_input": self.observer_input,
-            "bag": str(self.bag),
-            "out": str(self.out) if self.out else None,
-            "params_source": self.params_source,
-            "recorded_control": self.recorded_control,
-            "overrides": {
-                k: {"recorded": a, "replayed": b} for k, (a, b) in self.overrides.items()
-            },
-            "steps": int(rec.size),
-            "t_end_s": float(self.t[-1]),
-            "force_missing_steps": int(np.count_nonzero(~have)),
-            "force_recorded_max_abs_N": float(np.max(np.abs(rec[have]))) if have.any() else None,
-            "force_replayed_max_abs_N": float(np.max(np.abs(rep))),
-            "force_max_abs_diff_N": self.max_abs_diff,
-            "force_rel_diff": self.rel_diff if math.isfinite(self.rel_diff) else None,
-            "force_rms_diff_N": (
-                float(np.sqrt(np.mean((rep[have] - rec[have]) ** 2))) if have.any() else None
-            ),
-            "force_replayed_final_N": float(rep[-1]),
-            "tolerance": self.tolerance,
-            "reproduced": self.reproduced,
-            "expect_reproduction": self.expect_reproduction,
-            "wall_time_s": self.wall_time_s,
-        }
-        if self.b_L is not None:
-            out["payload_displacement_final_m"] = float(self.b_L[-1])
-        if self.cable_energy is not None:
-            out["cable_energy_final_J"] = float(self.cable_energy[-1])
-        if self.estimate_bL is not None:
-            out["estimate_payload_displacement_final_m"] = float(self.estimate_bL[-1])
-        if self.warnings:
-            out["warnings"] = list(self.warnings)
-        return out
-
-
-# --------------------------------------------------------------------------- replay
-
-
-def _diff(rec: FloatArray, rep: FloatArray) -> tuple[float, float]:
-    """max |U' - U| and that over max |U|, over the steps with a recorded force."""
-    if not np.all(np.isfinite(rep)):
-        return math.inf, math.inf
-    have = np.isfinite(rec)
-    if not np.any(have):
-        return 0.0, 0.0
-    abs_diff = float(np.max(np.abs(rep[have] - rec[have])))
-    scale = float(np.max(np.abs(rec[have])))
-    if scale > 0.0:
-        return abs_diff, abs_diff / scale
-    return abs_diff, 0.0 if abs_diff == 0.0 else math.inf
-
-
-@dataclass
-class _Plan:
-    """What a replay runs: the recorded and the replayed scenario, and what changed."""
-
-    path: Path
-    custom: dict[str, Any]
-    recorded_control: str
-    recorded: dict[str, Any] | None
-    rec_scenario: Scenario | None
-    scenario: Scenario
-    changed: dict[str, tuple[Any, Any]]
-    source: str
-    expect: bool
-    #: the plant's own scenario (a mismatched plant: ``plant.*`` of the bag or the files)
-    plant: Scenario | None = None
-
-
-def _recorded_control(custom: Mapping[str, Any], path: Path) -> tuple[str, float]:
-    """The recorded law (``dcv.control``) and constant force of a bag's custom_data."""
-    control = str(custom.get(CONTROL_KEY, DEFAULT_LAW))
-    if control not in law_names():
-        known = ", ".join(law_names())
-        raise ReplayError(
-            f"bag {str(path)!r} custom_data {CONTROL_KEY} = {control!r} is not a known law "
-            f"({known})"
-        )
-    constant_force = parse_value(
-        CONSTANT_FORCE_KEY, str(custom.get(CONSTANT_FORCE_KEY, "0.0")), 0.0, f"bag {str(path)!r}"
-    )
-    return control, float(constant_force)
-
-
-def _plan(
-    path: Path,
-    set_values: Sequence[str] | Mapping[str, Any],
-    params: Sequence[str | os.PathLike[str]] | None,
-) -> _Plan:
-    """Read the bag's scenario, layer ``params`` and ``set_values`` over it."""
-    overrides = parse_set(set_values)
-    custom = read_custom_data(path)
-    if custom.get("system.file"):  # dcv-run --system: no DCV measurement to replay
-        raise ReplayError(
-            f"bag {str(path)!r} records the general system of system.file = "
-            f"{custom['system.file']!r} (dcv-run --system): dcv-replay replays the DCV only; "
-            "dcv-sim --system FILE reproduces its forces (docs/general_systems.md section 9)"
-        )
-    try:
-        recorded = params_from_custom_data(custom, str(path))
-    except ScenarioRecordError as exc:
-        raise ReplayError(str(exc)) from None
-    control, constant_force = _recorded_control(custom, path)
-    if recorded is None and not params:
-        raise ReplayError(
-            f"bag {str(path)!r} carries no scenario (custom_data has no "
-            f"{SCENARIO_FORMAT_KEY!r}); give it with --params FILE"
-        )
-    if recorded is not None:  # bags of format 1 name the law only in dcv.control
-        recorded = {"controller.law": control, "constant.force": constant_force} | recorded
-    merged: dict[str, Any] = dict(recorded or {})
-    if params:
-        merged.update(load_params_files(list(params)))
-    merged.update(overrides)
-    source = "bag" if recorded is not None else "files"
-    if recorded is not None and params:
-        source = "bag+files"
-    # the scenario of the recorded run defines the grid the samples are on
-    rec_scenario = scenario_from_params(recorded, validate=False) if recorded else None
-    scenario = scenario_from_params(merged)
-    plant = plant_scenario(merged)
-    effective = scenario_params(scenario)
-    if recorded is not None:
-        changed = {
-            k: (recorded.get(k), v) for k, v in sorted(effective.items()) if recorded.get(k) != v
-        }
-        own = sorted({k for k in [*recorded, *merged] if k.startswith(PLANT_PREFIX)})
-        changed |= {k: (recorded.get(k), merged.get(k)) for k in own
-                    if recorded.get(k) != merged.get(k)}  # fmt: skip
-    else:  # nothing recorded to compare with: list what --set gave
-        changed = {k: (None, effective.get(k, v)) for k, v in sorted(overrides.items())}
-    expect = recorded is not None and not changed
-    return _Plan(
-        path, custom, control, recorded, rec_scenario, scenario, changed, source, expect, plant
-    )
-
-
-def _check_recorded_grid(plan: _Plan) -> None:
-    """Open loop: the samples are on the recorded grid, so it must not change."""
-    if plan.rec_scenario is None:
-        return
-    g0, g1 = plan.rec_scenario.grid, plan.scenario.grid
-    for name in _GRID_FIELDS:
-        if getattr(g0, name) != getattr(g1, name):
-            names = ", ".join(sorted(plan.changed)) or "--params"
-            raise ReplayError(
-                f"open-loop replay needs the recorded grid, but {names} changes "
-                f"grid.{name} from {getattr(g0, name)} to {getattr(g1, name)}; "
-                "use --closed-loop to re-simulate the plant"
-            )
-
-
-def _verdict(
-    plan: _Plan, rec: FloatArray, rep: FloatArray, expect: bool, tolerance: float
-) -> tuple[bool, str, float, float]:
-    """(ok, message, max |U' - U|, relative difference) of a replay."""
-    abs_diff, rel = _diff(rec, rep)
-    finite = bool(np.all(np.isfinite(rep)))
-    ok = finite and (not expect or rel <= tolerance)
-    if not finite:
-        message = "non-finite replayed forces"
-    elif expect:
-        message = (
-            f"recorded forces reproduced (relative difference {rel:.3g} <= {tolerance:g})"
-            if ok
-            else f"recorded forces NOT reproduced: relative difference {rel:.3g} > {tolerance:g}"
-        )
-    else:
-        changes = plan.changed.items()
-        what = ", ".join(f"{k} = {b!r}" for k, (_a, b) in changes) or "the given scenario"
-        message = f"what-if ({what}): max |U' - U| = {abs_diff:.6g} N (relative {rel:.3g})"
-    return ok, message, abs_diff, rel
 
 
 def _is_replay_of_replay(custom: Mapping[str, Any]) -> bool:
@@ -630,12 +149,12 @@ def replay(
     out_path = Path(out) if out is not None else None
     if out_path is not None and out_path.exists():
         raise ReplayError(f"output path {str(out_path)!r} exists; refusing to overwrite it")
-    plan = _plan(Path(bag), set_values, params)
+    plan = plan_replay(Path(bag), set_values, params)
     expect = plan.expect
     if closed_loop:
         streams, rep, extra = _replay_closed_loop(plan, out_path)
     else:
-        _check_recorded_grid(plan)
+        check_recorded_grid(plan)
         streams, rep, extra = _replay_open_loop(plan, observer_input, out_path)
         expect = expect and law_class(plan.scenario.law).needs_estimate
     if _is_replay_of_replay(plan.custom):
@@ -645,7 +164,7 @@ def replay(
             "this bag is an open-loop replay with observer input 'recorded': its forces did "
             f"not drive its measurements; replay {plan.custom.get('dcv.replay.bag')!r} instead"
         )
-    ok, message, abs_diff, rel = _verdict(plan, streams.force, rep, expect, tolerance)
+    ok, message, abs_diff, rel = verdict(plan, streams.force, rep, expect, tolerance)
     if not expect and plan.recorded is not None and plan.recorded_control != "paper":
         streams.warnings.append(
             f"the bag was recorded with control {plan.recorded_control!r}: its forces are not "
@@ -675,7 +194,7 @@ def replay(
     )
 
 
-def _open_loop_law(plan: _Plan) -> Scenario:
+def _open_loop_law(plan: ReplayPlan) -> Scenario:
     """The scenario whose law the open-loop replay runs: the replayed law, or the paper law
     for a bag whose law reads no estimate (off, constant): what the controller would do."""
     scenario = plan.scenario
@@ -685,7 +204,7 @@ def _open_loop_law(plan: _Plan) -> Scenario:
 
 
 def _replay_open_loop(
-    plan: _Plan, observer_input: ObserverInput, out: Path | None
+    plan: ReplayPlan, observer_input: ObserverInput, out: Path | None
 ) -> tuple[RecordedStreams, FloatArray, dict[str, Any]]:
     scenario = _open_loop_law(plan)
     streams = read_streams(plan.path, scenario)
@@ -749,7 +268,7 @@ def _write_open_loop_bag(
             data: bytes | memoryview = raw
             if spec.name == topics.FORCE.name:
                 stamp, _fx = wire.decode_wrench(raw)
-                k = _step_of(stamp, dt_ns)
+                k = step_of(stamp, dt_ns)
                 if k >= K:
                     continue
                 data = wire.wrench(stamp, float(rep[k]))
@@ -773,7 +292,7 @@ def _write_open_loop_bag(
 
 
 def _replay_closed_loop(
-    plan: _Plan, out: Path | None
+    plan: ReplayPlan, out: Path | None
 ) -> tuple[RecordedStreams, FloatArray, dict[str, Any]]:
     from dcv_plant_sim.apps.runner import run_scenario
 
