@@ -40,27 +40,36 @@ Layers: :func:`run_sweep` (library; raises :class:`SweepError`), :func:`command`
 from __future__ import annotations
 
 import argparse
-import csv
-import difflib
-import hashlib
-import itertools
 import json
 import math
 import os
 import sys
 import time
-from collections.abc import Callable, Generator, Iterable, Sequence
+from collections.abc import Generator, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-import yaml
-
-if TYPE_CHECKING:
-    from dcv_plant_sim.apps.runner import RunResult
-
-#: ``SweepSpec.extra``: more columns (scalars) and series (numpy arrays) of a finished run.
-Extra = Callable[["RunResult"], dict[str, Any]]
+from dcv_control.apps.sweep_grid import (
+    CONTROL,
+    PLANT,
+    Extra,
+    SweepError,
+    check_name,
+    effective_params,
+    expand_grid,
+    load_grid_file,
+    parse_vary,
+    run_id,
+)
+from dcv_control.apps.sweep_map import robustness_map
+from dcv_control.apps.sweep_store import (
+    ROWS_FILE,
+    read_rows,
+    read_series,
+    store_series,
+    write_tables,
+)
 
 __all__ = [
     "CONTROL",
@@ -81,21 +90,8 @@ __all__ = [
     "run_sweep",
 ]
 
-#: The pseudo-parameter naming the law (run_scenario's ``control``).
-CONTROL = "control"
-#: Prefix of a plant-only physical parameter (``plant.model.ML``): the plant runs on it,
-#: the observer and the law keep the model's value (``dcv-sim --plant-params``).
-PLANT = "plant."
-ROWS_FILE = "rows.jsonl"
-PARQUET_FILE = "results.parquet"
-CSV_FILE = "results.csv"
-SERIES_DIR = "series"
 #: Rewrite the Parquet/CSV tables at least this often while a sweep runs (s).
 TABLE_INTERVAL_S = 5.0
-
-
-class SweepError(ValueError):
-    """A sweep argument (parameter name, value list, grid file, output dir) is invalid."""
 
 
 @dataclass(frozen=True)
@@ -136,129 +132,6 @@ class SweepResult:
     skipped: int
     wall_s: float
     paths: dict[str, Path] = field(default_factory=dict)
-
-
-# ------------------------------------------------------------------------------- grid
-
-
-def _parse_value(text: str) -> Any:
-    """``true``/``false`` -> bool, integers -> int, other numbers -> float, else the text
-    (so ``off`` stays the law name, not YAML 1.1's False)."""
-    low = text.strip().lower()
-    if low in ("true", "false"):
-        return low == "true"
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    return text.strip()
-
-
-def _check_name(name: str) -> None:
-    from dcv_control.core.schema import PLANT_SCHEMA, scope_names
-
-    known = [*scope_names("scenario", "controller"), CONTROL, *PLANT_SCHEMA]
-    if name not in known:
-        close = difflib.get_close_matches(name, known, n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise SweepError(f"--vary name {name!r} is not a parameter{hint}")
-
-
-def _check_values(name: str, values: Sequence[Any]) -> tuple[Any, ...]:
-    if not values:
-        raise SweepError(f"--vary {name} needs at least one value")
-    for v in values:
-        if not isinstance(v, (bool, int, float, str)):
-            raise SweepError(f"--vary {name}: value {v!r} must be a number, bool or string")
-    from dcv_control.core.laws import law_names
-
-    if name == CONTROL and any(v not in law_names() for v in values):
-        raise SweepError(f"--vary control = {list(values)} must be among {law_names()}")
-    return tuple(values)
-
-
-def parse_vary(text: str) -> tuple[str, tuple[Any, ...]]:
-    """``NAME=V1,V2,...`` -> (NAME, values) with YAML scalars (1e5, true, paper).
-
-    Raises
-    ------
-    SweepError
-        If there is no ``=``, the name is unknown or a value list is empty.
-    """
-    name, sep, rest = text.partition("=")
-    name = name.strip()
-    if not sep or not name:
-        raise SweepError(f"--vary {text!r} must read NAME=V1,V2,...")
-    _check_name(name)
-    values = [_parse_value(v.strip()) for v in rest.split(",") if v.strip()]
-    return name, _check_values(name, values)
-
-
-def load_grid_file(path: str | os.PathLike[str]) -> dict[str, tuple[Any, ...]]:
-    """A YAML mapping NAME -> list of values (or one value) as a grid.
-
-    Raises
-    ------
-    SweepError
-        If the file is missing, not a mapping, or names an unknown parameter.
-    """
-    p = Path(path)
-    if not p.is_file():
-        raise SweepError(f"--grid file {str(p)!r} does not exist")
-    doc = yaml.safe_load(p.read_text())
-    if not isinstance(doc, dict) or not doc:
-        raise SweepError(f"--grid file {str(p)!r} must map parameter names to value lists")
-    grid: dict[str, tuple[Any, ...]] = {}
-    for name, values in doc.items():
-        _check_name(str(name))
-        vals = values if isinstance(values, list) else [values]
-        vals = [_coerce_yaml(v) for v in vals]
-        if name == CONTROL:
-            vals = ["off" if v is False else v for v in vals]
-        grid[str(name)] = _check_values(str(name), vals)
-    return grid
-
-
-def _coerce_yaml(v: Any) -> Any:
-    if v is False or v is True:  # YAML 1.1 reads off/on as bools; control = off is meant
-        return v
-    return _parse_value(v) if isinstance(v, str) else v
-
-
-def expand_grid(grid: dict[str, tuple[Any, ...]]) -> list[dict[str, Any]]:
-    """Cartesian product of the grid, the first name varying slowest."""
-    names = list(grid)
-    return [dict(zip(names, combo, strict=True)) for combo in itertools.product(*grid.values())]
-
-
-def effective_params(base: dict[str, Any], point: dict[str, Any]) -> dict[str, Any]:
-    """The flat parameters of a run: ``base`` with the point's values on top (an integer
-    given for a double of ``base`` becomes a float); ``control`` is an alias of
-    ``controller.law`` (default: the base's law, else paper)."""
-    params = dict(base)
-    for k, v in point.items():
-        if isinstance(params.get(k), float) and isinstance(v, int) and not isinstance(v, bool):
-            v = float(v)
-        params["controller.law" if k == CONTROL else k] = v
-    params.setdefault("controller.law", "paper")
-    params.pop(CONTROL, None)
-    return params
-
-
-def run_id(
-    base: dict[str, Any],
-    point: dict[str, Any],
-    duration: float | None,
-    extra: Extra | None = None,
-) -> str:
-    """SHA-256 (hex, 16 chars) of the run's effective parameters, duration and ``extra``
-    function (by name): the same run has the same id whichever names the grid varies."""
-    doc: dict[str, Any] = {"params": effective_params(base, point), "duration": duration}
-    if extra is not None:
-        doc["extra"] = f"{extra.__module__}.{extra.__qualname__}"
-    text = json.dumps(doc, sort_keys=True, default=repr, allow_nan=True)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 # -------------------------------------------------------------------------------- run
@@ -324,80 +197,6 @@ def _split_extra(more: dict[str, Any]) -> dict[str, Any]:
     return cols | ({"series": series} if series else {})
 
 
-def _store_series(out: Path, row: dict[str, Any]) -> dict[str, Any]:
-    """Move the row's arrays to ``DIR/series/<run_id>.npz`` (atomic); the row names it."""
-    series = row.pop("series", None)
-    if series:
-        import numpy as np
-
-        folder = out / SERIES_DIR
-        folder.mkdir(exist_ok=True)
-        path = folder / f"{row['run_id']}.npz"
-        tmp = path.with_suffix(".tmp.npz")
-        np.savez(tmp, **series)
-        os.replace(tmp, path)
-        row["series_file"] = f"{SERIES_DIR}/{path.name}"
-    return row
-
-
-def read_series(out: str | os.PathLike[str], row: dict[str, Any]) -> dict[str, Any]:
-    """The arrays stored for ``row`` (name -> numpy array; empty if it has none)."""
-    name = row.get("series_file")
-    if not name:
-        return {}
-    import numpy as np
-
-    with np.load(Path(out) / name) as data:
-        return {k: data[k] for k in data.files}
-
-
-def read_rows(out: str | os.PathLike[str]) -> list[dict[str, Any]]:
-    """Rows of DIR's journal (a torn last line of an interrupted sweep is skipped)."""
-    path = Path(out) / ROWS_FILE
-    rows: list[dict[str, Any]] = []
-    if path.is_file():
-        for line in path.read_text().splitlines():
-            try:
-                row = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            if isinstance(row, dict) and "run_id" in row:
-                rows.append(row)
-    return rows
-
-
-def _write_tables(out: Path, rows: list[dict[str, Any]]) -> dict[str, Path]:
-    """results.parquet and results.csv from ``rows`` (each written atomically)."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    columns: list[str] = []
-    for row in rows:
-        columns += [k for k in row if k not in columns]
-    arrays = []
-    for c in columns:
-        values = [r.get(c) for r in rows]
-        try:
-            arrays.append(pa.array(values))
-        except (pa.ArrowInvalid, pa.ArrowTypeError):  # mixed types: the column as text
-            arrays.append(pa.array([None if v is None else str(v) for v in values]))
-    table = pa.Table.from_arrays(arrays, names=columns)
-    paths = {"parquet": out / PARQUET_FILE, "csv": out / CSV_FILE}
-    pq.write_table(table, paths["parquet"].with_suffix(".parquet.tmp"))
-    os.replace(paths["parquet"].with_suffix(".parquet.tmp"), paths["parquet"])
-    tmp = paths["csv"].with_suffix(".csv.tmp")
-    with tmp.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=columns)
-        writer.writeheader()
-        writer.writerows({c: _csv_value(r.get(c)) for c in columns} for r in rows)
-    os.replace(tmp, paths["csv"])
-    return paths
-
-
-def _csv_value(v: Any) -> Any:
-    return "" if v is None else v
-
-
 @dataclass
 class _Plan:
     base: dict[str, Any]
@@ -420,7 +219,7 @@ def _plan(spec: SweepSpec, out: Path, retry_errors: bool) -> _Plan:
         raise SweepError(f"--params: {exc}") from exc
     for p in spec.points:
         for name in p:
-            _check_name(name)
+            check_name(name)
     points = [*(expand_grid(spec.grid) if spec.grid else []), *map(dict, spec.points)]
     ids = [run_id(base, p, spec.duration, spec.extra) for p in points]
     done = {r["run_id"]: r for r in read_rows(out)}
@@ -473,7 +272,7 @@ def run_sweep(
         finally:
             rows.close()  # shuts the cluster down at once, also on an interrupt
     ordered = [plan.done[rid] for rid in plan.ids if rid in plan.done]
-    paths = _write_tables(out_path, ordered)
+    paths = write_tables(out_path, ordered)
     return SweepResult(
         rows=ordered,
         computed=len(todo),
@@ -498,7 +297,7 @@ def _collect(out: Path, plan: _Plan, rows: Iterable[dict[str, Any]], progress: b
             if torn:  # the last line of an interrupted sweep: end it (read_rows skips it)
                 journal.write("\n")
             for row in rows:
-                row = _store_series(out, row)
+                row = store_series(out, row)
                 journal.write(json.dumps(row, allow_nan=True) + "\n")
                 journal.flush()
                 os.fsync(journal.fileno())
@@ -506,7 +305,7 @@ def _collect(out: Path, plan: _Plan, rows: Iterable[dict[str, Any]], progress: b
                 if bar is not None:
                     bar.update(1)
                 if time.monotonic() - last > TABLE_INTERVAL_S:
-                    _write_tables(out, [plan.done[r] for r in plan.ids if r in plan.done])
+                    write_tables(out, [plan.done[r] for r in plan.ids if r in plan.done])
                     last = time.monotonic()
     finally:
         if bar is not None:
@@ -555,66 +354,6 @@ def _dask_rows(
 
 
 # -------------------------------------------------------------------------------- map
-
-
-def robustness_map(
-    rows: Sequence[dict[str, Any]],
-    x: str,
-    y: str,
-    path: str | os.PathLike[str],
-    *,
-    value: str = "payload_displacement_final_m",
-    title: str | None = None,
-    tolerance: float | None = 2.5,
-) -> Path:
-    """Heat map of |value| over two varied parameters (PNG); error cells are left blank.
-
-    Parameters
-    ----------
-    rows : sweep rows (``status`` ``ok`` cells are drawn); other varied parameters must
-        be fixed (one row per (x, y) cell), else :class:`SweepError`.
-    x, y : parameter names (columns of the rows).
-    path : PNG file to write.
-    value : summary column (default |b_L(t_end)| in m).
-    tolerance : draw the contour |value| = tolerance (m), None for none.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    xs = sorted({r[x] for r in rows if x in r})
-    ys = sorted({r[y] for r in rows if y in r})
-    if not xs or not ys:
-        raise SweepError(f"robustness map: rows have no column {x!r} or {y!r}")
-    grid = np.full((len(ys), len(xs)), np.nan)
-    for r in rows:
-        i, j = ys.index(r[y]), xs.index(r[x])
-        if not math.isnan(grid[i, j]):
-            raise SweepError(f"robustness map: two rows at {x} = {r[x]}, {y} = {r[y]}")
-        ok = r.get("status") == "ok" and r.get(value) is not None
-        grid[i, j] = abs(float(r[value])) if ok else np.inf
-    grid[np.isinf(grid)] = np.nan
-    fig, ax = plt.subplots(figsize=(1.2 * len(xs) + 3.0, 0.8 * len(ys) + 2.0))
-    im = ax.imshow(grid, origin="lower", cmap="viridis", aspect="auto")
-    ax.set_xticks(range(len(xs)), [f"{v:.4g}" if isinstance(v, float) else str(v) for v in xs])
-    ax.set_yticks(range(len(ys)), [f"{v:.4g}" if isinstance(v, float) else str(v) for v in ys])
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
-    for (i, j), v in np.ndenumerate(grid):
-        ax.text(j, i, "error" if np.isnan(v) else f"{v:.3g}", ha="center", va="center",
-                color="w" if np.isnan(v) or v < np.nanmean(grid) else "k", fontsize=8)  # fmt: skip
-    if tolerance is not None and np.nanmin(grid) < tolerance < np.nanmax(grid):
-        ax.contour(grid, levels=[tolerance], colors="r", linewidths=1.5)
-    fig.colorbar(im, ax=ax, label=f"|{value}|")
-    ax.set_title(title or f"|{value}| over {x} x {y}")
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
-
 
 # -------------------------------------------------------------------------------- CLI
 
