@@ -115,7 +115,8 @@ def nominal(dt: float) -> dict[tuple[str, str], dict[str, float]]:
 
 
 def frontier_rows(nom: dict[tuple[str, str], dict[str, float]]) -> None:
-    from dcv_control.apps.frontier import free_response, frontier, pulse_response
+    from dcv_control.apps.frontier_lp import frontier
+    from dcv_control.apps.frontier_response import free_response, pulse_response
 
     print("\n| sign | Umax (N) | frontier least abs b_L(20), t0 = 0 (m) | least Umax for 0 (N) "
           "| law abs b_L(20) (m) | law Umax / least Umax |\n|---|---|---|---|---|---|")  # fmt: skip

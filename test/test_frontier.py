@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from dcv_control.apps import frontier as fr
+from dcv_control.apps import frontier_response
 
 HORIZON = 20.0
 
@@ -88,8 +89,8 @@ def test_time_invariance_two_pulses(
     for j in (37, 411):
         inputs = np.zeros(sched.n_intervals)
         inputs[j] = 1.0
-        plant = fr._open_loop_plant(coarse, from_rest=True)
-        trace = fr._run_nodes(plant, fr._step_forces(sched, inputs))
+        plant = frontier_response._open_loop_plant(coarse, from_rest=True)
+        trace = frontier_response._run_nodes(plant, frontier_response._step_forces(sched, inputs))
         shifted = np.zeros_like(trace)
         shifted[j * m :] = resp.h[: trace.size - j * m]
         scale = float(np.max(np.abs(resp.h)))
