@@ -25,26 +25,61 @@ Every number of the report is computed here or in the report module: the model f
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from dcv_control.core.model import PAPER_GAINS, PAYLOAD_TOLERANCE_M
+from dcv_control.apps.reproduction_cases import (
+    BASE_A_D,
+    CONTROLS,
+    DISTURBANCES,
+    K_BELOW,
+    K_SCAN,
+    K_STEP_OFF,
+    PAPER,
+    SIGNS,
+    Case,
+    PaperClaims,
+    Plan,
+    ReproductionError,
+    Trace,
+    fitted_case,
+    matrix_cases,
+    seed_cases,
+    sweep_cases,
+    trace_from_row,
+)
+from dcv_control.apps.reproduction_format import fmt, fmt_rate, fmt_short, fmt_t, markdown_table
+from dcv_control.apps.reproduction_metrics import (
+    PairMetrics,
+    Stats,
+    affine_residual,
+    crossing_amplitude,
+    decimation_indices,
+    eval_quadratic,
+    fit_amplitude,
+    pair_metrics,
+    quadratic_in_amplitude,
+    stats,
+    tail_max_abs,
+    tail_mean_ratio,
+    time_below,
+)
+from dcv_control.apps.reproduction_model import ModelFacts, model_facts, paper_gain_check
 
 if TYPE_CHECKING:
-    from dcv_control.core.config import Scenario
     from dcv_plant_sim.apps.runner import RunResult
 
 __all__ = [
     "BASE_A_D",
     "CONTROLS",
     "DISTURBANCES",
+    "K_BELOW",
+    "K_SCAN",
     "PAPER",
     "SIGNS",
     "Case",
@@ -54,6 +89,7 @@ __all__ = [
     "PaperClaims",
     "Plan",
     "ReproductionError",
+    "SeedGroup",
     "SignedFit",
     "Stats",
     "Study",
@@ -80,125 +116,11 @@ __all__ = [
     "trace_columns",
 ]
 
+
 FloatArray = NDArray[np.float64]
-
-SIGNS: tuple[str, ...] = ("paper", "passive")
-DISTURBANCES: tuple[str, ...] = ("off", "per_mass", "literal")
-CONTROLS: tuple[str, ...] = ("off", "paper")
-BASE_A_D = 400.0
-BASE_PHASE = math.pi
-#: Keep every DECIMATE-th sample of a run's series (and the last one).
-DECIMATE = 5
-#: The force's tail: max |U| over the last min(U_TAIL_S, U_TAIL_FRACTION T) seconds.
-U_TAIL_S = 2.0
-U_TAIL_FRACTION = 0.25
-#: The energy ratio's tail: the last min(E_TAIL_S, E_TAIL_FRACTION T) seconds.
-E_TAIL_S = 5.0
-E_TAIL_FRACTION = 0.25
-#: FIT 2 scans k = A_D / 400 on geomspace(*K_SCAN), then steps off the bisection edge
-#: by a factor 1 + K_STEP_OFF; "just below" the fit is k / K_BELOW.
-K_SCAN: tuple[float, float, int] = (1e-5, 1.0, 121)
-K_STEP_OFF = 1e-3
-K_BELOW = 1.002
-
-
-class ReproductionError(ValueError):
-    """A run of the study did not produce its row (it raised in the sweep)."""
-
-
-@dataclass(frozen=True)
-class PaperClaims:
-    """The paper's Section 6 numbers (the only numbers of the study typed by hand).
-
-    Attributes
-    ----------
-    bL_closed, bL_open : b_L(horizon) closed / open loop (m).
-    t_below : time from which the closed-loop energy is below the open loop (s).
-    A_D_fail : amplitude at which suppression fails.
-    horizon : simulated time of the claims (s).
-    dt, dx : the paper's finite-difference steps (s, m).
-    """
-
-    bL_closed: float = -0.77
-    bL_open: float = -4.11
-    t_below: float = 5.5
-    A_D_fail: float = 1200.0
-    horizon: float = 20.0
-    dt: float = 1.0e-3
-    dx: float = 0.1
-
-
-PAPER = PaperClaims()
 
 
 # ----------------------------------------------------------------------------- runs
-
-
-@dataclass(frozen=True, order=True)
-class Case:
-    """One simulation: payload sign, disturbance convention, control law, amplitude, seed."""
-
-    sign: str = "paper"
-    disturbance: str = "per_mass"  # off | per_mass | literal
-    control: str = "paper"  # a registered law name; off is the open loop
-    A_D: float = BASE_A_D
-    seed: int = 1
-    phase: float = BASE_PHASE
-
-    def label(self) -> str:
-        """Short human-readable label."""
-        loop = "open" if self.control == "off" else f"closed ({self.control})"
-        return (
-            f"{self.sign}/{self.disturbance}/{loop}/A_D={self.A_D:g}/seed={self.seed}"
-            f"/phase={self.phase:.3g}"
-        )
-
-    def point(self) -> dict[str, Any]:
-        """The case as a sweep point (flat parameter names, ``control`` = the law)."""
-        enabled = self.disturbance != "off"
-        point: dict[str, Any] = {
-            "model.payload_sign": self.sign,
-            "disturbance.enabled": enabled,
-            "disturbance.A_D": float(self.A_D),
-            "disturbance.seed": int(self.seed),
-            "disturbance.phase": float(self.phase),
-            "control": self.control,
-        }
-        if enabled:
-            point["disturbance.scale"] = self.disturbance
-        return point
-
-
-@dataclass
-class Trace:
-    """Decimated time series and end values of one run."""
-
-    case: Case
-    t: FloatArray
-    b_L: FloatArray
-    energy: FloatArray
-    force: FloatArray
-    bL_end: float
-    E_end: float
-    U_max: float
-    U_tail_max: float
-    status: int
-    nonfinite_forces: int
-    cpu_s: float
-
-
-def decimation_indices(n: int, every: int = DECIMATE) -> NDArray[np.intp]:
-    """Every ``every``-th of ``n`` sample indices, the last one always included."""
-    idx = np.arange(0, n, every)
-    if idx[-1] != n - 1:
-        idx = np.append(idx, n - 1)
-    return idx
-
-
-def tail_max_abs(t: FloatArray, x: FloatArray) -> float:
-    """max |x| over the last min(U_TAIL_S, U_TAIL_FRACTION t_end) seconds."""
-    tail = t >= t[-1] - min(U_TAIL_S, U_TAIL_FRACTION * t[-1])
-    return float(np.max(np.abs(x[tail])))
 
 
 def trace_columns(result: RunResult) -> dict[str, Any]:
@@ -214,94 +136,13 @@ def trace_columns(result: RunResult) -> dict[str, Any]:
     }
 
 
-def trace_from_row(case: Case, row: dict[str, Any], series: dict[str, Any]) -> Trace:
-    """The :class:`Trace` of a sweep row and its series."""
-    if row.get("status") == "error" or not series:
-        raise ReproductionError(f"run {case.label()} gave no result: {row.get('error')}")
-    return Trace(
-        case=case,
-        t=series["t"],
-        b_L=series["b_L"],
-        energy=series["energy"],
-        force=series["force"],
-        bL_end=float(row["payload_displacement_final_m"]),
-        E_end=float(row["cable_energy_final_J"]),
-        U_max=float(row["force_max_abs_N"]),
-        U_tail_max=float(row["force_tail_max_abs_N"]),
-        status=int(row["exit_status"]),
-        nonfinite_forces=int(row["nonfinite_forces"]),
-        cpu_s=float(row.get("cpu_s", 0.0)),
-    )
-
-
-@dataclass
-class Plan:
-    """What to run (full study or quick smoke run) and where the runs are kept.
-
-    Attributes
-    ----------
-    quick : short runs on a coarse grid (not the study).
-    duration : run length T (s).
-    dt : time step (s); None: the params file's ``sim.dt`` (paper grid, N = 2028).
-    seeds, sweep : disturbance seeds and the A_D sweep.
-    runs_dir : the sweep directory (rows and series; a second call resumes).
-    params : params YAML files (empty: the installed ``dcv_paper.yaml``).
-    workers : Dask worker processes of the LocalCluster (when ``scheduler`` is None).
-    scheduler : address of a running Dask scheduler; None: :func:`compute_study` starts
-        one LocalCluster for both stages.
-    progress : show the sweep's progress bar.
-    """
-
-    quick: bool
-    duration: float
-    dt: float | None
-    seeds: list[int]
-    sweep: list[float]
-    runs_dir: Path
-    params: tuple[str, ...] = ()
-    workers: int = 2
-    scheduler: str | None = None
-    progress: bool = False
-
-    @classmethod
-    def standard(cls, quick: bool, runs_dir: Path, **kw: Any) -> Plan:
-        """The study (T = 20 s, paper grid, 20 seeds) or its --quick smoke run."""
-        if quick:
-            return cls(True, 4.0, 0.01, [1, 2, 3], [400.0, 1200.0], runs_dir, **kw)
-        return cls(False, 20.0, None, list(range(1, 21)), [400.0, 800.0, 1200.0, 1600.0],
-                   runs_dir, **kw)  # fmt: skip
-
-    @property
-    def tail_window(self) -> float:
-        """The window of the energy ratio (s)."""
-        return min(E_TAIL_S, E_TAIL_FRACTION * self.duration)
-
-    @property
-    def force_tail(self) -> float:
-        """The window of the force tail (s)."""
-        return min(U_TAIL_S, U_TAIL_FRACTION * self.duration)
-
-    def base_params(self) -> dict[str, Any]:
-        """The flat parameters every case starts from (``sim.dt`` replaced if given)."""
-        from dcv_control.core.config import load_params_files
-
-        base = load_params_files(list(self.params) or None)
-        return base if self.dt is None else base | {"sim.dt": float(self.dt)}
-
-    def scenario(self, case: Case) -> Scenario:
-        """The validated scenario of ``case``."""
-        from dcv_control.apps.sweep import effective_params
-        from dcv_control.core.config import scenario_from_params
-
-        return scenario_from_params(effective_params(self.base_params(), case.point()))
-
-
 def run_cases(plan: Plan, cases: Iterable[Case]) -> dict[Case, Trace]:
     """Run the distinct ``cases`` (closed loops first) through the sweep engine.
 
     Cases with a row in ``plan.runs_dir`` are read back, not rerun.
     """
-    from dcv_control.apps.sweep import SweepSpec, read_series, run_sweep
+    from dcv_control.apps.sweep import SweepSpec, run_sweep
+    from dcv_control.apps.sweep_store import read_series
 
     todo = sorted(set(cases), key=lambda c: (c.control == "off", c))
     dt = {} if plan.dt is None else {"sim.dt": float(plan.dt)}
@@ -318,367 +159,6 @@ def run_cases(plan: Plan, cases: Iterable[Case]) -> dict[Case, Trace]:
         c: trace_from_row(c, row, read_series(plan.runs_dir, row))
         for c, row in zip(todo, result.rows, strict=True)
     }
-
-
-# ---------------------------------------------------------------------------- cases
-
-
-def matrix_cases(plan: Plan) -> list[Case]:
-    """Study 1."""
-    return [Case(sign=s, disturbance=d, control=c) for s in SIGNS for d in DISTURBANCES
-            for c in CONTROLS]  # fmt: skip
-
-
-def sweep_cases(plan: Plan) -> list[Case]:
-    """Study 2."""
-    return [
-        Case(sign=s, disturbance="per_mass", control=c, A_D=a)
-        for s in SIGNS
-        for c in CONTROLS
-        for a in plan.sweep
-    ]
-
-
-def seed_cases(plan: Plan) -> list[Case]:
-    """Study 3, the A_D = 0 open-loop runs of the fits, the A_D = 0, 800 runs of FIT 2."""
-    cases = [
-        Case(sign=s, disturbance="per_mass", control=c, seed=k)
-        for s in SIGNS
-        for c in CONTROLS
-        for k in plan.seeds
-    ]
-    cases += [Case(sign=s, control="off", seed=plan.seeds[0], A_D=0.0) for s in SIGNS]
-    cases += [Case(sign="paper", control="off", seed=k, A_D=0.0) for k in plan.seeds]
-    cases += [Case(control=c, A_D=a) for c in CONTROLS for a in (0.0, 2.0 * BASE_A_D)]
-    return cases
-
-
-def fitted_case(a_fit: float, **kw: Any) -> Case:
-    """Case at a fitted signed amplitude (negative -> |A_D| with phase + pi)."""
-    phase = BASE_PHASE if a_fit >= 0.0 else BASE_PHASE + math.pi
-    return Case(disturbance="per_mass", A_D=abs(a_fit), phase=phase, **kw)
-
-
-# -------------------------------------------------------------------------- metrics
-
-
-def time_below(t: FloatArray, e_closed: FloatArray, e_open: FloatArray) -> float | None:
-    """Earliest t* such that E_closed(s) < E_open(s) for every sample s >= t*.
-
-    None if the closed-loop energy is not below the open-loop energy at the last sample.
-    """
-    below = np.asarray(e_closed) < np.asarray(e_open)
-    if below.size == 0 or not below[-1]:
-        return None
-    not_below = np.flatnonzero(~below)
-    if not_below.size == 0:
-        return float(t[0])
-    return float(t[not_below[-1] + 1])
-
-
-def tail_mean_ratio(
-    t: FloatArray, e_closed: FloatArray, e_open: FloatArray, window: float
-) -> float:
-    """mean(E_closed) / mean(E_open) over the last ``window`` seconds."""
-    m = np.asarray(t) >= t[-1] - window
-    return float(np.mean(e_closed[m]) / np.mean(e_open[m]))
-
-
-def fit_amplitude(b_zero: float, b_base: float, target: float, base: float = BASE_A_D) -> float:
-    """A_D with b_L(T; A_D) = target, from the affine map through (0, b_zero), (base, b_base).
-
-    The result may be negative: a negative amplitude is the same as a phase shift of pi.
-
-    Raises
-    ------
-    ZeroDivisionError
-        If b_L(T) does not depend on A_D.
-    """
-    slope = (b_base - b_zero) / base
-    if slope == 0.0:
-        raise ZeroDivisionError("b_L(T) does not depend on A_D")
-    return (target - b_zero) / slope
-
-
-def affine_residual(x: Sequence[float], y: Sequence[float]) -> float:
-    """Largest |residual| / max|y| of the least-squares line through (x, y)."""
-    xa, ya = np.asarray(x, float), np.asarray(y, float)
-    coef = np.polyfit(xa, ya, 1)
-    return float(np.max(np.abs(np.polyval(coef, xa) - ya)) / max(np.max(np.abs(ya)), 1e-300))
-
-
-def quadratic_in_amplitude(e0: FloatArray, e1: FloatArray, e2: FloatArray) -> FloatArray:
-    """Coefficients (3, n) of E(k) = c0 + c1 k + c2 k^2 from E at k = 0, 1, 2 (k = A_D/400).
-
-    Exact for a linear system: the energy is a quadratic form of a state affine in k.
-    """
-    c0 = np.asarray(e0, float)
-    c2 = 0.5 * (np.asarray(e2, float) - 2.0 * np.asarray(e1, float) + c0)
-    c1 = np.asarray(e1, float) - c0 - c2
-    return np.vstack([c0, c1, c2])
-
-
-def eval_quadratic(coef: FloatArray, k: float) -> FloatArray:
-    """E(k) from :func:`quadratic_in_amplitude` coefficients."""
-    out: FloatArray = coef[0] + k * coef[1] + k * k * coef[2]
-    return out
-
-
-def crossing_amplitude(
-    t: FloatArray,
-    coef_closed: FloatArray,
-    coef_open: FloatArray,
-    target: float,
-    k_grid: FloatArray,
-) -> float | None:
-    """Smallest k on ``k_grid`` (refined by bisection) at which t*(k) >= ``target``.
-
-    t*(k) is :func:`time_below` of the interpolated closed- and open-loop energies; a k with
-    no crossing at all (closed loop never below) counts as t* = infinity.
-    """
-
-    def late(k: float) -> bool:
-        tb = time_below(t, eval_quadratic(coef_closed, k), eval_quadratic(coef_open, k))
-        return tb is None or tb >= target
-
-    prev = None
-    for k in k_grid:
-        if late(float(k)):
-            if prev is None:
-                return float(k)
-            lo, hi = prev, float(k)
-            for _ in range(40):
-                mid = 0.5 * (lo + hi)
-                lo, hi = (lo, mid) if late(mid) else (mid, hi)
-            return hi
-        prev = float(k)
-    return None
-
-
-@dataclass(frozen=True)
-class Stats:
-    """Summary of a sample; ``within_tol`` is the fraction with |x| <= the tolerance."""
-
-    n: int
-    mean: float
-    std: float
-    minimum: float
-    median: float
-    maximum: float
-    within_tol: float
-
-
-def stats(values: Sequence[float], tolerance: float = PAYLOAD_TOLERANCE_M) -> Stats:
-    """Mean, sample std, min, median, max and fraction within ``tolerance``."""
-    v = np.asarray(values, float)
-    return Stats(
-        n=int(v.size),
-        mean=float(v.mean()),
-        std=float(v.std(ddof=1)) if v.size > 1 else 0.0,
-        minimum=float(v.min()),
-        median=float(np.median(v)),
-        maximum=float(v.max()),
-        within_tol=float(np.mean(np.abs(v) <= tolerance)),
-    )
-
-
-@dataclass(frozen=True)
-class PairMetrics:
-    """Open/closed comparison numbers of one configuration."""
-
-    bL_open: float
-    bL_closed: float
-    E_open: float
-    E_closed: float
-    t_below: float | None
-    ratio: float
-    U_max: float
-    U_tail: float
-    ok: bool
-
-    @property
-    def within(self) -> bool:
-        """The closed loop ends within the payload tolerance."""
-        return abs(self.bL_closed) <= PAYLOAD_TOLERANCE_M
-
-
-def pair_metrics(ol: Trace, cl: Trace, window: float) -> PairMetrics:
-    """Compare the open-loop run ``ol`` with the closed-loop run ``cl``."""
-    return PairMetrics(
-        bL_open=ol.bL_end,
-        bL_closed=cl.bL_end,
-        E_open=ol.E_end,
-        E_closed=cl.E_end,
-        t_below=time_below(cl.t, cl.energy, ol.energy),
-        ratio=tail_mean_ratio(cl.t, cl.energy, ol.energy, window),
-        U_max=cl.U_max,
-        U_tail=cl.U_tail_max,
-        ok=(cl.status == 0 and ol.status == 0 and cl.nonfinite_forces == 0),
-    )
-
-
-# ----------------------------------------------------------------------- formatting
-
-
-def fmt(x: float | int | str | None, digits: int = 4) -> str:
-    """Compact number: ``digits`` significant figures, '-' for None, 'non-finite' for nan/inf."""
-    if x is None:
-        return "-"
-    if isinstance(x, str):
-        return x
-    if isinstance(x, (bool, np.bool_)):
-        return "yes" if x else "no"
-    if isinstance(x, (int, np.integer)):
-        return str(int(x))
-    xf = float(x)
-    if not math.isfinite(xf):
-        return "non-finite"
-    if xf == 0.0:
-        return "0"
-    s = f"{xf:.{digits}g}" if 1e-3 <= abs(xf) < 1e4 else f"{xf:.{max(digits - 1, 1)}e}"
-    return _short_exponent(s)
-
-
-def _short_exponent(s: str) -> str:
-    """``2.9e+06`` -> ``2.9e6``."""
-    if "e" not in s:
-        return s
-    mant, exp = s.split("e")
-    return f"{mant}e{int(exp)}"
-
-
-def fmt_t(x: float | None) -> str:
-    """A crossing time t*: 'never' when the closed loop does not end below the open loop."""
-    return "never" if x is None else fmt(x)
-
-
-def fmt_short(x: Any) -> str:
-    """Shortest form with at most three significant figures (scalar or 1 x 1 array):
-    ``-2.9e6``, ``8.57e5``, ``0.05``, ``1e-5``, ``0``."""
-    return _short_exponent(f"{float(np.asarray(x).reshape(-1)[0]):.3g}")
-
-
-def markdown_table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
-    """A GitHub markdown table; cells are formatted with :func:`fmt`."""
-    if any(len(r) != len(headers) for r in rows):
-        raise ValueError("every row must have one cell per header")
-    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
-    for r in rows:
-        cells = [fmt(c) if not isinstance(c, str) else c for c in r]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
-
-
-def fmt_rate(rate: float) -> str:
-    """A rate with its sign and unit, e.g. ``+0.00721 1/s``."""
-    return f"{'+' if rate > 0 else ''}{fmt(rate, 3)} 1/s"
-
-
-# ---------------------------------------------------------------------- model facts
-
-
-@dataclass(frozen=True)
-class ModelFacts:
-    """The model's numbers the report quotes (computed, none typed).
-
-    Attributes
-    ----------
-    scenario : the params file's scenario (paper sign, disturbance as in the file).
-    mode_rate : payload sign -> Re s of the slowest open-loop mode (1/s;
-        :func:`dcv_plant_sim.core.modes.mode_table`).
-    f1_bounds : the open interval of F1 valid for both signs.
-    ahat1_paper : Ahat1 with the paper's gains, paper sign (1/s).
-    kernel_exponent : int_0^1 J2(y, y) dy of the paper's gains (paper sign): Kbar2 grows
-        like e^kernel_exponent.
-    pde_rate : the target system's decay-rate bound (1/s), whatever the gains.
-    crane_kinetic, payload_kinetic : M0 X(0)^2 / 2, M_L Y(0)^2 / 2 (J).
-    wave_speed : c = sqrt(T0 / rho) (m/s).
-    pq : |p q|, the product of the end reflections.
-    """
-
-    scenario: Scenario
-    mode_rate: dict[str, float]
-    f1_bounds: tuple[float, float]
-    ahat1_paper: float
-    kernel_exponent: float
-    pde_rate: float
-    crane_kinetic: float
-    payload_kinetic: float
-    wave_speed: float
-    pq: float
-
-    def amplitudes(self, A_D: float | None = None) -> Any:
-        """Disturbance amplitudes at P0 (``disturbances.DisturbanceAmplitudes``)."""
-        from dcv_plant_sim.core.disturbances import amplitudes
-
-        dist = self.scenario.disturbance
-        dist = dist if A_D is None else replace(dist, A_D=float(A_D))
-        return amplitudes(dist, self.scenario.physical)
-
-    def phase_rate(self, t: float) -> float:
-        """d(phase of the drag)/dP = 4 pi S_t t / R_D at time t (rad per m/s)."""
-        return 4.0 * math.pi * self.scenario.disturbance.S_t * t / self.scenario.physical.R_D
-
-
-def _signed(scenario: Scenario, sign: str) -> Scenario:
-    return replace(scenario, payload_sign=sign)  # type: ignore[arg-type]
-
-
-def _f1_bounds(scenario: Scenario) -> tuple[float, float]:
-    from dcv_control.core.model import scalar_gain_bounds
-
-    lo, hi = -math.inf, math.inf
-    for sign in SIGNS:
-        relation, bound = scalar_gain_bounds(_signed(scenario, sign).system)["F1"]
-        lo, hi = (max(lo, bound), hi) if relation == ">" else (lo, min(hi, bound))
-    return float(lo), float(hi)
-
-
-def _kernel_exponent(scenario: Scenario) -> float:
-    from dcv_control.core.controller_kernels import solve_controller_kernels
-
-    kern = solve_controller_kernels(scenario.system, PAPER_GAINS, scenario.grid.N)
-    return float(np.trapezoid(np.diag(kern.J2), dx=1.0 / scenario.grid.N))
-
-
-def model_facts(scenario: Scenario) -> ModelFacts:
-    """The :class:`ModelFacts` of ``scenario`` (paper sign)."""
-    from dcv_control.core.controller import pde_target_rate
-    from dcv_control.core.model import design_matrices
-    from dcv_plant_sim.core.modes import mode_table
-    from dcv_plant_sim.core.plant import paper_initial_state
-
-    phys, system = scenario.physical, scenario.system
-    x0 = paper_initial_state(scenario)
-    return ModelFacts(
-        scenario=scenario,
-        mode_rate={s: float(mode_table(phys, s, s).refined[0].real) for s in SIGNS},  # type: ignore[arg-type]
-        f1_bounds=_f1_bounds(scenario),
-        ahat1_paper=float(design_matrices(system, PAPER_GAINS).Ahat1[0, 0]),
-        kernel_exponent=_kernel_exponent(scenario),
-        pde_rate=pde_target_rate(system),
-        crane_kinetic=0.5 * phys.M0 * x0.X**2,
-        payload_kinetic=0.5 * phys.ML * x0.Y**2,
-        wave_speed=scenario.constants.wave_speed,
-        pq=abs(system.p * system.q),
-    )
-
-
-def paper_gain_check(plan: Plan) -> list[tuple[str, str]]:
-    """Try the paper's gain set for each sign; the error each raises."""
-    from dcv_control.core.controller import Controller
-
-    out = []
-    for sign in SIGNS:
-        sc = plan.scenario(Case(sign=sign, disturbance="off"))
-        try:
-            Controller(sc.system, sc.grid, PAPER_GAINS)
-            msg = "accepted"
-        except Exception as exc:
-            text = " ".join(str(exc).split())
-            msg = f"{type(exc).__name__}: {text[:220]}{'...' if len(text) > 220 else ''}"
-        out.append((sign, msg.replace("|", "/")))
-    return out
 
 
 # ----------------------------------------------------------------------------- fits
