@@ -69,34 +69,49 @@ value is wrong by b, the measured velocity carries the constant bias b; the erro
 converges (with the same rates) to a constant offset proportional to b instead of zero and
 the displacement estimate drifts linearly (measured numbers: ``docs/observer.md``).
 
+The parts: the estimate types (:mod:`~dcv_control.core.observer_estimate`), the design
+built once (:mod:`~dcv_control.core.observer_design`: injection gains, predictor profiles)
+and the literal form (:mod:`~dcv_control.core.observer_literal`); this module runs the
+observer and the predictor and keeps every name importable from here.
+
 Nothing here imports ROS.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from dcv_control.core import characteristic_kernel, design_cache
-from dcv_control.core.discretisation import (
-    RowStepper,
-    SandwichState,
-    StepCoefficients,
-    sandwich_step,
-)
 from dcv_control.core.grid import CharacteristicGrid
 from dcv_control.core.model import (
     PAPER_PAYLOAD_VELOCITY_AT_START,
     Gains,
-    ModelError,
     SandwichedSystem,
     design_matrices,
 )
+from dcv_control.core.observer_design import (
+    TAU_RELATIVE_TOLERANCE,
+    InjectionGains,
+    _check_arguments,
+    _check_initial,
+    _zero_state,
+    injection_gains,
+    predictor_profiles,
+)
+from dcv_control.core.observer_estimate import (
+    ESTIMATE_SCALARS,
+    DelayedEstimate,
+    Estimate,
+    FloatArray,
+    ObserverError,
+)
 from dcv_control.core.observer_kernels import ObserverKernels
+from dcv_control.core.observer_literal import literal_sensor_end_map
+from dcv_control.core.row_stepper import RowStepper
+from dcv_control.core.sandwich_state import SandwichState
+from dcv_control.core.step_coefficients import StepCoefficients
 
 __all__ = [
     "ESTIMATE_SCALARS",
@@ -110,198 +125,6 @@ __all__ = [
     "injection_gains",
     "literal_sensor_end_map",
 ]
-
-FloatArray = NDArray[np.float64]
-
-#: The paper's initial payload velocity Y(0) = (z(1,0) + w(1,0)) / 2 = -2 m/s (Section 6.3.1).
-#: Largest allowed relative mismatch between system.tau and grid.tau.
-TAU_RELATIVE_TOLERANCE = 1.0e-9
-#: Number of fixed header entries of :meth:`Estimate.as_array`.
-#: Scalars before z in :meth:`Estimate.as_array` (t, X, Y, b_L^).
-ESTIMATE_SCALARS = 4
-
-
-class ObserverError(ModelError):
-    """An observer argument (system/grid pair, initial estimate, sample, call order) is invalid."""
-
-
-@dataclass(slots=True)
-class Estimate:
-    """Observer estimate of the current-time state at t_k (a snapshot: treat as read-only).
-
-    Attributes
-    ----------
-    t : time t_k (s).
-    X : crane velocity estimate (m/s).
-    Y : payload velocity estimate (m/s).
-    b_L_hat : payload displacement estimate (m).
-    z, w : (N+1,) Riemann variables on the nodes x_i = i / N (m/s).
-    v : (n_delay+1,) delay line v^(1 + l / n_delay) = C1 Y^(t_k - l dt), l = 0..n_delay (m/s).
-    wave_speed : c = sqrt(T0 / rho) (m/s), for the physical fields.
-
-    Array layout of :meth:`as_array` (std_msgs/Float64MultiArray)::
-
-        [t, X, Y, b_L_hat, z_0 .. z_N, w_0 .. w_N, v_0 .. v_nd]
-
-    length 4 + 2 (N + 1) + n_delay + 1.
-    """
-
-    t: float
-    X: float
-    Y: float
-    b_L_hat: float
-    z: FloatArray
-    w: FloatArray
-    v: FloatArray
-    wave_speed: float
-
-    @property
-    def u_t(self) -> FloatArray:
-        """Cable velocity u_t = (z + w) / 2 on the nodes (m/s), shape (N+1,)."""
-        return np.asarray(0.5 * (self.z + self.w), dtype=np.float64)
-
-    @property
-    def u_x(self) -> FloatArray:
-        """Cable slope u_x = (w - z) / (2 c) on the nodes (dimensionless), shape (N+1,)."""
-        return np.asarray((self.w - self.z) / (2.0 * self.wave_speed), dtype=np.float64)
-
-    def as_array(self) -> FloatArray:
-        """Flat float64 array ``[t, X, Y, b_L_hat, z_0..z_N, w_0..w_N, v_0..v_nd]``."""
-        head = np.array([self.t, self.X, self.Y, self.b_L_hat])
-        return np.concatenate([head, self.z, self.w, self.v])
-
-    @classmethod
-    def from_array(cls, data: FloatArray, *, N: int, wave_speed: float) -> Estimate:
-        """Inverse of :meth:`as_array`.
-
-        Parameters
-        ----------
-        data : flat array of length 4 + 2 (N + 1) + n_delay + 1 (n_delay >= 0).
-        N : number of cells.
-        wave_speed : c (m/s), > 0.
-
-        Raises
-        ------
-        ObserverError
-            If the length does not fit N or wave_speed is not positive.
-        """
-        arr = np.asarray(data, dtype=np.float64).reshape(-1)
-        if not (math.isfinite(wave_speed) and wave_speed > 0.0):
-            raise ObserverError(f"wave_speed = {wave_speed!r} m/s must be positive")
-        nv = arr.size - ESTIMATE_SCALARS - 2 * (N + 1)
-        if N < 1 or nv < 1:
-            raise ObserverError(
-                f"estimate array of length {arr.size} is too short for N = {N} "
-                f"(needs at least {ESTIMATE_SCALARS + 2 * (N + 1) + 1})"
-            )
-        o = ESTIMATE_SCALARS
-        return cls(
-            t=float(arr[0]),
-            X=float(arr[1]),
-            Y=float(arr[2]),
-            b_L_hat=float(arr[3]),
-            z=arr[o : o + N + 1].copy(),
-            w=arr[o + N + 1 : o + 2 * (N + 1)].copy(),
-            v=arr[o + 2 * (N + 1) :].copy(),
-            wave_speed=float(wave_speed),
-        )
-
-
-@dataclass(frozen=True)
-class DelayedEstimate:
-    """State of the tau-delayed observer (estimate of the state at t_j = t_k - tau).
-
-    Attributes
-    ----------
-    j : delayed step index (-1 before the first sample).
-    t : t_j (s).
-    state : copy of (X^, Y^, z^, w^) at t_j.
-    epsilon : innovation eps_j (= ztilde_j(1) nominally), m/s.
-    y_tilde : innovation C1 (Y_meas_j - Y^_j), m/s.
-    Y_meas : payload velocity integrated from the accelerometer, at t_j (m/s).
-    """
-
-    j: int
-    t: float
-    state: SandwichState
-    epsilon: float
-    y_tilde: float
-    Y_meas: float
-
-
-@dataclass(frozen=True)
-class InjectionGains:
-    """The scalar-case injection gains of the delayed observer.
-
-    Attributes
-    ----------
-    h1 : q1 K1(1) (X^ rate per unit eps).
-    h2 : (N+1,) -q1 phi(x, 1) (z^ source per unit eps).
-    h3 : (N+1,) -q1 psi(x, 1) (w^ source per unit eps).
-    h4_eps, h4_y : q and 1 (w^(1) offset per unit eps and per unit ytilde).
-    gamma1 : L1 (Y^ rate per unit ytilde).
-    """
-
-    h1: float
-    h2: FloatArray
-    h3: FloatArray
-    h4_eps: float
-    h4_y: float
-    gamma1: float
-
-
-def injection_gains(
-    system: SandwichedSystem, gains: Gains, kernels: ObserverKernels
-) -> InjectionGains:
-    """Injection gains for n = m = 1 from the kernels (signs derived in docs/observer.md)."""
-    q1 = system.q1
-    return InjectionGains(
-        h1=float(q1 * kernels.K1_at_1[0]),
-        h2=-q1 * kernels.phi_at_y1,
-        h3=-q1 * kernels.psi_at_y1,
-        h4_eps=float(system.q),
-        h4_y=1.0,
-        gamma1=float(gains.L1[0, 0]),
-    )
-
-
-def _zero_state(N: int) -> SandwichState:
-    return SandwichState(X=0.0, Y=0.0, z=np.zeros(N + 1), w=np.zeros(N + 1))
-
-
-def _flat(s: SandwichState) -> FloatArray:
-    return np.concatenate([[s.X, s.Y], s.z, s.w])
-
-
-def _check_arguments(
-    system: SandwichedSystem, grid: CharacteristicGrid, velocity: float, position: float
-) -> None:
-    """The delay on the grid, and finite start values (ObserverError naming them)."""
-    if abs(system.tau - grid.tau) > TAU_RELATIVE_TOLERANCE * max(grid.tau, 1e-300):
-        raise ObserverError(
-            f"system.tau = {system.tau!r} s must equal the grid's effective delay "
-            f"grid.tau = {grid.tau!r} s (n_delay = {grid.n_delay} steps)"
-        )
-    if grid.n_delay < 1:
-        raise ObserverError(f"grid.n_delay = {grid.n_delay} must be at least 1 step")
-    for name, value in (
-        ("payload_velocity_at_start", velocity),
-        ("payload_position_at_start", position),
-    ):
-        if not math.isfinite(float(value)):
-            raise ObserverError(f"{name} = {value!r} must be finite")
-
-
-def _check_initial(initial: SandwichState, N: int) -> None:
-    """Shapes (N+1,) and finite values of an initial estimate."""
-    for name, arr in (("initial.z", initial.z), ("initial.w", initial.w)):
-        a = np.asarray(arr)
-        if a.shape != (N + 1,):
-            raise ObserverError(f"{name} has shape {a.shape}, expected ({N + 1},)")
-        if not np.all(np.isfinite(a)):
-            raise ObserverError(f"{name} must be finite")
-    if not (math.isfinite(initial.X) and math.isfinite(initial.Y)):
-        raise ObserverError("initial.X and initial.Y must be finite")
 
 
 class Observer:
@@ -362,65 +185,10 @@ class Observer:
         if initial is None:
             initial = _zero_state(grid.N)
         _check_initial(initial, grid.N)
-        resp = self._unit_responses()
-        self._innovation_solve(resp)
-        self._propagate_profiles(resp)
+        prof = predictor_profiles(system, grid, self.coefficients, self.injections)
+        self._D, self._Minv, self._P, self._G = prof.D, prof.Minv, prof.P, prof.G
         self._init_buffers(initial)
         self._init_state()
-
-    def _unit_responses(self) -> list[SandwichState]:
-        """Unit responses of one step (zero state, U = 0): old half (t_{j-1}) and new half
-        of the injections h1..h4 and gamma1; sets ``_D`` (4, 2N+4): [X, Y, z, w]."""
-        N, inj, co = self.N, self.injections, self.coefficients
-        zero = _zero_state(N)
-        zeros = np.zeros(N + 1)
-
-        def step(**kw: Any) -> SandwichState:
-            return sandwich_step(zero, 0.0, self.system, self.grid, coefficients=co, **kw)
-
-        resp = [
-            step(z_source=(inj.h2, zeros), w_source=(inj.h3, zeros), X_input=(inj.h1, 0.0)),
-            step(Y_input=(inj.gamma1, 0.0)),
-            step(
-                z_source=(zeros, inj.h2),
-                w_source=(zeros, inj.h3),
-                X_input=(0.0, inj.h1),
-                w1_injection=inj.h4_eps,
-            ),
-            step(Y_input=(0.0, inj.gamma1), w1_injection=inj.h4_y),
-        ]
-        self._D = np.array([_flat(r) for r in resp])
-        return resp
-
-    def _innovation_solve(self, resp: list[SandwichState]) -> None:
-        """New-half responses at z(1) and Y: the 2x2 implicit innovation system, inverted."""
-        N = self.N
-        s_eps, s_y = resp[2], resp[3]
-        self._S_zN = (float(s_eps.z[N]), float(s_y.z[N]))
-        self._S_Y = (s_eps.Y, s_y.Y)
-        m11 = 1.0 + self._S_zN[0]
-        m12 = self._S_zN[1]
-        m21 = self._C1 * self._S_Y[0]
-        m22 = 1.0 + self._C1 * self._S_Y[1]
-        det = m11 * m22 - m12 * m21
-        if not (math.isfinite(det) and abs(det) > 1e-12):
-            raise ObserverError(f"innovation system is singular (det = {det!r})")
-        self._Minv = np.array([[m22, -m12], [-m21, m11]]) / det
-
-    def _propagate_profiles(self, resp: list[SandwichState]) -> None:
-        """The unit responses propagated n_delay steps ahead (``_P``) and their C1 Y traces
-        (``_G``)."""
-        nd, co = self.n_delay, self.coefficients
-        self._G = np.empty((4, nd + 1))
-        prof = []
-        for r, st in enumerate(resp):
-            cur = st
-            self._G[r, 0] = self._C1 * cur.Y
-            for m in range(1, nd + 1):
-                cur = sandwich_step(cur, 0.0, self.system, self.grid, coefficients=co)
-                self._G[r, m] = self._C1 * cur.Y
-            prof.append(_flat(cur))
-        self._P = np.array(prof)  # (4, 2N+4)
 
     def _init_buffers(self, initial: SandwichState) -> None:
         """Two buffers [x^d | x^p | v] (rows x = [X, Y, z, w], M = 2N+4 each, then the delay
@@ -759,47 +527,3 @@ class Observer:
         self.missing_samples = other.missing_samples
         self._updated = False
         self._last = other._last
-
-
-# ---------------------------------------------------------------------------- literal form
-
-
-def literal_sensor_end_map(
-    system: SandwichedSystem, grid: CharacteristicGrid, gains: Gains
-) -> FloatArray:
-    """One-step error map of the paper's observer read literally (the (Y, v) block).
-
-    The experiment of ``docs/observer.md``: ``eq:errorY``, ``eq:errorv1``, ``eq:errorv2``
-    with ``Gamma1 = e^{tau A1} L1`` and ``h5 = e^{-tau A1 (x-2)} (A1 ytilde - ytilde')``
-    (``eq:H5g5a``), ``ytilde = vtilde(2)``, ztilde(1) = 0, discretised explicitly on the
-    delay grid x_l = 1 + l / n_delay (exact shift, dt = tau / n_delay) with
-    ``ytilde'(t_k) ~ (vtilde_nd^k - vtilde_nd^{k-1}) / dt`` (the only explicit choice: the
-    equation at x = 2 does not determine v_t(2)). State
-    ``[Ytilde, vtilde_0 .. vtilde_nd, vtilde_nd^{k-1}]``; returns the (n_delay + 3)^2 matrix.
-    The isolated sensor-end pair ``v_nd^{k+1} = v_{nd-1}^k + (1 - dt A1) v_nd^k - v_nd^{k-1}``
-    has |lambda| = 1; coupled with the rest of the line the map is unstable (paper data:
-    spectral radius 1.0322 per step).
-    """
-    nd = grid.n_delay
-    dt = grid.dt
-    tau = grid.tau
-    a1 = float(system.A1[0, 0])
-    c1 = float(system.C1[0, 0])
-    g1 = math.exp(tau * a1) * float(gains.L1[0, 0])
-    n = nd + 3
-    iY, iv0, ivn, iprev = 0, 1, 1 + nd, nd + 2
-    M = np.zeros((n, n))
-    # Ytilde^{k+1} = Ytilde + dt (A1 Ytilde - Gamma1 v_nd)
-    M[iY, iY] = 1.0 + dt * a1
-    M[iY, ivn] = -dt * g1
-    # v_0^{k+1} = C1 Ytilde^{k+1}
-    M[iv0, :] = c1 * M[iY, :]
-    # v_l^{k+1} = v_{l-1}^k - dt h5_l, h5_l = e^{-tau A1 (x_l - 2)} (A1 v_nd - (v_nd - v_prev)/dt)
-    for ll in range(1, nd + 1):
-        xl = 1.0 + ll / nd
-        e = math.exp(-tau * a1 * (xl - 2.0))
-        M[iv0 + ll, iv0 + ll - 1] += 1.0
-        M[iv0 + ll, ivn] += -dt * e * a1 + e
-        M[iv0 + ll, iprev] += -e
-    M[iprev, ivn] = 1.0
-    return M
