@@ -18,6 +18,8 @@ import pytest
 
 from dcv_control.core import controller as ctl
 from dcv_control.core import controller_kernels as ck
+from dcv_control.core import controller_target as ct
+from dcv_control.core import controller_weights as cw
 from dcv_control.core import design_cache as dc
 from dcv_control.core import observer_kernels as ok
 from dcv_control.core.config import load_scenario
@@ -123,8 +125,8 @@ def test_warm_controller_and_observer_run_no_design(
     for module, name in (
         (ck, "_solve_cached"),
         (ck, "kernel_residuals"),
-        (ctl, "compute_M_max"),
-        (ctl, "precompose"),
+        (ct, "compute_M_max"),
+        (cw, "precompose"),
         (ok, "_solve"),
     ):
         _forbid(monkeypatch, module, name)
