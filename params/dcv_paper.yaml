@@ -69,6 +69,13 @@
       noise_seed: 2
       realtime_priority: 20  # realtime mode: SCHED_FIFO priority of the nodes (1-99; without root: a warning); 0 = off
       plant: linear      # plant backend: linear (the exact characteristic plant of the design model)
+      sensors: ""        # optional sensors besides the accelerometer, comma-separated: crane_state
+    observer:
+      estimator: paper   # the state estimator: paper (the paper's delay-compensated observer)
+    crane_state:         # the crane_state sensor (sim.sensors: crane_state)
+      rate: 10.0         # readings per second (Hz)
+      position_std: 0.01 # position noise (m)
+      velocity_std: 0.005  # velocity noise (m/s)
     system:
       file: ""           # a general system (params/systems/*.yaml) run by the nodes instead of the DCV; "" = the DCV
       cells: 0           # with file: grid cells N (0 = dt closest to 1 ms)

@@ -152,7 +152,9 @@ def with_control(
 
 def build_loop(scenario: Scenario) -> ClosedLoop:
     """The scenario's law (``controller.law``) and, if it reads an estimate, its observer."""
-    return ClosedLoop.for_law(scenario.law, scenario.law_context())
+    return ClosedLoop.for_law(
+        scenario.law, scenario.law_context(), estimator=scenario.observer.estimator
+    )
 
 
 def _step_count(scenario: Scenario, duration: float | None) -> int:

@@ -19,6 +19,7 @@ from typing import Any, cast
 import yaml
 
 from dcv_control.core import design_cache
+from dcv_control.core.estimators import EstimatorContext
 from dcv_control.core.grid import CharacteristicGrid, characteristic_grid, period_steps
 from dcv_control.core.laws import LawContext, law_class
 from dcv_control.core.model import (
@@ -37,8 +38,10 @@ from dcv_control.core.schema import (
     PLANT_PREFIX,
     PLANT_SCHEMA,
     SCHEMA,
+    CraneStateConfig,
     DisturbanceConfig,
     InitialConfig,
+    ObserverConfig,
     SimConfig,
     SystemConfig,
     defaults,
@@ -232,6 +235,10 @@ class Scenario:
     sim: SimConfig = field(default_factory=SimConfig)
     #: ``system.*``: a general system file the nodes run instead of the DCV ('' = none)
     general: SystemConfig = field(default_factory=SystemConfig)
+    #: ``observer.estimator``: the estimator seam's choice
+    observer: ObserverConfig = field(default_factory=ObserverConfig)
+    #: ``crane_state.*``: the crane state sensor's rate and noise
+    crane_state: CraneStateConfig = field(default_factory=CraneStateConfig)
     controller: Mapping[str, ParameterValue] = field(default_factory=lambda: defaults("controller"))
 
     @cached_property
@@ -264,6 +271,10 @@ class Scenario:
     def law(self) -> str:
         """The ``controller.law`` of this scenario."""
         return str(self.controller["controller.law"])
+
+    def estimator_context(self) -> EstimatorContext:
+        """What the scenario's estimator (``observer.estimator``) is designed from."""
+        return EstimatorContext(self.system, self.grid, self.gains)
 
     def law_context(self) -> LawContext:
         """What the scenario's law is designed from (:class:`LawContext`)."""
@@ -360,6 +371,8 @@ def scenario_from_params(
         initial=_section("initial", InitialConfig, params),
         sim=_section("sim", SimConfig, params),
         general=_section("system", SystemConfig, params),
+        observer=_section("observer", ObserverConfig, params),
+        crane_state=_section("crane_state", CraneStateConfig, params),
         controller={k: v for k, v in node_values.items() if SCHEMA[k].scope == "controller"},
     )
     check_scenario(scenario, validate_gains=validate and law_class(scenario.law).designs_on_gains)

@@ -19,14 +19,22 @@ paper's loop, a new force every step. Nothing here imports ROS or the plant.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from dcv_control.core.estimate import EstimateLike, FloatArray
+from dcv_control.core.estimators import (
+    DEFAULT_ESTIMATOR,
+    Estimator,
+    EstimatorContext,
+    make_estimator,
+)
 from dcv_control.core.laws import SAFE_FORCE, ControlLaw, LawContext, make_law
+from dcv_control.core.measurement import Measurement
 from dcv_control.core.model import PAPER_PAYLOAD_VELOCITY_AT_START
-from dcv_control.core.observer import Estimate, Observer
+from dcv_control.core.observer_estimate import Estimate
 
 __all__ = ["NO_ESTIMATE", "ClosedLoop", "LoopCounts"]
 
@@ -56,19 +64,21 @@ NO_ESTIMATE = _NoEstimate()
 
 
 class ClosedLoop:
-    """Observer + law: one accelerometer sample in, one crane force out.
+    """Estimator + law: one accelerometer sample (and the other measurements of the step)
+    in, one crane force out.
 
     Parameters
     ----------
     law : the force law (:func:`dcv_control.core.laws.make_law`).
-    observer : the observer feeding the law; None for a law that reads no estimate
-        (``law.needs_estimate`` False: the open loop, a constant input).
+    observer : the estimator feeding the law (``observer.estimator``,
+        :func:`dcv_control.core.estimators.make_estimator`); None for a law that reads no
+        estimate (``law.needs_estimate`` False: the open loop, a constant input).
     period_steps : the control period m in grid steps (>= 1): the law is asked for a force
         at steps 0, m, 2m, ... and that force is held in between; the observer takes every
         sample.
     """
 
-    def __init__(self, law: ControlLaw, observer: Observer | None, period_steps: int = 1) -> None:
+    def __init__(self, law: ControlLaw, observer: Estimator | None, period_steps: int = 1) -> None:
         if law.needs_estimate and observer is None:
             raise ValueError(f"law {law.name!r} reads an estimate: an observer is required")
         if int(period_steps) != period_steps or period_steps < 1:
@@ -89,18 +99,20 @@ class ClosedLoop:
         context: LawContext,
         *,
         payload_velocity_at_start: float = PAPER_PAYLOAD_VELOCITY_AT_START,
+        estimator: str = DEFAULT_ESTIMATOR,
     ) -> ClosedLoop:
-        """Design the law ``name`` and, if it reads an estimate, its observer (which starts
-        its integrated payload velocity at ``payload_velocity_at_start``, m/s)."""
+        """Design the law ``name`` and, if it reads an estimate, the estimator ``estimator``
+        (an integrated payload velocity starts at ``payload_velocity_at_start``, m/s)."""
         law = make_law(name, context)
         observer = None
         if law.needs_estimate:
-            observer = Observer(
+            est_context = EstimatorContext(
                 context.system,
                 context.grid,
                 context.gains,
                 payload_velocity_at_start=payload_velocity_at_start,
             )
+            observer = make_estimator(estimator, est_context)
         return cls(law, observer, context.period_steps)
 
     @property
@@ -108,15 +120,16 @@ class ClosedLoop:
         """The next :meth:`command` starts a control period (a new force is computed)."""
         return self.counts.steps % self.period_steps == 0
 
-    def command(self, accel: float | None) -> float:
+    def command(self, accel: float | None, measurements: Sequence[Measurement] = ()) -> float:
         """The force (N, always finite) over step k for the sample ``accel`` arriving at t_k
-        (None: missing): a new ``law.force`` at the start of a period, else the held one.
+        (None: missing) and the other ``measurements`` arriving then: a new ``law.force``
+        at the start of a period, else the held one.
 
         Follow it by :meth:`apply` with the force that was actually applied over the step.
         """
         est: EstimateLike = NO_ESTIMATE
         if self.observer is not None:
-            est = self.estimate = self.observer.update(accel)
+            est = self.estimate = self.observer.update(accel, measurements)
         if self.period_start:
             U = float(self.law.force(est))
             if not math.isfinite(U):
@@ -132,8 +145,8 @@ class ClosedLoop:
         if self.observer is not None:
             self.observer.advance(U)
 
-    def step(self, accel: float | None) -> float:
+    def step(self, accel: float | None, measurements: Sequence[Measurement] = ()) -> float:
         """:meth:`command` then :meth:`apply` of the same force; returns U_k (N)."""
-        U = self.command(accel)
+        U = self.command(accel, measurements)
         self.apply(U)
         return U

@@ -80,11 +80,15 @@ Nothing here imports ROS.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import ClassVar
 
 import numpy as np
 
 from dcv_control.core import characteristic_kernel, design_cache
+from dcv_control.core.estimators.base import Estimator, EstimatorContext
 from dcv_control.core.grid import CharacteristicGrid
+from dcv_control.core.measurement import Measurement
 from dcv_control.core.model import (
     PAPER_PAYLOAD_VELOCITY_AT_START,
     Gains,
@@ -127,8 +131,9 @@ __all__ = [
 ]
 
 
-class Observer:
-    """Causal delay-compensated observer (see the module docstring for the realisation).
+class Observer(Estimator):
+    """Causal delay-compensated observer (see the module docstring for the realisation):
+    estimator ``paper`` of the estimator seam, the default.
 
     Parameters
     ----------
@@ -149,6 +154,18 @@ class Observer:
     dcv_control.core.model.GainError
         If L0 or L1 makes Abar0 or Abar1 non-Hurwitz.
     """
+
+    name: ClassVar[str] = "paper"
+
+    @classmethod
+    def from_context(cls, context: EstimatorContext) -> Observer:
+        """The observer of ``context``'s system, grid and gains (L0, L1)."""
+        return cls(
+            context.system,
+            context.grid,
+            context.gains,
+            payload_velocity_at_start=context.payload_velocity_at_start,
+        )
 
     def __init__(
         self,
@@ -327,7 +344,7 @@ class Observer:
             Y_meas=self._Ymeas,
         )
 
-    def update(self, accel: float | None) -> Estimate:
+    def update(self, accel: float | None, measurements: Sequence[Measurement] = ()) -> Estimate:
         """Consume the accelerometer sample arriving at t_k; return the estimate at t_k.
 
         Parameters
@@ -341,6 +358,7 @@ class Observer:
             q ztilde(1) + C1 Ytilde in wtilde(1) that lives for two travel times). Each
             missing sample adds a velocity bias of order W1 B1 (ztilde_j(1) - ztilde_{j-1}(1)).
             Ignored while t_k < tau.
+        measurements : other sensors' measurements; the paper's observer reads none.
 
         Raises
         ------
@@ -351,7 +369,7 @@ class Observer:
         self._last = self._make_estimate()
         return self._last
 
-    def consume(self, accel: float | None) -> None:
+    def consume(self, accel: float | None, measurements: Sequence[Measurement] = ()) -> None:
         """:meth:`update` without building the :class:`Estimate` (two O(N) copies): the same
         state, bit for bit, for a step whose estimate nobody reads (a node publishes one
         per control period). :attr:`estimate` still gives it until :meth:`advance`.

@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
+from dcv_control.core.estimators import estimator_names
 from dcv_control.core.laws import DEFAULT_LAW, law_names, law_parameters
 from dcv_control.core.model import (
     DEFAULT_GAINS,
@@ -33,8 +34,10 @@ __all__ = [
     "PLANT_PREFIX",
     "PLANT_SCHEMA",
     "SCHEMA",
+    "CraneStateConfig",
     "DisturbanceConfig",
     "InitialConfig",
+    "ObserverConfig",
     "SimConfig",
     "SystemConfig",
     "defaults",
@@ -94,6 +97,23 @@ class SimConfig:
     noise_seed: int = 2
     realtime_priority: int = 20
     plant: str = "linear"
+    sensors: str = ""
+
+
+@dataclass(frozen=True)
+class CraneStateConfig:
+    """The crane's own position and velocity sensor (``sim.sensors: crane_state``)."""
+
+    rate: float = 10.0
+    position_std: float = 0.01
+    velocity_std: float = 0.005
+
+
+@dataclass(frozen=True)
+class ObserverConfig:
+    """The state estimator every node and command builds (the estimator seam)."""
+
+    estimator: str = "paper"
 
 
 @dataclass(frozen=True)
@@ -110,6 +130,8 @@ SECTIONS: dict[str, Any] = {
     "initial": InitialConfig,
     "sim": SimConfig,
     "system": SystemConfig,
+    "observer": ObserverConfig,
+    "crane_state": CraneStateConfig,
 }
 
 _OBS: tuple[str, ...] = ("observer",)
@@ -227,6 +249,15 @@ _DESCRIBED: tuple[
         (),
     ),
     (
+        "observer.estimator",
+        "-",
+        "the state estimator (dcv_control/core/estimators): paper = the paper's "
+        "delay-compensated observer",
+        None,
+        estimator_names(),
+        (),
+    ),
+    (
         "sim.plant",
         "-",
         "the plant backend (dcv_control/core/plant_backends.py): linear = the exact "
@@ -235,6 +266,18 @@ _DESCRIBED: tuple[
         plant_backend_names(),
         (),
     ),
+    (
+        "sim.sensors",
+        "-",
+        "optional sensors besides the payload accelerometer, comma-separated "
+        "(dcv_plant_sim/core/sensors): crane_state; empty = the accelerometer alone",
+        None,
+        None,
+        (),
+    ),
+    ("crane_state.rate", "Hz", "crane_state sensor: readings per second", (1.0e-3, INF), None, ()),
+    ("crane_state.position_std", "m", "crane_state sensor: position noise std", _POS, None, ()),
+    ("crane_state.velocity_std", "m/s", "crane_state sensor: velocity noise std", _POS, None, ()),
     (
         "system.file",
         "-",

@@ -15,13 +15,15 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import ClassVar, Protocol
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from dcv_control.core.config import Scenario
-from dcv_control.core.model import ModelError
+from dcv_control.core.measurement import Measurement
+from dcv_plant_sim.core.sensors import make_sensors
+from dcv_plant_sim.core.truth_view import PlantBackendError, TruthView
 
 __all__ = [
     "CraneDrive",
@@ -32,45 +34,6 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-
-
-class PlantBackendError(ModelError):
-    """A plant backend cannot be built or run (unknown name, bad parameter, divergence)."""
-
-
-class TruthView(Protocol):
-    """The plant's truth at its current node time (what the truth topics carry).
-
-    ``t`` (s), crane and payload velocity ``X``, ``Y`` (m/s) and displacement ``b0``,
-    ``b_L`` (m), ``payload_acceleration`` (m/s^2), Riemann variables ``z``, ``w`` (m/s,
-    shape (N_p + 1,) on the plant's own nodes) and :meth:`cable_energy` (J).
-    """
-
-    @property
-    def t(self) -> float: ...
-
-    @property
-    def X(self) -> float: ...
-
-    @property
-    def Y(self) -> float: ...
-
-    @property
-    def b0(self) -> float: ...
-
-    @property
-    def b_L(self) -> float: ...
-
-    @property
-    def payload_acceleration(self) -> float: ...
-
-    @property
-    def z(self) -> FloatArray: ...
-
-    @property
-    def w(self) -> FloatArray: ...
-
-    def cable_energy(self) -> float: ...
 
 
 class CraneDrive:
@@ -101,12 +64,14 @@ class PeriodOutput:
     """What :meth:`PlantBackend.advance` produced over the steps it took.
 
     ``samples[i]`` is the accelerometer sample arriving at the node time after step i,
-    ``applied[i]`` the force held over step i (N), ``k_end`` the model step reached.
+    ``applied[i]`` the force held over step i (N), ``measurements`` the other sensors'
+    readings that arrived then, ``k_end`` the model step reached.
     """
 
     k_end: int
     samples: list[float] = field(default_factory=list)
     applied: list[float] = field(default_factory=list)
+    measurements: list[Measurement] = field(default_factory=list)
 
 
 class PlantBackend(ABC):
@@ -146,6 +111,9 @@ class PlantBackend(ABC):
         #: Model steps taken.
         self.k = 0
         self.drive = CraneDrive(self.dt)
+        #: The optional sensors of ``sim.sensors`` (the accelerometer is :meth:`measurement`).
+        self.sensors = make_sensors(self.scenario, self.dt)
+        self._arrived: tuple[int, list[Measurement]] = (-1, [])
 
     @property
     def t(self) -> float:
@@ -165,6 +133,14 @@ class PlantBackend(ABC):
     @abstractmethod
     def measurement(self) -> float:
         """The accelerometer sample arriving at t_k (m/s^2)."""
+
+    def measurements(self) -> list[Measurement]:
+        """The optional sensors' readings arriving at t_k (each sensor asked once per step;
+        the same list on a second call at the same step)."""
+        if self._arrived[0] != self.k:
+            truth, t = self.truth, self.t
+            self._arrived = (self.k, [m for s in self.sensors for m in s.observe(truth, t)])
+        return self._arrived[1]
 
     @abstractmethod
     def _advance(self, U: float) -> None:
@@ -186,6 +162,7 @@ class PlantBackend(ABC):
         for _ in range(int(steps)):
             out.applied.append(self.step(commanded))
             out.samples.append(self.measurement())
+            out.measurements.extend(self.measurements())
         out.k_end = self.k
         return out
 
