@@ -39,7 +39,8 @@ from sensor_msgs.msg import Imu
 from dcv_control.core.config import load_scenario
 from dcv_control.io import topics, wire
 from dcv_control.ros.ros_io import make_executor, qos_of, stamp_seconds
-from dcv_control.ros.system import _ros_env, resolve_executable, write_run_params
+from dcv_control.ros.supervisor import ros_env as _ros_env
+from dcv_control.ros.system import resolve_executable, write_run_params
 
 ROOT = Path(__file__).resolve().parent.parent
 PARAMS = ROOT / "params" / "dcv_paper.yaml"

@@ -1,0 +1,167 @@
+"""The recorder node of ``dcv-run``: subscribes to every topic of the system and writes
+the raw CDR bytes to a :class:`~dcv_control.io.recording.BagRecorder`, stamped with the
+latest ``/clock`` time, the full estimate decimated like the offline runner's.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from rcl_interfaces.msg import ParameterEvent
+from rclpy.context import Context
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu
+
+from dcv_control.io import topics, wire
+from dcv_control.io.recording import BagRecorder
+from dcv_control.ros import interfaces
+from dcv_control.ros.ros_io import steady_timer
+
+__all__ = [
+    "MESSAGE_CLASSES",
+    "RECORDER_GATE_CLOSED_LOOP",
+    "RECORDER_GATE_GENERAL",
+    "RECORDER_GATE_OPEN_LOOP",
+    "RecorderNode",
+]
+
+MESSAGE_CLASSES: dict[str, Any] = {
+    "rosgraph_msgs/msg/Clock": Clock,
+    "sensor_msgs/msg/Imu": Imu,
+    "geometry_msgs/msg/WrenchStamped": WrenchStamped,
+    "diagnostic_msgs/msg/DiagnosticArray": DiagnosticArray,
+    "rcl_interfaces/msg/ParameterEvent": ParameterEvent,
+    **interfaces.MESSAGE_CLASSES,
+}
+
+#: Topics whose publishers the recorder must have matched before it subscribes to the
+#: accelerometer batch (closed loop); the plant starts only once the batch has its
+#: subscribers (``sim.start_subscribers``), so no message of these is lost to a late match.
+RECORDER_GATE_CLOSED_LOOP = (
+    topics.CLOCK,
+    topics.TRUTH,
+    topics.TRUTH_STATE,
+    topics.FORCE,
+    topics.ESTIMATE,
+    topics.ESTIMATE_PHYSICAL,
+)
+RECORDER_GATE_OPEN_LOOP = (topics.CLOCK, topics.TRUTH, topics.TRUTH_STATE)
+#: The gate of a general system (``--system``): its batch is subscribed last.
+RECORDER_GATE_GENERAL = (
+    topics.CLOCK,
+    topics.TRUTH,
+    topics.GENERAL_TRUTH_STATE,
+    topics.FORCE,
+    topics.GENERAL_ESTIMATE,
+)
+
+
+class RecorderNode(Node):
+    """Subscribes to every DCV topic and writes raw CDR to a :class:`BagRecorder`.
+
+    The accelerometer batch is subscribed last, once every publisher of the gate topics
+    (:data:`RECORDER_GATE_CLOSED_LOOP`, or the open-loop set) is matched: the plant waits
+    for the batch's subscribers before its first step, so the recorder has matched the
+    controller's force and the observer's estimates by then (a late match of a volatile
+    topic would lose its first messages).
+
+    In a ``namespace`` it subscribes to the system's names there
+    (:func:`~dcv_control.io.topics.system_topic_name`) and keeps only the parameter events
+    of nodes in that namespace: a system in another namespace on the domain is not recorded.
+    """
+
+    def __init__(
+        self,
+        recorder: BagRecorder | None,
+        *,
+        estimate_every: int,
+        context: Context | None = None,
+        closed_loop: bool = True,
+        namespace: str = "/",
+        general: bool = False,
+    ) -> None:
+        super().__init__("dcv_recorder", context=context, namespace=namespace)
+        #: the DCV's topics, or a general system's (``dcv-run --system``)
+        self.topic_set = topics.GENERAL_SYSTEM_TOPICS if general else topics.ALL_TOPICS
+        self.batch = topics.GENERAL_BATCH if general else topics.ACCEL_BATCH
+        self.estimate = topics.GENERAL_ESTIMATE if general else topics.ESTIMATE
+        self.system_namespace = topics.normalise_namespace(namespace)
+        self.strangers = 0  # parameter events of nodes outside the namespace (not recorded)
+        #: None until the bag is created (messages before that are counted, not written)
+        self.recorder = recorder
+        self.now_ns = 0
+        self.estimate_every = max(1, estimate_every)
+        self.received: dict[str, int] = {t.name: 0 for t in self.topic_set}
+        self.matched: dict[str, int] = {t.name: 0 for t in self.topic_set}
+        self.gate: tuple[topics.TopicSpec, ...] = (
+            RECORDER_GATE_CLOSED_LOOP if closed_loop else RECORDER_GATE_OPEN_LOOP
+        )
+        if general:
+            self.gate = RECORDER_GATE_GENERAL
+        for spec in self.topic_set:
+            if spec.name != self.batch.name:
+                self._subscribe(spec)
+        self._gate_timer = steady_timer(self, 0.005, self._open_gate)
+
+    def _subscribe(self, spec: topics.TopicSpec) -> None:
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_ALL,
+            reliability=(
+                ReliabilityPolicy.RELIABLE
+                if spec.reliability == "reliable"
+                else ReliabilityPolicy.BEST_EFFORT
+            ),
+        )
+
+        def on_matched(status: Any) -> None:
+            self.matched[spec.name] = int(status.current_count)
+
+        events = SubscriptionEventCallbacks(matched=on_matched)
+        self.create_subscription(
+            MESSAGE_CLASSES[spec.msgtype],
+            topics.system_topic_name(spec, self.system_namespace),
+            self._writer_for(spec),
+            qos,
+            raw=True,
+            event_callbacks=events,
+        )
+
+    def _open_gate(self) -> None:
+        """Subscribe to the batch once every gate topic has a matched publisher."""
+        if all(self.matched[t.name] >= 1 for t in self.gate):
+            self._gate_timer.cancel()
+            self.destroy_timer(self._gate_timer)
+            self._subscribe(self.batch)
+
+    def _writer_for(self, spec: topics.TopicSpec) -> Any:
+        def write(data: bytes) -> None:
+            self.on_message(spec, data)
+
+        return write
+
+    def on_message(self, spec: topics.TopicSpec, data: bytes) -> None:
+        """Write one message (decimating the full estimate)."""
+        index = self.received[spec.name]
+        self.received[spec.name] = index + 1
+        if spec.name == topics.CLOCK.name:
+            self.now_ns = wire.decode_clock(data)
+        if spec.name == self.estimate.name and index % self.estimate_every:
+            return
+        if spec.name == topics.PARAMETER_EVENTS.name and not self._own_event(data):
+            self.strangers += 1
+            return
+        if self.recorder is not None and not self.recorder.closed:
+            self.recorder.write(spec, self.now_ns, data)
+
+    def _own_event(self, data: bytes) -> bool:
+        """A parameter event of a node in this system's namespace."""
+        try:
+            node = wire.decode_parameter_event_node(data)
+        except wire.WireError:
+            return False
+        return (node.rsplit("/", 1)[0] or "/") == self.system_namespace
