@@ -518,7 +518,7 @@ class Observer(Estimator):
         new.continue_from(self)
         return new
 
-    def continue_from(self, other: Observer) -> None:
+    def continue_from(self, other: Estimator) -> None:
         """Take over ``other``'s state (same grid; the gains may differ): the delayed and
         predicted estimates, delay line, force history, measured velocity/displacement,
         last innovations and step counters. O(N); no kernel work.
@@ -528,6 +528,8 @@ class Observer(Estimator):
         ObserverError
             If the grids differ, or ``other`` is between :meth:`update` and :meth:`advance`.
         """
+        if not isinstance(other, Observer):
+            raise ObserverError(f"continue_from(): {other.name!r} is not the paper's observer")
         if (other.N, other.n_delay, other.dt) != (self.N, self.n_delay, self.dt):
             raise ObserverError("continue_from(): the observers have different grids")
         if other._updated:

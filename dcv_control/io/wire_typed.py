@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from dcv_control.core.measurement import Measurement
 from dcv_control.io import msg_types
 from dcv_control.io.cdr import (
     CABLE_FRAME,
@@ -82,6 +83,47 @@ class AccelBatch:
     wall_s: float = 0.0
     stamp_ns: int = 0
     run_id: str = ""
+    #: the other sensors' readings that arrived during the period (the sensor seam)
+    measurements: tuple[Measurement, ...] = ()
+
+
+def _pack_measurements(p: Packer, measurements: Sequence[Measurement]) -> None:
+    p.u32(len(measurements))
+    for m in measurements:
+        p.string(m.sensor)
+    p.seq_f64([m.sample_time for m in measurements])
+    p.seq_f64([m.arrival_time for m in measurements])
+    p.u32(len(measurements))
+    for m in measurements:
+        p.buf += struct.pack("<I", len(m.value))
+    p.seq_f64([v for m in measurements for v in m.value])
+    p.seq_f64([v for m in measurements for v in (m.variance or (math.nan,) * len(m.value))])
+
+
+def _read_measurements(r: Reader) -> tuple[Measurement, ...]:
+    """The readings after the scalars; none in a batch recorded before the sensor seam
+    (the message ends there)."""
+    if len(r.data) - r.pos < 4:
+        return ()
+    sensors = [r.string() for _ in range(r.u32())]
+    sample, arrival = r.seq_f64(), r.seq_f64()
+    sizes = [r.u32() for _ in range(r.u32())]
+    values, variances = r.seq_f64().tolist(), r.seq_f64().tolist()
+    n = len(sensors)
+    if not (sample.size == arrival.size == len(sizes) == n and len(values) == sum(sizes)):
+        raise WireError(f"accel batch: measurement fields of {n} readings do not add up")
+    if len(variances) != len(values):
+        raise WireError("accel batch: measurement_variances and measurement_values differ")
+    out, at = [], 0
+    for i in range(n):
+        val, var = values[at : at + sizes[i]], variances[at : at + sizes[i]]
+        at += sizes[i]
+        stated = () if all(math.isnan(v) for v in var) else tuple(var)
+        try:
+            out.append(Measurement(sensors[i], sample[i], arrival[i], tuple(val), stated))
+        except ValueError as exc:
+            raise WireError(f"accel batch: {exc}") from None
+    return tuple(out)
 
 
 def accel_batch(batch: AccelBatch) -> bytes:
@@ -99,6 +141,7 @@ def accel_batch(batch: AccelBatch) -> bytes:
     p.seq_f64(batch.forces)
     p.align(8)
     p.buf += struct.pack("<dQdd", batch.dt, batch.deadline_misses, batch.latency_s, batch.wall_s)
+    _pack_measurements(p, batch.measurements)
     return bytes(p.buf)
 
 
@@ -115,8 +158,19 @@ def decode_typed_accel_batch(data: bytes | memoryview) -> AccelBatch:
     forces = tuple(r.seq_f64().tolist())
     r.align(8)
     dt, misses, latency, wall = struct.unpack_from("<dQdd", r.data, r.take(32))
+    measurements = _read_measurements(r)
     return AccelBatch(
-        k_sample, samples, k_force, forces, dt, int(misses), latency, wall, stamp, run_id
+        k_sample,
+        samples,
+        k_force,
+        forces,
+        dt,
+        int(misses),
+        latency,
+        wall,
+        stamp,
+        run_id,
+        measurements,
     )
 
 

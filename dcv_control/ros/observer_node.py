@@ -59,9 +59,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu
 
-from dcv_control.core import design_cache
+from dcv_control.core.estimators import Estimator, EstimatorContext, make_estimator
+from dcv_control.core.measurement import Measurement
 from dcv_control.core.model import Gains, ModelError, validate_design
-from dcv_control.core.observer import Estimate, Observer, ObserverError
+from dcv_control.core.observer import Estimate, ObserverError
 from dcv_control.core.parameters import ParameterValue
 from dcv_control.core.schema import scope_names
 from dcv_control.core.sequencer import ObserverSequencer
@@ -113,11 +114,13 @@ class ObserverNode(Node):
         self.observer = self._new_observer(
             self.gains, float(self.options["observer.payload_velocity_at_start"])
         )
-        self.tuning: LiveTuning[Observer] = LiveTuning(self, self._gain_values(self.gains))
+        self.tuning: LiveTuning[Estimator] = LiveTuning(self, self._gain_values(self.gains))
         self.tuning.solve_s = time.perf_counter() - t0
         n_steps = round(self.scenario.sim.duration / self.grid.dt)  # forces 0..n-1
         timeout = float(self.options["observer.sample_timeout"])
         self.seq = ObserverSequencer(n_steps, timeout)
+        #: the other sensors' readings of the batches, by the step they arrive at
+        self.measurements: dict[int, list[Measurement]] = {}
         self._consumers_ready = False
         self.counts = dict.fromkeys(
             (
@@ -175,16 +178,12 @@ class ObserverNode(Node):
         g = gains.as_dict()
         return {"gains.L0": g["L0"], "gains.L1": g["L1"]}
 
-    def _new_observer(self, gains: Gains, payload_velocity: float) -> Observer:
-        # the on-disk design cache: a warm start reads O(N) numbers instead of solving
-        kernels = design_cache.observer_kernels(self.scenario.system, gains.L0, self.grid.N)
-        return Observer(
-            self.scenario.system,
-            self.grid,
-            gains,
-            payload_velocity_at_start=payload_velocity,
-            kernels=kernels,
-        )
+    def _new_observer(self, gains: Gains, payload_velocity: float) -> Estimator:
+        """The estimator of ``observer.estimator`` (the paper's observer reads its kernels
+        from the on-disk design cache: a warm start reads O(N) numbers)."""
+        self.start_velocity = payload_velocity
+        context = EstimatorContext(self.scenario.system, self.grid, gains, payload_velocity)
+        return make_estimator(self.scenario.observer.estimator, context)
 
     def step_of(self, t: float) -> int:
         """Step index of a time on the grid."""
@@ -206,6 +205,8 @@ class ObserverNode(Node):
             self.warn_now()
             return
         self.counts["batches"] += 1
+        for m in batch.measurements:  # fused at the step they arrive, with their sample time
+            self.measurements.setdefault(self.step_of(m.arrival_time), []).append(m)
         for i, force in enumerate(batch.forces):
             if not math.isfinite(force):
                 self.counts["nonfinite_forces"] += 1
@@ -284,9 +285,9 @@ class ObserverNode(Node):
         g = self.gains.as_dict()
         return Gains.scalar(float(wanted["gains.L0"]), float(wanted["gains.L1"]), g["F0"], g["F1"])
 
-    def _rebuilt(self, wanted: dict[str, ParameterValue]) -> Observer:
+    def _rebuilt(self, wanted: dict[str, ParameterValue]) -> Estimator:
         """Background: kernels and profiles for the gains (the state is taken at the swap)."""
-        return self._new_observer(self._gains_of(wanted), self.observer.payload_velocity_at_start)
+        return self._new_observer(self._gains_of(wanted), self.start_velocity)
 
     # -- input checks ----------------------------------------------------------------------
     def checked_sample(self, msg: ImuSample) -> float | None:
@@ -343,8 +344,9 @@ class ObserverNode(Node):
         period; :meth:`Observer.consume` at the other steps, the same state)."""
         publish = self.k % self.m == 0
         step = self.observer.update if publish else self.observer.consume
+        arrived = self.measurements.pop(self.k, [])
         try:
-            step(accel)
+            step(accel, arrived)
         except ObserverError as exc:  # not reachable with checked input; never crash
             self.counts["errors"] += 1
             self.get_logger().error(f"observer update at step {self.k}: {exc}")

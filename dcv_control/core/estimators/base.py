@@ -90,3 +90,14 @@ class Estimator(ABC):
     @abstractmethod
     def estimate(self) -> Estimate:
         """The estimate at the current node time."""
+
+    #: The gains the estimator was designed with (set by :meth:`from_context`).
+    gains: Gains
+
+    def continue_from(self, other: Estimator) -> None:
+        """Take over ``other``'s running estimate (a live gain change: this one was designed
+        with the new gains). Default: not supported, a ValueError naming the estimator."""
+        raise ValueError(
+            f"observer.estimator = {self.name!r} cannot take over a running estimate: "
+            "gains.L0 and gains.L1 are not live-tunable with it"
+        )
