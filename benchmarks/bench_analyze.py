@@ -7,7 +7,9 @@ per step /clock, /dcv/payload/accel, /dcv/crane/force, /dcv/truth/summary;
 steps (full arrays, 33 kB each); /diagnostics every second. Target: analysis
 (``--json --csv``) within 10 s. Prints the figures; asserts nothing.
 
-Usage: ``.venv/bin/python benchmarks/bench_analyze.py [--duration 20] [--estimate-every 100]``
+Usage: ``.venv/bin/python benchmarks/bench_analyze.py [--duration 20] [--estimate-every 100]
+[--record]`` (``--record``: the analysis time to ``benchmarks/results/bench_analyze.json``,
+``docs/figures.md``).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from figures import Recorder, add_record_flag
 
 from dcv_control.apps.analyze import command
 from dcv_control.core.config import load_scenario
@@ -79,7 +82,9 @@ def main() -> None:
     p.add_argument("--decimation", type=int, default=100, help="truth state every N steps")
     p.add_argument("--estimate-every", type=int, default=100, help="estimate every N steps")
     p.add_argument("--plots", action="store_true", help="also time --plots")
+    add_record_flag(p)
     args = p.parse_args()
+    rec = Recorder("bench_analyze")
     tmp = Path(tempfile.mkdtemp(prefix="bench_analyze_"))
     try:
         bag = tmp / "run"
@@ -100,6 +105,7 @@ def main() -> None:
         if rc != 0:
             sys.exit(f"analysis failed: {err.getvalue()}")
         print(f"dcv-analyze --json --csv: {t_an:.2f} s (target <= 10 s)")
+        rec.add("analyze_s", [t_an], "s")
         if args.plots:
             t0 = time.perf_counter()
             rc = command(
@@ -108,6 +114,8 @@ def main() -> None:
                 err=err,
             )
             print(f"dcv-analyze --plots: {time.perf_counter() - t0:.2f} s (rc {rc})")
+        if args.record:
+            rec.write()
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

@@ -1,9 +1,10 @@
 """Controller benchmark: control step time at N = 2028 and kernel solve time against N.
 
-Run: .venv/bin/python benchmarks/bench_controller.py [--full-loop]
-Prints figures only (no assertions). ``--full-loop`` also runs the nominal closed loop
-on the default grid for 20 s (full-state and, if available, output feedback) and prints
-b_L(20 s) and the fitted decay rate.
+Run: .venv/bin/python benchmarks/bench_controller.py [--full-loop] [--record]
+Prints figures only (no assertions); ``--record`` writes the control step to
+``benchmarks/results/bench_controller.json`` (``docs/figures.md``). ``--full-loop`` also
+runs the nominal closed loop on the default grid for 20 s (full-state and, if available,
+output feedback) and prints b_L(20 s) and the fitted decay rate.
 """
 
 from __future__ import annotations
@@ -13,13 +14,14 @@ import time
 from dataclasses import replace
 
 import numpy as np
+from figures import Recorder
 
 from dcv_control.core.config import load_scenario
 from dcv_control.core.controller import TUNED_GAINS, Controller, best_target_rate
 from dcv_control.core.controller_kernels import clear_cache, solve_controller_kernels
 
 
-def bench_step() -> None:
+def bench_step(rec: Recorder) -> None:
     sc = replace(load_scenario(validate=False), gains=TUNED_GAINS)
     t0 = time.perf_counter()
     ctrl = Controller(sc.system, sc.grid, TUNED_GAINS)
@@ -46,11 +48,14 @@ def bench_step() -> None:
     est = Est()
     for _ in range(1000):
         ctrl.force(est)
-    reps = 20000
-    t0 = time.perf_counter()
-    for _ in range(reps):
-        ctrl.force(est)
-    per = (time.perf_counter() - t0) / reps
+    reps, runs = 20000, []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            ctrl.force(est)
+        runs.append((time.perf_counter() - t0) / reps)
+    per = min(runs)
+    rec.add("control_step_us", [r * 1e6 for r in runs], "us")
     print(f"control step: {per * 1e6:.1f} us per force() call at N = {sc.grid.N} (target <= 50 us)")
 
 
@@ -94,7 +99,10 @@ def full_loop() -> None:
 
 
 if __name__ == "__main__":
-    bench_step()
+    recorder = Recorder("bench_controller")
+    bench_step(recorder)
     bench_kernels()
     if "--full-loop" in sys.argv:
         full_loop()
+    if "--record" in sys.argv:
+        recorder.write()

@@ -6,7 +6,9 @@ accelerometer batch, built and decoded by :mod:`dcv_control.io.wire` as the node
 (``ObserverEstimate``/``AccelBatch`` vs the ``std_msgs/Float64MultiArray`` of old bags).
 Printed: message sizes, best and median time per call over ``--repeat`` rounds.
 
-Usage: ``.venv/bin/python benchmarks/bench_msgs.py [--number 2000] [--repeat 7]``
+Usage: ``.venv/bin/python benchmarks/bench_msgs.py [--number 2000] [--repeat 7] [--record]``
+(``--record``: the typed estimate's figures to ``benchmarks/results/bench_msgs.json``,
+``docs/figures.md``).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import timeit
 from collections.abc import Callable
 
 import numpy as np
+from figures import Recorder, add_record_flag
 
 from dcv_control.io import wire
 from dcv_control.io.estimate_msg import estimate_from_message, estimate_from_vector
@@ -28,7 +31,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--number", type=int, default=2000)
     parser.add_argument("--repeat", type=int, default=7)
+    add_record_flag(parser)
     args = parser.parse_args()
+    rec = Recorder("bench_msgs")
+    keys = {
+        "estimate encode, typed": "estimate_encode_typed_us",
+        "estimate decode, typed": "estimate_decode_typed_us",
+    }
     z = np.random.default_rng(0).normal(size=N + 1)
     v = np.zeros(N_DELAY + 1)
     vec = np.concatenate([[0.5, 1.0, 2.0, 3.0, N, N_DELAY], z, z, v])
@@ -60,6 +69,10 @@ def main() -> None:
         runs = timeit.repeat(call, number=args.number, repeat=args.repeat)
         per = [r / args.number * 1e6 for r in runs]
         print(f"{name:38s} {min(per):8.2f} {statistics.median(per):10.2f}")
+        if name in keys:
+            rec.add(keys[name], per, "us")
+    if args.record:
+        rec.write()
 
 
 if __name__ == "__main__":

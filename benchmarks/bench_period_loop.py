@@ -13,7 +13,10 @@ machine's busy and steal share during the run and the nodes' nonzero fault count
 Usage::
 
     .venv/bin/python benchmarks/bench_period_loop.py [--lockstep-s 10] [--realtime-s 60]
-        [--repeat 3] [--priority 0,20]
+        [--repeat 3] [--priority 0,20] [--record]
+
+``--record`` writes the figures (10 ms and 1 ms lockstep RTF, the realtime runs at the
+default priority) to ``benchmarks/results/bench_period_loop.json`` (``docs/figures.md``).
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from figures import Recorder, add_record_flag
 
 from dcv_control.apps.analyze import load_run, summarize
 from dcv_control.core.schema import SimConfig
@@ -85,17 +89,31 @@ def main() -> None:
         help="sim.realtime_priority of the realtime runs (default: the schema's), e.g. "
         "0,20: each run of --repeat once per value, alternated (SCHED_FIFO needs root)",
     )
+    add_record_flag(parser)
     args = parser.parse_args()
+    rec = Recorder("bench_period_loop")
+    try:
+        _lockstep(args, rec)
+        _realtime(args, rec)
+    finally:
+        if args.record:
+            rec.write()
+
+
+def _lockstep(args: argparse.Namespace, rec: Recorder) -> None:
+    """The lockstep runs at each of ``--periods``."""
     # a domain of its own: test_system.py uses 200-229, the other tests 1-101 and 130-189;
     # another system on the same domain would exchange messages with this one
     base = 102 + random.SystemRandom().randrange(26)
     periods = [float(p) for p in args.periods.split(",")] if args.lockstep_s > 0 else []
     for period in periods:  # --lockstep-s 0: realtime only
-        rtf = []
+        rtf, p50 = [], []
         for i in range(args.repeat):
             over = {"sim.duration": args.lockstep_s, "controller.period": period}
-            s, lat = _run(over, base)
+            s, _lat = _run(over, base)
             rtf.append(float(s["real_time_factor"] or 0.0))  # type: ignore[arg-type]
+            if s["loop_latency_p50_s"] is not None:
+                p50.append(1e3 * float(s["loop_latency_p50_s"]))  # type: ignore[arg-type]
             print(
                 f"lockstep period {1e3 * period:g} ms run {i + 1}: RTF {rtf[-1]:.2f}, latency "
                 f"p50 {_fmt(s['loop_latency_p50_s'], 1e3, '.3f')} ms, p99 "
@@ -104,8 +122,18 @@ def main() -> None:
             )
         print(f"lockstep {1e3 * period:g} ms: RTF best {max(rtf):.2f}, median "
               f"{statistics.median(rtf):.2f}", flush=True)  # fmt: skip
+        if round(period * 1e3) in (1, 10):
+            rec.add(f"lockstep_rtf_{round(period * 1e3)}ms", rtf, "x")
+        if round(period * 1e3) == 10 and p50:
+            rec.add("lockstep_latency_p50_ms", p50, "ms")
+
+
+def _realtime(args: argparse.Namespace, rec: Recorder) -> None:
+    """The realtime runs at each of ``--priority``; the default priority is recorded."""
     if args.realtime_s <= 0:
         return
+    base = 102 + random.SystemRandom().randrange(26)  # a domain of its own, as above
+    p99, ratio, miss_pct = [], [], []
     priorities = [int(p) for p in args.priority.split(",")]
     for i, priority in ((i, p) for i in range(args.repeat) for p in priorities):
         over = {"sim.duration": args.realtime_s, "sim.mode": "realtime"}
@@ -128,6 +156,14 @@ def main() -> None:
             f"faults {s['node_faults'] or 'none'}",
             flush=True,
         )
+        if priority == SimConfig().realtime_priority and s["loop_latency_p99_s"] is not None:
+            p99.append(1e3 * float(s["loop_latency_p99_s"]))  # type: ignore[arg-type]
+            ratio.append(float(np.percentile(last, 99) / np.percentile(first, 99)))
+            miss_pct.append(100 * miss / periods)
+    if p99 and args.realtime_s >= 60:  # the targets are for 60 s runs
+        rec.add("realtime_p99_ms", p99, "ms")
+        rec.add("realtime_p99_last_over_first", ratio, "")
+        rec.add("realtime_miss_percent", miss_pct, "%")
 
 
 if __name__ == "__main__":

@@ -1,16 +1,19 @@
 """Plant benchmark: offline paper scenario (20 s, N = 2028) and cost per step against N.
 
-Run: ``.venv/bin/python benchmarks/bench_plant.py``. Prints wall times (best of 3 and the
-worst, the machine is shared); asserts nothing. Target: >= 50x real time with the
+Run: ``.venv/bin/python benchmarks/bench_plant.py [--record]``. Prints wall times (best of 3
+and the worst, the machine may be shared); asserts nothing; ``--record`` writes the figures
+to ``benchmarks/results/bench_plant.json`` (``docs/figures.md``). Target: >= 50x real time with the
 disturbance on.
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import time
 
 import numpy as np
+from figures import Recorder, add_record_flag
 
 from dcv_control.core import jit
 from dcv_control.core.config import Scenario, SimConfig, load_scenario
@@ -24,7 +27,7 @@ def _time_run(plant: Plant, n_steps: int) -> float:
     return time.perf_counter() - t0
 
 
-def paper_scenario() -> None:
+def paper_scenario(rec: Recorder) -> None:
     sc = load_scenario(validate=False)
     duration = sc.sim.duration
     print(
@@ -41,13 +44,15 @@ def paper_scenario() -> None:
         n = round(duration / plant.dt)
         walls = [_time_run(Plant(sc, **kw), n) for _ in range(3)]
         best, worst = min(walls), max(walls)
+        if label == "disturbance on (per_mass)":  # the scenario's scale
+            rec.add("plant_rtf_disturbance", [duration / w for w in walls], "x")
         print(
             f"  {label:36s} {best:7.3f} s wall  real-time factor {duration / best:6.1f}x  "
             f"{best / n * 1e6:6.2f} us/step  (worst of 3: {duration / worst:5.1f}x)"
         )
 
 
-def cost_against_N() -> None:
+def cost_against_N(rec: Recorder) -> None:
     print("cost per step against N (plant with disturbance; bare sandwich_step without sources)")
     print(f"  {'N':>6s} {'plant us/step':>14s} {'step us':>9s} {'plant ns/node':>14s}")
     for N in (500, 1000, 2028, 4000, 8000):
@@ -55,7 +60,12 @@ def cost_against_N() -> None:
         sc = Scenario(sim=dataclasses.replace(SimConfig(), dt=travel / N), tau=0.0)
         plant = Plant(sc)
         n = max(2000, 4_000_000 // N)
-        t_plant = min(_time_run(Plant(sc), n) for _ in range(2)) / n
+        runs = [_time_run(Plant(sc), n) / n for _ in range(2)]
+        t_plant = min(runs)
+        if N == 2028:
+            rec.add("plant_us_per_step_2028", [t * 1e6 for t in runs], "us")
+        if N == 8000:
+            rec.add("plant_ns_per_node_8000", [t / (N + 1) * 1e9 for t in runs], "ns")
         x = np.linspace(0.0, 1.0, sc.grid.N + 1)
         state = SandwichState(X=2.0, Y=-2.0, z=4 * np.sin(np.pi * x), w=4 * np.cos(np.pi * x))
         system, grid = sc.system, sc.grid
@@ -69,6 +79,17 @@ def cost_against_N() -> None:
         )
 
 
+def main() -> None:
+    """Print the plant figures (and record them with ``--record``)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_record_flag(parser)
+    args = parser.parse_args()
+    rec = Recorder("bench_plant")
+    paper_scenario(rec)
+    cost_against_N(rec)
+    if args.record:
+        rec.write()
+
+
 if __name__ == "__main__":
-    paper_scenario()
-    cost_against_N()
+    main()

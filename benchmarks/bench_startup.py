@@ -1,7 +1,9 @@
 """Start-up benchmark: ``dcv-sim`` end to end, cold and warm design cache; node start-up.
 
 Run: ``.venv/bin/python benchmarks/bench_startup.py [--repeats 5] [--duration 20]
-[--no-nodes]``. Prints figures, asserts nothing (the machine is shared: they fluctuate).
+[--no-nodes] [--record]``. Prints figures, asserts nothing (on a shared machine they
+fluctuate); ``--record`` writes them to ``benchmarks/results/bench_startup.json``
+(``docs/figures.md``).
 
 * ``dcv-sim --duration D --control paper --disturbance off --json`` as a fresh process:
   cold (a new empty ``DCV_CACHE_DIR``: solves, residual check, M_max sweep, writes) and
@@ -36,6 +38,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from figures import Recorder, add_record_flag
 
 ROOT = Path(__file__).resolve().parents[1]
 SIM = [sys.executable, "-c", "from dcv_plant_sim.apps.runner import main; main()"]
@@ -81,12 +85,14 @@ def _run_command(duration: float, cache: str) -> float:
         return time.perf_counter() - t0
 
 
-def bench_command(duration: float, repeats: int, cache: str) -> None:
+def bench_command(duration: float, repeats: int, cache: str, rec: Recorder) -> None:
     """The whole ``dcv-sim --duration D`` command (bag written), warm design cache."""
     print(f"dcv-sim --duration {duration:g} --out DIR (the command as typed; warm cache; "
           f"load average {os.getloadavg()[0]:.1f})")  # fmt: skip
     _run_command(duration, cache)  # the params' design (disturbance on) into the cache
-    _report("warm", [_run_command(duration, cache) for _ in range(repeats)], duration)
+    walls = [_run_command(duration, cache) for _ in range(repeats)]
+    rec.add("sim_command_warm_s", walls, "s")
+    _report("warm", walls, duration)
 
 
 def _report(label: str, walls: list[float], duration: float) -> None:
@@ -97,7 +103,7 @@ def _report(label: str, walls: list[float], duration: float) -> None:
     )
 
 
-def bench_sim(duration: float, repeats: int) -> str:
+def bench_sim(duration: float, repeats: int, rec: Recorder) -> str:
     """Cold and warm dcv-sim; returns the warm cache directory (for the node figures)."""
     print(
         f"dcv-sim --duration {duration:g} --control paper --disturbance off --json "
@@ -115,12 +121,14 @@ def bench_sim(duration: float, repeats: int) -> str:
             print(f"  (b_L(t_end) = {summary['payload_displacement_final_m']:.6f} m)")
     for _ in range(repeats):
         warm.append(_run_sim(duration, keep)[0])
+    rec.add("sim_cold_s", cold, "s")
+    rec.add("sim_warm_s", warm, "s")
     _report("cold", cold, duration)
     _report("warm", warm, duration)
     return keep
 
 
-def bench_nodes(cache: str, repeats: int) -> None:
+def bench_nodes(cache: str, repeats: int, rec: Recorder) -> None:
     """Process start to constructed node (design built), warm cache."""
     try:
         import rclpy  # noqa: F401
@@ -143,6 +151,7 @@ def bench_nodes(cache: str, repeats: int) -> None:
             walls.append(ready)
             phases.append((t_exec, t_import, ready - t_exec - t_import, cpu))
         med = [statistics.median(p[i] for p in phases) for i in range(4)]
+        rec.add(f"start_{name}_s", walls, "s")
         print(
             f"  {name:10s} best {min(walls):5.2f} s  median {statistics.median(walls):5.2f} s"
             f"  (median: interpreter {med[0]:.2f} s, imports {med[1]:.2f} s, "
@@ -158,16 +167,20 @@ def main() -> None:
     p.add_argument("--duration", type=float, default=20.0)
     p.add_argument("--no-nodes", action="store_true")
     p.add_argument("--nodes-only", action="store_true", help="fill a cache, time the nodes")
+    add_record_flag(p)
     args = p.parse_args()
+    rec = Recorder("bench_startup")
     if args.nodes_only:
         cache = tempfile.mkdtemp(prefix="dcv-bench-cache-")
         _run_sim(0.1, cache)  # fills the design cache (the same design as the nodes')
     else:
-        cache = bench_sim(args.duration, args.repeats)
-        bench_command(args.duration, args.repeats, cache)
+        cache = bench_sim(args.duration, args.repeats, rec)
+        bench_command(args.duration, args.repeats, cache, rec)
     try:
         if not args.no_nodes:
-            bench_nodes(cache, args.repeats)
+            bench_nodes(cache, args.repeats, rec)
+        if args.record:
+            rec.write()
     finally:
         shutil.rmtree(cache, ignore_errors=True)
 

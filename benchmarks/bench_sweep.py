@@ -6,7 +6,9 @@ is ``--runs 100 --duration 20``). The runs differ in ``disturbance.seed`` only, 
 share one design: the design cache is filled first (one short run) and the figures are
 the runs' throughput. Prints, for 1 and 2 workers: wall time, runs per second, runs per
 worker-second (workers x wall, i.e. per CPU-second of the cluster) and the simulated
-seconds per wall second; then the 2-worker speed-up. Asserts nothing.
+seconds per wall second; then the 2-worker speed-up. Asserts nothing. ``--record``
+writes the 1-worker rate and the speed-up to ``benchmarks/results/bench_sweep.json``
+(``docs/figures.md``).
 """
 
 from __future__ import annotations
@@ -16,6 +18,8 @@ import os
 import tempfile
 import time
 from pathlib import Path
+
+from figures import Recorder, add_record_flag
 
 from dcv_control.apps import sweep
 from dcv_control.core.config import load_params_files
@@ -37,7 +41,9 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--runs", type=int, default=8)
     p.add_argument("--duration", type=float, default=5.0)
+    add_record_flag(p)
     args = p.parse_args()
+    rec = Recorder("bench_sweep")
     os.environ.setdefault("DCV_CACHE_DIR", tempfile.mkdtemp(prefix="dcv-bench-cache-"))
     with tempfile.TemporaryDirectory(prefix="dcv-bench-sweep-") as tmp:
         warm = sweep.run_point(load_params_files(None), {}, 0.05)  # fills the design cache
@@ -53,6 +59,10 @@ def main() -> None:
                 f"{args.runs * args.duration / wall:6.1f} simulated s per wall s"
             )
         print(f"  speed-up 1 -> 2 workers: {walls[1] / walls[2]:.2f}x")
+        rec.add("sweep_runs_per_worker_s_1", [args.runs / walls[1]], "runs/s")
+        rec.add("sweep_speedup_2", [walls[1] / walls[2]], "x")
+        if args.record:
+            rec.write()
 
 
 if __name__ == "__main__":
