@@ -159,13 +159,17 @@ def _dcv_keys(params: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def load_params_file(path: str | os.PathLike[str], node: str | None = None) -> dict[str, Any]:
+def load_params_file(
+    path: str | os.PathLike[str], node: str | None = None, *, plain: bool = False
+) -> dict[str, Any]:
     """Read a ROS 2 parameter YAML; return the flattened DCV parameters that apply.
 
     Sections that apply are ``/**`` and those of ``node`` (any of :data:`DCV_NODES` if
     None), merged in file order; sections of other nodes are left alone, and ROS's own
     keys (``use_sim_time``, ``qos_overrides.*``) are accepted and not returned, as
-    launch-style files hold them.
+    launch-style files hold them. With ``plain`` (``--plant-params`` files), a file with
+    no ``ros__parameters`` section is read as the parameters themselves
+    (``model: {ML: 4.8e5}``).
 
     Raises
     ------
@@ -194,6 +198,8 @@ def load_params_file(path: str | os.PathLike[str], node: str | None = None) -> d
     if not isinstance(doc, dict) or not doc:
         raise ConfigError(f"params file {str(p)!r} must map node names to ros__parameters")
     merged: dict[str, Any] = {}
+    if plain and not any(isinstance(b, dict) and "ros__parameters" in b for b in doc.values()):
+        doc = {"/**": {"ros__parameters": doc}}
     for section, body in doc.items():
         if not isinstance(body, dict) or "ros__parameters" not in body:
             raise ConfigError(f"params file {str(p)!r}: entry {section!r} has no 'ros__parameters'")
@@ -431,16 +437,17 @@ def check_ros_types(params: Mapping[str, Any], where: str = "") -> None:
             )
 
 
-def load_params_files(paths: ParamsPaths) -> dict[str, Any]:
+def load_params_files(paths: ParamsPaths, *, plain: bool = False) -> dict[str, Any]:
     """Flattened parameters of one file or of several layered in order (later files win),
-    as repeated ``--params-file`` arguments do; default: the installed ``dcv_paper.yaml``."""
+    as repeated ``--params-file`` arguments do; default: the installed ``dcv_paper.yaml``.
+    ``plain``: also read files without ``ros__parameters`` (:func:`load_params_file`)."""
     if paths is None:
         return load_params_file(default_params_path())
     if isinstance(paths, (str, os.PathLike)):
-        return load_params_file(paths)
+        return load_params_file(paths, plain=plain)
     merged: dict[str, Any] = {}
     for p in paths or [default_params_path()]:
-        merged.update(load_params_file(p))
+        merged.update(load_params_file(p, plain=plain))
     return merged
 
 

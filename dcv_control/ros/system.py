@@ -679,7 +679,7 @@ def run_system(
             cells=scenario.general.cells,
         )
     if plant_params:
-        plant_files = load_params_files(plant_params)
+        plant_files = load_params_files(plant_params, plain=True)
         merged |= plant_overrides_from_files(merged, plant_files)
     plant = plant_scenario(merged)  # the plant's own values, checked naming plant.*
     if plant is not None and general is not None:

@@ -489,7 +489,9 @@ def _params_of(args: argparse.Namespace) -> dict[str, Any]:
     ``plant.*`` entries on top (:func:`plant_overrides_from_files`)."""
     params = load_params_files(args.params or [default_params_path()])
     if args.plant_params:
-        params |= plant_overrides_from_files(params, load_params_files(args.plant_params))
+        params |= plant_overrides_from_files(
+            params, load_params_files(args.plant_params, plain=True)
+        )
     return params
 
 
