@@ -4,7 +4,8 @@
     python benchmarks/bench_positioning.py --tables      # + nominal, frontier, robustness,
                                                          #   disturbance, decay tables (markdown)
     python benchmarks/bench_positioning.py --only decay  # the decay-rate criterion
-    options: --table-dt 0.002 (grid of the many runs), --seeds 20
+    options: --table-dt 0.002 (grid of the many runs), --seeds 20, --record (the control
+    step to benchmarks/results/bench_positioning.json, docs/figures.md)
 
 Timings: one ``force`` call at N = 2028 (best and median of 5 x 10000 calls on the
 observer's estimate, at t = 0 (LQR) and past the absorber's ramp (blend)), the design
@@ -23,6 +24,7 @@ from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
+from figures import Recorder, add_record_flag
 
 from dcv_control.core.config import Scenario, load_scenario
 from dcv_control.core.laws.positioning import (
@@ -49,7 +51,7 @@ def base(sign: str, dt: float = 1.0e-3, disturbance: bool = False) -> Scenario:
     )
 
 
-def timings() -> None:
+def timings(rec: Recorder) -> None:
     sc = base("paper")
     w = PositioningWeights()
     hold = replace(w, r=DEFAULT_R_HOLD)  # the law builds both: placing and hold gains
@@ -81,6 +83,7 @@ def timings() -> None:
                 law.force(e)
             reps.append(1e6 * (time.perf_counter() - t0) / 10000)
         steps.append((min(reps), float(np.median(reps))))
+        rec.add("positioning_step_us" if e is est else "positioning_step_blend_us", reps, "us")
     assert law.released is None
     r = run_scenario(sc, control="positioning")
     (lb, lm), (ab, am) = steps
@@ -203,9 +206,13 @@ def main() -> None:
     p.add_argument(
         "--only", choices=("nominal", "robustness", "disturbance", "decay"), default=None
     )
+    add_record_flag(p)
     a = p.parse_args()
     if a.only is None:
-        timings()
+        rec = Recorder("bench_positioning")
+        timings(rec)
+        if a.record:
+            rec.write()
     if a.tables or a.only:
         if a.only in (None, "nominal"):
             frontier_rows(nominal(1.0e-3))
