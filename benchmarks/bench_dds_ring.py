@@ -3,8 +3,8 @@
 Three processes (this script with a role), each on the package's executor
 (:func:`dcv_control.ros.ros_io.make_executor`), pass one message around a ring and forward it
 at once, without any other work: the round trips per second bound what a lockstep loop
-with three serial hops (plant -> observer -> controller -> plant) can reach on this
-machine with rclpy + Fast DDS, whatever the nodes compute. Payloads: the accelerometer
+with three serial hops (plant -> observer -> controller -> plant) can reach on the
+machine it runs on with rclpy + Fast DDS, whatever the nodes compute. Payloads: the accelerometer
 sample (sensor_msgs/Imu) and an array of the estimate's size (Float64MultiArray, 33 kB).
 
 Run: ``.venv/bin/python benchmarks/bench_dds_ring.py [--trips 3000]``. Prints round trips

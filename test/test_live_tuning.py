@@ -63,8 +63,8 @@ def run(bag: Path) -> dict[str, Any]:
     g0 = scenario.gains.as_dict()
     ctrl_gains = Gains.scalar(**(g0 | {k.split(".")[1]: v for k, v in NEW_CONTROLLER.items()}))
     obs_gains = Gains.scalar(**(g0 | {k.split(".")[1]: v for k, v in NEW_OBSERVER.items()}))
-    # Warm the kernel cache so that the background rebuild takes a fraction of a second
-    # of wall time (a cold solve takes about 5 s, 1000+ lockstep steps).
+    # Warm the kernel cache so that the background rebuild is a cache read, well inside
+    # the run (a cold solve lasts many lockstep steps).
     Controller(scenario.system, scenario.grid, ctrl_gains)
 
     context = Context()

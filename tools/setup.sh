@@ -15,10 +15,10 @@ touch .venv/COLCON_IGNORE
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -r requirements.txt -c constraints.txt
 # the editable install also compiles the hot loops ahead of time in place
 # (dcv_control/core/_native.c -> _native*.so, setup.py; optional: without a C compiler
-# the package uses numba, 0.4-0.6 s more at every process start)
+# the package uses numba, whose import and first dispatch lengthen every process start)
 .venv/bin/python -m pip install --quiet --disable-pip-version-check --no-deps -e .
 # bytecode of the package now (an editable install has none, and with
-# PYTHONDONTWRITEBYTECODE every process would compile its ~50 modules again: ~50 ms of
+# PYTHONDONTWRITEBYTECODE every process would compile the modules it imports again, at
 # each node's start-up); a module edited later compiles from source until the next set-up
 .venv/bin/python -m compileall -q dcv_control dcv_plant_sim >/dev/null
 (

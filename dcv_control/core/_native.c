@@ -5,8 +5,9 @@
  * _weighted_sums, observer_kernels._recursion_loop, disturbances._lower_source_row),
  * compiled without fast-math and without fused multiply-add (-ffp-contract=off): the
  * same IEEE operations in the same order as the numba versions, so the results are
- * bit-for-bit equal (test/test_native_kernels.py). Loading this module costs about a
- * millisecond; numba's import and first dispatch cost 0.4-0.6 s of every process.
+ * bit-for-bit equal (test/test_native_kernels.py). Loading this module is a shared-library
+ * load, where numba's import and first dispatch build its typing registries (and pull in
+ * scipy.linalg) in every process: the reason for compiling ahead of time.
  *
  * Arrays are float64 and C-contiguous (checked: a TypeError / ValueError otherwise);
  * inputs may be read-only, outputs must be writable. Nothing here holds a reference to

@@ -6,8 +6,8 @@
    compiled by ``tools/setup.sh`` through ``setup.py``: the same floating-point
    operations in the same order, no fast-math, no fused multiply-add, so bit-for-bit
    the numba results, ``test/test_native_kernels.py``) when that extension is built;
-   loading it costs about a millisecond, where numba's import and first dispatch cost
-   0.4-0.6 s of every process (and pull in ``scipy.linalg``);
+   loading it is a shared-library load, where numba's import and first dispatch build its
+   typing registries in every process (and pull in ``scipy.linalg``);
 2. otherwise ``numba.njit`` of the function (cached on disk, no fast-math, numpy error
    model), numba imported only then;
 3. otherwise (or with ``DCV_NO_JIT`` set to a non-empty value other than ``0``) the
