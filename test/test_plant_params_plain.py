@@ -7,8 +7,8 @@ import json
 from pathlib import Path
 
 import pytest
-from dcv_plant_sim.apps.runner import command
 
+from dcv_control.apps.sim_cli import command
 from dcv_control.core.config import ConfigError, load_params_file
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +10,7 @@ from numpy.typing import NDArray
 
 from dcv_control.core.config import Scenario
 from dcv_control.core.loop import ClosedLoop
+from dcv_control.core.measurement import Measurement
 from dcv_control.core.observer import Estimate
 from dcv_control.io import topics, wire
 from dcv_control.io.estimate_msg import estimate_message, physical_message
@@ -51,7 +53,13 @@ class StepRecorder:
         self.n_steps = n_steps
 
     def truth(
-        self, k: int, plant: TruthView, last_force: float, accel: float | None, flush: bool
+        self,
+        k: int,
+        plant: TruthView,
+        last_force: float,
+        accel: float | None,
+        flush: bool,
+        arrived: Sequence[Measurement] = (),
     ) -> None:
         """The truth row and the sample (None at the end) of step k into the period's
         batch, the full truth (decimated); at a period boundary (``flush``) ``/clock``, the
@@ -60,6 +68,7 @@ class StepRecorder:
         stamp = wire.seconds_to_ns(k * self.dt)
         if accel is not None:
             self.batch.sample(k, accel)
+        self.batch.measure(arrived)
         self.batch.row(truth_summary_vector(plant, last_force))
         if k % self.decim == 0:
             state = truth_state_vector(plant)
@@ -68,7 +77,15 @@ class StepRecorder:
             return
         self.bag.write(topics.CLOCK, stamp, wire.clock(stamp))
         ks, samples, kf, forces, rows = self.batch.flush()
-        batch = wire.AccelBatch(ks, tuple(samples), kf, tuple(forces), self.dt, stamp_ns=stamp)
+        batch = wire.AccelBatch(
+            ks,
+            tuple(samples),
+            kf,
+            tuple(forces),
+            self.dt,
+            stamp_ns=stamp,
+            measurements=self.batch.take_measurements(),
+        )
         self.bag.write(topics.ACCEL_BATCH, stamp, wire.accel_batch(batch))
         self.bag.write(topics.TRUTH, stamp, wire.truth_summary(np.concatenate(rows), stamp))
 

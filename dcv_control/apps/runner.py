@@ -256,13 +256,15 @@ def _run_steps(
         truth = plant.truth
         series.sample(k, truth)
         accel = plant.measurement() if k < n_steps else None
+        arrived = plant.measurements() if k < n_steps else []
         if recorder is not None:
-            recorder.truth(k, truth, last_force, accel, loop.period_start or k == n_steps)
+            flush = loop.period_start or k == n_steps
+            recorder.truth(k, truth, last_force, accel, flush, arrived)
         if accel is None:
             series.force[k] = last_force
             break
         start = loop.period_start
-        U = loop.step(accel)
+        U = loop.step(accel, arrived)
         est = loop.estimate
         if est is not None and k % decim == 0:
             series.observer_error.append(_estimate_error(est, truth))

@@ -19,7 +19,7 @@ from typing import Any, cast
 import yaml
 
 from dcv_control.core import design_cache
-from dcv_control.core.estimators import EstimatorContext
+from dcv_control.core.estimators import EstimatorContext, estimator_class
 from dcv_control.core.grid import CharacteristicGrid, characteristic_grid, period_steps
 from dcv_control.core.laws import LawContext, law_class
 from dcv_control.core.model import (
@@ -34,6 +34,7 @@ from dcv_control.core.model import (
     sandwiched_system,
 )
 from dcv_control.core.parameters import ConfigError, ParameterValue, Scope, coerce
+from dcv_control.core.plant_backends import plant_backend_path
 from dcv_control.core.schema import (
     PLANT_PREFIX,
     PLANT_SCHEMA,
@@ -425,6 +426,7 @@ def check_scenario(scenario: Scenario, *, validate_gains: bool = True) -> None:
         )
     if not scenario.tau >= 0.0:
         raise ConfigError(f"parameter delay.tau = {scenario.tau} must be >= 0")
+    _check_seams(scenario)
     system = scenario.system  # raises ModelError on bad physics or delay/grid
     scenario.period_steps  # noqa: B018  raises ModelError naming controller.period
     if validate_gains:
@@ -432,6 +434,15 @@ def check_scenario(scenario: Scenario, *, validate_gains: bool = True) -> None:
             design_cache.validate_design(system, scenario.gains)
         except ModelError as exc:
             raise ModelError(f"gains rejected: {exc}") from exc
+
+
+def _check_seams(scenario: Scenario) -> None:
+    """``sim.plant`` and ``observer.estimator`` name registered entries (plugins loaded)."""
+    try:
+        plant_backend_path(scenario.sim.plant)
+        estimator_class(scenario.observer.estimator)
+    except ValueError as exc:
+        raise ConfigError(f"parameter {exc}") from None
 
 
 ParamsPaths = str | os.PathLike[str] | list[str | os.PathLike[str]] | None

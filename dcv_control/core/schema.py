@@ -19,7 +19,6 @@ import math
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
-from dcv_control.core.estimators import estimator_names
 from dcv_control.core.laws import DEFAULT_LAW, law_names, law_parameters
 from dcv_control.core.model import (
     DEFAULT_GAINS,
@@ -28,7 +27,6 @@ from dcv_control.core.model import (
     PhysicalParameters,
 )
 from dcv_control.core.parameters import ParameterSpec, ParameterValue, Scope
-from dcv_control.core.plant_backends import plant_backend_names
 
 __all__ = [
     "PLANT_PREFIX",
@@ -251,19 +249,19 @@ _DESCRIBED: tuple[
     (
         "observer.estimator",
         "-",
-        "the state estimator (dcv_control/core/estimators): paper = the paper's "
-        "delay-compensated observer",
+        "the state estimator (dcv_control/core/estimators, or a DCV_PLUGINS module's): "
+        "paper = the paper's delay-compensated observer",
         None,
-        estimator_names(),
+        None,
         (),
     ),
     (
         "sim.plant",
         "-",
-        "the plant backend (dcv_control/core/plant_backends.py): linear = the exact "
-        "characteristic plant of the design model (the paper's)",
+        "the plant backend (dcv_control/core/plant_backends.py, or a DCV_PLUGINS module's): "
+        "linear = the exact characteristic plant of the design model (the paper's)",
         None,
-        plant_backend_names(),
+        None,
         (),
     ),
     (

@@ -19,6 +19,7 @@ from typing import Any, TextIO
 import numpy as np
 from numpy.typing import NDArray
 
+from dcv_control.core.measurement import Measurement
 from dcv_control.core.metrics import state_decay_rate
 from dcv_control.io import wire
 from dcv_control.io.bag_reader import (
@@ -141,6 +142,7 @@ class LoopStats:
     deadline_misses : periods whose own force did not take effect in time (cumulative).
     sim_s, wall_s : simulated and plant wall time between the first and the last batch.
     control_period_s : the period (s) between two batches.
+    measurements : the other sensors' readings the batches carried, in arrival order.
     """
 
     applied_t: FloatArray
@@ -150,6 +152,7 @@ class LoopStats:
     sim_s: float
     wall_s: float
     control_period_s: float | None
+    measurements: tuple[Measurement, ...] = ()
 
 
 @dataclass
@@ -421,6 +424,7 @@ def _loop_stats(batches: list[wire.AccelBatch], custom: dict[str, Any]) -> LoopS
         sim_s=t_end - t_first,
         wall_s=float(walls[-1] - walls[0]) if walls.size > 1 else 0.0,
         control_period_s=period,
+        measurements=tuple(m for b in batches for m in b.measurements),
     )
 
 

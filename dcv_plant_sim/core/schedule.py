@@ -25,9 +25,12 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
+
+from dcv_control.core.measurement import Measurement
 
 FloatArray = NDArray[np.float64]
 
@@ -121,6 +124,7 @@ class PeriodBatch:
         self.k_force = 0
         self.forces: list[float] = []
         self.rows: list[FloatArray] = []
+        self.measurements: list[Measurement] = []
 
     def sample(self, k: int, value: float) -> None:
         """The sample arriving at step k (consecutive after the previous one)."""
@@ -141,6 +145,15 @@ class PeriodBatch:
             last = self.k_force + len(self.forces) - 1
             raise ValueError(f"force of step {k} after step {last}")
         self.forces.append(float(value))
+
+    def measure(self, measurements: Sequence[Measurement]) -> None:
+        """Other sensors' readings that arrived at the current step."""
+        self.measurements.extend(measurements)
+
+    def take_measurements(self) -> tuple[Measurement, ...]:
+        """The readings since the last call (and forget them)."""
+        out, self.measurements = tuple(self.measurements), []
+        return out
 
     def row(self, values: FloatArray) -> None:
         """One truth summary row."""

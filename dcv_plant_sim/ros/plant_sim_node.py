@@ -332,6 +332,7 @@ class PlantSimNode(Node):
         """The sample arriving at the current step and the truth row, into the batch."""
         if not self.done:
             self.batch.sample(self.plant.k, self.plant.measurement())
+            self.batch.measure(self.plant.measurements())
         self.batch.row(truth_summary_vector(self.plant.truth, self.last_force))
 
     def publish_truth_state(self, *, hold: bool = False) -> None:
@@ -363,6 +364,7 @@ class PlantSimNode(Node):
             now - self._wall0,
             wire.seconds_to_ns(t),
             self.run_id,
+            self.batch.take_measurements(),
         )
         self._batch_latency = math.nan
         self.pub_batch.publish(wire.accel_batch(batch))
