@@ -163,3 +163,113 @@ def test_dcv_node_modules_do_not_import_numba_or_scipy() -> None:
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
     )
     assert out.stdout.strip() == "[]", out.stdout[:500]
+
+
+#: What the plant package may not import: the command-line apps and the controller side
+#: of the core (the laws, the loop, the estimators, the paper's observer and controller).
+CONTROLLER_SIDE = (
+    "dcv_control.apps",
+    "dcv_control.core.laws",
+    "dcv_control.core.loop",
+    "dcv_control.core.estimators",
+    "dcv_control.core.observer",
+    "dcv_control.core.controller",
+)
+
+
+def test_the_plant_package_is_a_leaf() -> None:
+    """dcv_plant_sim imports only the core, io and the ROS helpers, never the controller
+    side (``dcv-sim``, which runs a law, lives in dcv_control.apps)."""
+    bad = [
+        f"{mod} imports {dep}"
+        for mod, deps in _graph().items()
+        if mod.startswith("dcv_plant_sim")
+        for dep in deps
+        if any(dep == c or dep.startswith(c) for c in CONTROLLER_SIDE)
+    ]
+    assert not bad, "\n".join(bad)
+    assert not (ROOT / "dcv_plant_sim" / "apps").exists()
+
+
+def _law_names() -> set[str]:
+    from dcv_control.core.laws import LAWS
+
+    return set(LAWS)
+
+
+def _names_a_law(path: Path, laws: set[str], classes: set[str]) -> list[str]:
+    """Comparisons of a law-ish expression with a registered law's name, and uses of a
+    concrete law class, in one file."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Compare):
+            parts = [node.left, *node.comparators]
+            names = {p.value for p in parts if isinstance(p, ast.Constant)}
+            text = ast.unparse(node).lower()
+            if names & laws and ("law" in text or "control" in text):
+                found.append(f"{path.name}:{node.lineno}: {ast.unparse(node)}")
+        elif isinstance(node, ast.Name) and node.id in classes:
+            found.append(f"{path.name}:{node.lineno}: {node.id}")
+        elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith(
+            "dcv_control.core.laws."
+        ):
+            if node.module not in ("dcv_control.core.laws.base",):
+                found.append(f"{path.name}:{node.lineno}: imports {node.module}")
+    return found
+
+
+def test_no_law_is_named_outside_its_module_and_the_registry() -> None:
+    """Outside ``core/laws/`` no module imports a concrete law, names its class or compares
+    a law's name: what differs between laws is asked of the law (the template's hooks)."""
+    from dcv_control.core.laws import LAWS
+
+    laws, classes = _law_names(), {cls.__name__ for cls in LAWS.values()}
+    found = []
+    for mod, path in _modules().items():
+        # the general system (docs/general_systems.md) has two controls of its own,
+        # "paper" and "off", not behind the law seam
+        if not mod.startswith(("dcv_control.core.laws", "dcv_control.core.general")):
+            found += _names_a_law(path, laws, classes)
+    assert not found, "\n".join(found)
+
+
+def test_the_law_check_can_fail(tmp_path: Path) -> None:
+    f = tmp_path / "m.py"
+    f.write_text("def f(scenario):\n    return scenario.law == 'paper'\n")
+    assert _names_a_law(f, {"paper"}, {"PaperLaw"})
+
+
+MAX_FILE_LINES = 600
+
+
+def test_no_source_file_over_the_limit() -> None:
+    """Files of one concern: no Python file of the repository over 600 lines."""
+    skip = {".venv", "build", "install", ".git"}
+    files = [p for p in ROOT.rglob("*.py") if not skip & set(p.relative_to(ROOT).parts)]
+    long = [
+        f"{p.relative_to(ROOT)}: {n}"
+        for p in files
+        if (n := len(p.read_text().splitlines())) > MAX_FILE_LINES
+    ]
+    assert files and not long, "\n".join(long)
+
+
+@pytest.mark.parametrize(
+    ("module", "base", "registry"),
+    [
+        ("dcv_control.core.laws.base", "ControlLaw", "dcv_control.core.laws"),
+        ("dcv_plant_sim.core.backends.base", "PlantBackend", "dcv_control.core.plant_backends"),
+        ("dcv_plant_sim.core.sensors.base", "Sensor", "dcv_plant_sim.core.sensors"),
+        ("dcv_control.core.estimators.base", "Estimator", "dcv_control.core.estimators"),
+    ],
+)
+def test_every_seam_says_how_to_add_one(module: str, base: str, registry: str) -> None:
+    """Each seam's base class docstring has the checklist, and its registry's module
+    docstring points to it."""
+    import importlib
+
+    cls = getattr(importlib.import_module(module), base)
+    doc = cls.__doc__ or ""
+    assert "To add" in doc and "regist" in doc.lower(), f"{base} has no 'To add' checklist"
+    reg_doc = importlib.import_module(registry).__doc__ or ""
+    assert "add" in reg_doc.lower() and "regist" in reg_doc.lower(), registry

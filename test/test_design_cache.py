@@ -22,6 +22,7 @@ from dcv_control.core import controller_target as ct
 from dcv_control.core import controller_weights as cw
 from dcv_control.core import design_cache as dc
 from dcv_control.core import observer_kernels as ok
+from dcv_control.core import paper_design_cache as pdc
 from dcv_control.core.config import load_scenario
 from dcv_control.core.controller import TUNED_GAINS, Controller
 from dcv_control.core.observer import Observer
@@ -81,13 +82,13 @@ def test_hit_returns_the_same_numbers_without_solving(
     cache: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     system = _system()
-    cold = dc.controller_kernels(system, TUNED_GAINS, N_SMALL)
+    cold = pdc.controller_kernels(system, TUNED_GAINS, N_SMALL)
     assert dc.stats().stored == 2  # the O(N) entry and the matrices
     ref = ck._solve_cached(cold.key)
     _forget()
     _forbid(monkeypatch, ck, "solve_controller_kernels")
     _forbid(monkeypatch, ck, "_solve_cached")
-    warm = dc.controller_kernels(system, TUNED_GAINS, N_SMALL)
+    warm = pdc.controller_kernels(system, TUNED_GAINS, N_SMALL)
     assert dc.stats().hits == 1
     for name in ("x", "gamma", "lam", "Kbar1", "Kbar2", "Kbar4", "Kbar5"):
         assert np.array_equal(getattr(warm, name), getattr(ref, name)), name
@@ -102,10 +103,10 @@ def test_hit_returns_the_same_numbers_without_solving(
 def test_observer_kernels_hit(cache: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     system = _system()
     ref = ok.solve_observer_kernels(system, 0.05, N_SMALL, use_cache=False)
-    dc.observer_kernels(system, 0.05, N_SMALL)
+    pdc.observer_kernels(system, 0.05, N_SMALL)
     _forget()
     _forbid(monkeypatch, ok, "_solve")
-    warm = dc.observer_kernels(system, 0.05, N_SMALL)
+    warm = pdc.observer_kernels(system, 0.05, N_SMALL)
     assert np.array_equal(warm.K1, ref.K1)
     assert np.array_equal(warm.phi_at_y1, ref.phi_at_y1)
     assert np.array_equal(warm.psi_at_x0, ref.psi_at_x0)
@@ -176,15 +177,15 @@ def test_miss_on_changed_kernel_input_or_code_version(
     cache: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     system = _system()
-    dc.controller_kernels(system, TUNED_GAINS, N_SMALL)
+    pdc.controller_kernels(system, TUNED_GAINS, N_SMALL)
     _forget()
     f1 = float(np.nextafter(0.0, 1.0))
     other = replace(TUNED_GAINS, F1=np.array([[f1]]))
-    k = dc.controller_kernels(system, other, N_SMALL)
+    k = pdc.controller_kernels(system, other, N_SMALL)
     assert k.key.F1 == f1 and dc.stats().hits == 0
     _forget()
     monkeypatch.setattr(dc, "CODE_VERSION", dc.CODE_VERSION + 1)
-    dc.controller_kernels(system, TUNED_GAINS, N_SMALL)
+    pdc.controller_kernels(system, TUNED_GAINS, N_SMALL)
     assert dc.stats().hits == 0
 
 
@@ -281,6 +282,7 @@ _WRITER = """
 import sys
 import numpy as np
 from dcv_control.core import design_cache as dc
+from dcv_control.core import paper_design_cache as pdc
 key = dc.design_key("race", (7,))
 payload = {"a": np.arange(200_000.0), "b": np.full(10, 3.0)}
 for _ in range(int(sys.argv[1])):

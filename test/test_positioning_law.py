@@ -19,11 +19,11 @@ from dcv_control.core.laws.positioning import (
     PositioningLaw,
     PositioningWeights,
     design_positioning,
-    one_step_map,
     payload_position,
     transfer_weights,
 )
 from dcv_control.core.loop import ClosedLoop
+from dcv_control.core.step_map import one_step_map
 from dcv_plant_sim.core.plant import Plant
 
 DT = 0.01  # N = 203: the coarse test grid

@@ -71,7 +71,7 @@ def bags(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, Path]:
 def test_toy_seams_run_offline(bags: tuple[Path, Path, Path]) -> None:
     """The toy plant's truth, the toy sensor's fixes (sampled before they arrive) and the
     crane_state readings are in the bag; the estimator's b_L_hat is the last fix."""
-    params, offline, _ros = bags
+    _params, offline, _ros = bags
     run = load_run(offline, progress=False)
     assert run.loop is not None
     fixes = [m for m in run.loop.measurements if m.sensor == "toy_fix"]

@@ -165,10 +165,10 @@ def replay(
             f"not drive its measurements; replay {plan.custom.get('dcv.replay.bag')!r} instead"
         )
     ok, message, abs_diff, rel = verdict(plan, streams.force, rep, expect, tolerance)
-    if not expect and plan.recorded is not None and plan.recorded_control != "paper":
+    if not expect and plan.recorded is not None and plan.recorded_control != plan.scenario.law:
         streams.warnings.append(
             f"the bag was recorded with control {plan.recorded_control!r}: its forces are not "
-            "the paper controller's"
+            f"those of the replayed law {plan.scenario.law!r}"
         )
     return ReplayResult(
         status=0 if ok else 1,
@@ -353,6 +353,11 @@ def command(argv: Sequence[str] | None = None) -> int:
         "the recorded measurements)",
     )
     parser.add_argument(
+        "--plant",
+        metavar="NAME",
+        help="--closed-loop: re-simulate on this plant backend (sim.plant; default: the bag's)",
+    )
+    parser.add_argument(
         "--observer-input",
         choices=["recorded", "replayed"],
         default=None,
@@ -371,9 +376,12 @@ def command(argv: Sequence[str] | None = None) -> int:
     try:
         if args.closed_loop and args.observer_input is not None:
             raise ReplayError("--observer-input applies to open-loop replay, not --closed-loop")
+        if args.plant is not None and not args.closed_loop:
+            raise ReplayError("--plant applies to --closed-loop replay (the plant re-simulated)")
+        plant = [f"sim.plant={args.plant}"] if args.plant is not None else []
         result = replay(
             args.bag,
-            set_values=args.set_values,
+            set_values=[*args.set_values, *plant],
             params=args.params,
             closed_loop=args.closed_loop,
             observer_input=args.observer_input or "recorded",

@@ -70,6 +70,7 @@ from dcv_control.apps.reproduction_metrics import (
     time_below,
 )
 from dcv_control.apps.reproduction_model import ModelFacts, model_facts, paper_gain_check
+from dcv_control.core.laws import law_class
 
 if TYPE_CHECKING:
     from dcv_control.apps.runner import RunResult
@@ -144,7 +145,7 @@ def run_cases(plan: Plan, cases: Iterable[Case]) -> dict[Case, Trace]:
     from dcv_control.apps.sweep import SweepSpec, run_sweep
     from dcv_control.apps.sweep_store import read_series
 
-    todo = sorted(set(cases), key=lambda c: (c.control == "off", c))
+    todo = sorted(set(cases), key=lambda c: (not law_class(c.control).needs_estimate, c))
     dt = {} if plan.dt is None else {"sim.dt": float(plan.dt)}
     spec = SweepSpec(
         grid={},

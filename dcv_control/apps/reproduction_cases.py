@@ -12,6 +12,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dcv_control.core.laws import law_class
+
 if TYPE_CHECKING:
     from dcv_control.core.config import Scenario
 
@@ -110,7 +112,7 @@ class Case:
 
     def label(self) -> str:
         """Short human-readable label."""
-        loop = "open" if self.control == "off" else f"closed ({self.control})"
+        loop = f"closed ({self.control})" if law_class(self.control).needs_estimate else "open"
         return (
             f"{self.sign}/{self.disturbance}/{loop}/A_D={self.A_D:g}/seed={self.seed}"
             f"/phase={self.phase:.3g}"

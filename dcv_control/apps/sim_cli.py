@@ -48,10 +48,18 @@ def _cli_adjust(args: argparse.Namespace) -> Callable[[Scenario], Scenario]:
     return adjust
 
 
+def _layered(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``--params`` files layered, then ``--plant`` (``sim.plant``)."""
+    params = load_params_files(args.params or [default_params_path()])
+    if args.plant is not None:
+        params["sim.plant"] = str(args.plant)
+    return params
+
+
 def _params_of(args: argparse.Namespace) -> dict[str, Any]:
     """The ``--params`` files layered, with the ``--plant-params`` files' values as
     ``plant.*`` entries on top (:func:`plant_overrides_from_files`)."""
-    params = load_params_files(args.params or [default_params_path()])
+    params = _layered(args)
     if args.plant_params:
         plant_files = load_params_files(args.plant_params, plain=True)
         params |= plant_overrides_from_files(params, plant_files)
@@ -60,7 +68,7 @@ def _params_of(args: argparse.Namespace) -> dict[str, Any]:
 
 def _scenario_for(args: argparse.Namespace) -> Scenario:
     """The model's scenario: the ``--params`` files, then the command-line overrides."""
-    params = load_params_files(args.params or [default_params_path()])
+    params = _layered(args)
     scenario = scenario_from_params(params, validate=False)  # every value checked
     scenario = with_control(_cli_adjust(args)(scenario), args.control)
     check_scenario(scenario, validate_gains=law_class(scenario.law).designs_on_gains)
@@ -93,6 +101,9 @@ def command(argv: Sequence[str] | None = None) -> int:
         "differ, docs/parameters.md); repeat to layer, later files win",
     )
     parser.add_argument("--duration", type=float, help="run length in s (default: sim.duration)")
+    parser.add_argument(
+        "--plant", metavar="NAME", help="the plant backend (sim.plant; default: the params')"
+    )
     parser.add_argument(
         "--control",
         choices=law_names(),

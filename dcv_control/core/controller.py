@@ -53,7 +53,7 @@ from typing import TypeVar
 
 import numpy as np
 
-from dcv_control.core import characteristic_kernel, design_cache
+from dcv_control.core import characteristic_kernel, paper_design_cache
 from dcv_control.core.controller_filter import (
     DEFAULT_OMEGA_C,
     DEFAULT_ZETA,
@@ -244,7 +244,7 @@ class Controller:
         self.F0 = _scalar(gains.F0)
         self.B0 = _scalar(system.B0)
         t0 = time.perf_counter()
-        kern = design_cache.controller_kernels(system, gains, grid.N)
+        kern = paper_design_cache.controller_kernels(system, gains, grid.N)
         solve_time = time.perf_counter() - t0
         residuals = _usable_kernels(kern, gains, grid.N, check_residuals)
         self.kernels = kern
@@ -378,6 +378,6 @@ def _cached(cache: dict[object, T], key: object, compute: Callable[[], T]) -> T:
 
 def _cached_residuals(kern: ControllerKernels) -> dict[str, float]:
     hit: dict[str, float] = _cached(
-        _RESIDUAL_CACHE, kern.key, lambda: design_cache.kernel_residuals(kern)
+        _RESIDUAL_CACHE, kern.key, lambda: paper_design_cache.kernel_residuals(kern)
     )
     return dict(hit)

@@ -2,8 +2,11 @@
 
 Building the controller and the observer solves the kernel equations (O(N^2)), checks
 the kernel residuals, sweeps |G(j omega)| for M_max and precomposes the weight vectors:
-about 10 s at N = 2028 on a 2-core machine. The results depend only on numbers, so they
-are stored here, one file per design quantity, and a warm start reads O(N) numbers.
+seconds at N = 2028. The results depend only on numbers, so they are stored here, one
+file per design quantity, and a warm start reads O(N) numbers. This module is the store
+(keys, entries, checksums); each design states what it caches where it is built
+(:mod:`dcv_control.core.paper_design_cache` for the paper's kernels, the laws' own
+modules for theirs) through :func:`cached_arrays`, :func:`load` and :func:`store`.
 
 Entries
 -------
@@ -40,7 +43,7 @@ What is cached (kind: what it holds; the key inputs)
   ``observer-kernel-fields``: psi, phi (loaded on first access only).
 * ``assumptions``: that :func:`~dcv_control.core.model.check_assumptions` passed for
   these system matrices (a failing check raises and stores nothing; the check's
-  invariant zeros need ``scipy.linalg``, about 0.15 s of a node's start to import).
+  invariant zeros need ``scipy.linalg``, kept off a warm start).
 * ``expm``: ``scipy.linalg.expm`` of a matrix (the controller filter's zero-order hold).
 
 Bump :data:`CODE_VERSION` whenever a cached computation changes its numbers.
@@ -50,7 +53,6 @@ Nothing here imports ROS.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import logging
@@ -64,9 +66,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dcv_control.core import controller_kernels as ck
 from dcv_control.core import model
-from dcv_control.core import observer_kernels as ok
 from dcv_control.core.model import DesignMatrices, Gains, SandwichedSystem
 
 __all__ = [
@@ -79,14 +79,15 @@ __all__ = [
     "cached_arrays",
     "check_assumptions",
     "clear_memory",
-    "controller_kernels",
     "design_key",
     "entry_path",
-    "kernel_residuals",
+    "from_upper",
     "load",
-    "observer_kernels",
+    "process_memory",
+    "remember",
     "stats",
     "store",
+    "upper",
     "validate_design",
 ]
 
@@ -316,18 +317,32 @@ def validate_design(system: SandwichedSystem, gains: Gains) -> DesignMatrices:
     return model.design_matrices(system, gains)
 
 
-def _upper(a: FloatArray) -> FloatArray:
+def upper(a: FloatArray) -> FloatArray:
+    """The upper triangle of a square matrix, row by row (what a kernel entry stores)."""
     return np.asarray(a[np.triu_indices(a.shape[0])])
 
 
-def _from_upper(tri: FloatArray, n: int, fill: float) -> FloatArray:
+def from_upper(tri: FloatArray, n: int, fill: float) -> FloatArray:
+    """The (n, n) read-only matrix of an upper triangle, ``fill`` below it."""
     full = np.full((n, n), fill)
     full[np.triu_indices(n)] = tri
     full.setflags(write=False)
     return full
 
 
-def _remember(memory: dict[Any, Any], key: object, value: Any) -> None:
+#: The in-process memories of the designs cached here (each registered by its owner).
+_MEMORIES: list[dict[Any, Any]] = []
+
+
+def process_memory() -> dict[Any, Any]:
+    """A new in-process memory of designs (bounded; emptied by :func:`clear_memory`)."""
+    memory: dict[Any, Any] = {}
+    _MEMORIES.append(memory)
+    return memory
+
+
+def remember(memory: dict[Any, Any], key: object, value: Any) -> None:
+    """Keep ``value`` under ``key`` in ``memory`` (forgetting all once it is full)."""
     if len(memory) >= _MEMORY_SIZE:
         memory.clear()
     memory[key] = value
@@ -335,140 +350,5 @@ def _remember(memory: dict[Any, Any], key: object, value: Any) -> None:
 
 def clear_memory() -> None:
     """Forget the designs kept in this process (the disk entries stay)."""
-    _CONTROLLER_MEMORY.clear()
-    _OBSERVER_MEMORY.clear()
-
-
-# ------------------------------------------------------------------ controller kernels
-
-_CONTROLLER_MEMORY: dict[ck.KernelKey, ck.ControllerKernels] = {}
-
-
-class _StoredMatrices:
-    """Loads K3, J3, K2, J2 from the cache (solving them again if the entry is bad)."""
-
-    def __init__(self, key: ck.KernelKey) -> None:
-        self.key = key
-
-    def __call__(self) -> ck.KernelMatrices:
-        def build() -> Arrays:
-            return _matrix_arrays(ck._solve_cached(self.key).matrices)
-
-        got = cached_arrays("controller-kernel-matrices", dataclasses.astuple(self.key), build)
-        n = self.key.N + 1
-        K3, J3, K2, J2 = (_from_upper(got[name], n, 0.0) for name in ("K3", "J3", "K2", "J2"))
-        return K3, J3, K2, J2
-
-
-def _matrix_arrays(m: ck.KernelMatrices) -> Arrays:
-    return {name: _upper(a) for name, a in zip(("K3", "J3", "K2", "J2"), m, strict=True)}
-
-
-def controller_kernels(system: SandwichedSystem, gains: Gains, N: int) -> ck.ControllerKernels:
-    """:func:`~dcv_control.core.controller_kernels.solve_controller_kernels`, cached on disk.
-
-    Same arguments, errors and numbers; after a warm start the (N+1)^2 matrices are read
-    from the cache only when first accessed.
-    """
-    key = ck.KernelKey.from_system(system, gains, N)
-    kern = _CONTROLLER_MEMORY.get(key)
-    if kern is not None:
-        return kern
-    parts = dataclasses.astuple(key)
-    entry = design_key("controller-kernels", parts)
-    got = load("controller-kernels", entry)
-    if got is None:
-        kern = ck.solve_controller_kernels(system, gains, N)
-        names = ("x", "gamma", "lam", "Kbar1", "Kbar2", "Kbar4", "Kbar5")
-        arrays: Arrays = {name: getattr(kern, name) for name in names}
-        arrays["scalars"] = np.array([kern.Kbar3, kern.Kbar6, kern.solve_time])
-        if store("controller-kernels", entry, arrays):
-            matrices = design_key("controller-kernel-matrices", parts)
-            store("controller-kernel-matrices", matrices, _matrix_arrays(kern.matrices))
-    else:
-        kb3, kb6, solve_time = (float(v) for v in got["scalars"])
-        kern = ck.ControllerKernels(
-            key=key,
-            x=got["x"],
-            gamma=got["gamma"],
-            lam=got["lam"],
-            Kbar1=got["Kbar1"],
-            Kbar2=got["Kbar2"],
-            Kbar4=got["Kbar4"],
-            Kbar5=got["Kbar5"],
-            Kbar3=kb3,
-            Kbar6=kb6,
-            solve_time=solve_time,
-            matrix_source=_StoredMatrices(key),
-        )
-    _remember(_CONTROLLER_MEMORY, key, kern)
-    return kern
-
-
-def kernel_residuals(kern: ck.ControllerKernels) -> dict[str, float]:
-    """:func:`~dcv_control.core.controller_kernels.kernel_residuals`, cached on disk."""
-
-    def build() -> Arrays:
-        res = ck.kernel_residuals(kern)
-        return {"names": np.array(list(res)), "values": np.array(list(res.values()))}
-
-    got = cached_arrays("controller-residuals", dataclasses.astuple(kern.key), build)
-    return {str(n): float(v) for n, v in zip(got["names"], got["values"], strict=True)}
-
-
-# -------------------------------------------------------------------- observer kernels
-
-_OBSERVER_MEMORY: dict[ok.KernelCoefficients, ok.ObserverKernels] = {}
-
-
-class _StoredFields:
-    """Loads psi, phi from the cache (solving them again if the entry is bad)."""
-
-    def __init__(self, co: ok.KernelCoefficients) -> None:
-        self.co = co
-
-    def __call__(self) -> ok.KernelFields:
-        def build() -> Arrays:
-            psi, phi = ok._solve_cached(self.co).fields
-            return {"psi": _upper(psi), "phi": _upper(phi)}
-
-        got = cached_arrays("observer-kernel-fields", _observer_parts(self.co), build)
-        n = self.co.N + 1
-        return _from_upper(got["psi"], n, np.nan), _from_upper(got["phi"], n, np.nan)
-
-
-def _observer_parts(co: ok.KernelCoefficients) -> tuple[object, ...]:
-    return (co.A0, co.E0, co.C0, co.L0, co.p, co.q1, co.q2, co.c1, co.c2, co.N)
-
-
-def observer_kernels(
-    system: SandwichedSystem, L0: FloatArray | float, N: int
-) -> ok.ObserverKernels:
-    """:func:`~dcv_control.core.observer_kernels.solve_observer_kernels`, cached on disk.
-
-    Same arguments, errors and numbers; after a warm start psi and phi are read from the
-    cache only when first accessed.
-    """
-    co = ok.kernel_coefficients(system, L0, N)
-    kern = _OBSERVER_MEMORY.get(co)
-    if kern is not None:
-        return kern
-    entry = design_key("observer-kernels", _observer_parts(co))
-    got = load("observer-kernels", entry)
-    if got is None:
-        kern = ok.solve_observer_kernels(system, L0, N)
-        arrays: Arrays = {"x": kern.x, "K1": kern.K1, "traces": kern.traces}
-        if store("observer-kernels", entry, arrays):
-            psi, phi = kern.fields
-            fields = design_key("observer-kernel-fields", _observer_parts(co))
-            store("observer-kernel-fields", fields, {"psi": _upper(psi), "phi": _upper(phi)})
-    else:
-        kern = ok.ObserverKernels(
-            coefficients=co,
-            x=got["x"],
-            K1=got["K1"],
-            traces=got["traces"],
-            field_source=_StoredFields(co),
-        )
-    _remember(_OBSERVER_MEMORY, co, kern)
-    return kern
+    for memory in _MEMORIES:
+        memory.clear()

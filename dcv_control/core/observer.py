@@ -85,7 +85,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from dcv_control.core import characteristic_kernel, design_cache
+from dcv_control.core import characteristic_kernel, paper_design_cache
 from dcv_control.core.estimators.base import Estimator, EstimatorContext
 from dcv_control.core.grid import CharacteristicGrid
 from dcv_control.core.measurement import Measurement
@@ -188,7 +188,7 @@ class Observer(Estimator):
         self.n_delay = grid.n_delay
         self.dt = grid.dt
         if kernels is None:
-            kernels = design_cache.observer_kernels(system, gains.L0, grid.N)
+            kernels = paper_design_cache.observer_kernels(system, gains.L0, grid.N)
         if kernels.N != grid.N:
             raise ObserverError(f"kernels.N = {kernels.N} must equal grid.N = {grid.N}")
         self.kernels = kernels

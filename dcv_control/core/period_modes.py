@@ -3,7 +3,7 @@
 Problem
 -------
 Without disturbance the plant's characteristic step is linear, ``x' = A x + b U`` on
-``x = [X, Y, z_0..z_N, w_0..w_N]`` (:func:`dcv_control.core.laws.positioning.one_step_map`,
+``x = [X, Y, z_0..z_N, w_0..w_N]`` (:func:`dcv_control.core.step_map.one_step_map`,
 the package's own step, without its b_L row: the state norm of ``core.metrics`` does not
 contain b_L and b_L does not feed back). A force held over a control period of m grid steps
 gives the period map
@@ -46,8 +46,8 @@ import numpy as np
 import scipy.linalg
 
 from dcv_control.core.estimate import FloatArray
-from dcv_control.core.laws.positioning import one_step_map
 from dcv_control.core.model import ModelError, SandwichedSystem
+from dcv_control.core.step_map import one_step_map
 
 __all__ = [
     "PeriodModeError",

@@ -371,6 +371,9 @@ def command(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--duration", type=float, help="override sim.duration (s)")
     parser.add_argument(
+        "--plant", metavar="NAME", help="plant_sim's plant backend (sim.plant; default linear)"
+    )
+    parser.add_argument(
         "--system",
         type=Path,
         metavar="FILE",
@@ -391,6 +394,8 @@ def command(argv: Sequence[str] | None = None) -> int:
     overrides: dict[str, Any] = {}
     if args.duration is not None:
         overrides["sim.duration"] = float(args.duration)
+    if args.plant is not None:
+        overrides["sim.plant"] = str(args.plant)
     if args.cells is not None and args.system is None:
         parser.error("--cells needs --system")
     if args.system is not None:

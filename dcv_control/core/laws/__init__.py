@@ -1,7 +1,8 @@
 """Crane force laws behind one seam, chosen by the ``controller.law`` parameter.
 
 ``LAWS`` is the registry: name -> :class:`~dcv_control.core.laws.base.ControlLaw` subclass.
-Adding a law is one module here, one entry in ``LAWS`` and its tests (the checklist is in
+Adding a law is one module here, one entry in the registry ``LAWS`` (or
+:func:`register_law` from a ``DCV_PLUGINS`` module) and its tests (the checklist is in
 the docstring of :class:`~dcv_control.core.laws.base.ControlLaw` and in
 ``docs/architecture.md``).
 """
@@ -25,6 +26,7 @@ __all__ = [
     "law_names",
     "law_parameters",
     "make_law",
+    "register_law",
 ]
 
 #: name -> law class. The paper's law is the default and the reference.
@@ -32,6 +34,15 @@ LAWS: dict[str, type[ControlLaw]] = {
     cls.name: cls for cls in (PaperLaw, PositioningLaw, OffLaw, ConstantLaw)
 }
 DEFAULT_LAW = PaperLaw.name
+
+
+def register_law(cls: type[ControlLaw]) -> type[ControlLaw]:
+    """Register ``cls`` as ``controller.law: cls.name`` (from a ``DCV_PLUGINS`` module; its
+    parameters are in the schema when the plugin is imported before it)."""
+    if not (isinstance(cls, type) and issubclass(cls, ControlLaw)):
+        raise LawError(f"{cls!r} is not a ControlLaw")
+    LAWS[cls.name] = cls
+    return cls
 
 
 def law_names() -> tuple[str, ...]:

@@ -75,7 +75,8 @@ class ControlLaw(ABC):
        :meth:`force` checks the estimate, calls it, replaces a non-finite force by
        :data:`SAFE_FORCE` and clips to ``controller.saturation`` (both counted); a law
        never clips or counts itself.
-    2. Add the class to ``LAWS`` in ``dcv_control/core/laws/__init__.py``. The schema, the
+    2. Add the class to ``LAWS`` in ``dcv_control/core/laws/__init__.py`` (the registry; from
+       outside the package, ``register_law`` in a module named by ``DCV_PLUGINS``). The schema, the
        nodes (``controller.law``), ``dcv-sim --control``, ``dcv-replay`` and the docs pick
        it up from there.
     3. Test it: its design (eigenvalues, residuals), the closed loop through

@@ -67,10 +67,10 @@ from typing import ClassVar
 import numpy as np
 
 from dcv_control.core.estimate import EstimateLike, FloatArray
-from dcv_control.core.grid import characteristic_grid
 from dcv_control.core.laws.base import ControlLaw, LawContext, LawError
 from dcv_control.core.model import SandwichedSystem
 from dcv_control.core.parameters import ParameterSpec, ParameterValue
+from dcv_control.core.step_map import one_step_map
 
 __all__ = [
     "DEFAULT_U_MAX",
@@ -79,7 +79,6 @@ __all__ = [
     "PositioningWeights",
     "coarse_gains",
     "design_positioning",
-    "one_step_map",
     "payload_position",
     "transfer_weights",
 ]
@@ -173,50 +172,6 @@ def _physical_weights(system: SandwichedSystem) -> tuple[float, float, float, fl
         )
     impedance = E0 / B0
     return impedance / (system.q1 * L), L, 1.0 / B0, impedance / abs(B1)
-
-
-def one_step_map(system: SandwichedSystem, n_cells: int) -> tuple[FloatArray, FloatArray, float]:
-    """The package's step on a coarse grid as a matrix, augmented with b_L.
-
-    Parameters
-    ----------
-    system : sandwiched-system coefficients (n = m = 1, q1 = q2).
-    n_cells : cells n of the coarse characteristic grid (dt_d = (1/q1) / n).
-
-    Returns
-    -------
-    A : (2n + 5, 2n + 5) map of x = [X, Y, z_0..z_n, w_0..w_n, b_L].
-    B : (2n + 5,) response to a unit force (1 N) held over the step.
-    dt : the coarse step dt_d (s).
-    """
-    from dcv_control.core.discretisation import SandwichState, StepCoefficients, sandwich_step_into
-
-    travel = 1.0 / system.q1
-    grid = characteristic_grid(travel, travel / n_cells, 0.0)
-    co = StepCoefficients.from_system(system, grid)
-    n1 = n_cells + 1
-    n = 2 * n1 + 2
-    A = np.zeros((n + 1, n + 1))
-    B = np.zeros(n + 1)
-    zo, wo = np.empty(n1), np.empty(n1)
-
-    def step(v: FloatArray, U: float) -> FloatArray:
-        st = SandwichState(X=float(v[0]), Y=float(v[1]), z=v[2 : 2 + n1].copy(), w=v[2 + n1 :])
-        X, Y = sandwich_step_into(st, U, co, zo, wo)
-        return np.concatenate([[X, Y], zo, wo])
-
-    e = np.zeros(n)
-    for i in range(n):
-        e[:] = 0.0
-        e[i] = 1.0
-        A[:n, i] = step(e, 0.0)
-    B[:n] = step(np.zeros(n), 1.0)
-    dt = float(grid.dt)
-    A[n, :] = 0.5 * dt * A[1, :]
-    A[n, 1] += 0.5 * dt
-    A[n, n] = 1.0
-    B[n] = 0.5 * dt * B[1]
-    return A, B, dt
 
 
 def transfer_weights(coarse: FloatArray, n_fine: int) -> FloatArray:

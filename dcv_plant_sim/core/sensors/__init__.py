@@ -1,8 +1,8 @@
 """The plant's optional sensors behind one seam, chosen by ``sim.sensors``.
 
-``sim.sensors`` is a comma-separated list of :data:`SENSORS` names ("" = none: the
-accelerometer alone, the paper's). The base class and the checklist for adding a sensor are
-in :class:`~dcv_plant_sim.core.sensors.base.Sensor`.
+``sim.sensors`` is a comma-separated list of names in the registry :data:`SENSORS`
+("" = none: the accelerometer alone, the paper's). The base class and the checklist for
+adding a sensor are in :class:`~dcv_plant_sim.core.sensors.base.Sensor`.
 """
 
 from __future__ import annotations
