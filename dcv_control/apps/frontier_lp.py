@@ -65,7 +65,7 @@ FloatArray = NDArray[np.float64]
 
 __all__ = ["NOTES_FRONTIER", "FrontierCurve", "FrontierResult", "frontier", "frontier_curve"]
 
-#: The positioning notes' frontier (least force for b_L(20 s) = 0, N), section 4, measured
+#: The positioning notes' frontier (least force for b_L(20 s) = 0, N), section 4, computed
 #: on an independent coarse model (N = 100, dt = 20.3 ms): {sign: {t0: force}}.
 NOTES_FRONTIER: Final[dict[str, dict[float, float]]] = {
     "paper": {0.0: 3.1e6, 2.0: 4.1e6, 5.0: 6.4e6, 8.0: 1.1e7},

@@ -201,7 +201,7 @@ class Controller:
         Omega = 1 (the static law U = -F0 Z^ - g / B0).
     saturation : optional |U| limit (N); the output is clipped and counted.
     check_residuals : compute the kernel residuals at start-up and refuse the design if
-        any exceeds ``KERNEL_RESIDUAL_LIMIT`` (costs about 1.5 s at N = 2028; cached).
+        any exceeds ``KERNEL_RESIDUAL_LIMIT`` (an O(N^2) quadrature; cached).
     period : time between two calls of :meth:`force` (s, ``controller.period``; default
         ``grid.dt``): the filter Omega is discretised exactly (zero-order hold of g) at it.
 
@@ -359,7 +359,7 @@ class Controller:
 
 
 _RESIDUAL_CACHE: dict[object, dict[str, float]] = {}
-#: M_max (the frequency sweep of eq:Gs, about 2 s) per :func:`m_max_key`.
+#: M_max (the frequency sweep of eq:Gs, the costly part of a cold design) per :func:`m_max_key`.
 _MMAX_CACHE: dict[object, MmaxResult] = {}
 _CACHE_SIZE = 16
 T = TypeVar("T")

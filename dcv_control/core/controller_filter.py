@@ -143,7 +143,7 @@ def cached_smallest_omega_c(M_max: float, Ahat0: float, C0: float, zeta: float) 
 
 def cached_expm(a: FloatArray) -> FloatArray:
     """``scipy.linalg.expm(a)``, cached on disk (the exact array; a warm start of a node
-    does not import ``scipy.linalg``, about 0.15 s)."""
+    does not import ``scipy.linalg``, kept off a warm start)."""
 
     def build() -> design_cache.Arrays:
         import scipy.linalg

@@ -344,7 +344,7 @@ def expm(a: FloatArray) -> FloatArray:
 
     ``np.exp(a)`` for shape (1, 1) is what ``scipy.linalg.expm`` itself returns there
     (its scalar case), so the numbers are the same; importing ``scipy.linalg`` costs about
-    0.15 s of a process's start (the scalar crane model never needs it).
+    a heavy import at a process's start (the scalar crane model never needs it).
     """
     if a.shape == (1, 1):
         return np.asarray(np.exp(a), dtype=np.float64)
@@ -379,7 +379,7 @@ def invariant_zeros(a: FloatArray, b: FloatArray, c: FloatArray) -> NDArray[np.c
     k = b.shape[1]
     pencil_a = np.block([[a, -b], [-c, np.zeros((c.shape[0], k))]])
     pencil_e = np.block([[np.eye(n), np.zeros((n, k))], [np.zeros((c.shape[0], n + k))]])
-    import scipy.linalg  # here: ~0.15 s to import; a warm start has this check cached
+    import scipy.linalg  # here: a warm start has this check cached
 
     vals = scipy.linalg.eigvals(pencil_a, pencil_e)
     finite = vals[np.isfinite(vals)]

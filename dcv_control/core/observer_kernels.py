@@ -261,7 +261,7 @@ def first_order_recursion(r: float, drive: FloatArray) -> FloatArray:
     """y_i = r y_{i-1} + drive_i with y_{-1} = 0 (``lfilter([1], [1, -r], drive)``).
 
     Compiled with numba when available (:mod:`dcv_control.core.jit`); otherwise
-    :func:`scipy.signal.lfilter`, imported here only (it costs about 1-2 s to import).
+    :func:`scipy.signal.lfilter`, imported here only (a heavy import, kept off the warm start).
     Both evaluate ``drive_i + r * y_{i-1}`` in double precision (no fused multiply-add).
     """
     if jit.AVAILABLE:
@@ -305,7 +305,7 @@ def _solve(co: KernelCoefficients) -> ObserverKernels:
     wk = h / (2.0 * co.q1)
     Mk = np.eye(n) - wk * Ac
     Pk = np.eye(n) + wk * Ac
-    import scipy.linalg  # imported here: ~0.15 s, a warm start reads the kernels from the cache
+    import scipy.linalg  # imported here: a warm start reads the kernels from the cache
 
     Mk_lu = scipy.linalg.lu_factor(Mk)
     ke = -wk * scipy.linalg.lu_solve(Mk_lu, E0)  # K1_d = kr + ke psi0_d

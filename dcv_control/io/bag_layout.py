@@ -139,8 +139,8 @@ class McapFile:
     The layout rosbag2 and rosbags write: one ``ros2msg`` schema per message type, one
     ``cdr`` channel per topic whose metadata holds the ``offered_qos_profiles``, messages
     with log time = publish time, chunks of up to 1 MiB, no compression. Opening and closing
-    a file costs well under a millisecond (rosbags' ``Writer`` spent about 50 ms of YAML
-    on each, once per split: a burst that delayed the realtime loop every second).
+    a file writes no YAML (the metadata is written once, at the end), so a split does not
+    hold up a realtime loop.
     """
 
     def __init__(self, path: Path, topic_defs: Mapping[str, TopicDef]) -> None:

@@ -435,7 +435,7 @@ def topics_markdown() -> str:
                 "One message per period, not several `sensor_msgs/Imu`: one delivery per",
                 "period whatever its length, and it carries the applied forces too",
                 "(`benchmarks/bench_lockstep.py` and docs/performance.md: each extra delivery",
-                "costs 0.1-0.3 ms on this machine). In a lockstep run the batch after the force",
+                "costs a fixed rclpy + DDS overhead). In a lockstep run the batch after the force",
                 "of the period starting at step k holds the samples of steps k+1 .. k+m and",
                 "the forces of steps k .. k+m-1; the first batch (step 0) holds the sample of",
                 "step 0 and no force.",

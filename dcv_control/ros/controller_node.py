@@ -398,7 +398,7 @@ def main(argv: list[str] | None = None) -> None:
         print("usage: controller [--ros-args --params-file FILE]\nDCV boundary controller.")
         return
     if selected_file(args, "controller"):
-        # imported only for a general system (its imports take ~0.9 s: scipy.signal)
+        # imported only for a general system (its imports pull in scipy.signal)
         from dcv_control.ros.general_nodes import GeneralControllerNode
 
         raise SystemExit(run_node(GeneralControllerNode, args))

@@ -414,7 +414,7 @@ def main(argv: list[str] | None = None) -> None:
         print("usage: observer [--ros-args --params-file FILE]\nDCV delay-compensated observer.")
         return
     if selected_file(args, "observer"):
-        # imported only for a general system (its imports take ~0.9 s: scipy.signal)
+        # imported only for a general system (its imports pull in scipy.signal)
         from dcv_control.ros.general_nodes import GeneralObserverNode
 
         raise SystemExit(run_node(GeneralObserverNode, args))

@@ -55,7 +55,7 @@ def selected_file(argv: Sequence[str], node: str | None = None) -> str:
     ``-p system.file:=FILE`` ('' if none sets it, or a file does not load: the node's own
     check then reports it): which node class an executable starts. Here, not in
     ``general_nodes``: the DCV nodes' executables call it before they import the
-    general nodes, whose imports include ``scipy.signal`` (~0.9 s)."""
+    general nodes, whose imports include ``scipy.signal``."""
     value = ""
     for path in params_files_from_argv(argv):
         try:

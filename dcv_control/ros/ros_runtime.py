@@ -62,7 +62,7 @@ def make_executor(context: Context) -> Executor:
     rclpy's EventsExecutor (``rclpy.experimental``) by default: ready entities are
     queued by the middleware's event callbacks and dispatched from C++, where
     SingleThreadedExecutor rebuilds and scans its wait set in Python for every callback
-    (about 0.2-0.3 ms of interpreter time each, the larger part of a lockstep step).
+    (a wait-set rebuild per callback, the larger part of a lockstep step).
     ``DCV_EXECUTOR=single`` selects SingleThreadedExecutor. Callbacks run one at a time
     on the spinning thread either way.
     """
@@ -240,9 +240,9 @@ def freeze_startup_objects() -> None:
     garbage collector (``gc.collect()`` then ``gc.freeze()``).
 
     A full (generation 2) collection walks every tracked object: with rclpy and the
-    nodes' modules loaded that is ~36,000 objects and 18-26 ms here (measured under load),
-    all of it inside one control period whenever the loop's survivors trigger one. Frozen,
-    a full collection walks only what the loop allocated since (~0.003 ms measured).
+    nodes' modules loaded that is long enough to take a control period whenever the loop's
+    survivors trigger one. Frozen, a full collection walks only what the loop allocated
+    since.
     """
     gc.collect()
     gc.freeze()

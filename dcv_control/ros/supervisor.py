@@ -260,7 +260,7 @@ class RunOutcome:
 #: Nice increment of dcv-run's own threads (the recorder) while a realtime run's nodes
 #: run in their own processes: a node that wakes takes a core from the recorder at once,
 #: and the recorder (keep-all, reliable) catches up between periods
-#: (``docs/performance.md``, "Realtime mode on this machine").
+#: (``docs/performance.md``, "Realtime mode").
 RECORDER_NICE_REALTIME = 10
 
 

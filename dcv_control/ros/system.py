@@ -150,8 +150,8 @@ def general_custom_data(setup: GeneralSetup) -> dict[str, str]:
 def default_wall_timeout(duration_s: float) -> float:
     """Default ``--wall-timeout``: 120 s of start-up plus 30 wall s per simulated s.
 
-    Lockstep runs here take about 3.5 wall s per simulated s (``docs/performance.md``);
-    30 leaves room for a loaded machine.
+    A lockstep run takes a few wall s per simulated s (``docs/figures.md``); 30 leaves
+    room for a loaded machine.
     """
     return 120.0 + 30.0 * duration_s
 

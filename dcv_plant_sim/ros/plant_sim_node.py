@@ -16,7 +16,7 @@ tested). Modes (parameter ``sim.mode``):
   Deterministic: the same inputs give the same numbers as the offline runner.
 - ``realtime``: paced by wall time, step k ending at wall time ``t_{k+1}`` after the
   start. The start is the first force's arrival (the loop has closed once; its first pass
-  pays first-call costs, up to 80 ms measured, that would otherwise be deadline misses
+  pays first-call costs that would otherwise be deadline misses
   of the first periods), or ``sim.force_timeout`` after step 0's batch if none comes; the
   pacing timer restarts there. Event-driven: a timer at the control period steps the
   plant to the step wall time has reached and publishes the period (at most two periods
@@ -432,7 +432,7 @@ def main(argv: list[str] | None = None) -> None:
         )
         return
     if selected_file(args, "plant_sim"):
-        # imported only for a general system (its imports take ~0.9 s: scipy.signal)
+        # imported only for a general system (its imports pull in scipy.signal)
         from dcv_control.ros.general_nodes import GeneralPlantNode
 
         raise SystemExit(

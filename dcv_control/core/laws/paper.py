@@ -23,7 +23,7 @@ if TYPE_CHECKING:
 
 __all__ = ["SCREEN_CELLS", "PaperLaw"]
 
-#: Cells of the quick kernel solve that screens a live gain change (about 0.1 s).
+#: Cells of the quick kernel solve that screens a live gain change (a coarse grid: quick).
 SCREEN_CELLS = 256
 
 

@@ -54,7 +54,7 @@ placing gains' bit for bit. ``r_hold == r``: no second design.
 
 The coarse gains depend only on numbers and are kept in the design cache
 (:mod:`dcv_control.core.design_cache`, kind ``positioning-gains``); each DARE (placing,
-hold) takes 1-4 s at n = 100 on the shared machine.
+hold) solves two DAREs of size 2n + 5 once; the result is cached.
 """
 
 from __future__ import annotations
