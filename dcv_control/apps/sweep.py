@@ -365,6 +365,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vary", action="append", default=[], help="NAME=V1,V2,... (repeatable)")
     p.add_argument("--grid", help="YAML mapping NAME -> list of values")
     p.add_argument("--duration", type=float, help="run length in s (default: sim.duration)")
+    p.add_argument(
+        "--plant", metavar="NAME", help="plant backend of every run (sim.plant; or --vary it)"
+    )
     p.add_argument("--scheduler", help="address of a running Dask scheduler")
     p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
     p.add_argument("--retry-errors", action="store_true", help="run error rows again")
@@ -381,6 +384,10 @@ def command(argv: Sequence[str] | None = None) -> int:
         for text in args.vary:
             name, values = parse_vary(text)
             grid[name] = values
+        if args.plant is not None:
+            if "sim.plant" in grid:
+                raise SweepError("--plant and --vary sim.plant: give one of them")
+            grid["sim.plant"] = parse_vary(f"sim.plant={args.plant}")[1]
         spec = SweepSpec(grid=grid, params=tuple(args.params), duration=args.duration)
         result = run_sweep(
             spec,
