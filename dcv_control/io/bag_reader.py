@@ -187,7 +187,7 @@ def iter_messages(
     else:
         for f in files:
             yield from _salvaged(f, f.name in truncated, warnings, wanted, ns)
-    # the open file: .active/NAME_k.mcap (.active/NAME_k/NAME_k.mcap before session 5)
+    # the open file: .active/NAME_k.mcap (.active/NAME_k/NAME_k.mcap in older bags)
     stage = bag / ACTIVE_DIR
     active = sorted([*stage.glob("*.mcap"), *stage.glob("*/*.mcap")]) if stage.is_dir() else []
     for f in active:
