@@ -23,6 +23,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AccelBatch.msg"
   "msg/GeneralBatch.msg"
   "msg/GeneralState.msg"
+  "msg/Measurement.msg"
   "msg/ObserverEstimate.msg"
   "msg/ObserverPhysical.msg"
   "msg/TruthSample.msg"

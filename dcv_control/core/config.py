@@ -39,6 +39,7 @@ from dcv_control.core.schema import (
     PLANT_PREFIX,
     PLANT_SCHEMA,
     SCHEMA,
+    SECTIONS,
     CraneStateConfig,
     DisturbanceConfig,
     InitialConfig,
@@ -219,6 +220,17 @@ def load_params_file(
 
 
 _DEFAULT_SIGN = cast(PayloadSign, SCHEMA["model.payload_sign"].default)
+#: Parameter section (a dataclass of :data:`~dcv_control.core.schema.SECTIONS`) -> the
+#: :class:`Scenario` field holding it. A new section is one entry here and one field.
+SCENARIO_SECTIONS: dict[str, str] = {
+    "disturbance": "disturbance",
+    "initial": "initial",
+    "sim": "sim",
+    "system": "general",
+    "observer": "observer",
+    "crane_state": "crane_state",
+}
+
 _DEFAULT_TAU = float(SCHEMA["delay.tau"].default)
 _DEFAULT_PERIOD = float(SCHEMA["controller.period"].default)
 
@@ -374,12 +386,10 @@ def scenario_from_params(
         tau=float(tau),
         period=float(period),
         gains=Gains.scalar(**g),
-        disturbance=_section("disturbance", DisturbanceConfig, params),
-        initial=_section("initial", InitialConfig, params),
-        sim=_section("sim", SimConfig, params),
-        general=_section("system", SystemConfig, params),
-        observer=_section("observer", ObserverConfig, params),
-        crane_state=_section("crane_state", CraneStateConfig, params),
+        **{
+            attr: _section(prefix, SECTIONS[prefix], params)
+            for prefix, attr in SCENARIO_SECTIONS.items()
+        },
         controller={k: v for k, v in node_values.items() if SCHEMA[k].scope == "controller"},
     )
     check_scenario(scenario, validate_gains=validate and law_class(scenario.law).designs_on_gains)

@@ -21,6 +21,7 @@ PACKAGE = "dcv_crane_msgs"
 #: The messages of the package (file stem = type name), dependencies first.
 MESSAGES = (
     "TruthSample",
+    "Measurement",
     "AccelBatch",
     "ObserverEstimate",
     "ObserverPhysical",

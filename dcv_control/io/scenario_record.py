@@ -12,7 +12,12 @@ from collections.abc import Mapping
 from dataclasses import replace
 from typing import Any
 
-from dcv_control.core.config import NODE_PARAMETERS, Scenario, known_parameter_names
+from dcv_control.core.config import (
+    NODE_PARAMETERS,
+    SCENARIO_SECTIONS,
+    Scenario,
+    known_parameter_names,
+)
 from dcv_control.core.schema import PLANT_PREFIX, PLANT_SCHEMA, plant_parameter_names
 
 __all__ = [
@@ -55,9 +60,8 @@ def scenario_params(scenario: Scenario) -> dict[str, Any]:
     out["delay.tau"] = scenario.tau
     out["controller.period"] = scenario.period
     out.update({f"gains.{k}": v for k, v in scenario.gains.as_dict().items()})
-    for section in ("disturbance", "initial", "sim"):
-        out.update({f"{section}.{k}": v for k, v in vars(getattr(scenario, section)).items()})
-    out.update({f"system.{k}": v for k, v in vars(scenario.general).items()})
+    for section, attr in SCENARIO_SECTIONS.items():
+        out.update({f"{section}.{k}": v for k, v in vars(getattr(scenario, attr)).items()})
     out.update(scenario.controller)
     return out
 
@@ -153,8 +157,23 @@ def parse_value(name: str, text: str, default: Any, where: str) -> Any:
 #: nodes' start-up coordination (no number of a run) and ``sim.plant`` (every earlier bag
 #: ran the linear plant). A bag without them takes their defaults.
 DEFAULTED_IF_MISSING: frozenset[str] = frozenset(
-    {"sim.recorders", "sim.realtime_priority", "sim.plant", "system.file", "system.cells"}
+    {
+        "sim.recorders",
+        "sim.realtime_priority",
+        "sim.plant",
+        "sim.sensors",
+        "system.file",
+        "system.cells",
+        "observer.estimator",
+    }
 )
+#: Sections added after bags were recorded: a bag without them ran without what they
+#: configure (a sensor not in its ``sim.sensors``), so their defaults stand.
+DEFAULTED_SECTIONS: tuple[str, ...] = ("crane_state.",)
+
+
+def _defaulted(name: str) -> bool:
+    return name in DEFAULTED_IF_MISSING or name.startswith(DEFAULTED_SECTIONS)
 
 
 def params_from_custom_data(custom: Mapping[str, Any], bag: str = "") -> dict[str, Any] | None:
@@ -171,13 +190,11 @@ def params_from_custom_data(custom: Mapping[str, Any], bag: str = "") -> dict[st
     where = f"bag {bag!r} custom_data"
     defaults = parameter_defaults()
     missing = [
-        name
-        for name in known_parameter_names()
-        if name not in custom and name not in DEFAULTED_IF_MISSING
+        name for name in known_parameter_names() if name not in custom and not _defaulted(name)
     ]
     if missing:
         raise ScenarioRecordError(f"{where} lacks the scenario parameters {', '.join(missing)}")
-    params = {n: defaults[n] for n in DEFAULTED_IF_MISSING if n in defaults}
+    params = {n: v for n, v in defaults.items() if _defaulted(n)}
     params.update(
         (key, parse_value(key, str(text), defaults[key], where))
         for key, text in custom.items()

@@ -88,16 +88,15 @@ class AccelBatch:
 
 
 def _pack_measurements(p: Packer, measurements: Sequence[Measurement]) -> None:
+    """``Measurement[] measurements``: per reading its sensor, values, variances (NaN where
+    none is stated: never an empty array) and the two times."""
     p.u32(len(measurements))
     for m in measurements:
         p.string(m.sensor)
-    p.seq_f64([m.sample_time for m in measurements])
-    p.seq_f64([m.arrival_time for m in measurements])
-    p.u32(len(measurements))
-    for m in measurements:
-        p.buf += struct.pack("<I", len(m.value))
-    p.seq_f64([v for m in measurements for v in m.value])
-    p.seq_f64([v for m in measurements for v in (m.variance or (math.nan,) * len(m.value))])
+        p.seq_f64(m.value)
+        p.seq_f64(m.variance or (math.nan,) * len(m.value))
+        p.align(8)
+        p.buf += struct.pack("<dd", m.sample_time, m.arrival_time)
 
 
 def _read_measurements(r: Reader) -> tuple[Measurement, ...]:
@@ -105,22 +104,14 @@ def _read_measurements(r: Reader) -> tuple[Measurement, ...]:
     (the message ends there)."""
     if len(r.data) - r.pos < 4:
         return ()
-    sensors = [r.string() for _ in range(r.u32())]
-    sample, arrival = r.seq_f64(), r.seq_f64()
-    sizes = [r.u32() for _ in range(r.u32())]
-    values, variances = r.seq_f64().tolist(), r.seq_f64().tolist()
-    n = len(sensors)
-    if not (sample.size == arrival.size == len(sizes) == n and len(values) == sum(sizes)):
-        raise WireError(f"accel batch: measurement fields of {n} readings do not add up")
-    if len(variances) != len(values):
-        raise WireError("accel batch: measurement_variances and measurement_values differ")
-    out, at = [], 0
-    for i in range(n):
-        val, var = values[at : at + sizes[i]], variances[at : at + sizes[i]]
-        at += sizes[i]
-        stated = () if all(math.isnan(v) for v in var) else tuple(var)
+    out = []
+    for _ in range(r.u32()):
+        sensor, value, variance = r.string(), r.seq_f64().tolist(), r.seq_f64().tolist()
+        r.align(8)
+        sample, arrival = struct.unpack_from("<dd", r.data, r.take(16))
+        stated = () if all(math.isnan(v) for v in variance) else tuple(variance)
         try:
-            out.append(Measurement(sensors[i], sample[i], arrival[i], tuple(val), stated))
+            out.append(Measurement(sensor, sample, arrival, tuple(value), stated))
         except ValueError as exc:
             raise WireError(f"accel batch: {exc}") from None
     return tuple(out)

@@ -35,12 +35,5 @@ float64 latency_s
 float64 wall_s
 
 # Other sensors' readings that arrived during the period (sim.sensors, the sensor seam),
-# in arrival order, one entry per reading: its sensor, its sample and arrival times (s),
-# and its values (measurement_sizes[i] of them, concatenated) with their variances (as many
-# again; NaN where the sensor states none). Empty with the accelerometer alone.
-string[] measurement_sensors
-float64[] measurement_sample_times
-float64[] measurement_arrival_times
-uint32[] measurement_sizes
-float64[] measurement_values
-float64[] measurement_variances
+# in arrival order; empty with the accelerometer alone.
+Measurement[] measurements
