@@ -118,3 +118,17 @@ def test_dcv_sim_json_names_the_seams(bags: tuple[Path, Path, Path]) -> None:
     assert out.returncode == 0, out.stderr[-2000:]
     summary = json.loads(out.stdout)
     assert summary["control_law"] == "positioning" and summary["status"] == 0
+
+
+def test_reset_returns_a_backend_to_its_initial_data() -> None:
+    """``PlantBackend.reset``: the same steps after a reset give the same truth."""
+    from dcv_plant_sim.core.backends import make_plant
+
+    scenario = load_scenario(ROOT / "params" / "dcv_paper.yaml")
+    plant = make_plant(scenario)
+    first = [plant.advance(1.0e5, 5).samples for _ in range(3)]
+    b_L = plant.truth.b_L
+    plant.reset()
+    assert plant.k == 0 and plant.truth.b_L == scenario.initial.bL
+    again = [plant.advance(1.0e5, 5).samples for _ in range(3)]
+    assert again == first and plant.truth.b_L == b_L

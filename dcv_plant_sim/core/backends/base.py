@@ -88,7 +88,8 @@ class PlantBackend(ABC):
     1. Write one module in ``dcv_plant_sim/core/backends/`` with a subclass that sets
        :attr:`name` (the ``sim.plant`` value) and implements :meth:`_advance` (one model
        step under the applied force), :meth:`measurement` (the accelerometer sample that
-       arrives at t_k) and :attr:`truth` (a :class:`TruthView` at t_k). Its physical
+       arrives at t_k) and :attr:`truth` (a :class:`TruthView` at t_k); its ``__init__``
+       takes ``(model, plant)`` (what :meth:`reset` builds it from again). Its physical
        parameters belong to the one schema (``dcv_control/core/schema.py``), read from
        ``plant`` (a scenario); validate them in ``__init__`` and raise
        :class:`PlantBackendError` naming the parameter and the bound.
@@ -104,6 +105,7 @@ class PlantBackend(ABC):
     name: ClassVar[str]
 
     def __init__(self, model: Scenario, plant: Scenario | None = None) -> None:
+        self._built_from = (model, plant)
         self.model = model
         self.scenario = plant if plant is not None else model
         #: The loop's step (s): the model's grid step.
@@ -114,6 +116,11 @@ class PlantBackend(ABC):
         #: The optional sensors of ``sim.sensors`` (the accelerometer is :meth:`measurement`).
         self.sensors = make_sensors(self.scenario, self.dt)
         self._arrived: tuple[int, list[Measurement]] = (-1, [])
+
+    def reset(self) -> None:
+        """Back to the initial data at k = 0: the backend as built from its scenarios (its
+        sensors' random streams start again)."""
+        type(self).__init__(self, *self._built_from)
 
     @property
     def t(self) -> float:
