@@ -15,8 +15,10 @@ from __future__ import annotations
 
 import importlib
 import os
+from typing import Any
 
-__all__ = ["PLUGINS_VARIABLE", "PluginError", "load_plugins"]
+__all__ = ["PLUGINS_VARIABLE", "PluginError", "load_plugins", "resolve_class"]
+
 
 #: The environment variable naming the plugin modules.
 PLUGINS_VARIABLE = "DCV_PLUGINS"
@@ -44,3 +46,16 @@ def load_plugins() -> tuple[str, ...]:
                 f"{PLUGINS_VARIABLE}: module {name!r} cannot be imported: {exc}"
             ) from exc
     return names
+
+
+def resolve_class(path: str, base: type[Any], what: str) -> type[Any]:
+    """The class at ``path`` ("module:Class", a registry entry), checked to derive from
+    ``base``; ``what`` names the parameter in the error (PluginError)."""
+    module, _, name = path.partition(":")
+    try:
+        cls = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError) as exc:
+        raise PluginError(f"{what}: {path} cannot be imported: {exc}") from exc
+    if not (isinstance(cls, type) and issubclass(cls, base)):
+        raise PluginError(f"{what}: {path} is not a {base.__name__}")
+    return cls

@@ -8,11 +8,9 @@ delay-compensated observer (:class:`dcv_control.core.observer.Observer`), the de
 
 from __future__ import annotations
 
-import importlib
-
 from dcv_control.core.estimators.base import Estimator, EstimatorContext
 from dcv_control.core.model import ModelError
-from dcv_control.core.plugins import load_plugins
+from dcv_control.core.plugins import load_plugins, resolve_class
 
 __all__ = [
     "DEFAULT_ESTIMATOR",
@@ -57,10 +55,7 @@ def estimator_class(name: str) -> type[Estimator]:
     if path is None:
         known = ", ".join(repr(n) for n in estimator_names())
         raise EstimatorError(f"observer.estimator = {name!r} is not known; known: {known}")
-    module, _, cls_name = path.partition(":")
-    cls = getattr(importlib.import_module(module), cls_name)
-    if not (isinstance(cls, type) and issubclass(cls, Estimator)):
-        raise EstimatorError(f"observer.estimator = {name!r}: {path} is not an Estimator")
+    cls: type[Estimator] = resolve_class(path, Estimator, f"observer.estimator = {name!r}")
     return cls
 
 

@@ -8,10 +8,9 @@ base class and the checklist for adding a backend are in
 
 from __future__ import annotations
 
-import importlib
-
 from dcv_control.core.config import Scenario
 from dcv_control.core.plant_backends import DEFAULT_PLANT, plant_backend_names, plant_backend_path
+from dcv_control.core.plugins import resolve_class
 from dcv_plant_sim.core.backends.base import (
     CraneDrive,
     PeriodOutput,
@@ -37,12 +36,10 @@ def backend_class(name: str) -> type[PlantBackend]:
     """The backend class registered as ``sim.plant: name`` (PlantBackendError naming the
     known ones otherwise)."""
     try:
-        module, _, cls_name = plant_backend_path(name).partition(":")
+        path = plant_backend_path(name)
     except ValueError as exc:
         raise PlantBackendError(str(exc)) from None
-    cls = getattr(importlib.import_module(module), cls_name)
-    if not (isinstance(cls, type) and issubclass(cls, PlantBackend)):
-        raise PlantBackendError(f"sim.plant = {name!r}: {module}:{cls_name} is not a PlantBackend")
+    cls: type[PlantBackend] = resolve_class(path, PlantBackend, f"sim.plant = {name!r}")
     return cls
 
 

@@ -7,10 +7,8 @@ adding a sensor are in :class:`~dcv_plant_sim.core.sensors.base.Sensor`.
 
 from __future__ import annotations
 
-import importlib
-
 from dcv_control.core.config import Scenario
-from dcv_control.core.plugins import load_plugins
+from dcv_control.core.plugins import load_plugins, resolve_class
 from dcv_plant_sim.core.sensors.base import Sensor
 from dcv_plant_sim.core.truth_view import PlantBackendError
 
@@ -40,10 +38,7 @@ def _sensor_class(name: str) -> type[Sensor]:
     if path is None:
         known = ", ".join(repr(n) for n in sensor_names())
         raise PlantBackendError(f"sim.sensors names {name!r}, no known sensor; known: {known}")
-    module, _, cls_name = path.partition(":")
-    cls = getattr(importlib.import_module(module), cls_name)
-    if not (isinstance(cls, type) and issubclass(cls, Sensor)):
-        raise PlantBackendError(f"sim.sensors: {path} is not a Sensor")
+    cls: type[Sensor] = resolve_class(path, Sensor, f"sim.sensors entry {name!r}")
     return cls
 
 
