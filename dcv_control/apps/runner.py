@@ -256,7 +256,7 @@ def _run_steps(
         truth = plant.truth
         series.sample(k, truth)
         accel = plant.measurement() if k < n_steps else None
-        arrived = plant.measurements() if k < n_steps else []
+        arrived = plant.measurements() if k < n_steps else ()
         if recorder is not None:
             flush = loop.period_start or k == n_steps
             recorder.truth(k, truth, last_force, accel, flush, arrived)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -49,9 +50,9 @@ class CraneDrive:
         #: The force applied over the last step (N).
         self.applied = 0.0
 
-    def apply(self, commanded: float, crane_velocity: float) -> float:
-        """The force applied over the next step for ``commanded`` (N) at the crane velocity
-        ``crane_velocity`` (m/s)."""
+    def apply(self, commanded: float, plant: PlantBackend) -> float:
+        """The force applied over the next step for ``commanded`` (N); a drive with limits
+        reads the crane's state from ``plant.truth``."""
         U = float(commanded)
         if not math.isfinite(U):
             raise PlantBackendError(f"commanded crane force U = {commanded!r} N must be finite")
@@ -141,9 +142,11 @@ class PlantBackend(ABC):
     def measurement(self) -> float:
         """The accelerometer sample arriving at t_k (m/s^2)."""
 
-    def measurements(self) -> list[Measurement]:
+    def measurements(self) -> Sequence[Measurement]:
         """The optional sensors' readings arriving at t_k (each sensor asked once per step;
         the same list on a second call at the same step)."""
+        if not self.sensors:
+            return ()
         if self._arrived[0] != self.k:
             truth, t = self.truth, self.t
             self._arrived = (self.k, [m for s in self.sensors for m in s.observe(truth, t)])
@@ -155,7 +158,7 @@ class PlantBackend(ABC):
 
     def step(self, commanded: float) -> float:
         """One model step under the commanded force; returns the applied force (N)."""
-        U = self.drive.apply(commanded, self.truth.X)
+        U = self.drive.apply(commanded, self)
         self._advance(U)
         self.k += 1
         return U
