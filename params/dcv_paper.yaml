@@ -72,3 +72,7 @@
     system:
       file: ""           # a general system (params/systems/*.yaml) run by the nodes instead of the DCV; "" = the DCV
       cells: 0           # with file: grid cells N (0 = dt closest to 1 ms)
+    viz:
+      lateral_scale: 20.0  # cable topics and animations: lateral displacement drawn x this (docs/visualisation.md)
+      rate: 10.0         # cable topics per second of simulation time (Hz); 0 = none
+      live_port: 0       # plant_sim / observer: Foxglove WebSocket on localhost at this port (+1 observer); 0 = off

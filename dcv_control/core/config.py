@@ -41,6 +41,7 @@ from dcv_control.core.schema import (
     InitialConfig,
     SimConfig,
     SystemConfig,
+    VizConfig,
     defaults,
     scope_names,
 )
@@ -232,6 +233,8 @@ class Scenario:
     sim: SimConfig = field(default_factory=SimConfig)
     #: ``system.*``: a general system file the nodes run instead of the DCV ('' = none)
     general: SystemConfig = field(default_factory=SystemConfig)
+    #: ``viz.*``: the cable as shapes (docs/visualisation.md)
+    viz: VizConfig = field(default_factory=VizConfig)
     controller: Mapping[str, ParameterValue] = field(default_factory=lambda: defaults("controller"))
 
     @cached_property
@@ -360,6 +363,7 @@ def scenario_from_params(
         initial=_section("initial", InitialConfig, params),
         sim=_section("sim", SimConfig, params),
         general=_section("system", SystemConfig, params),
+        viz=_section("viz", VizConfig, params),
         controller={k: v for k, v in node_values.items() if SCHEMA[k].scope == "controller"},
     )
     check_scenario(scenario, validate_gains=validate and scenario.law == "paper")

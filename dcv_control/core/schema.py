@@ -37,6 +37,7 @@ __all__ = [
     "InitialConfig",
     "SimConfig",
     "SystemConfig",
+    "VizConfig",
     "defaults",
     "parameters_markdown",
     "plant_parameter_names",
@@ -104,12 +105,22 @@ class SystemConfig:
     cells: int = 0
 
 
+@dataclass(frozen=True)
+class VizConfig:
+    """The cable as shapes (``docs/visualisation.md``): not part of the physics."""
+
+    lateral_scale: float = 20.0
+    rate: float = 10.0
+    live_port: int = 0
+
+
 #: Sections of the scenario stated by a dataclass above.
 SECTIONS: dict[str, Any] = {
     "disturbance": DisturbanceConfig,
     "initial": InitialConfig,
     "sim": SimConfig,
     "system": SystemConfig,
+    "viz": VizConfig,
 }
 
 _OBS: tuple[str, ...] = ("observer",)
@@ -251,6 +262,35 @@ _DESCRIBED: tuple[
         "with system.file: grid cells N of the general system (dt = 1/(N q1)); 0 = dt "
         "closest to 1 ms",
         (0, 100000),
+        None,
+        (),
+    ),
+    (
+        "viz.lateral_scale",
+        "-",
+        "/dcv/truth/cable, /dcv/estimate/cable, /tf and dcv-analyze --animate: lateral "
+        "displacements drawn multiplied by this (depths at true scale; recorded in the bag "
+        "and in each MarkerArray's label)",
+        (1.0e-3, 1.0e6),
+        None,
+        (),
+    ),
+    (
+        "viz.rate",
+        "Hz",
+        "rate of the cable topics in simulation time (rounded to whole control periods); "
+        "0 = no cable topics",
+        (0.0, 1000.0),
+        None,
+        (),
+    ),
+    (
+        "viz.live_port",
+        "-",
+        "plant_sim and observer: stream their topics on a Foxglove WebSocket server on "
+        "localhost at this port (plant_sim) and this port + 1 (observer); dcv-run --live "
+        "serves every topic on one port instead; 0 = off",
+        (0, 65534),
         None,
         (),
     ),

@@ -55,7 +55,7 @@ def scenario_params(scenario: Scenario) -> dict[str, Any]:
     out["delay.tau"] = scenario.tau
     out["controller.period"] = scenario.period
     out.update({f"gains.{k}": v for k, v in scenario.gains.as_dict().items()})
-    for section in ("disturbance", "initial", "sim"):
+    for section in ("disturbance", "initial", "sim", "viz"):
         out.update({f"{section}.{k}": v for k, v in vars(getattr(scenario, section)).items()})
     out.update({f"system.{k}": v for k, v in vars(scenario.general).items()})
     out.update(scenario.controller)
@@ -150,10 +150,20 @@ def parse_value(name: str, text: str, default: Any, where: str) -> Any:
 
 
 #: Parameters added after bags were recorded whose default is what those bags ran: the
-#: nodes' start-up coordination (no number of a run) and ``sim.plant`` (every earlier bag
-#: ran the linear plant). A bag without them takes their defaults.
+#: nodes' start-up coordination (no number of a run), ``viz.*`` (drawing only) and
+#: ``sim.plant`` (every earlier bag ran the linear plant). A bag without them takes their
+#: defaults.
 DEFAULTED_IF_MISSING: frozenset[str] = frozenset(
-    {"sim.recorders", "sim.realtime_priority", "sim.plant", "system.file", "system.cells"}
+    {
+        "sim.recorders",
+        "sim.realtime_priority",
+        "sim.plant",
+        "system.file",
+        "system.cells",
+        "viz.lateral_scale",
+        "viz.rate",
+        "viz.live_port",
+    }
 )
 
 

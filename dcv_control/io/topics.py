@@ -28,7 +28,9 @@ from dcv_control.io import msg_types
 
 Reliability = Literal["reliable", "best_effort"]
 #: Topics that stay absolute whatever the node's namespace (ROS conventions).
-GLOBAL_TOPIC_NAMES: frozenset[str] = frozenset({"/clock", "/diagnostics", "/parameter_events"})
+GLOBAL_TOPIC_NAMES: frozenset[str] = frozenset(
+    {"/clock", "/diagnostics", "/parameter_events", "/tf"}
+)
 _NAMESPACE_PART = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
@@ -222,6 +224,55 @@ ALL_TOPICS: tuple[TopicSpec, ...] = (
     PARAMETER_EVENTS,
 )
 
+_CABLE_RATE = (
+    "viz.rate (default 10 Hz) of simulation time, every round(1/(viz.rate m dt)) control "
+    "periods; none with viz.rate 0"
+)
+TRUTH_CABLE = TopicSpec(
+    "/dcv/truth/cable",
+    "visualization_msgs/msg/MarkerArray",
+    depth=10,
+    rate=_CABLE_RATE,
+    meaning=(
+        "the plant's cable as shapes in frame 'world' (x lateral, z up, sea surface z = 0; "
+        "lateral positions x viz.lateral_scale, depths true): ns 'truth', id 0 LINE_STRIP "
+        "crane -> payload through the grid nodes (every node up to 256, else a whole "
+        "stride of them, first and last kept: markers.line_nodes), u from u_x = (w - z)/(2c) "
+        "with u(0) = b0, u(L) = b_L (docs/visualisation.md); 1 payload SPHERE; 2 crane "
+        "CUBE; 3 target zone CUBE (+-2.5 m) at the seabed; 4 current ARROW (50 m per m/s "
+        "of surface current; deleted without a current); 5 TEXT stating the scale"
+    ),
+)
+ESTIMATE_CABLE = TopicSpec(
+    "/dcv/estimate/cable",
+    "visualization_msgs/msg/MarkerArray",
+    depth=10,
+    rate=_CABLE_RATE + "; published by the observer",
+    meaning=(
+        "the observer's cable as shapes, as /dcv/truth/cable in ns 'estimate' (orange): 0 "
+        "LINE_STRIP of u^ from u_x = (w^ - z^)/(2c) anchored at u(L) = b_L^, 1 payload, 2 "
+        "crane (at the u^(0) it implies); "
+        "6, 7 the 2-sigma band (LINE_STRIPs at u +- 2 sigma) where an estimator has a "
+        "variance (the observer has none)"
+    ),
+)
+TF = TopicSpec(
+    "/tf",
+    "tf2_msgs/msg/TFMessage",
+    depth=100,
+    rate="with /dcv/truth/cable; dcv-sim bags and the live view only (the PyPI ROS wheels "
+    "have no tf2_msgs for the nodes)",
+    meaning=(
+        "frames 'crane' (s b0, 0, 0) and 'payload' (s b_L, 0, -L), children of 'world', "
+        "identity rotation; s = viz.lateral_scale"
+    ),
+)
+#: The cable as shapes (docs/visualisation.md): the cable topics are in every DCV bag,
+#: /tf only where the package can build it without ROS (dcv-sim, the live view).
+VIZ_TOPICS: tuple[TopicSpec, ...] = (TRUTH_CABLE, ESTIMATE_CABLE, TF)
+#: The cable topics the nodes publish (plant_sim the truth's, the observer the estimate's).
+CABLE_TOPICS: tuple[TopicSpec, ...] = (TRUTH_CABLE, ESTIMATE_CABLE)
+
 GENERAL_BATCH = TopicSpec(
     "/dcv/general/output_batch",
     "dcv_crane_msgs/msg/GeneralBatch",
@@ -262,6 +313,7 @@ GENERAL_SYSTEM_TOPICS: tuple[TopicSpec, ...] = (
 #: Every topic either system records (the DCV's and the general system's).
 KNOWN_TOPICS: tuple[TopicSpec, ...] = (
     *ALL_TOPICS,
+    *VIZ_TOPICS,
     GENERAL_BATCH,
     GENERAL_ESTIMATE,
     GENERAL_TRUTH_STATE,
@@ -412,7 +464,7 @@ def topics_markdown() -> str:
         "Names are given in the root namespace. The nodes use them relative (`dcv/...`), so",
         "a namespace (`--ros-args -r __ns:=/ship1`, `dcv-run --namespace ship1`, the launch",
         "file's `namespace:=ship1`) moves them to `/ship1/dcv/...` and remapping applies;",
-        "`/clock`, `/diagnostics` and `/parameter_events` stay global.",
+        "`/clock`, `/diagnostics`, `/parameter_events` and `/tf` stay global.",
         "",
         "| topic | type | QoS | rate | meaning |",
         "|---|---|---|---|---|",

@@ -47,7 +47,7 @@ from dcv_control.core.metrics import (
 )
 from dcv_control.core.model import PAYLOAD_TOLERANCE_M, ModelError
 from dcv_control.core.observer import Estimate
-from dcv_control.io import topics, wire
+from dcv_control.io import markers, topics, wire
 from dcv_control.io.estimate_msg import estimate_message, physical_message
 from dcv_plant_sim.core.bounds import check_run_resources
 from dcv_plant_sim.core.mismatch import (
@@ -348,7 +348,9 @@ class StepRecorder:
 
         custom = scenario_custom_data(scenario, source="dcv-sim", plant=plant)
         custom |= completeness_data(False, 0.0, n_steps * scenario.grid.dt)
-        self.bag = BagRecorder(out, custom_data=custom | (extra or {}))
+        recorded = (*topics.ALL_TOPICS, *topics.VIZ_TOPICS)
+        self.bag = BagRecorder(out, recorded, custom_data=custom | (extra or {}))
+        self.cable = markers.CableScene.of(scenario, plant)
         self.scenario = scenario
         self.decim = scenario.sim.truth_decimation
         self.estimate_every = self.decim
@@ -371,6 +373,11 @@ class StepRecorder:
         if k % self.decim == 0:
             state = truth_state_vector(plant)
             self.bag.write(topics.TRUTH_STATE, stamp, _truth_state_bytes(state))
+        if self.cable.due(k):
+            p = plant
+            cable, tf = self.cable.truth(stamp, p.z, p.w, p.b0, p.b_L, p.current)
+            self.bag.write(topics.TRUTH_CABLE, stamp, cable)
+            self.bag.write(topics.TF, stamp, tf)
         if not flush:
             return
         self.bag.write(topics.CLOCK, stamp, wire.clock(stamp))
@@ -411,6 +418,9 @@ class StepRecorder:
         if k % self.decim == 0:
             data = physical_message(est, self.scenario.constants.wave_speed)
             self.bag.write(topics.ESTIMATE_PHYSICAL, stamp, data)
+        if self.cable.due(k):
+            cable = self.cable.estimate(stamp, est.z, est.w, est.b_L_hat)
+            self.bag.write(topics.ESTIMATE_CABLE, stamp, cable)
 
     def recorded(self) -> int:
         """Messages written so far."""
