@@ -12,9 +12,9 @@ import pytest
 import yaml
 
 from dcv_control.apps import animate
+from dcv_control.apps.runner import run_scenario
 from dcv_control.core.config import load_scenario
 from dcv_control.io import markers, topics, wire
-from dcv_plant_sim.apps.runner import run_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "params" / "dcv_paper.yaml"

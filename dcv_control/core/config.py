@@ -19,8 +19,9 @@ from typing import Any, cast
 import yaml
 
 from dcv_control.core import design_cache
+from dcv_control.core.estimators import EstimatorContext
 from dcv_control.core.grid import CharacteristicGrid, characteristic_grid, period_steps
-from dcv_control.core.laws import LawContext
+from dcv_control.core.laws import LawContext, law_class
 from dcv_control.core.model import (
     DEFAULT_GAINS,
     DerivedConstants,
@@ -37,8 +38,10 @@ from dcv_control.core.schema import (
     PLANT_PREFIX,
     PLANT_SCHEMA,
     SCHEMA,
+    CraneStateConfig,
     DisturbanceConfig,
     InitialConfig,
+    ObserverConfig,
     SimConfig,
     SystemConfig,
     VizConfig,
@@ -160,13 +163,17 @@ def _dcv_keys(params: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def load_params_file(path: str | os.PathLike[str], node: str | None = None) -> dict[str, Any]:
+def load_params_file(
+    path: str | os.PathLike[str], node: str | None = None, *, plain: bool = False
+) -> dict[str, Any]:
     """Read a ROS 2 parameter YAML; return the flattened DCV parameters that apply.
 
     Sections that apply are ``/**`` and those of ``node`` (any of :data:`DCV_NODES` if
     None), merged in file order; sections of other nodes are left alone, and ROS's own
     keys (``use_sim_time``, ``qos_overrides.*``) are accepted and not returned, as
-    launch-style files hold them.
+    launch-style files hold them. With ``plain`` (``--plant-params`` files), a file with
+    no ``ros__parameters`` section is read as the parameters themselves
+    (``model: {ML: 4.8e5}``).
 
     Raises
     ------
@@ -195,6 +202,8 @@ def load_params_file(path: str | os.PathLike[str], node: str | None = None) -> d
     if not isinstance(doc, dict) or not doc:
         raise ConfigError(f"params file {str(p)!r} must map node names to ros__parameters")
     merged: dict[str, Any] = {}
+    if plain and not any(isinstance(b, dict) and "ros__parameters" in b for b in doc.values()):
+        doc = {"/**": {"ros__parameters": doc}}
     for section, body in doc.items():
         if not isinstance(body, dict) or "ros__parameters" not in body:
             raise ConfigError(f"params file {str(p)!r}: entry {section!r} has no 'ros__parameters'")
@@ -235,6 +244,10 @@ class Scenario:
     general: SystemConfig = field(default_factory=SystemConfig)
     #: ``viz.*``: the cable as shapes (docs/visualisation.md)
     viz: VizConfig = field(default_factory=VizConfig)
+    #: ``observer.estimator``: the estimator seam's choice
+    observer: ObserverConfig = field(default_factory=ObserverConfig)
+    #: ``crane_state.*``: the crane state sensor's rate and noise
+    crane_state: CraneStateConfig = field(default_factory=CraneStateConfig)
     controller: Mapping[str, ParameterValue] = field(default_factory=lambda: defaults("controller"))
 
     @cached_property
@@ -267,6 +280,10 @@ class Scenario:
     def law(self) -> str:
         """The ``controller.law`` of this scenario."""
         return str(self.controller["controller.law"])
+
+    def estimator_context(self) -> EstimatorContext:
+        """What the scenario's estimator (``observer.estimator``) is designed from."""
+        return EstimatorContext(self.system, self.grid, self.gains)
 
     def law_context(self) -> LawContext:
         """What the scenario's law is designed from (:class:`LawContext`)."""
@@ -364,9 +381,11 @@ def scenario_from_params(
         sim=_section("sim", SimConfig, params),
         general=_section("system", SystemConfig, params),
         viz=_section("viz", VizConfig, params),
+        observer=_section("observer", ObserverConfig, params),
+        crane_state=_section("crane_state", CraneStateConfig, params),
         controller={k: v for k, v in node_values.items() if SCHEMA[k].scope == "controller"},
     )
-    check_scenario(scenario, validate_gains=validate and scenario.law == "paper")
+    check_scenario(scenario, validate_gains=validate and law_class(scenario.law).designs_on_gains)
     return scenario
 
 
@@ -435,16 +454,17 @@ def check_ros_types(params: Mapping[str, Any], where: str = "") -> None:
             )
 
 
-def load_params_files(paths: ParamsPaths) -> dict[str, Any]:
+def load_params_files(paths: ParamsPaths, *, plain: bool = False) -> dict[str, Any]:
     """Flattened parameters of one file or of several layered in order (later files win),
-    as repeated ``--params-file`` arguments do; default: the installed ``dcv_paper.yaml``."""
+    as repeated ``--params-file`` arguments do; default: the installed ``dcv_paper.yaml``.
+    ``plain``: also read files without ``ros__parameters`` (:func:`load_params_file`)."""
     if paths is None:
         return load_params_file(default_params_path())
     if isinstance(paths, (str, os.PathLike)):
-        return load_params_file(paths)
+        return load_params_file(paths, plain=plain)
     merged: dict[str, Any] = {}
     for p in paths or [default_params_path()]:
-        merged.update(load_params_file(p))
+        merged.update(load_params_file(p, plain=plain))
     return merged
 
 
