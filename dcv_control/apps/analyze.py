@@ -26,6 +26,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
+from dcv_control.apps import animate
 from dcv_control.apps.run_plots import write_plots
 from dcv_control.apps.run_summary import summarize, write_csv
 from dcv_control.io.bag_reader import AnalysisError
@@ -125,6 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
     bar.add_argument(
         "--no-progress", dest="progress", action="store_false", help="never show the progress bar"
     )
+    animate.add_arguments(p)
     return p
 
 
@@ -153,7 +155,8 @@ def command(
         if args.plots:
             files = write_plots(run, args.plots, other=other)
             err.write(f"dcv-analyze: wrote {len(files)} figures to {args.plots}\n")
-    except AnalysisError as exc:
+        animate.from_args(args, err)
+    except (AnalysisError, animate.AnimationError) as exc:
         err.write(f"dcv-analyze: error: {exc}\n")
         return 2
     if args.json:

@@ -14,6 +14,7 @@ needed); imageio writes MP4 through imageio-ffmpeg's bundled ffmpeg, GIF through
 
 from __future__ import annotations
 
+import argparse
 import math
 import sys
 from collections.abc import Callable
@@ -32,7 +33,9 @@ __all__ = [
     "AnimationError",
     "CableFrames",
     "CableMovie",
+    "add_arguments",
     "animate",
+    "from_args",
     "load_frames",
 ]
 
@@ -304,3 +307,30 @@ def progress_printer(stream: TextIO | None = None) -> Callable[[int, int], None]
         out.flush()
 
     return show
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--animate OUT``, ``--speed S``, ``--fps F`` of ``dcv-analyze``."""
+    parser.add_argument(
+        "--animate", metavar="OUT", help="write the cable over time to OUT (.mp4 or .gif)"
+    )
+    parser.add_argument(
+        "--speed", type=float, default=1.0, help="--animate: simulation s per video s (1)"
+    )
+    parser.add_argument(
+        "--fps", type=float, default=10.0, help="--animate: video frames per second (10)"
+    )
+
+
+def from_args(args: argparse.Namespace, err: TextIO) -> None:
+    """``dcv-analyze --animate``: render if asked, progress and result on ``err``.
+
+    Raises
+    ------
+    AnimationError
+        As :func:`animate`.
+    """
+    if args.animate:
+        n = animate(args.bag, args.animate, speed=args.speed, fps=args.fps,
+                    progress=progress_printer(err))  # fmt: skip
+        err.write(f"dcv-analyze: wrote {n} frames to {args.animate}\n")
