@@ -69,6 +69,7 @@ from dcv_control.core.sequencer import ObserverSequencer
 from dcv_control.io import topics, wire
 from dcv_control.io.estimate_msg import estimate_message, physical_message
 from dcv_control.io.wire import ImuSample
+from dcv_control.ros.cable_publisher import CablePublisher
 from dcv_control.ros.interfaces import AccelBatch, ObserverEstimate, ObserverPhysical
 from dcv_control.ros.ros_io import (
     LiveTuning,
@@ -147,6 +148,7 @@ class ObserverNode(Node):
         self.pub_diag = self.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS.ros_name, qos_of(topics.DIAGNOSTICS)
         )
+        self.cable = CablePublisher(self, topics.ESTIMATE_CABLE, self.scenario)
         self.create_subscription(
             Imu, topics.ACCEL.ros_name, self.on_accel, qos_of(topics.ACCEL), raw=True
         )
@@ -377,6 +379,7 @@ class ObserverNode(Node):
         self.counts["published"] += 1
         if self.k % self.scenario.sim.truth_decimation == 0:
             self.pub_physical.publish(physical_message(est, self.scenario.constants.wave_speed))
+        self.cable.estimate(self.k, est)
         steps_per_s = max(1, round(1.0 / self.grid.dt))
         if self.k % steps_per_s < self.m or self.counts["published"] == 1:
             self.publish_diagnostics(float(est.t))

@@ -16,8 +16,10 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
+from visualization_msgs.msg import MarkerArray
 
 from dcv_control.io import topics, wire
+from dcv_control.io.live import LiveView
 from dcv_control.io.recording import BagRecorder
 from dcv_control.ros import interfaces
 from dcv_control.ros.ros_io import steady_timer
@@ -36,6 +38,7 @@ MESSAGE_CLASSES: dict[str, Any] = {
     "geometry_msgs/msg/WrenchStamped": WrenchStamped,
     "diagnostic_msgs/msg/DiagnosticArray": DiagnosticArray,
     "rcl_interfaces/msg/ParameterEvent": ParameterEvent,
+    "visualization_msgs/msg/MarkerArray": MarkerArray,
     **interfaces.MESSAGE_CLASSES,
 }
 
@@ -49,8 +52,9 @@ RECORDER_GATE_CLOSED_LOOP = (
     topics.FORCE,
     topics.ESTIMATE,
     topics.ESTIMATE_PHYSICAL,
+    *topics.CABLE_TOPICS,
 )
-RECORDER_GATE_OPEN_LOOP = (topics.CLOCK, topics.TRUTH, topics.TRUTH_STATE)
+RECORDER_GATE_OPEN_LOOP = (topics.CLOCK, topics.TRUTH, topics.TRUTH_STATE, topics.TRUTH_CABLE)
 #: The gate of a general system (``--system``): its batch is subscribed last.
 RECORDER_GATE_GENERAL = (
     topics.CLOCK,
@@ -87,7 +91,11 @@ class RecorderNode(Node):
     ) -> None:
         super().__init__("dcv_recorder", context=context, namespace=namespace)
         #: the DCV's topics, or a general system's (``dcv-run --system``)
-        self.topic_set = topics.GENERAL_SYSTEM_TOPICS if general else topics.ALL_TOPICS
+        self.topic_set = (
+            topics.GENERAL_SYSTEM_TOPICS if general else (*topics.ALL_TOPICS, *topics.CABLE_TOPICS)
+        )
+        #: ``dcv-run --live``: every message received also goes to this server
+        self.live: LiveView | None = None
         self.batch = topics.GENERAL_BATCH if general else topics.ACCEL_BATCH
         self.estimate = topics.GENERAL_ESTIMATE if general else topics.ESTIMATE
         self.system_namespace = topics.normalise_namespace(namespace)
@@ -150,6 +158,8 @@ class RecorderNode(Node):
         self.received[spec.name] = index + 1
         if spec.name == topics.CLOCK.name:
             self.now_ns = wire.decode_clock(data)
+        if self.live is not None:
+            self.live.log(spec, self.now_ns, data)
         if spec.name == self.estimate.name and index % self.estimate_every:
             return
         if spec.name == topics.PARAMETER_EVENTS.name and not self._own_event(data):

@@ -62,6 +62,7 @@ from dcv_control.core.general.roles import GeneralSetup, setup_from_file
 from dcv_control.core.model import ModelError
 from dcv_control.core.schema import PLANT_PREFIX
 from dcv_control.io import topics, wire
+from dcv_control.io.live import LiveView, add_live_arguments, live_view
 from dcv_control.io.recording import BagRecorder, RecordingError, check_output_path
 from dcv_control.io.scenario_record import scenario_custom_data
 from dcv_control.ros.recorder_node import (
@@ -166,8 +167,10 @@ def run_system(
     discovery_wait_s: float = DISCOVERY_WAIT_S,
     namespace: str = "/",
     plant_params: ParamsPaths = None,
+    live: LiveView | None = None,
 ) -> RunOutcome:
-    """Run the three nodes until the plant finishes; record to ``out``.
+    """Run the three nodes until the plant finishes; record to ``out``; ``live``: stream
+    every message the recorder receives there too (``--live``).
 
     ``namespace`` (e.g. ``ship1``) puts the nodes and their topics under ``/ship1``, with
     ``/clock`` and ``/diagnostics`` remapped into it (:func:`topics.system_remaps`), so that
@@ -242,6 +245,7 @@ def run_system(
                 out,
                 stop,
                 discovery_wait_s,
+                live,
             )
     finally:
         stop.restore()
@@ -256,6 +260,7 @@ def _run_recorded(
     out: Path,
     stop: StopFlag,
     discovery_wait_s: float,
+    live: LiveView | None = None,
 ) -> RunOutcome:
     # the batch's subscribers before step 0: the observer and the recorder
     run_params = write_run_params(
@@ -282,6 +287,7 @@ def _run_recorded(
         namespace=run.namespace,
         general=run.general is not None,
     )
+    rec.live = live
     nodes: list[Node] = [Node(marker, context=context, namespace=run.namespace), rec]
     recorder = None
     try:
@@ -387,6 +393,7 @@ def command(argv: Sequence[str] | None = None) -> int:
         help="give up after S wall seconds (default: 120 + 30 x duration)",
     )
     parser.add_argument("--plots", type=Path, help="write figures to this directory")
+    add_live_arguments(parser)
     args = parser.parse_args(argv)
     overrides: dict[str, Any] = {}
     if args.duration is not None:
@@ -407,6 +414,7 @@ def command(argv: Sequence[str] | None = None) -> int:
             wall_timeout_s=args.wall_timeout,
             namespace=args.namespace,
             plant_params=args.plant_params,
+            live=live_view(args),
         )
         wall = time.perf_counter() - start
     except RunInterruptedError as exc:

@@ -75,6 +75,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from dcv_control.io import topics, wire
+from dcv_control.ros.cable_publisher import CablePublisher
 from dcv_control.ros.interfaces import AccelBatch, TruthState, TruthSummary
 from dcv_control.ros.ros_io import (
     RateMeter,
@@ -156,6 +157,7 @@ class PlantSimNode(Node):
         self.pub_diag = self.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS.ros_name, qos_of(topics.DIAGNOSTICS)
         )
+        self.cable = CablePublisher(self, topics.TRUTH_CABLE, self.scenario, self.plant_scenario)
         self.sub_force = self.create_subscription(
             WrenchStamped, topics.FORCE.ros_name, self.on_force, qos_of(topics.FORCE), raw=True
         )
@@ -242,7 +244,7 @@ class PlantSimNode(Node):
     def truth_matched(self) -> bool:
         """Every discovered subscriber of /clock and the truth topics is matched (a
         recorder's first messages are not lost to a late match on this side)."""
-        pubs = (self.pub_clock, self.pub_truth, self.pub_state)
+        pubs = (self.pub_clock, self.pub_truth, self.pub_state, self.cable.pub)
         recorders = self.scenario.sim.recorders
         return all(all_matched(self, p) and p.get_subscription_count() >= recorders for p in pubs)
 
@@ -344,6 +346,7 @@ class PlantSimNode(Node):
                 self._ahead_truth.append(data)
             else:
                 self.pub_state.publish(data)
+        self.cable.truth(self.plant.k, self.plant.truth, hold=hold)
 
     def publish_period(self) -> None:
         """/clock, the period's batch (samples and applied forces), its truth rows."""
@@ -372,6 +375,7 @@ class PlantSimNode(Node):
         for data in self._ahead_truth:
             self.pub_state.publish(data)
         self._ahead_truth.clear()
+        self.cable.flush()
         if k >= self._next_diag_k or self.done:
             self._next_diag_k = k + max(1, round(1.0 / self.grid.dt))
             self.publish_diagnostics()
