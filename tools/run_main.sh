@@ -3,7 +3,8 @@
 # disturbance): open loop, the paper's law and the positioning law side by side (offline
 # runner); then the disturbance scenario (params/dcv_paper.yaml): the paper's law as three
 # ROS processes in lockstep, recorded to MCAP, and open loop / positioning law offline,
-# same seed. The summary answers "within 2.5 m at 20 s?" per law; plots per scenario.
+# same seed. The summary answers "within 2.5 m at 20 s?" per law; plots per scenario, and
+# the nominal positioning run as an animation (plots/cable.mp4, docs/visualisation.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
@@ -21,8 +22,9 @@ for scen in nominal disturbance; do
     fi
     .venv/bin/dcv-analyze "$out/$scen/$law" --json > "$out/$scen/$law.json"
   done
+  movie=(); [ "$scen" = nominal ] && movie=(--animate "$out/$scen/plots/cable.mp4")
   .venv/bin/dcv-analyze "$out/$scen/positioning" --compare "$out/$scen/paper" \
-    --plots "$out/$scen/plots" >/dev/null
+    --plots "$out/$scen/plots" "${movie[@]}" >/dev/null
 done
 .venv/bin/python - "$out" <<'PY'
 import json, sys

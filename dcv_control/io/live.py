@@ -9,7 +9,7 @@ at once: a channel nobody subscribed to costs a check, and a slow client loses i
 messages (the server's per-client backlog), it never holds up the loop. A port that
 cannot be opened is a warning, after which :meth:`log` does nothing.
 
-``dcv-run --live [--port P]`` streams every topic of the recorder; plant_sim and the
+``dcv-run --live [--port P]`` streams what its recorder records; plant_sim and the
 observer stream their cable topics when ``viz.live_port`` is set
 (``docs/visualisation.md``). Nothing here imports ROS.
 """

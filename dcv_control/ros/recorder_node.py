@@ -94,7 +94,7 @@ class RecorderNode(Node):
         self.topic_set = (
             topics.GENERAL_SYSTEM_TOPICS if general else (*topics.ALL_TOPICS, *topics.CABLE_TOPICS)
         )
-        #: ``dcv-run --live``: every message received also goes to this server
+        #: ``dcv-run --live``: every message recorded also goes to this server
         self.live: LiveView | None = None
         self.batch = topics.GENERAL_BATCH if general else topics.ACCEL_BATCH
         self.estimate = topics.GENERAL_ESTIMATE if general else topics.ESTIMATE
@@ -158,13 +158,13 @@ class RecorderNode(Node):
         self.received[spec.name] = index + 1
         if spec.name == topics.CLOCK.name:
             self.now_ns = wire.decode_clock(data)
-        if self.live is not None:
-            self.live.log(spec, self.now_ns, data)
         if spec.name == self.estimate.name and index % self.estimate_every:
             return
         if spec.name == topics.PARAMETER_EVENTS.name and not self._own_event(data):
             self.strangers += 1
             return
+        if self.live is not None:  # what the bag records, as it is recorded
+            self.live.log(spec, self.now_ns, data)
         if self.recorder is not None and not self.recorder.closed:
             self.recorder.write(spec, self.now_ns, data)
 

@@ -170,7 +170,7 @@ def run_system(
     live: LiveView | None = None,
 ) -> RunOutcome:
     """Run the three nodes until the plant finishes; record to ``out``; ``live``: stream
-    every message the recorder receives there too (``--live``).
+    every message the recorder records there too (``--live``).
 
     ``namespace`` (e.g. ``ship1``) puts the nodes and their topics under ``/ship1``, with
     ``/clock`` and ``/diagnostics`` remapped into it (:func:`topics.system_remaps`), so that
