@@ -19,7 +19,14 @@ import yaml
 from conftest import private_ros_context
 
 from dcv_control.io import msg_types, wire
-from dcv_control.io.topics import ACCEL_BATCH, ESTIMATE, TRUTH, TRUTH_STATE, TYPED_TOPICS
+from dcv_control.io.topics import (
+    ACCEL_BATCH,
+    ESTIMATE,
+    TRUTH,
+    TRUTH_STATE,
+    TYPED_TOPICS,
+    VIZ_TOPICS,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 OLD_BAG = ROOT / "test" / "data" / "float64_layout_bag"
@@ -81,6 +88,8 @@ def test_old_layout_bag_analysed_as_the_typed_one(sim_bag: Path) -> None:
     old, new = _analyze_json(OLD_BAG), _analyze_json(sim_bag)
     old.pop("bag")
     new.pop("bag")
+    for spec in VIZ_TOPICS:  # the cable topics are newer than the old bag
+        new["topics"].pop(spec.name)
     _assert_same_summary(old, new)
     assert old["steps"] == 51 and old["topics"][ACCEL_BATCH.name] == 26
 
