@@ -19,7 +19,7 @@ from typing import Any, cast
 import yaml
 
 from dcv_control.core import design_cache
-from dcv_control.core.estimators import EstimatorContext
+from dcv_control.core.estimators import EstimatorContext, estimator_class
 from dcv_control.core.grid import CharacteristicGrid, characteristic_grid, period_steps
 from dcv_control.core.laws import LawContext, law_class
 from dcv_control.core.model import (
@@ -34,10 +34,12 @@ from dcv_control.core.model import (
     sandwiched_system,
 )
 from dcv_control.core.parameters import ConfigError, ParameterValue, Scope, coerce
+from dcv_control.core.plant_backends import plant_backend_path
 from dcv_control.core.schema import (
     PLANT_PREFIX,
     PLANT_SCHEMA,
     SCHEMA,
+    SECTIONS,
     CraneStateConfig,
     DisturbanceConfig,
     InitialConfig,
@@ -219,6 +221,18 @@ def load_params_file(
 
 
 _DEFAULT_SIGN = cast(PayloadSign, SCHEMA["model.payload_sign"].default)
+#: Parameter section (a dataclass of :data:`~dcv_control.core.schema.SECTIONS`) -> the
+#: :class:`Scenario` field holding it. A new section is one entry here and one field.
+SCENARIO_SECTIONS: dict[str, str] = {
+    "disturbance": "disturbance",
+    "initial": "initial",
+    "sim": "sim",
+    "system": "general",
+    "observer": "observer",
+    "crane_state": "crane_state",
+    "viz": "viz",
+}
+
 _DEFAULT_TAU = float(SCHEMA["delay.tau"].default)
 _DEFAULT_PERIOD = float(SCHEMA["controller.period"].default)
 
@@ -376,13 +390,10 @@ def scenario_from_params(
         tau=float(tau),
         period=float(period),
         gains=Gains.scalar(**g),
-        disturbance=_section("disturbance", DisturbanceConfig, params),
-        initial=_section("initial", InitialConfig, params),
-        sim=_section("sim", SimConfig, params),
-        general=_section("system", SystemConfig, params),
-        viz=_section("viz", VizConfig, params),
-        observer=_section("observer", ObserverConfig, params),
-        crane_state=_section("crane_state", CraneStateConfig, params),
+        **{
+            attr: _section(prefix, SECTIONS[prefix], params)
+            for prefix, attr in SCENARIO_SECTIONS.items()
+        },
         controller={k: v for k, v in node_values.items() if SCHEMA[k].scope == "controller"},
     )
     check_scenario(scenario, validate_gains=validate and law_class(scenario.law).designs_on_gains)
@@ -429,6 +440,7 @@ def check_scenario(scenario: Scenario, *, validate_gains: bool = True) -> None:
         )
     if not scenario.tau >= 0.0:
         raise ConfigError(f"parameter delay.tau = {scenario.tau} must be >= 0")
+    _check_seams(scenario)
     system = scenario.system  # raises ModelError on bad physics or delay/grid
     scenario.period_steps  # noqa: B018  raises ModelError naming controller.period
     if validate_gains:
@@ -436,6 +448,15 @@ def check_scenario(scenario: Scenario, *, validate_gains: bool = True) -> None:
             design_cache.validate_design(system, scenario.gains)
         except ModelError as exc:
             raise ModelError(f"gains rejected: {exc}") from exc
+
+
+def _check_seams(scenario: Scenario) -> None:
+    """``sim.plant`` and ``observer.estimator`` name registered entries (plugins loaded)."""
+    try:
+        plant_backend_path(scenario.sim.plant)
+        estimator_class(scenario.observer.estimator)
+    except ValueError as exc:
+        raise ConfigError(f"parameter {exc}") from None
 
 
 ParamsPaths = str | os.PathLike[str] | list[str | os.PathLike[str]] | None

@@ -53,7 +53,7 @@ from typing import TypeVar
 
 import numpy as np
 
-from dcv_control.core import characteristic_kernel, design_cache
+from dcv_control.core import characteristic_kernel, paper_design_cache
 from dcv_control.core.controller_filter import (
     DEFAULT_OMEGA_C,
     DEFAULT_ZETA,
@@ -201,7 +201,7 @@ class Controller:
         Omega = 1 (the static law U = -F0 Z^ - g / B0).
     saturation : optional |U| limit (N); the output is clipped and counted.
     check_residuals : compute the kernel residuals at start-up and refuse the design if
-        any exceeds ``KERNEL_RESIDUAL_LIMIT`` (costs about 1.5 s at N = 2028; cached).
+        any exceeds ``KERNEL_RESIDUAL_LIMIT`` (an O(N^2) quadrature; cached).
     period : time between two calls of :meth:`force` (s, ``controller.period``; default
         ``grid.dt``): the filter Omega is discretised exactly (zero-order hold of g) at it.
 
@@ -244,7 +244,7 @@ class Controller:
         self.F0 = _scalar(gains.F0)
         self.B0 = _scalar(system.B0)
         t0 = time.perf_counter()
-        kern = design_cache.controller_kernels(system, gains, grid.N)
+        kern = paper_design_cache.controller_kernels(system, gains, grid.N)
         solve_time = time.perf_counter() - t0
         residuals = _usable_kernels(kern, gains, grid.N, check_residuals)
         self.kernels = kern
@@ -359,7 +359,7 @@ class Controller:
 
 
 _RESIDUAL_CACHE: dict[object, dict[str, float]] = {}
-#: M_max (the frequency sweep of eq:Gs, about 2 s) per :func:`m_max_key`.
+#: M_max (the frequency sweep of eq:Gs, the costly part of a cold design) per :func:`m_max_key`.
 _MMAX_CACHE: dict[object, MmaxResult] = {}
 _CACHE_SIZE = 16
 T = TypeVar("T")
@@ -378,6 +378,6 @@ def _cached(cache: dict[object, T], key: object, compute: Callable[[], T]) -> T:
 
 def _cached_residuals(kern: ControllerKernels) -> dict[str, float]:
     hit: dict[str, float] = _cached(
-        _RESIDUAL_CACHE, kern.key, lambda: design_cache.kernel_residuals(kern)
+        _RESIDUAL_CACHE, kern.key, lambda: paper_design_cache.kernel_residuals(kern)
     )
     return dict(hit)

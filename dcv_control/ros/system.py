@@ -151,8 +151,8 @@ def general_custom_data(setup: GeneralSetup) -> dict[str, str]:
 def default_wall_timeout(duration_s: float) -> float:
     """Default ``--wall-timeout``: 120 s of start-up plus 30 wall s per simulated s.
 
-    Lockstep runs here take about 3.5 wall s per simulated s (``docs/performance.md``);
-    30 leaves room for a loaded machine.
+    A lockstep run takes a few wall s per simulated s (``docs/figures.md``); 30 leaves
+    room for a loaded machine.
     """
     return 120.0 + 30.0 * duration_s
 
@@ -377,6 +377,9 @@ def command(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--duration", type=float, help="override sim.duration (s)")
     parser.add_argument(
+        "--plant", metavar="NAME", help="plant_sim's plant backend (sim.plant; default linear)"
+    )
+    parser.add_argument(
         "--system",
         type=Path,
         metavar="FILE",
@@ -398,6 +401,8 @@ def command(argv: Sequence[str] | None = None) -> int:
     overrides: dict[str, Any] = {}
     if args.duration is not None:
         overrides["sim.duration"] = float(args.duration)
+    if args.plant is not None:
+        overrides["sim.plant"] = str(args.plant)
     if args.cells is not None and args.system is None:
         parser.error("--cells needs --system")
     if args.system is not None:
