@@ -206,13 +206,16 @@ def test_bag_without_scenario(tmp_path: Path) -> None:
 def test_a_lost_force_message_is_bridged(recorded: Recorded, tmp_path: Path) -> None:
     from rosbags.rosbag2 import Reader
 
-    from dcv_control.io.topics import ACCEL_BATCH, ALL_TOPICS
+    from dcv_control.io.topics import ACCEL_BATCH, ALL_TOPICS, VIZ_TOPICS
 
     lost = 150  # the first step of a period (2 steps): the first force of its batch
     bag = tmp_path / "lost"
-    specs = {t.name: t for t in ALL_TOPICS}
+    specs = {t.name: t for t in (*ALL_TOPICS, *VIZ_TOPICS)}
     custom = read_custom_data(recorded.bag)
-    with Reader(recorded.bag) as reader, BagRecorder(bag, custom_data=custom) as rec:
+    with (
+        Reader(recorded.bag) as reader,
+        BagRecorder(bag, specs.values(), custom_data=custom) as rec,
+    ):
         dt_ns = recorded.scenario.grid.dt * 1e9
         for conn, ts, raw in reader.messages():
             if conn.topic == ACCEL_BATCH.name:

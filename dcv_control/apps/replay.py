@@ -86,7 +86,7 @@ from dcv_control.core.config import (
 )
 from dcv_control.core.laws import DEFAULT_LAW, law_class
 from dcv_control.core.loop import ClosedLoop
-from dcv_control.io import topics, wire
+from dcv_control.io import markers, topics, wire
 from dcv_control.io.scenario_record import (
     scenario_custom_data,
 )
@@ -213,6 +213,8 @@ def _replay_open_loop(
     rep = np.empty(K)
     est_X, est_Y, est_bL = np.empty(K), np.empty(K), np.empty(K)
     est_bytes: dict[int, bytes] = {}
+    cable_bytes: dict[int, bytes] = {}  # /dcv/estimate/cable of the replayed estimate
+    scene = markers.CableScene.of(scenario)
     use_recorded = observer_input == "recorded"
     accel, rec = streams.accel, streams.force
     for k in range(K):
@@ -225,6 +227,9 @@ def _replay_open_loop(
         est_X[k], est_Y[k], est_bL[k] = est.X, est.Y, est.b_L_hat
         if out is not None and k in streams.estimate_steps:
             est_bytes[k] = wire.estimate(est.t, est.X, est.Y, est.b_L_hat, est.z, est.w, est.v)
+        if out is not None and scene.due(k):
+            stamp = wire.seconds_to_ns(est.t)
+            cable_bytes[k] = scene.estimate(stamp, est.z, est.w, est.b_L_hat)
     if out is not None:
         # the truth topics are copied: those of the recorded plant (its own values, if any)
         recorded_plant = plant_scenario(plan.recorded) if plan.recorded else None
@@ -234,7 +239,7 @@ def _replay_open_loop(
             "dcv.replay.mode": "open-loop",
             "dcv.replay.observer_input": observer_input,
         }
-        _write_open_loop_bag(plan.path, out, scenario, streams, rep, est_bytes, custom)
+        _write_open_loop_bag(plan.path, out, scenario, streams, rep, est_bytes, custom, cable_bytes)
     extra = {"estimate_X": est_X, "estimate_Y": est_Y, "estimate_bL": est_bL}
     return streams, rep, extra
 
@@ -247,18 +252,19 @@ def _write_open_loop_bag(
     rep: FloatArray,
     est_bytes: Mapping[int, bytes],
     custom: Mapping[str, str],
+    cable_bytes: Mapping[int, bytes] | None = None,
 ) -> None:
     """Copy ``bag`` to ``out`` in order, the force (commanded and applied) and estimate
-    streams replaced."""
+    streams replaced (``/dcv/estimate/cable`` too, by ``cable_bytes`` per step)."""
     from rosbags.rosbag2 import Reader
 
     from dcv_control.io.recording import BagRecorder
 
-    specs = {t.name: t for t in topics.ALL_TOPICS}
+    specs = {t.name: t for t in (*topics.ALL_TOPICS, *topics.VIZ_TOPICS)}
     dt = scenario.grid.dt
     dt_ns = dt * wire.NS_PER_S
     K = rep.size
-    with Reader(bag) as reader, BagRecorder(out, custom_data=custom) as rec:
+    with Reader(bag) as reader, BagRecorder(out, specs.values(), custom_data=custom) as rec:
         conns = [c for c in reader.connections if c.topic in specs]
         skipped = sorted({c.topic for c in reader.connections} - set(specs))
         if skipped:
@@ -286,6 +292,11 @@ def _write_open_loop_bag(
                 if k not in est_bytes:
                     continue
                 data = est_bytes[k]
+            elif spec.name == topics.ESTIMATE_CABLE.name:
+                k = step_of(markers.decode_marker_array(raw)[0], dt_ns)
+                if k not in (cable_bytes or {}):
+                    continue
+                data = (cable_bytes or {})[k]
             elif conn.msgtype == wire.LEGACY_ARRAY_TYPE:  # an old bag: written typed
                 data = wire.from_layout_vector(spec.msgtype, wire.layout_vector(conn.msgtype, raw))
             rec.write(spec, ts, data)
