@@ -134,3 +134,34 @@ def test_port_in_use_is_a_warning_and_log_does_nothing() -> None:
     finally:
         first.close()
     first.close()  # idempotent
+
+
+def test_node_parameter_serves_the_cable_topic_on_its_port() -> None:
+    """``viz.live_port`` P: the observer's cable publisher serves on P + 1 (plant_sim's on
+    P) and streams what it publishes."""
+    from dataclasses import replace
+
+    import numpy as np
+    from conftest import private_ros_context
+    from rclpy.node import Node
+
+    from dcv_control.core.config import load_scenario
+    from dcv_control.core.schema import VizConfig
+    from dcv_control.ros.cable_publisher import CablePublisher
+
+    probe = LiveView((), 0)  # a free port P, then P + 1 for the observer
+    port = probe.port
+    probe.close()
+    scenario = load_scenario()
+    scenario = replace(scenario, viz=VizConfig(live_port=port))
+    n = scenario.grid.N + 1
+    with private_ros_context(DOMAIN + 1) as ctx:
+        node = Node("observer", context=ctx)
+        try:
+            cable = CablePublisher(node, topics.ESTIMATE_CABLE, scenario)
+            assert cable.live is not None and cable.live.port == port + 1
+            est = type("Est", (), {"t": 0.0, "z": np.zeros(n), "w": np.ones(n), "b_L_hat": 1.0})
+            cable.estimate(0, est)  # published, and offered to the (unsubscribed) server
+            cable.live.close()
+        finally:
+            node.destroy_node()
