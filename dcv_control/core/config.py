@@ -46,6 +46,7 @@ from dcv_control.core.schema import (
     ObserverConfig,
     SimConfig,
     SystemConfig,
+    VizConfig,
     defaults,
     scope_names,
 )
@@ -229,6 +230,7 @@ SCENARIO_SECTIONS: dict[str, str] = {
     "system": "general",
     "observer": "observer",
     "crane_state": "crane_state",
+    "viz": "viz",
 }
 
 _DEFAULT_TAU = float(SCHEMA["delay.tau"].default)
@@ -254,6 +256,8 @@ class Scenario:
     sim: SimConfig = field(default_factory=SimConfig)
     #: ``system.*``: a general system file the nodes run instead of the DCV ('' = none)
     general: SystemConfig = field(default_factory=SystemConfig)
+    #: ``viz.*``: the cable as shapes (docs/visualisation.md)
+    viz: VizConfig = field(default_factory=VizConfig)
     #: ``observer.estimator``: the estimator seam's choice
     observer: ObserverConfig = field(default_factory=ObserverConfig)
     #: ``crane_state.*``: the crane state sensor's rate and noise

@@ -154,8 +154,9 @@ def parse_value(name: str, text: str, default: Any, where: str) -> Any:
 
 
 #: Parameters added after bags were recorded whose default is what those bags ran: the
-#: nodes' start-up coordination (no number of a run) and ``sim.plant`` (every earlier bag
-#: ran the linear plant). A bag without them takes their defaults.
+#: nodes' start-up coordination (no number of a run), ``viz.*`` (drawing only) and
+#: ``sim.plant`` (every earlier bag ran the linear plant). A bag without them takes their
+#: defaults.
 DEFAULTED_IF_MISSING: frozenset[str] = frozenset(
     {
         "sim.recorders",
@@ -165,6 +166,9 @@ DEFAULTED_IF_MISSING: frozenset[str] = frozenset(
         "system.file",
         "system.cells",
         "observer.estimator",
+        "viz.lateral_scale",
+        "viz.rate",
+        "viz.live_port",
     }
 )
 #: Sections added after bags were recorded: a bag without them ran without what they
