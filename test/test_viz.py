@@ -78,6 +78,9 @@ def test_decoders_give_back_the_scene() -> None:
     assert {m.id: m.action for m in ms}[markers.ID_CURRENT] == markers.DELETE  # no current
     tf = markers.decode_transforms(markers.truth_tf(view, 7, 0.5, 1.5))
     assert tf == {"crane": (5.0, 0.0, 0.0), "payload": (15.0, 0.0, -1000.0)}
+    # dcv-run's recorder derives the same frames from the cable message
+    cable = markers.truth_cable(view, 7, z, w, 500.0, 0.5, 1.5)
+    assert markers.tf_of_truth_cable(cable) == markers.truth_tf(view, 7, 0.5, 1.5)
 
 
 def test_shape_anchors_and_errors() -> None:

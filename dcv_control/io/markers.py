@@ -69,6 +69,7 @@ __all__ = [
     "estimate_cable",
     "line_nodes",
     "marker_array",
+    "tf_of_truth_cable",
     "transforms",
     "truth_cable",
     "truth_tf",
@@ -479,6 +480,24 @@ def truth_tf(view: CableView, stamp_ns: int, b0: float, b_L: float) -> bytes:
     return transforms(
         stamp_ns, [("crane", (s * b0, 0.0, 0.0)), ("payload", (s * b_L, 0.0, -view.length))]
     )
+
+
+def tf_of_truth_cable(data: bytes | memoryview) -> bytes:
+    """``/tf`` of a ``/dcv/truth/cable`` message: the frames of :func:`truth_tf` at its
+    crane and payload shapes (what ``dcv-run``'s recorder adds to the bag: the ROS nodes
+    have no ``tf2_msgs`` here).
+
+    Raises
+    ------
+    MarkerError
+        If the message has no truth crane or payload shape.
+    """
+    stamp, found = decode_marker_array(data)
+    where = {m.id: m.position for m in found if m.ns == "truth" and m.action == ADD}
+    if ID_CRANE not in where or ID_PAYLOAD not in where:
+        raise MarkerError("a truth cable message without its crane and payload shapes")
+    crane, payload = where[ID_CRANE], where[ID_PAYLOAD]
+    return transforms(stamp, [("crane", (crane[0], 0.0, 0.0)), ("payload", payload)])
 
 
 @dataclass(frozen=True)

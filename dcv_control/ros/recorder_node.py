@@ -18,7 +18,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from visualization_msgs.msg import MarkerArray
 
-from dcv_control.io import topics, wire
+from dcv_control.io import markers, topics, wire
 from dcv_control.io.live import LiveView
 from dcv_control.io.recording import BagRecorder
 from dcv_control.ros import interfaces
@@ -167,6 +167,8 @@ class RecorderNode(Node):
             self.live.log(spec, self.now_ns, data)
         if self.recorder is not None and not self.recorder.closed:
             self.recorder.write(spec, self.now_ns, data)
+            if spec.name == topics.TRUTH_CABLE.name:  # the frames, as dcv-sim records them
+                self.recorder.write(topics.TF, self.now_ns, markers.tf_of_truth_cable(data))
 
     def _own_event(self, data: bytes) -> bool:
         """A parameter event of a node in this system's namespace."""
