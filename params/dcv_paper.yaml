@@ -72,3 +72,26 @@
     system:
       file: ""           # a general system (params/systems/*.yaml) run by the nodes instead of the DCV; "" = the DCV
       cells: 0           # with file: grid cells N (0 = dt closest to 1 ms)
+    moordyn:             # sim.plant moordyn: the cable as a MoorDyn line (docs/plant_validation.md)
+      segments: 20       # line segments
+      dt: 0.002          # MoorDyn's own step (s); each model step is split into whole substeps <= this
+      axial_damping: 0.8 # internal axial damping, fraction of critical per segment (MoorDyn BA = -zeta)
+      offset_limit: 300.0  # largest |b_L - b0| (m) before the run stops (out of range)
+    hydro:               # Morison coefficients of the MoorDyn plant
+      cable_cd_normal: 1.2
+      cable_ca_normal: 1.0
+      cable_cd_tangential: 0.0
+      cable_ca_tangential: 0.0
+      cable_diameter: 0.0  # volume-equivalent diameter (m); 0 = model.R_D
+      payload_cd: 1.0    # on D_c h_c
+      payload_ca: 1.0    # on pi/4 D_c^2 h_c
+    current:             # ocean current of the MoorDyn plant
+      speed: 0.0         # at the surface (m/s)
+      direction: 0.0     # heading from the lateral axis of b0, b_L (deg)
+      profile: uniform   # uniform | linear | power
+      bottom_fraction: 0.1  # linear: speed at depth L / surface speed
+      exponent: 0.14285714285714285  # power: (1 - depth/water_depth)^exponent
+      water_depth: 2000.0  # power: water depth of the profile (m)
+      ramp_to: 0.0       # speed the current ramps to (m/s)
+      ramp_start: 0.0    # start of the ramp (s)
+      ramp_time: 0.0     # ramp duration (s); 0 = no ramp

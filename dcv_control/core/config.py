@@ -44,6 +44,7 @@ from dcv_control.core.schema import (
     defaults,
     scope_names,
 )
+from dcv_control.core.schema_plant import CurrentConfig, HydroConfig, MoorDynConfig
 
 __all__ = [
     "NODE_PARAMETERS",
@@ -232,6 +233,10 @@ class Scenario:
     sim: SimConfig = field(default_factory=SimConfig)
     #: ``system.*``: a general system file the nodes run instead of the DCV ('' = none)
     general: SystemConfig = field(default_factory=SystemConfig)
+    #: ``moordyn.*``, ``hydro.*``, ``current.*``: the MoorDyn plant's (sim.plant: moordyn)
+    moordyn: MoorDynConfig = field(default_factory=MoorDynConfig)
+    hydro: HydroConfig = field(default_factory=HydroConfig)
+    current: CurrentConfig = field(default_factory=CurrentConfig)
     controller: Mapping[str, ParameterValue] = field(default_factory=lambda: defaults("controller"))
 
     @cached_property
@@ -360,6 +365,9 @@ def scenario_from_params(
         initial=_section("initial", InitialConfig, params),
         sim=_section("sim", SimConfig, params),
         general=_section("system", SystemConfig, params),
+        moordyn=_section("moordyn", MoorDynConfig, params),
+        hydro=_section("hydro", HydroConfig, params),
+        current=_section("current", CurrentConfig, params),
         controller={k: v for k, v in node_values.items() if SCHEMA[k].scope == "controller"},
     )
     check_scenario(scenario, validate_gains=validate and scenario.law == "paper")

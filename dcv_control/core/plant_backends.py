@@ -26,6 +26,7 @@ __all__ = [
 #: ``sim.plant`` value -> "module:Class" of its backend.
 PLANT_BACKENDS: dict[str, str] = {
     "linear": "dcv_plant_sim.core.backends.linear:LinearPlant",
+    "moordyn": "dcv_plant_sim.core.backends.moordyn_plant:MoorDynPlant",
 }
 #: The exact characteristic plant of the design model (the paper's).
 DEFAULT_PLANT = "linear"

@@ -28,13 +28,23 @@ from dcv_control.core.model import (
 )
 from dcv_control.core.parameters import ParameterSpec, ParameterValue, Scope
 from dcv_control.core.plant_backends import plant_backend_names
+from dcv_control.core.schema_plant import (
+    PLANT_DESCRIBED,
+    PLANT_SECTIONS,
+    CurrentConfig,
+    HydroConfig,
+    MoorDynConfig,
+)
 
 __all__ = [
     "PLANT_PREFIX",
     "PLANT_SCHEMA",
     "SCHEMA",
+    "CurrentConfig",
     "DisturbanceConfig",
+    "HydroConfig",
     "InitialConfig",
+    "MoorDynConfig",
     "SimConfig",
     "SystemConfig",
     "defaults",
@@ -110,6 +120,7 @@ SECTIONS: dict[str, Any] = {
     "initial": InitialConfig,
     "sim": SimConfig,
     "system": SystemConfig,
+    **PLANT_SECTIONS,
 }
 
 _OBS: tuple[str, ...] = ("observer",)
@@ -306,7 +317,7 @@ def _stated_default(name: str) -> ParameterValue:
 def _build() -> dict[str, ParameterSpec]:
     specs = [
         ParameterSpec(name, _stated_default(name), unit, text, bounds, choices, "scenario", tun)
-        for name, unit, text, bounds, choices, tun in _DESCRIBED
+        for name, unit, text, bounds, choices, tun in (*_DESCRIBED, *PLANT_DESCRIBED)
     ]
     specs += [*_OTHER, *law_parameters()]
     out: dict[str, ParameterSpec] = {}
@@ -332,7 +343,13 @@ SCHEMA: dict[str, ParameterSpec] = _build()
 PLANT_PREFIX = "plant."
 #: What the plant reads, so what a plant of its own may differ in: its physics, delay,
 #: disturbance, initial data, its step (its own grid) and its accelerometer noise.
-_PLANT_SECTIONS = ("model.", "delay.", "disturbance.", "initial.")
+_PLANT_SECTIONS = (
+    "model.",
+    "delay.",
+    "disturbance.",
+    "initial.",
+    *(f"{section}." for section in PLANT_SECTIONS),
+)
 _PLANT_SIM = ("sim.dt", "sim.measurement_noise_std", "sim.noise_seed")
 
 
