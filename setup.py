@@ -17,6 +17,7 @@ CONSOLE_SCRIPTS = [
     "dcv-replay = dcv_control.apps.replay:main",
     "dcv-constants = dcv_control.apps.constants_table:main",
     "dcv-sweep = dcv_control.apps.sweep:main",
+    "dcv-plant-check = dcv_control.apps.plant_check:main",
 ]
 
 # The hot loops compiled ahead of time (dcv_control/core/_native.c; dcv_control.core.jit

@@ -73,7 +73,7 @@
       file: ""           # a general system (params/systems/*.yaml) run by the nodes instead of the DCV; "" = the DCV
       cells: 0           # with file: grid cells N (0 = dt closest to 1 ms)
     moordyn:             # sim.plant moordyn: the cable as a MoorDyn line (docs/plant_validation.md)
-      segments: 20       # line segments
+      segments: 40       # line segments
       dt: 0.002          # MoorDyn's own step (s); each model step is split into whole substeps <= this
       axial_damping: 0.8 # internal axial damping, fraction of critical per segment (MoorDyn BA = -zeta)
       offset_limit: 300.0  # largest |b_L - b0| (m) before the run stops (out of range)

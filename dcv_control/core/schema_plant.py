@@ -33,7 +33,7 @@ CURRENT_PROFILES: tuple[str, ...] = ("uniform", "linear", "power")
 class MoorDynConfig:
     """The MoorDyn plant's line discretisation, time step and range (``moordyn.*``)."""
 
-    segments: int = 20
+    segments: int = 40
     dt: float = 2.0e-3
     axial_damping: float = 0.8
     offset_limit: float = 300.0
