@@ -18,6 +18,8 @@
       d_L: 2.0e5         # payload damping (N s/m)
       d0: 8.0e5          # crane damping (N s/m)
       rho_s: 1024.0      # seawater density (kg/m^3)
+      added_mass: 0.0    # cable added-mass coefficient in the design model (0 = the paper)
+      payload_added_mass: 0.0  # payload added-mass coefficient in the design model (0 = the paper)
       payload_sign: paper  # paper (+T0 u_x(L), eq:5.5 as printed) | passive (-T0 u_x(L))
     delay:
       tau: 0.1           # acoustic sensor delay (s)

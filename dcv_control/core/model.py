@@ -96,6 +96,10 @@ class PhysicalParameters:
     d_L : payload damping (N s/m).
     d0 : crane damping (N s/m).
     rho_s : seawater density (kg/m^3).
+    added_mass : the cable's normal added-mass coefficient Ca (-): the design model's
+        lateral inertia per length is rho + Ca rho_s pi R_D^2 / 4 (0 = the paper's rho).
+    payload_added_mass : the payload's added-mass coefficient (-): its lateral inertia is
+        ML + Ca_L rho_s pi/4 D_c^2 h_c (0 = the paper's ML). Neither changes the tension.
     """
 
     L: float = 1000.0
@@ -111,13 +115,26 @@ class PhysicalParameters:
     d_L: float = 2.0e5
     d0: float = 8.0e5
     rho_s: float = 1024.0
+    added_mass: float = 0.0
+    payload_added_mass: float = 0.0
+
+    @property
+    def lateral_density(self) -> float:
+        """The cable's lateral inertia per length (kg/m): rho plus its added mass."""
+        return self.rho + self.added_mass * self.rho_s * math.pi * self.R_D**2 / 4.0
+
+    @property
+    def payload_inertia(self) -> float:
+        """The payload's lateral inertia (kg): ML plus its added mass."""
+        volume = math.pi / 4.0 * self.D_c**2 * self.h_c
+        return self.ML + self.payload_added_mass * self.rho_s * volume
 
     def __post_init__(self) -> None:
         for name in ("L", "R_D", "E", "rho", "M0", "ML", "g", "h_c", "D_c", "rho_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ModelError(f"{name} = {value!r} must be a finite positive number")
-        for name in ("d_c", "d_L", "d0"):
+        for name in ("d_c", "d_L", "d0", "added_mass", "payload_added_mass"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ModelError(f"{name} = {value!r} must be a finite non-negative number")
@@ -131,9 +148,10 @@ class DerivedConstants:
     ----------
     buoyancy : F_b = pi/4 D_c^2 h_c rho_s g (N).
     T0 : static tension T0 = ML g - F_b (N).
-    wave_speed : c = sqrt(T0 / rho) (m/s).
-    impedance : sqrt(T0 rho) (N s/m), the cable's characteristic impedance.
-    c1, c2 : in-domain coupling d_c / (2 rho) (1/s).
+    wave_speed : c = sqrt(T0 / rho_lat) (m/s), rho_lat = rho + its added mass
+        (``PhysicalParameters.lateral_density``; rho itself by default).
+    impedance : sqrt(T0 rho_lat) (N s/m), the cable's characteristic impedance.
+    c1, c2 : in-domain coupling d_c / (2 rho_lat) (1/s).
     travel_time : L / c (s), one-way wave travel time along the cable.
     """
 
@@ -161,13 +179,14 @@ def derived_constants(phys: PhysicalParameters) -> DerivedConstants:
             f"static tension T0 = ML g - F_b = {T0:.6g} N must be positive "
             f"(ML = {phys.ML:g} kg is lighter than its buoyancy {buoyancy:.6g} N)"
         )
-    c = math.sqrt(T0 / phys.rho)
-    c1 = phys.d_c / (2.0 * phys.rho)
+    rho = phys.lateral_density  # rho + 0.0 = rho exactly without added mass
+    c = math.sqrt(T0 / rho)
+    c1 = phys.d_c / (2.0 * rho)
     return DerivedConstants(
         buoyancy=buoyancy,
         T0=T0,
         wave_speed=c,
-        impedance=math.sqrt(T0 * phys.rho),
+        impedance=math.sqrt(T0 * rho),
         c1=c1,
         c2=c1,
         travel_time=phys.L / c,
@@ -264,6 +283,7 @@ def sandwiched_system(
         raise ModelError(f"payload_sign = {payload_sign!r} must be one of {PAYLOAD_SIGNS}")
     d = derived_constants(phys)
     imp = d.impedance
+    ML = phys.payload_inertia  # ML + 0.0 = ML exactly without added mass
     sign = 1.0 if payload_sign == "paper" else -1.0
     return SandwichedSystem(
         A0=np.array([[(-phys.d0 - imp) / phys.M0]]),
@@ -276,8 +296,8 @@ def sandwiched_system(
         c1=d.c1,
         c2=d.c2,
         q=-1.0,
-        A1=np.array([[(-phys.d_L + sign * imp) / phys.ML]]),
-        B1=np.array([[-sign * imp / phys.ML]]),
+        A1=np.array([[(-phys.d_L + sign * imp) / ML]]),
+        B1=np.array([[-sign * imp / ML]]),
         C1=np.array([[2.0]]),
         tau=float(tau),
         length=phys.L,

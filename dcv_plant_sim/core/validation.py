@@ -227,7 +227,7 @@ def _linear_offset(scenario: Scenario, speed: float) -> float:
     f = 0.5 * ph.rho_s * hy.cable_cd_normal * setup.diameter * np.abs(u) * u
     F_L = 0.5 * ph.rho_s * setup.payload_cda * abs(u[-1]) * u[-1]
     moment = float(np.trapezoid(x * f, x))
-    return (F_L * ph.L + moment) / sc.constants.T0
+    return float((F_L * ph.L + moment) / sc.constants.T0)
 
 
 def current_offsets(
