@@ -83,3 +83,17 @@ def test_metadata_records_the_backend_and_its_parameters() -> None:
     assert meta["moordyn.version"] == "2.7.2"
     assert meta["moordyn.segments"] == "10"
     assert "hydro.cable_cd_normal" in meta and "current.speed" in meta
+
+
+def test_truth_riemann_variables_use_second_order_slopes_and_the_model_c() -> None:
+    plant = _plant()
+    for _ in range(200):
+        plant.step(2.0e5)
+    depth, u, ut = plant.truth.nodes()
+    ux = np.gradient(u, depth, edge_order=2)
+    c = plant.model.constants.wave_speed
+    np.testing.assert_allclose(plant.truth.z, ut - c * ux, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(plant.truth.w, ut + c * ux, rtol=1e-12, atol=1e-12)
+    s = plant.truth.z**2 + plant.truth.w**2
+    energy = 0.25 * 8.02 * np.trapezoid(s, depth)
+    assert plant.truth.cable_energy() == pytest.approx(energy, rel=1e-12)

@@ -11,6 +11,7 @@ Nothing here imports ROS.
 
 from __future__ import annotations
 
+import operator
 from typing import Any
 
 import cmoordyn  # type: ignore[import-not-found]
@@ -20,20 +21,23 @@ from numpy.typing import NDArray
 __all__ = ["MoorDynTruth"]
 
 FloatArray = NDArray[np.float64]
+_first = operator.itemgetter(0)
 
 
-def _slope_weights(depth: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Weights (a, b, c) of the second-order derivative on the nodes ``depth``:
-    u_x[i] = a[i] u[i-1] + b[i] u[i] + c[i] u[i+1] in the interior, and the one-sided
-    second-order stencils at the ends (``numpy.gradient(..., edge_order=2)``)."""
+def _slope_matrix(depth: FloatArray) -> FloatArray:
+    """The matrix D of the second-order derivative on the nodes ``depth``
+    (``numpy.gradient(u, depth, edge_order=2) = D u``)."""
     n = depth.size
-    a, b, c = np.zeros(n), np.zeros(n), np.zeros(n)
+    D = np.zeros((n, n))
     h = np.diff(depth)
-    hm, hp = h[:-1], h[1:]
-    a[1:-1] = -hp / (hm * (hm + hp))
-    b[1:-1] = (hp - hm) / (hm * hp)
-    c[1:-1] = hm / (hp * (hm + hp))
-    return a, b, c
+    for i in range(1, n - 1):
+        hm, hp = h[i - 1], h[i]
+        D[i, i - 1 : i + 2] = (-hp / (hm * (hm + hp)), (hp - hm) / (hm * hp), hm / (hp * (hm + hp)))
+    h0, h1 = h[0], h[1]
+    D[0, :3] = (-(2 * h0 + h1) / (h0 * (h0 + h1)), (h0 + h1) / (h0 * h1), -h0 / (h1 * (h0 + h1)))
+    g0, g1 = h[-1], h[-2]
+    D[-1, -3:] = (g0 / (g1 * (g0 + g1)), -(g0 + g1) / (g0 * g1), (2 * g0 + g1) / (g0 * (g0 + g1)))
+    return D
 
 
 class MoorDynTruth:
@@ -51,21 +55,13 @@ class MoorDynTruth:
         self._rho = plant.scenario.physical.rho
         self._n = plant.setup.segments + 1
         self._depth = plant.setup.node_depths()
-        self._w3 = _slope_weights(self._depth)
-        d = self._depth
-        h0, h1 = d[1] - d[0], d[2] - d[1]
-        self._start = (
-            -(2 * h0 + h1) / (h0 * (h0 + h1)),
-            (h0 + h1) / (h0 * h1),
-            -h0 / (h1 * (h0 + h1)),
-        )
-        g0, g1 = d[-1] - d[-2], d[-2] - d[-3]
-        self._end = (
-            g0 / (g1 * (g0 + g1)),
-            -(g0 + g1) / (g0 * g1),
-            (2 * g0 + g1) / (g0 * (g0 + g1)),
-        )
-        self._dx = np.diff(d)
+        self._lines = [plant.line] * self._n  # the getters' arguments, built once
+        self._index = range(self._n)
+        # u_x = D u: second order inside (numpy.gradient's stencil), one-sided at the ends
+        self._D = _slope_matrix(self._depth)
+        # trapezoid weights of the cable energy over the nodes' depths
+        h = np.diff(self._depth)
+        self._trap = np.concatenate(([0.5 * h[0]], 0.5 * (h[:-1] + h[1:]), [0.5 * h[-1]]))
         self._zw: tuple[FloatArray, FloatArray] | None = None
 
     def invalidate(self) -> None:
@@ -75,10 +71,9 @@ class MoorDynTruth:
     def nodes(self) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Still-water depth below the crane (m), lateral displacement (m) and velocity
         (m/s) of the line's nodes 0..N (0 = the crane)."""
-        line, n = self._plant.line, self._n
-        get_pos, get_vel = cmoordyn.line_get_node_pos, cmoordyn.line_get_node_vel
-        u = np.fromiter((get_pos(line, i)[0] for i in range(n)), float, n)
-        ut = np.fromiter((get_vel(line, i)[0] for i in range(n)), float, n)
+        n, lines, index = self._n, self._lines, self._index
+        u = np.fromiter(map(_first, map(cmoordyn.line_get_node_pos, lines, index)), float, n)
+        ut = np.fromiter(map(_first, map(cmoordyn.line_get_node_vel, lines, index)), float, n)
         return self._depth, u, ut
 
     def tension(self) -> FloatArray:
@@ -90,14 +85,7 @@ class MoorDynTruth:
     def _riemann(self) -> tuple[FloatArray, FloatArray]:
         if self._zw is None:
             _, u, ut = self.nodes()
-            a, b, c = self._w3
-            ux = b * u
-            ux[1:-1] += a[1:-1] * u[:-2] + c[1:-1] * u[2:]
-            s0, s1, s2 = self._start
-            ux[0] = s0 * u[0] + s1 * u[1] + s2 * u[2]
-            e0, e1, e2 = self._end
-            ux[-1] = e0 * u[-3] + e1 * u[-2] + e2 * u[-1]
-            cux = self._c * ux
+            cux = self._c * (self._D @ u)
             self._zw = (ut - cux, ut + cux)
         return self._zw
 
@@ -136,5 +124,4 @@ class MoorDynTruth:
     def cable_energy(self) -> float:
         """(rho/4) int_0^L (z^2 + w^2) dx (J), trapezoid over the nodes' depths."""
         z, w = self._riemann()
-        s = z * z + w * w
-        return float(0.25 * self._rho * np.dot(0.5 * (s[1:] + s[:-1]), self._dx))
+        return float(0.25 * self._rho * (np.dot(z * z, self._trap) + np.dot(w * w, self._trap)))
