@@ -4,12 +4,13 @@
     python benchmarks/bench_positioning.py --tables      # + nominal, frontier, robustness,
                                                          #   disturbance, decay tables (markdown)
     python benchmarks/bench_positioning.py --only decay  # the issue's decay-rate criterion
-    options: --table-dt 0.002 (grid of the many runs), --seeds 20
+    options: --table-dt 0.002 (grid of the many runs), --seeds 20, --record (the control
+    step to benchmarks/results/bench_positioning.json, docs/figures.md)
 
 Timings: one ``force`` call at N = 2028 (best and median of 5 x 10000 calls on the
 observer's estimate, at t = 0 (LQR) and past the absorber's ramp (blend)), the design
 (placing and hold gains) without and with the cache, and the 20 s offline closed loop
-(real-time factor). The tables run :func:`dcv_plant_sim.apps.runner.run_scenario` (output
+(real-time factor). The tables run :func:`dcv_control.apps.runner.run_scenario` (output
 feedback through the delay, the observer from its default initial estimate).
 """
 
@@ -23,7 +24,9 @@ from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
+from figures import Recorder, add_record_flag
 
+from dcv_control.apps.runner import plant_grid_scenario, run_scenario
 from dcv_control.core.config import Scenario, load_scenario
 from dcv_control.core.laws.positioning import (
     DEFAULT_R_HOLD,
@@ -32,7 +35,6 @@ from dcv_control.core.laws.positioning import (
     design_positioning,
 )
 from dcv_control.core.loop import ClosedLoop
-from dcv_plant_sim.apps.runner import plant_grid_scenario, run_scenario
 
 LAWS = ("off", "paper", "positioning")
 SIGNS = ("paper", "passive")
@@ -49,7 +51,7 @@ def base(sign: str, dt: float = 1.0e-3, disturbance: bool = False) -> Scenario:
     )
 
 
-def timings() -> None:
+def timings(rec: Recorder) -> None:
     sc = base("paper")
     w = PositioningWeights()
     hold = replace(w, r=DEFAULT_R_HOLD)  # the law builds both: placing and hold gains
@@ -81,6 +83,7 @@ def timings() -> None:
                 law.force(e)
             reps.append(1e6 * (time.perf_counter() - t0) / 10000)
         steps.append((min(reps), float(np.median(reps))))
+        rec.add("positioning_step_us" if e is est else "positioning_step_blend_us", reps, "us")
     assert law.released is None
     r = run_scenario(sc, control="positioning")
     (lb, lm), (ab, am) = steps
@@ -115,7 +118,8 @@ def nominal(dt: float) -> dict[tuple[str, str], dict[str, float]]:
 
 
 def frontier_rows(nom: dict[tuple[str, str], dict[str, float]]) -> None:
-    from dcv_control.apps.frontier import free_response, frontier, pulse_response
+    from dcv_control.apps.frontier_lp import frontier
+    from dcv_control.apps.frontier_response import free_response, pulse_response
 
     print("\n| sign | Umax (N) | frontier least abs b_L(20), t0 = 0 (m) | least Umax for 0 (N) "
           "| law abs b_L(20) (m) | law Umax / least Umax |\n|---|---|---|---|---|---|")  # fmt: skip
@@ -203,9 +207,13 @@ def main() -> None:
     p.add_argument(
         "--only", choices=("nominal", "robustness", "disturbance", "decay"), default=None
     )
+    add_record_flag(p)
     a = p.parse_args()
     if a.only is None:
-        timings()
+        rec = Recorder("bench_positioning")
+        timings(rec)
+        if a.record:
+            rec.write()
     if a.tables or a.only:
         if a.only in (None, "nominal"):
             frontier_rows(nominal(1.0e-3))

@@ -10,13 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dcv_control.apps.runner import plant_grid_scenario, run_scenario
+from dcv_control.apps.sim_cli import command
 from dcv_control.core.config import Scenario, load_scenario
-from dcv_plant_sim.apps.runner import (
-    ZeroOrderHold,
-    command,
-    plant_grid_scenario,
-    run_scenario,
-)
+from dcv_plant_sim.core.mismatch import ZeroOrderHold
 from dcv_plant_sim.core.plant import Plant
 
 DT = 0.01
@@ -90,7 +87,7 @@ def test_plant_entries_in_a_params_file_are_the_plant_files(
 ) -> None:
     """``plant.model.ML`` in a --params file (as plant_sim reads it) is --plant-params'
     ``model.ML``; the bag records it and the plant is rebuilt from the bag exactly."""
-    from dcv_control.apps.replay import read_custom_data
+    from dcv_control.apps.replay_streams import read_custom_data
     from dcv_control.core.config import load_params_files
     from dcv_control.io.scenario_record import params_from_custom_data
     from dcv_plant_sim.core.mismatch import plant_scenario

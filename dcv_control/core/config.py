@@ -19,8 +19,9 @@ from typing import Any, cast
 import yaml
 
 from dcv_control.core import design_cache
+from dcv_control.core.estimators import EstimatorContext, estimator_class
 from dcv_control.core.grid import CharacteristicGrid, characteristic_grid, period_steps
-from dcv_control.core.laws import LawContext
+from dcv_control.core.laws import LawContext, law_class
 from dcv_control.core.model import (
     DEFAULT_GAINS,
     DerivedConstants,
@@ -33,12 +34,15 @@ from dcv_control.core.model import (
     sandwiched_system,
 )
 from dcv_control.core.parameters import ConfigError, ParameterValue, Scope, coerce
+from dcv_control.core.plant_backends import plant_backend_path
 from dcv_control.core.schema import (
     PLANT_PREFIX,
     PLANT_SCHEMA,
     SCHEMA,
+    CraneStateConfig,
     DisturbanceConfig,
     InitialConfig,
+    ObserverConfig,
     SimConfig,
     SystemConfig,
     defaults,
@@ -160,13 +164,17 @@ def _dcv_keys(params: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def load_params_file(path: str | os.PathLike[str], node: str | None = None) -> dict[str, Any]:
+def load_params_file(
+    path: str | os.PathLike[str], node: str | None = None, *, plain: bool = False
+) -> dict[str, Any]:
     """Read a ROS 2 parameter YAML; return the flattened DCV parameters that apply.
 
     Sections that apply are ``/**`` and those of ``node`` (any of :data:`DCV_NODES` if
     None), merged in file order; sections of other nodes are left alone, and ROS's own
     keys (``use_sim_time``, ``qos_overrides.*``) are accepted and not returned, as
-    launch-style files hold them.
+    launch-style files hold them. With ``plain`` (``--plant-params`` files), a file with
+    no ``ros__parameters`` section is read as the parameters themselves
+    (``model: {ML: 4.8e5}``).
 
     Raises
     ------
@@ -195,6 +203,8 @@ def load_params_file(path: str | os.PathLike[str], node: str | None = None) -> d
     if not isinstance(doc, dict) or not doc:
         raise ConfigError(f"params file {str(p)!r} must map node names to ros__parameters")
     merged: dict[str, Any] = {}
+    if plain and not any(isinstance(b, dict) and "ros__parameters" in b for b in doc.values()):
+        doc = {"/**": {"ros__parameters": doc}}
     for section, body in doc.items():
         if not isinstance(body, dict) or "ros__parameters" not in body:
             raise ConfigError(f"params file {str(p)!r}: entry {section!r} has no 'ros__parameters'")
@@ -237,6 +247,10 @@ class Scenario:
     moordyn: MoorDynConfig = field(default_factory=MoorDynConfig)
     hydro: HydroConfig = field(default_factory=HydroConfig)
     current: CurrentConfig = field(default_factory=CurrentConfig)
+    #: ``observer.estimator``: the estimator seam's choice
+    observer: ObserverConfig = field(default_factory=ObserverConfig)
+    #: ``crane_state.*``: the crane state sensor's rate and noise
+    crane_state: CraneStateConfig = field(default_factory=CraneStateConfig)
     controller: Mapping[str, ParameterValue] = field(default_factory=lambda: defaults("controller"))
 
     @cached_property
@@ -269,6 +283,10 @@ class Scenario:
     def law(self) -> str:
         """The ``controller.law`` of this scenario."""
         return str(self.controller["controller.law"])
+
+    def estimator_context(self) -> EstimatorContext:
+        """What the scenario's estimator (``observer.estimator``) is designed from."""
+        return EstimatorContext(self.system, self.grid, self.gains)
 
     def law_context(self) -> LawContext:
         """What the scenario's law is designed from (:class:`LawContext`)."""
@@ -368,9 +386,11 @@ def scenario_from_params(
         moordyn=_section("moordyn", MoorDynConfig, params),
         hydro=_section("hydro", HydroConfig, params),
         current=_section("current", CurrentConfig, params),
+        observer=_section("observer", ObserverConfig, params),
+        crane_state=_section("crane_state", CraneStateConfig, params),
         controller={k: v for k, v in node_values.items() if SCHEMA[k].scope == "controller"},
     )
-    check_scenario(scenario, validate_gains=validate and scenario.law == "paper")
+    check_scenario(scenario, validate_gains=validate and law_class(scenario.law).designs_on_gains)
     return scenario
 
 
@@ -414,6 +434,7 @@ def check_scenario(scenario: Scenario, *, validate_gains: bool = True) -> None:
         )
     if not scenario.tau >= 0.0:
         raise ConfigError(f"parameter delay.tau = {scenario.tau} must be >= 0")
+    _check_seams(scenario)
     system = scenario.system  # raises ModelError on bad physics or delay/grid
     scenario.period_steps  # noqa: B018  raises ModelError naming controller.period
     if validate_gains:
@@ -421,6 +442,15 @@ def check_scenario(scenario: Scenario, *, validate_gains: bool = True) -> None:
             design_cache.validate_design(system, scenario.gains)
         except ModelError as exc:
             raise ModelError(f"gains rejected: {exc}") from exc
+
+
+def _check_seams(scenario: Scenario) -> None:
+    """``sim.plant`` and ``observer.estimator`` name registered entries (plugins loaded)."""
+    try:
+        plant_backend_path(scenario.sim.plant)
+        estimator_class(scenario.observer.estimator)
+    except ValueError as exc:
+        raise ConfigError(f"parameter {exc}") from None
 
 
 ParamsPaths = str | os.PathLike[str] | list[str | os.PathLike[str]] | None
@@ -439,16 +469,17 @@ def check_ros_types(params: Mapping[str, Any], where: str = "") -> None:
             )
 
 
-def load_params_files(paths: ParamsPaths) -> dict[str, Any]:
+def load_params_files(paths: ParamsPaths, *, plain: bool = False) -> dict[str, Any]:
     """Flattened parameters of one file or of several layered in order (later files win),
-    as repeated ``--params-file`` arguments do; default: the installed ``dcv_paper.yaml``."""
+    as repeated ``--params-file`` arguments do; default: the installed ``dcv_paper.yaml``.
+    ``plain``: also read files without ``ros__parameters`` (:func:`load_params_file`)."""
     if paths is None:
         return load_params_file(default_params_path())
     if isinstance(paths, (str, os.PathLike)):
-        return load_params_file(paths)
+        return load_params_file(paths, plain=plain)
     merged: dict[str, Any] = {}
     for p in paths or [default_params_path()]:
-        merged.update(load_params_file(p))
+        merged.update(load_params_file(p, plain=plain))
     return merged
 
 

@@ -27,7 +27,6 @@ from dcv_control.core.model import (
     PhysicalParameters,
 )
 from dcv_control.core.parameters import ParameterSpec, ParameterValue, Scope
-from dcv_control.core.plant_backends import plant_backend_names
 from dcv_control.core.schema_plant import (
     PLANT_DESCRIBED,
     PLANT_SECTIONS,
@@ -40,11 +39,13 @@ __all__ = [
     "PLANT_PREFIX",
     "PLANT_SCHEMA",
     "SCHEMA",
+    "CraneStateConfig",
     "CurrentConfig",
     "DisturbanceConfig",
     "HydroConfig",
     "InitialConfig",
     "MoorDynConfig",
+    "ObserverConfig",
     "SimConfig",
     "SystemConfig",
     "defaults",
@@ -104,6 +105,23 @@ class SimConfig:
     noise_seed: int = 2
     realtime_priority: int = 20
     plant: str = "linear"
+    sensors: str = ""
+
+
+@dataclass(frozen=True)
+class CraneStateConfig:
+    """The crane's own position and velocity sensor (``sim.sensors: crane_state``)."""
+
+    rate: float = 10.0
+    position_std: float = 0.01
+    velocity_std: float = 0.005
+
+
+@dataclass(frozen=True)
+class ObserverConfig:
+    """The state estimator every node and command builds (the estimator seam)."""
+
+    estimator: str = "paper"
 
 
 @dataclass(frozen=True)
@@ -121,6 +139,8 @@ SECTIONS: dict[str, Any] = {
     "sim": SimConfig,
     "system": SystemConfig,
     **PLANT_SECTIONS,
+    "observer": ObserverConfig,
+    "crane_state": CraneStateConfig,
 }
 
 _OBS: tuple[str, ...] = ("observer",)
@@ -256,14 +276,35 @@ _DESCRIBED: tuple[
         (),
     ),
     (
-        "sim.plant",
+        "observer.estimator",
         "-",
-        "the plant backend (dcv_control/core/plant_backends.py): linear = the exact "
-        "characteristic plant of the design model (the paper's)",
+        "the state estimator (dcv_control/core/estimators, or a DCV_PLUGINS module's): "
+        "paper = the paper's delay-compensated observer",
         None,
-        plant_backend_names(),
+        None,
         (),
     ),
+    (
+        "sim.plant",
+        "-",
+        "the plant backend (dcv_control/core/plant_backends.py, or a DCV_PLUGINS module's): "
+        "linear = the exact characteristic plant of the design model (the paper's)",
+        None,
+        None,
+        (),
+    ),
+    (
+        "sim.sensors",
+        "-",
+        "optional sensors besides the payload accelerometer, comma-separated "
+        "(dcv_plant_sim/core/sensors): crane_state; empty = the accelerometer alone",
+        None,
+        None,
+        (),
+    ),
+    ("crane_state.rate", "Hz", "crane_state sensor: readings per second", (1.0e-3, INF), None, ()),
+    ("crane_state.position_std", "m", "crane_state sensor: position noise std", _POS, None, ()),
+    ("crane_state.velocity_std", "m/s", "crane_state sensor: velocity noise std", _POS, None, ()),
     (
         "system.file",
         "-",
