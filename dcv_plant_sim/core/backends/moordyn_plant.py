@@ -61,6 +61,9 @@ __all__ = ["MoorDynPlant"]
 
 #: Simulation time between refreshes of a steady current at the nodes' depths (s).
 _CURRENT_REFRESH = 1.0
+#: A line force this many times the still-water tension is a diverged integration (a
+#: cable of this kind would part long before).
+_DIVERGED = 50.0
 
 
 @contextmanager
@@ -137,6 +140,8 @@ class MoorDynPlant(PlantBackend):
         self._fk = (1.0 + sc.hydro.payload_ca) * ph.rho_s * self.setup.payload_volume
         self._net = self.setup.payload_net_weight
         self._limit = sc.moordyn.offset_limit
+        static = self.setup.payload_net_weight + abs(self.setup.wet_weight) * self.setup.L
+        self._force_limit = _DIVERGED * static
         self._has_current = sc.current.speed > 0.0 or (
             sc.current.ramp_time > 0.0 and sc.current.ramp_to > 0.0
         )
@@ -241,9 +246,10 @@ class MoorDynPlant(PlantBackend):
 
     def _check(self, F: Sequence[float], t: float) -> None:
         values = (*F, self._b0, self._X, *self._p, *self._q)
-        if not all(math.isfinite(v) for v in values):
+        if not all(math.isfinite(v) for v in values) or max(map(abs, F)) > self._force_limit:
             raise PlantBackendError(
-                f"MoorDyn diverged at t = {t:.6g} s (non-finite line force or state): "
+                f"MoorDyn diverged at t = {t:.6g} s (a non-finite line force or state, or a "
+                f"line force above {_DIVERGED:g} times the still-water tension): "
                 f"reduce moordyn.dt = {self.dt_moordyn:g} s or moordyn.segments = "
                 f"{self.setup.segments}"
             )
