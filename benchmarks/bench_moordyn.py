@@ -1,90 +1,71 @@
-"""Benchmark: a 120 s closed loop on the MoorDyn plant, end to end, against real time.
+"""Benchmark: a 120 s closed-loop ``dcv-sim`` on the MoorDyn plant, end to end.
 
-The loop of ``dcv-sim`` (``dcv_plant_sim/apps/runner.py``: per model step the delayed
-accelerometer sample, ``ClosedLoop.step``, the plant step under the held force, and the
-run's series: X, Y, b_L, the cable energy and the state norm from the truth, every step),
-on the backend ``make_plant`` builds for ``sim.plant: moordyn`` with the default
-segments and time step, passive payload sign, no disturbance. End to end: the plant's
-start (MoorDyn's input file, its start, the initial data on the nodes) and the law's
-design (warm design cache after the first run) are inside the timing. Target: at least
-10x real time. Prints best and median of ``--runs`` runs, the segments and the steps.
+Runs the command itself (``python -m dcv_control.apps.sim_cli``, what the ``dcv-sim``
+console script calls) as a fresh process: ``--plant moordyn --disturbance off
+--payload-sign passive --duration 120 --json`` with the default segments and MoorDyn
+step, the default law (the paper's). End to end: the process start and imports, the
+law's design (warm disk cache after the first run), MoorDyn's start (input file, initial
+data on the nodes) and the run with the runner's per-step series. Target: at least 10x
+real time. Prints best and median wall time of ``--runs`` runs, the real-time factor of
+each, the segments and the steps. The machine is shared: the median is the figure under
+load, the best the figure of an idle machine.
 
 Usage: ``.venv/bin/python benchmarks/bench_moordyn.py [--duration 120] [--runs 3]
-[--law paper] [--segments N]``
+[--control paper] [--params F]``
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
+import subprocess
 import sys
 import time
 
 from dcv_control.core.config import scenario_from_params
-from dcv_control.core.loop import ClosedLoop
-from dcv_control.core.metrics import state_norm
-from dcv_plant_sim.core.backends import make_plant
 
 
-def run_once(duration: float, law: str, segments: int | None) -> dict[str, float]:
-    """One end-to-end run; wall time (s) and what it ran."""
-    params = {
-        "sim.plant": "moordyn",
-        "model.payload_sign": "passive",
-        "disturbance.enabled": False,
-        "controller.law": law,
-    }
-    if segments is not None:
-        params["moordyn.segments"] = segments
+def run_once(duration: float, control: str, params: list[str]) -> tuple[float, dict[str, object]]:
+    """One ``dcv-sim`` process: its wall time (s) and its JSON summary."""
+    cmd = [sys.executable, "-m", "dcv_control.apps.sim_cli", "--plant", "moordyn"]
+    cmd += ["--disturbance", "off", "--payload-sign", "passive", "--control", control]
+    cmd += ["--duration", f"{duration:g}", "--json"]
+    for p in params:
+        cmd += ["--params", p]
     start = time.perf_counter()
-    scenario = scenario_from_params(params)
-    plant = make_plant(scenario)
-    loop = ClosedLoop.for_law(scenario.law, scenario.law_context())
-    n = round(duration / plant.dt)
-    energy = norm = 0.0
-    for _ in range(n):
-        truth = plant.truth
-        energy = truth.cable_energy()
-        norm = state_norm(truth.X, truth.Y, truth.z, truth.w)
-        _ = (truth.b_L, truth.t)
-        U = loop.step(plant.measurement())
-        plant.step(U)
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     wall = time.perf_counter() - start
-    plant.close()  # type: ignore[attr-defined]
-    return {
-        "wall_s": wall,
-        "steps": float(n),
-        "segments": float(scenario.moordyn.segments),
-        "dt_model_s": plant.dt,
-        "dt_moordyn_s": plant.dt_moordyn,  # type: ignore[attr-defined]
-        "b_L_end_m": plant.truth.b_L,
-        "energy_J": energy,
-        "norm": norm,
-    }
+    if proc.returncode != 0:
+        raise SystemExit(f"dcv-sim failed ({proc.returncode}): {proc.stderr.strip()[-500:]}")
+    summary = json.loads(proc.stdout)
+    return wall, {k: v for k, v in summary.items() if not isinstance(v, (list, dict))}
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=120.0)
     parser.add_argument("--runs", type=int, default=3)
-    parser.add_argument("--law", default="paper")
-    parser.add_argument("--segments", type=int, default=None)
+    parser.add_argument("--control", default="paper")
+    parser.add_argument("--params", action="append", default=[])
     args = parser.parse_args(argv)
-    results = [run_once(args.duration, args.law, args.segments) for _ in range(args.runs)]
-    walls = [r["wall_s"] for r in results]
+    sc = scenario_from_params({"sim.plant": "moordyn"})
+    steps = round(args.duration / sc.grid.dt)
+    substeps = max(1, -(-sc.grid.dt // sc.moordyn.dt))
+    runs = [run_once(args.duration, args.control, args.params) for _ in range(args.runs)]
+    walls = [w for w, _ in runs]
     best, median = min(walls), statistics.median(walls)
-    r = results[0]
     print(
-        f"MoorDyn closed loop ({args.law}), {args.duration:g} s simulated, "
-        f"{int(r['segments'])} segments, model step {r['dt_model_s'] * 1e3:.4f} ms, MoorDyn "
-        f"step {r['dt_moordyn_s'] * 1e3:.4f} ms, {int(r['steps'])} steps"
+        f"dcv-sim --plant moordyn ({args.control}), {args.duration:g} s simulated, "
+        f"{sc.moordyn.segments} segments, model step {sc.grid.dt * 1e3:.4f} ms, MoorDyn step "
+        f"{sc.grid.dt / substeps * 1e3:.4f} ms ({int(substeps)} per model step), {steps} steps"
     )
     print(
         f"wall best {best:.2f} s ({args.duration / best:.1f}x real time), median "
         f"{median:.2f} s ({args.duration / median:.1f}x); runs: "
-        + ", ".join(f"{w:.2f}" for w in walls)
+        + ", ".join(f"{w:.2f} s ({args.duration / w:.1f}x)" for w in walls)
     )
-    print(f"b_L(end) = {r['b_L_end_m']:.4f} m")
+    print(f"b_L(end) = {runs[0][1]['payload_displacement_final_m']:.4f} m")
     return 0
 
 

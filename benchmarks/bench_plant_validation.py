@@ -154,7 +154,7 @@ crossings of the cable's first modal velocity (started with u_t = 0.02 sin(pi x 
 m/s, U = 0); the swing the zero crossings of b_L - b0 with d0 = d_L = 0 (started with
 X = 0.1, Y = -0.1 m/s); the forced response b_L and b0 after U = 1e6 N for 5 s from
 rest; the current offset the settled b_L - b0 with the crane held by a stiff PD force
-(for the settling run the payload's damping is raised to the critical damping of its
+(for the settling run the payload's damping is set to the critical damping of its
 pendulum mode: the equilibrium does not depend on it).
 
 The MoorDyn plant: the cable a MoorDyn v2 line between two coupled points; the crane's

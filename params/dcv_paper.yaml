@@ -59,6 +59,7 @@
       w_amplitude: 4.0   # w(x,0) = w_amplitude cos(pi x / L)  (m/s)
       b0: 0.0            # crane displacement (m)
       bL: 0.0            # payload displacement (m)
+      settled: false     # moordyn: start in the static equilibrium of the current (payload at bL)
     sim:
       dt: 0.001          # nominal time step (s); the grid uses dt = L / (N c), N = round(L/(c dt))
       duration: 20.0     # run length (s)

@@ -88,6 +88,7 @@ class InitialConfig:
     w_amplitude: float = 4.0
     b0: float = 0.0
     bL: float = 0.0
+    settled: bool = False
 
 
 @dataclass(frozen=True)
@@ -212,6 +213,17 @@ _DESCRIBED: tuple[
     ("initial.w_amplitude", "m/s", "w(x, 0) = w_amplitude cos(pi x / L)", None, None, ()),
     ("initial.b0", "m", "initial crane displacement", None, None, ()),
     ("initial.bL", "m", "initial payload displacement", None, None, ()),
+    (
+        "initial.settled",
+        "-",
+        "sim.plant moordyn: start at rest in the static equilibrium of the current, the "
+        "payload at initial.bL and the crane upstream by the offset (a damped settling run, "
+        "cached); the z, w amplitudes are then not used; the linear plant has no current "
+        "and ignores it",
+        None,
+        None,
+        (),
+    ),
     (
         "sim.dt",
         "s",

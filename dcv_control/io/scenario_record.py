@@ -55,7 +55,7 @@ def scenario_params(scenario: Scenario) -> dict[str, Any]:
     out["delay.tau"] = scenario.tau
     out["controller.period"] = scenario.period
     out.update({f"gains.{k}": v for k, v in scenario.gains.as_dict().items()})
-    for section in ("disturbance", "initial", "sim"):
+    for section in ("disturbance", "initial", "sim", "moordyn", "hydro", "current"):
         out.update({f"{section}.{k}": v for k, v in vars(getattr(scenario, section)).items()})
     out.update({f"system.{k}": v for k, v in vars(scenario.general).items()})
     out.update(scenario.controller)

@@ -18,10 +18,13 @@ measured by the same code:
 - :func:`forced_response`: b_L and b0 at 5, 10, 20, 40 s after U = 1e6 N held for 5 s,
   from rest;
 - :func:`current_offsets`: the settled lateral payload offset b_L - b0 in a current, the
-  crane held (a stiff PD force on it) and the payload's damping raised to the critical
-  damping of its pendulum mode for the settling run (a static figure: damping does not
-  move the equilibrium); the linear plant has no current of its own, so for it the figure
-  is the taut string's static deflection under the same Morison drag.
+  crane held: on MoorDyn the equilibrium of ``initial.settled`` (a trim solve of the
+  lumped-mass line, then a damped settling run with the crane held by a stiff PD force,
+  ``dcv_plant_sim/core/backends/moordyn_settle.py``); on another backend a settling run
+  with the crane held and the payload's damping set to the critical damping of its
+  pendulum mode (a static figure: damping does not move the equilibrium); the linear
+  plant has no current of its own, so for it the figure is the taut string's static
+  deflection under the same Morison drag.
 
 Nothing here imports ROS.
 """
@@ -230,6 +233,17 @@ def _linear_offset(scenario: Scenario, speed: float) -> float:
     return float((F_L * ph.L + moment) / sc.constants.T0)
 
 
+def _moordyn_offset(scenario: Scenario, speed: float) -> float:
+    """The MoorDyn plant's equilibrium offset (m) in a current of surface speed ``speed``:
+    the trim and settling run of ``initial.settled`` (crane held; cached)."""
+    from dcv_plant_sim.core.backends.moordyn_plant import MoorDynPlant
+    from dcv_plant_sim.core.backends.moordyn_settle import settled_state
+
+    sc = replace(scenario, current=replace(scenario.current, speed=speed, ramp_time=0.0))
+    pos = settled_state(sc, sc, MoorDynPlant)["pos"]
+    return float(pos[-1, 0] - pos[0, 0])
+
+
 def current_offsets(
     scenario: Scenario, speeds: Sequence[float], settle_s: float = 200.0
 ) -> dict[str, float]:
@@ -239,6 +253,8 @@ def current_offsets(
     base = still(scenario)
     if base.sim.plant == "linear":
         return {f"{v:g}": _linear_offset(base, v) for v in speeds}
+    if base.sim.plant == "moordyn":
+        return {f"{v:g}": _moordyn_offset(base, v) for v in speeds}
     ph = base.physical
     volume = math.pi / 4.0 * ph.D_c**2 * ph.h_c
     mass = ph.ML + base.hydro.payload_ca * ph.rho_s * volume
@@ -251,7 +267,7 @@ def current_offsets(
 
     for v in speeds:
         cur = replace(base.current, speed=float(v), direction=scenario.current.direction)
-        sc = replace(base, current=cur, physical=replace(ph, d_L=max(ph.d_L, d_crit)))
+        sc = replace(base, current=cur, physical=replace(ph, d_L=d_crit))
         every = max(1, round(0.1 / sc.grid.dt))
         _, rows = _run(sc, settle_s, hold, lambda p: (p.truth.b_L - p.truth.b0,), every)
         out[f"{v:g}"] = float(rows[-1, 0])

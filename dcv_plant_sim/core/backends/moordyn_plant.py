@@ -55,6 +55,8 @@ from dcv_plant_sim.core.backends.moordyn_model import (
     initial_lateral_state,
     input_file_text,
 )
+from dcv_plant_sim.core.backends.moordyn_settle import settled_state
+from dcv_plant_sim.core.backends.moordyn_state import set_line_state
 from dcv_plant_sim.core.backends.moordyn_truth import MoorDynTruth
 
 __all__ = ["MoorDynPlant"]
@@ -109,6 +111,9 @@ class MoorDynPlant(PlantBackend):
     Parameters
     ----------
     model, plant : as :class:`~dcv_plant_sim.core.backends.base.PlantBackend`.
+    nodes : explicit positions and velocities (N + 1, 3) of the line's nodes at t = 0
+        (the settling run of ``initial.settled`` starts from its trim this way); None:
+        from ``initial.*``.
 
     Raises
     ------
@@ -119,8 +124,15 @@ class MoorDynPlant(PlantBackend):
 
     name: ClassVar[str] = "moordyn"
 
-    def __init__(self, model: Scenario, plant: Scenario | None = None) -> None:
+    def __init__(
+        self,
+        model: Scenario,
+        plant: Scenario | None = None,
+        *,
+        nodes: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
         super().__init__(model, plant)
+        self._nodes0 = nodes
         sc = self.scenario
         _refuse(sc)
         try:
@@ -165,17 +177,15 @@ class MoorDynPlant(PlantBackend):
         path = os.path.join(self._dir, "dcv_crane.dat")
         with open(path, "w", encoding="utf-8") as fh:
             fh.write(input_file_text(sc, self.setup, self.dt_moordyn))
-        L = self.setup.L
-        depth = self.setup.node_depths()
-        u, ut, X0, Y0 = initial_lateral_state(sc, depth)
-        self._b0, self._X = float(u[0]), X0
-        self._p = [float(u[-1]), 0.0, -L]
-        self._q = [Y0, 0.0, 0.0]
+        pos, vel = self._initial_nodes()
+        self._b0, self._X = float(pos[0, 0]), float(vel[0, 0])
+        self._p = [float(v) for v in pos[-1]]
+        self._q = [float(v) for v in vel[-1]]
         self._uc = self._ac = (0.0, 0.0, 0.0)
         try:
             with _quiet(self._log):
                 self.system = cmoordyn.create(path)
-                x0 = [self._b0, 0.0, 0.0, *self._p]
+                x0 = [0.0, 0.0, 0.0, 0.0, 0.0, -self.setup.L]  # hanging still
                 err = cmoordyn.init(self.system, x0, [0.0] * 6, 0)
                 if err:
                     raise RuntimeError(f"moordyn init error code {err}")
@@ -188,10 +198,8 @@ class MoorDynPlant(PlantBackend):
                 f"{self.setup.segments}, moordyn.dt = {self.dt_moordyn:g} s, hydro.*): "
                 f"{exc}; {self._log_tail()}"
             ) from None
-        from dcv_plant_sim.core.backends.moordyn_state import set_line_lateral_state
-
         try:
-            set_line_lateral_state(self.system, self.line, self.setup.segments, u, ut, -depth)
+            set_line_state(self.system, self.line, self.setup.segments, pos, vel)
         except ValueError as exc:
             raise PlantBackendError(f"initial.*: {exc}") from None
         self._set_current(0.0)
@@ -206,6 +214,26 @@ class MoorDynPlant(PlantBackend):
         self._F = tuple(float(f) for f in F)
         self._check(self._F, 0.0)
         self._accel = self._payload_force(self._F, self._q)[0] / self._Mp
+
+    def _initial_nodes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and velocities (N + 1, 3) of the nodes at t = 0: the static
+        equilibrium in the current with the payload at initial.bL (``initial.settled``),
+        else the paper's data on the still-water static shape."""
+        sc = self.scenario
+        if self._nodes0 is not None:
+            return np.array(self._nodes0[0]), np.array(self._nodes0[1])
+        if sc.initial.settled:
+            state = settled_state(self.model, sc, MoorDynPlant)
+            pos, vel = np.array(state["pos"]), np.array(state["vel"])
+            pos[:, 0] += sc.initial.bL - pos[-1, 0]
+            return pos, vel
+        depth = self.setup.node_depths()
+        u, ut, X0, Y0 = initial_lateral_state(sc, depth)
+        zero = np.zeros_like(depth)
+        pos = np.column_stack((u, zero, -depth))
+        vel = np.column_stack((ut, zero, zero))
+        vel[0, 0], vel[-1, 0] = X0, Y0
+        return pos, vel
 
     def _log_tail(self) -> str:
         try:
@@ -245,8 +273,9 @@ class MoorDynPlant(PlantBackend):
         ]
 
     def _check(self, F: Sequence[float], t: float) -> None:
-        values = (*F, self._b0, self._X, *self._p, *self._q)
-        if not all(math.isfinite(v) for v in values) or max(map(abs, F)) > self._force_limit:
+        # one sum: a nan or an inf anywhere (or an overflow, as diverged) makes it non-finite
+        total = sum(F) + self._b0 + self._X + sum(self._p) + sum(self._q)
+        if not math.isfinite(total) or max(map(abs, F)) > self._force_limit:
             raise PlantBackendError(
                 f"MoorDyn diverged at t = {t:.6g} s (a non-finite line force or state, or a "
                 f"line force above {_DIVERGED:g} times the still-water tension): "

@@ -2,11 +2,11 @@
 
 MoorDyn's Python API reads a line's nodes but sets them only through its whole-system
 state (``Serialize`` / ``Deserialize``: 64-bit words, the doubles little-endian IEEE 754).
-:func:`set_line_lateral_state` finds the line's node positions in that state by their
-depths (the still-water line is vertical, every node at its own depth): the time
+:func:`set_line_state` finds the line's node positions in that state by their depths
+(the line MoorDyn starts hangs vertically, every node at its own depth): the time
 integrator's rows (x, y, z, vx, vy, vz) of the N - 1 interior nodes and the line's own
 position and velocity lists (N + 1 nodes, 3 words each, after a count word), writes the
-lateral position and velocity and the static depth, and loads the state back.
+given positions and velocities there, and loads the state back.
 
 Nothing here imports ROS.
 """
@@ -19,7 +19,7 @@ import cmoordyn  # type: ignore[import-not-found]
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["set_line_lateral_state"]
+__all__ = ["set_line_state"]
 
 
 def _runs(words: NDArray[np.float64], z: NDArray[np.float64], stride: int) -> list[int]:
@@ -30,18 +30,11 @@ def _runs(words: NDArray[np.float64], z: NDArray[np.float64], stride: int) -> li
     return [int(i) for i in hits if np.array_equal(words[i : i + span + 1 : stride], z)]
 
 
-def set_line_lateral_state(
-    system: Any,
-    line: Any,
-    segments: int,
-    u: NDArray[np.float64],
-    ut: NDArray[np.float64],
-    height: NDArray[np.float64],
+def set_line_state(
+    system: Any, line: Any, segments: int, pos: NDArray[np.float64], vel: NDArray[np.float64]
 ) -> None:
-    """Give the line's nodes 0..N the lateral (x) displacement ``u`` (m), velocity ``ut``
-    (m/s) and height ``height`` (m, MoorDyn's z: the still-water static shape); ValueError
-    if the state layout is not found."""
-
+    """Give the line's nodes 0..N the positions ``pos`` and velocities ``vel`` (m, m/s;
+    shape (N + 1, 3), MoorDyn's axes); ValueError if the state layout is not found."""
     n = segments
     z = np.array([cmoordyn.line_get_node_pos(line, i)[2] for i in range(n + 1)])
     if np.unique(z).size != z.size:
@@ -57,13 +50,13 @@ def set_line_lateral_state(
         )
     for i in rows:
         start = i - 2
-        words[start : start + 6 * (n - 1) : 6] = u[1:n]
-        words[start + 2 : start + 2 + 6 * (n - 1) : 6] = height[1:n]
-        words[start + 3 : start + 3 + 6 * (n - 1) : 6] = ut[1:n]
+        for j in range(3):
+            words[start + j : start + j + 6 * (n - 1) : 6] = pos[1:n, j]
+            words[start + 3 + j : start + 3 + j + 6 * (n - 1) : 6] = vel[1:n, j]
     for i in lists:
         start = i - 2
-        words[start : start + 3 * (n + 1) : 3] = u
-        words[start + 2 : start + 2 + 3 * (n + 1) : 3] = height
         rd = start + 3 * (n + 1) + 1
-        words[rd : rd + 3 * (n + 1) : 3] = ut
+        for j in range(3):
+            words[start + j : start + j + 3 * (n + 1) : 3] = pos[:, j]
+            words[rd + j : rd + j + 3 * (n + 1) : 3] = vel[:, j]
     cmoordyn.deserialize(system, bytes(blob))
