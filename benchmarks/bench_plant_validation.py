@@ -153,9 +153,11 @@ acceleration after a 1 s, 2 mm cos^2 pulse of the crane; the first mode is the z
 crossings of the cable's first modal velocity (started with u_t = 0.02 sin(pi x / L)
 m/s, U = 0); the swing the zero crossings of b_L - b0 with d0 = d_L = 0 (started with
 X = 0.1, Y = -0.1 m/s); the forced response b_L and b0 after U = 1e6 N for 5 s from
-rest; the current offset the settled b_L - b0 with the crane held by a stiff PD force
-(for the settling run the payload's damping is set to the critical damping of its
-pendulum mode: the equilibrium does not depend on it).
+rest; the current offset the settled b_L - b0 with the crane held: on MoorDyn the
+equilibrium of `initial.settled` (a trim solve of the lumped-mass line with MoorDyn's own
+node loads, then a damped settling run with the crane held by a stiff PD force), on the
+linear plant, which has no current of its own, the taut string's static deflection
+under the same Morison drag.
 
 The MoorDyn plant: the cable a MoorDyn v2 line between two coupled points; the crane's
 lateral ODE (M0, d0, U) and the payload's 3-D ODE (ML and its added mass, net weight,
