@@ -77,12 +77,11 @@ def test_crane_force_moves_the_crane_then_the_payload_follows() -> None:
     assert math.isfinite(plant.truth.cable_energy()) and plant.truth.cable_energy() > 0.0
 
 
-def test_metadata_records_the_backend_and_its_parameters() -> None:
+def test_metadata_records_the_backend_and_its_version() -> None:
     meta = _plant().metadata()
     assert meta["plant_backend"] == "moordyn"
-    assert meta["moordyn.version"] == "2.7.2"
-    assert meta["moordyn.segments"] == "10"
-    assert "hydro.cable_cd_normal" in meta and "current.speed" in meta
+    assert meta["plant_backend.moordyn_version"] == "2.7.2"
+    assert float(meta["plant_backend.moordyn_step_s"]) > 0.0
 
 
 def test_truth_riemann_variables_use_second_order_slopes_and_the_model_c() -> None:

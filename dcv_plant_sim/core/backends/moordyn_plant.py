@@ -360,16 +360,15 @@ class MoorDynPlant(PlantBackend):
         return self._truth.tension()
 
     def metadata(self) -> dict[str, str]:
-        """The backend, MoorDyn's version, its line discretisation, hydro and current."""
-        sc = self.scenario
-        out = {"plant_backend": self.name, "moordyn.version": _moordyn_version()}
-        for section in ("moordyn", "hydro", "current"):
-            cfg = getattr(sc, section)
-            for f in cfg.__dataclass_fields__:
-                out[f"{section}.{f}"] = repr(getattr(cfg, f))
-        out["moordyn.dt_used"] = repr(self.dt_moordyn)
-        out["moordyn.d_c"] = "recorded, not applied (no MoorDyn element)"
-        return out
+        """The backend, MoorDyn's version and what the parameters do not say (the step it
+        runs, d_c); the parameters themselves (``moordyn.*``, ``hydro.*``, ``current.*``)
+        are in the bag's scenario."""
+        return {
+            "plant_backend": self.name,
+            "plant_backend.moordyn_version": _moordyn_version(),
+            "plant_backend.moordyn_step_s": repr(self.dt_moordyn),
+            "plant_backend.d_c": "not applied: MoorDyn-C lines have no transverse linear damping",
+        }
 
     def close(self) -> None:
         """Free MoorDyn's system and remove its temporary directory."""
