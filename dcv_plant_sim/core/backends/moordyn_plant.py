@@ -157,12 +157,14 @@ class MoorDynPlant(PlantBackend):
         self._has_current = sc.current.speed > 0.0 or (
             sc.current.ramp_time > 0.0 and sc.current.ramp_to > 0.0
         )
+        self._ramp = sc.current.ramp_time > 0.0
         self._dir = tempfile.mkdtemp(prefix="dcv_moordyn_")
         self._cleanup = weakref.finalize(self, shutil.rmtree, self._dir, True)
         self._log = os.path.join(self._dir, "moordyn.log")
         self._start()
         n_delay = round(sc.tau / self.dt)
         self._ring = np.zeros(n_delay + 1)
+        self._ring_size = n_delay + 1
         self._n_delay = n_delay
         self._noise_std = float(sc.sim.measurement_noise_std)
         self._rng = np.random.default_rng(sc.sim.noise_seed)
@@ -179,8 +181,8 @@ class MoorDynPlant(PlantBackend):
             fh.write(input_file_text(sc, self.setup, self.dt_moordyn))
         pos, vel = self._initial_nodes()
         self._b0, self._X = float(pos[0, 0]), float(vel[0, 0])
-        self._p = [float(v) for v in pos[-1]]
-        self._q = [float(v) for v in vel[-1]]
+        self._p = (float(pos[-1, 0]), float(pos[-1, 1]), float(pos[-1, 2]))
+        self._q = (float(vel[-1, 0]), float(vel[-1, 1]), float(vel[-1, 2]))
         self._uc = self._ac = (0.0, 0.0, 0.0)
         try:
             with _quiet(self._log):
@@ -190,8 +192,9 @@ class MoorDynPlant(PlantBackend):
                 if err:
                     raise RuntimeError(f"moordyn init error code {err}")
                 self.line = cmoordyn.get_line(self.system, 1)
-                if self._has_current:
-                    cmoordyn.ext_wave_init(self.system)
+                # the external water kinematics: the current's, and the nodes' positions
+                # in one call (MoorDynTruth)
+                cmoordyn.ext_wave_init(self.system)
         except (RuntimeError, ValueError, TypeError) as exc:
             raise PlantBackendError(
                 f"MoorDyn could not start the line (moordyn.segments = "
@@ -260,17 +263,17 @@ class MoorDynPlant(PlantBackend):
         self._ac = (float(acc[0, 0]), float(acc[0, 1]), float(acc[0, 2]))
 
     # ------------------------------------------------------------------ dynamics
-    def _payload_force(self, F: Sequence[float], q: Sequence[float]) -> list[float]:
+    def _payload_force(self, F: Sequence[float], q: Sequence[float]) -> tuple[float, float, float]:
         """Force on the payload (N) for the line force F (on points 1, 2) and velocity q."""
         (ux, uy, uz), (ax, ay, az) = self._uc, self._ac
         rx, ry, rz = ux - q[0], uy - q[1], uz - q[2]
         k = self._half_cda * math.sqrt(rx * rx + ry * ry + rz * rz)
         fk = self._fk
-        return [
+        return (
             F[3] + k * rx + fk * ax - self._dL * q[0],
             F[4] + k * ry + fk * ay - self._dL * q[1],
             F[5] - self._net + k * rz + fk * az,
-        ]
+        )
 
     def _check(self, F: Sequence[float], t: float) -> None:
         # one sum: a nan or an inf anywhere (or an overflow, as diverged) makes it non-finite
@@ -291,20 +294,19 @@ class MoorDynPlant(PlantBackend):
             )
 
     def _advance(self, U: float) -> None:
-
-        dt, h = self.dt, 0.5 * self.dt
+        dt = self.dt
+        h = 0.5 * dt
         t = self.k * dt
-        F, q, p = self._F, self._q, self._p
-        X_half = self._X + h * (F[0] + U - self._d0 * self._X) / self._M0
-        fp = self._payload_force(F, q)
-        q_half = [q[i] + h * fp[i] / self._Mp for i in range(3)]
-        if self._has_current and (
-            self.scenario.current.ramp_time > 0.0 or t % _CURRENT_REFRESH < dt
-        ):
+        F, (qx, qy, qz), (px, py, pz) = self._F, self._q, self._p
+        M0, d0, Mp = self._M0, self._d0, self._Mp
+        X_half = self._X + h * (F[0] + U - d0 * self._X) / M0
+        fx, fy, fz = self._payload_force(F, self._q)
+        q_half = (qx + h * fx / Mp, qy + h * fy / Mp, qz + h * fz / Mp)
+        if self._has_current and (self._ramp or t % _CURRENT_REFRESH < dt):
             self._set_current(t)
         try:
             F_new = cmoordyn.step(
-                self.system, [self._b0, 0.0, 0.0, *p], [X_half, 0.0, 0.0, *q_half], t, dt
+                self.system, [self._b0, 0.0, 0.0, px, py, pz], [X_half, 0.0, 0.0, *q_half], t, dt
             )
         except (RuntimeError, ValueError) as exc:
             raise PlantBackendError(
@@ -312,30 +314,34 @@ class MoorDynPlant(PlantBackend):
                 f"{self.dt_moordyn:g} s"
             ) from None
         self._b0 += dt * X_half
-        self._p = [p[i] + dt * q_half[i] for i in range(3)]
-        self._X = (X_half + h * (F_new[0] + U) / self._M0) / (1.0 + h * self._d0 / self._M0)
+        self._p = (px + dt * q_half[0], py + dt * q_half[1], pz + dt * q_half[2])
+        self._X = (X_half + h * (F_new[0] + U) / M0) / (1.0 + h * d0 / M0)
         if self._has_current:
             self._payload_current(t + dt)
-        self._q = self._payload_velocity(F_new, q_half)
+        self._q = q = self._payload_velocity(F_new, q_half)
         self._F = F_new
         self._check(F_new, t + dt)
         self._truth.invalidate()
-        self._accel = self._payload_force(F_new, self._q)[0] / self._Mp
-        self._ring[(self.k + 1) % self._ring.size] = self._accel
+        self._accel = self._payload_force(F_new, q)[0] / Mp
+        self._ring[(self.k + 1) % self._ring_size] = self._accel
         if self._noise_std > 0.0:
             self._noise = self._draw_noise()
 
-    def _payload_velocity(self, F: Sequence[float], q_half: Sequence[float]) -> list[float]:
+    def _payload_velocity(
+        self, F: Sequence[float], q_half: Sequence[float]
+    ) -> tuple[float, float, float]:
         """The second half step of the payload: linear damping and drag (linearised about
         the half-step velocity) implicit."""
         h, M = 0.5 * self.dt, self._Mp
-        u, a = self._uc, self._ac
-        r = [u[i] - q_half[i] for i in range(3)]
-        k = self._half_cda * math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
-        force = [F[3 + i] + k * u[i] + self._fk * a[i] for i in range(3)]
-        force[2] -= self._net
-        damp = (self._dL + k, self._dL + k, k)
-        return [(M * q_half[i] + h * force[i]) / (M + h * damp[i]) for i in range(3)]
+        (ux, uy, uz), (ax, ay, az) = self._uc, self._ac
+        rx, ry, rz = ux - q_half[0], uy - q_half[1], uz - q_half[2]
+        k = self._half_cda * math.sqrt(rx * rx + ry * ry + rz * rz)
+        fk, dL = self._fk, self._dL
+        return (
+            (M * q_half[0] + h * (F[3] + k * ux + fk * ax)) / (M + h * (dL + k)),
+            (M * q_half[1] + h * (F[4] + k * uy + fk * ay)) / (M + h * (dL + k)),
+            (M * q_half[2] + h * (F[5] - self._net + k * uz + fk * az)) / (M + h * k),
+        )
 
     def _draw_noise(self) -> float:
         if self._noise_std > 0.0:

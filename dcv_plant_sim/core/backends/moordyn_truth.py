@@ -63,6 +63,7 @@ class MoorDynTruth:
         h = np.diff(self._depth)
         self._trap = np.concatenate(([0.5 * h[0]], 0.5 * (h[:-1] + h[1:]), [0.5 * h[-1]]))
         self._zw: tuple[FloatArray, FloatArray] | None = None
+        self._bulk = self._bulk_positions()
 
     def invalidate(self) -> None:
         """The plant stepped: read the nodes again when asked."""
@@ -72,9 +73,23 @@ class MoorDynTruth:
         """Still-water depth below the crane (m), lateral displacement (m) and velocity
         (m/s) of the line's nodes 0..N (0 = the crane)."""
         n, lines, index = self._n, self._lines, self._index
-        u = np.fromiter(map(_first, map(cmoordyn.line_get_node_pos, lines, index)), float, n)
+        if self._bulk:
+            u = np.asarray(cmoordyn.ext_wave_coords(self._plant.system)[: 3 * n : 3])
+        else:
+            u = np.fromiter(map(_first, map(cmoordyn.line_get_node_pos, lines, index)), float, n)
         ut = np.fromiter(map(_first, map(cmoordyn.line_get_node_vel, lines, index)), float, n)
         return self._depth, u, ut
+
+    def _bulk_positions(self) -> bool:
+        """Whether MoorDyn's water-kinematics points start with the line's nodes 0..N (one
+        call reads their positions); checked against the node getters once."""
+        n = self._n
+        line = self._plant.line
+        coords = np.asarray(cmoordyn.ext_wave_coords(self._plant.system), dtype=float)
+        if coords.size < 3 * n:
+            return False
+        nodes = np.array([cmoordyn.line_get_node_pos(line, i) for i in range(n)])
+        return bool(np.array_equal(coords[: 3 * n].reshape(n, 3), nodes))
 
     def tension(self) -> FloatArray:
         """Tension at the line's nodes (N), from the crane down."""
