@@ -96,3 +96,13 @@ def test_truth_riemann_variables_use_second_order_slopes_and_the_model_c() -> No
     s = plant.truth.z**2 + plant.truth.w**2
     energy = 0.25 * 8.02 * np.trapezoid(s, depth)
     assert plant.truth.cable_energy() == pytest.approx(energy, rel=1e-12)
+
+
+def test_reset_starts_moordyn_again_from_the_initial_data() -> None:
+    plant = _plant()
+    first = [plant.advance(1.0e5, 5).samples for _ in range(3)]
+    b_L = plant.truth.b_L
+    plant.reset()
+    assert plant.k == 0 and plant.truth.b_L == 0.0 and plant.truth.X == 2.0
+    again = [plant.advance(1.0e5, 5).samples for _ in range(3)]
+    assert again == first and plant.truth.b_L == b_L

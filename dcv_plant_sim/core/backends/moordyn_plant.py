@@ -376,6 +376,11 @@ class MoorDynPlant(PlantBackend):
             "plant_backend.d_c": "not applied: MoorDyn-C lines have no transverse linear damping",
         }
 
+    def reset(self) -> None:
+        """Back to the initial data at k = 0: MoorDyn's system closed and started again."""
+        self.close()
+        super().reset()
+
     def close(self) -> None:
         """Free MoorDyn's system and remove its temporary directory."""
         system = getattr(self, "system", None)
