@@ -8,7 +8,8 @@ law's design (warm disk cache after the first run), MoorDyn's start (input file,
 data on the nodes) and the run with the runner's per-step series. Target: at least 10x
 real time. Prints best and median wall time of ``--runs`` runs, the real-time factor of
 each, the segments and the steps. The machine is shared: the median is the figure under
-load, the best the figure of an idle machine.
+load, the best the figure closest to an idle machine; the process's CPU time is printed too
+(what one idle core would take).
 
 Usage: ``.venv/bin/python benchmarks/bench_moordyn.py [--duration 120] [--runs 3]
 [--control paper] [--params F]``
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import statistics
 import subprocess
 import sys
@@ -26,20 +28,27 @@ import time
 from dcv_control.core.config import scenario_from_params
 
 
-def run_once(duration: float, control: str, params: list[str]) -> tuple[float, dict[str, object]]:
-    """One ``dcv-sim`` process: its wall time (s) and its JSON summary."""
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def run_once(
+    duration: float, control: str, params: list[str]
+) -> tuple[float, float, dict[str, object]]:
+    """One ``dcv-sim`` process: its wall and CPU time (s) and its JSON summary."""
     cmd = [sys.executable, "-m", "dcv_control.apps.sim_cli", "--plant", "moordyn"]
     cmd += ["--disturbance", "off", "--payload-sign", "passive", "--control", control]
     cmd += ["--duration", f"{duration:g}", "--json"]
     for p in params:
         cmd += ["--params", p]
-    start = time.perf_counter()
+    start, cpu0 = time.perf_counter(), _children_cpu()
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, _children_cpu() - cpu0
     if proc.returncode != 0:
         raise SystemExit(f"dcv-sim failed ({proc.returncode}): {proc.stderr.strip()[-500:]}")
     summary = json.loads(proc.stdout)
-    return wall, {k: v for k, v in summary.items() if not isinstance(v, (list, dict))}
+    return wall, cpu, {k: v for k, v in summary.items() if not isinstance(v, (list, dict))}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -53,7 +62,8 @@ def main(argv: list[str] | None = None) -> int:
     steps = round(args.duration / sc.grid.dt)
     substeps = max(1, -(-sc.grid.dt // sc.moordyn.dt))
     runs = [run_once(args.duration, args.control, args.params) for _ in range(args.runs)]
-    walls = [w for w, _ in runs]
+    walls = [w for w, _, _ in runs]
+    cpus = [c for _, c, _ in runs]
     best, median = min(walls), statistics.median(walls)
     print(
         f"dcv-sim --plant moordyn ({args.control}), {args.duration:g} s simulated, "
@@ -65,7 +75,11 @@ def main(argv: list[str] | None = None) -> int:
         f"{median:.2f} s ({args.duration / median:.1f}x); runs: "
         + ", ".join(f"{w:.2f} s ({args.duration / w:.1f}x)" for w in walls)
     )
-    print(f"b_L(end) = {runs[0][1]['payload_displacement_final_m']:.4f} m")
+    print(
+        f"CPU time of the process: best {min(cpus):.2f} s ({args.duration / min(cpus):.1f}x), "
+        f"median {statistics.median(cpus):.2f} s (what an idle core gives)"
+    )
+    print(f"b_L(end) = {runs[0][2]['payload_displacement_final_m']:.4f} m")
     return 0
 
 
