@@ -63,6 +63,7 @@ class MoorDynTruth:
         h = np.diff(self._depth)
         self._trap = np.concatenate(([0.5 * h[0]], 0.5 * (h[:-1] + h[1:]), [0.5 * h[-1]]))
         self._zw: tuple[FloatArray, FloatArray] | None = None
+        self._energy = 0.0
         self._bulk = self._bulk_positions()
 
     def invalidate(self) -> None:
@@ -102,6 +103,8 @@ class MoorDynTruth:
             _, u, ut = self.nodes()
             cux = self._c * (self._D @ u)
             self._zw = (ut - cux, ut + cux)
+            # z^2 + w^2 = 2 (u_t^2 + (c u_x)^2): the energy from the same step's reads
+            self._energy = 0.5 * self._rho * float(np.dot(ut * ut + cux * cux, self._trap))
         return self._zw
 
     @property
@@ -138,5 +141,5 @@ class MoorDynTruth:
 
     def cable_energy(self) -> float:
         """(rho/4) int_0^L (z^2 + w^2) dx (J), trapezoid over the nodes' depths."""
-        z, w = self._riemann()
-        return float(0.25 * self._rho * (np.dot(z * z, self._trap) + np.dot(w * w, self._trap)))
+        self._riemann()
+        return self._energy
