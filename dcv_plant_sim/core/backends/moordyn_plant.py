@@ -216,7 +216,8 @@ class MoorDynPlant(PlantBackend):
         )
         self._F = tuple(float(f) for f in F)
         self._check(self._F, 0.0)
-        self._accel = self._payload_force(self._F, self._q)[0] / self._Mp
+        self._fp = self._payload_force(self._F, self._q)
+        self._accel = self._fp[0] / self._Mp
 
     def _initial_nodes(self) -> tuple[np.ndarray, np.ndarray]:
         """Positions and velocities (N + 1, 3) of the nodes at t = 0: the static
@@ -300,7 +301,7 @@ class MoorDynPlant(PlantBackend):
         F, (qx, qy, qz), (px, py, pz) = self._F, self._q, self._p
         M0, d0, Mp = self._M0, self._d0, self._Mp
         X_half = self._X + h * (F[0] + U - d0 * self._X) / M0
-        fx, fy, fz = self._payload_force(F, self._q)
+        fx, fy, fz = self._fp  # the payload's force at t_k (computed at the end of the last step)
         q_half = (qx + h * fx / Mp, qy + h * fy / Mp, qz + h * fz / Mp)
         if self._has_current and (self._ramp or t % _CURRENT_REFRESH < dt):
             self._set_current(t)
@@ -322,7 +323,8 @@ class MoorDynPlant(PlantBackend):
         self._F = F_new
         self._check(F_new, t + dt)
         self._truth.invalidate()
-        self._accel = self._payload_force(F_new, q)[0] / Mp
+        self._fp = self._payload_force(F_new, q)
+        self._accel = self._fp[0] / Mp
         self._ring[(self.k + 1) % self._ring_size] = self._accel
         if self._noise_std > 0.0:
             self._noise = self._draw_noise()
