@@ -18,6 +18,8 @@
       d_L: 2.0e5         # payload damping (N s/m)
       d0: 8.0e5          # crane damping (N s/m)
       rho_s: 1024.0      # seawater density (kg/m^3)
+      added_mass: 0.0    # cable added-mass coefficient in the design model (0 = the paper)
+      payload_added_mass: 0.0  # payload added-mass coefficient in the design model (0 = the paper)
       payload_sign: paper  # paper (+T0 u_x(L), eq:5.5 as printed) | passive (-T0 u_x(L))
     delay:
       tau: 0.1           # acoustic sensor delay (s)
@@ -57,6 +59,7 @@
       w_amplitude: 4.0   # w(x,0) = w_amplitude cos(pi x / L)  (m/s)
       b0: 0.0            # crane displacement (m)
       bL: 0.0            # payload displacement (m)
+      settled: false     # moordyn: start in the static equilibrium of the current (payload at bL)
     sim:
       dt: 0.001          # nominal time step (s); the grid uses dt = L / (N c), N = round(L/(c dt))
       duration: 20.0     # run length (s)
@@ -83,3 +86,26 @@
       lateral_scale: 20.0  # cable topics and animations: lateral displacement drawn x this (docs/visualisation.md)
       rate: 10.0         # cable topics per second of simulation time (Hz); 0 = none
       live_port: 0       # plant_sim / observer: Foxglove WebSocket on localhost at this port (+1 observer); 0 = off
+    moordyn:             # sim.plant moordyn: the cable as a MoorDyn line (docs/plant_validation.md)
+      segments: 40       # line segments
+      dt: 0.002          # MoorDyn's own step (s); each model step is split into whole substeps <= this
+      axial_damping: 0.8 # internal axial damping, fraction of critical per segment (MoorDyn BA = -zeta)
+      offset_limit: 300.0  # largest |b_L - b0| (m) before the run stops (out of range)
+    hydro:               # Morison coefficients of the MoorDyn plant
+      cable_cd_normal: 1.2
+      cable_ca_normal: 1.0
+      cable_cd_tangential: 0.0
+      cable_ca_tangential: 0.0
+      cable_diameter: 0.0  # volume-equivalent diameter (m); 0 = model.R_D
+      payload_cd: 1.0    # on D_c h_c
+      payload_ca: 1.0    # on pi/4 D_c^2 h_c
+    current:             # ocean current of the MoorDyn plant
+      speed: 0.0         # at the surface (m/s)
+      direction: 0.0     # heading from the lateral axis of b0, b_L (deg)
+      profile: uniform   # uniform | linear | power
+      bottom_fraction: 0.1  # linear: speed at depth L / surface speed
+      exponent: 0.14285714285714285  # power: (1 - depth/water_depth)^exponent
+      water_depth: 2000.0  # power: water depth of the profile (m)
+      ramp_to: 0.0       # speed the current ramps to (m/s)
+      ramp_start: 0.0    # start of the ramp (s)
+      ramp_time: 0.0     # ramp duration (s); 0 = no ramp

@@ -50,6 +50,7 @@ from dcv_control.core.schema import (
     defaults,
     scope_names,
 )
+from dcv_control.core.schema_plant import CurrentConfig, HydroConfig, MoorDynConfig
 
 __all__ = [
     "NODE_PARAMETERS",
@@ -231,6 +232,9 @@ SCENARIO_SECTIONS: dict[str, str] = {
     "observer": "observer",
     "crane_state": "crane_state",
     "viz": "viz",
+    "moordyn": "moordyn",
+    "hydro": "hydro",
+    "current": "current",
 }
 
 _DEFAULT_TAU = float(SCHEMA["delay.tau"].default)
@@ -258,6 +262,10 @@ class Scenario:
     general: SystemConfig = field(default_factory=SystemConfig)
     #: ``viz.*``: the cable as shapes (docs/visualisation.md)
     viz: VizConfig = field(default_factory=VizConfig)
+    #: ``moordyn.*``, ``hydro.*``, ``current.*``: the MoorDyn plant's (sim.plant: moordyn)
+    moordyn: MoorDynConfig = field(default_factory=MoorDynConfig)
+    hydro: HydroConfig = field(default_factory=HydroConfig)
+    current: CurrentConfig = field(default_factory=CurrentConfig)
     #: ``observer.estimator``: the estimator seam's choice
     observer: ObserverConfig = field(default_factory=ObserverConfig)
     #: ``crane_state.*``: the crane state sensor's rate and noise

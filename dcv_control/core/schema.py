@@ -27,14 +27,24 @@ from dcv_control.core.model import (
     PhysicalParameters,
 )
 from dcv_control.core.parameters import ParameterSpec, ParameterValue, Scope
+from dcv_control.core.schema_plant import (
+    PLANT_DESCRIBED,
+    PLANT_SECTIONS,
+    CurrentConfig,
+    HydroConfig,
+    MoorDynConfig,
+)
 
 __all__ = [
     "PLANT_PREFIX",
     "PLANT_SCHEMA",
     "SCHEMA",
     "CraneStateConfig",
+    "CurrentConfig",
     "DisturbanceConfig",
+    "HydroConfig",
     "InitialConfig",
+    "MoorDynConfig",
     "ObserverConfig",
     "SimConfig",
     "SystemConfig",
@@ -79,6 +89,7 @@ class InitialConfig:
     w_amplitude: float = 4.0
     b0: float = 0.0
     bL: float = 0.0
+    settled: bool = False
 
 
 @dataclass(frozen=True)
@@ -139,6 +150,7 @@ SECTIONS: dict[str, Any] = {
     "sim": SimConfig,
     "system": SystemConfig,
     "viz": VizConfig,
+    **PLANT_SECTIONS,
     "observer": ObserverConfig,
     "crane_state": CraneStateConfig,
 }
@@ -165,6 +177,24 @@ _DESCRIBED: tuple[
     ("model.d_L", "N s/m", "payload damping", _POS, None, ()),
     ("model.d0", "N s/m", "crane damping", _POS, None, ()),
     ("model.rho_s", "kg/m^3", "seawater density", _POS, None, ()),
+    (
+        "model.added_mass",
+        "-",
+        "the cable's added-mass coefficient in the design model: lateral inertia rho + "
+        "added_mass rho_s pi R_D^2 / 4 per length, tension unchanged (0 = the paper)",
+        (0.0, 100.0),
+        None,
+        (),
+    ),
+    (
+        "model.payload_added_mass",
+        "-",
+        "the payload's added-mass coefficient in the design model: lateral inertia ML + "
+        "payload_added_mass rho_s pi/4 D_c^2 h_c, tension unchanged (0 = the paper)",
+        (0.0, 100.0),
+        None,
+        (),
+    ),
     ("gains.L0", "1/s", "observer gain at the crane ODE, Abar0 = A0 - L0 C0", None, None, _BOTH),
     ("gains.L1", "1/s", "observer gain at the payload ODE, Abar1 = A1 - L1 C1", None, None, _BOTH),
     ("gains.F0", "N s/m", "paper-law gain on Z^, Ahat0 = A0 - B0 F0", None, None, _CTL),
@@ -194,6 +224,17 @@ _DESCRIBED: tuple[
     ("initial.w_amplitude", "m/s", "w(x, 0) = w_amplitude cos(pi x / L)", None, None, ()),
     ("initial.b0", "m", "initial crane displacement", None, None, ()),
     ("initial.bL", "m", "initial payload displacement", None, None, ()),
+    (
+        "initial.settled",
+        "-",
+        "sim.plant moordyn: start at rest in the static equilibrium of the current, the "
+        "payload at initial.bL and the crane upstream by the offset (a damped settling run, "
+        "cached); the z, w amplitudes are then not used; the linear plant has no current "
+        "and ignores it",
+        None,
+        None,
+        (),
+    ),
     (
         "sim.dt",
         "s",
@@ -387,7 +428,7 @@ def _stated_default(name: str) -> ParameterValue:
 def _build() -> dict[str, ParameterSpec]:
     specs = [
         ParameterSpec(name, _stated_default(name), unit, text, bounds, choices, "scenario", tun)
-        for name, unit, text, bounds, choices, tun in _DESCRIBED
+        for name, unit, text, bounds, choices, tun in (*_DESCRIBED, *PLANT_DESCRIBED)
     ]
     specs += [*_OTHER, *law_parameters()]
     out: dict[str, ParameterSpec] = {}
@@ -413,7 +454,13 @@ SCHEMA: dict[str, ParameterSpec] = _build()
 PLANT_PREFIX = "plant."
 #: What the plant reads, so what a plant of its own may differ in: its physics, delay,
 #: disturbance, initial data, its step (its own grid) and its accelerometer noise.
-_PLANT_SECTIONS = ("model.", "delay.", "disturbance.", "initial.")
+_PLANT_SECTIONS = (
+    "model.",
+    "delay.",
+    "disturbance.",
+    "initial.",
+    *(f"{section}." for section in PLANT_SECTIONS),
+)
 _PLANT_SIM = ("sim.dt", "sim.measurement_noise_std", "sim.noise_seed")
 
 

@@ -169,11 +169,14 @@ DEFAULTED_IF_MISSING: frozenset[str] = frozenset(
         "viz.lateral_scale",
         "viz.rate",
         "viz.live_port",
+        "initial.settled",
+        "model.added_mass",
+        "model.payload_added_mass",
     }
 )
 #: Sections added after bags were recorded: a bag without them ran without what they
 #: configure (a sensor not in its ``sim.sensors``), so their defaults stand.
-DEFAULTED_SECTIONS: tuple[str, ...] = ("crane_state.",)
+DEFAULTED_SECTIONS: tuple[str, ...] = ("crane_state.", "moordyn.", "hydro.", "current.")
 
 
 def _defaulted(name: str) -> bool:
