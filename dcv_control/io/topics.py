@@ -260,8 +260,9 @@ TF = TopicSpec(
     "/tf",
     "tf2_msgs/msg/TFMessage",
     depth=100,
-    rate="with /dcv/truth/cable; dcv-sim bags and the live view only (the PyPI ROS wheels "
-    "have no tf2_msgs for the nodes)",
+    rate="with /dcv/truth/cable; in dcv-sim bags, in dcv-run bags (written by its recorder "
+    "from the truth cable: the PyPI ROS wheels have no tf2_msgs for the nodes) and the "
+    "live view",
     meaning=(
         "frames 'crane' (s b0, 0, 0) and 'payload' (s b_L, 0, -L), children of 'world', "
         "identity rotation; s = viz.lateral_scale"
@@ -362,8 +363,9 @@ ESTIMATE_PHYSICAL_HEADER: tuple[str, ...] = ("t", "X", "Y", "bL", "N", "n_delay"
 
 #: Global topics that a namespaced ``dcv-run`` system moves into its namespace (remapped
 #: on every node), so that two systems on one domain share none: a second plant's
-#: ``/clock`` would otherwise drive this system's sim time and bag stamps.
-NAMESPACED_GLOBALS: tuple[str, ...] = ("/clock", "/diagnostics")
+#: ``/clock`` would otherwise drive this system's sim time and bag stamps (and its ``/tf``
+#: frames, named alike, would mix with this one's).
+NAMESPACED_GLOBALS: tuple[str, ...] = ("/clock", "/diagnostics", "/tf")
 
 
 def system_topic_name(spec: TopicSpec, namespace: str) -> str:

@@ -94,6 +94,8 @@ class RecorderNode(Node):
         self.topic_set = (
             topics.GENERAL_SYSTEM_TOPICS if general else (*topics.ALL_TOPICS, *topics.CABLE_TOPICS)
         )
+        #: what the bag holds: the topics subscribed, and /tf derived from the truth cable
+        self.recorded_topics = self.topic_set if general else (*self.topic_set, topics.TF)
         #: ``dcv-run --live``: every message recorded also goes to this server
         self.live: LiveView | None = None
         self.batch = topics.GENERAL_BATCH if general else topics.ACCEL_BATCH

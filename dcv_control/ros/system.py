@@ -307,7 +307,7 @@ def _run_recorded(
             custom_data=custom,
             handle_signals=False,
             namespace=run.namespace,
-            topics=rec.topic_set,
+            topics=rec.recorded_topics,
         )
         rec.received = dict.fromkeys(rec.received, 0)
         rec.recorder = recorder
