@@ -76,6 +76,11 @@
       rate: 10.0         # readings per second (Hz)
       position_std: 0.01 # position noise (m)
       velocity_std: 0.005  # velocity noise (m/s)
+    crane:               # the crane drive's limits, enforced by the plant (docs/crane.md); 0 = none
+      force_max: 0.0     # |applied force| (N); controller.saturation 0 takes it as the law's bound
+      force_rate_max: 0.0  # |d applied force / dt| (N/s)
+      speed_max: 0.0     # |crane velocity| (m/s)
+      stroke: 0.0        # |crane position - its position at the start| (m)
     system:
       file: ""           # a general system (params/systems/*.yaml) run by the nodes instead of the DCV; "" = the DCV
       cells: 0           # with file: grid cells N (0 = dt closest to 1 ms)

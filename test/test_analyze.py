@@ -148,7 +148,8 @@ def test_csv_equals_ground_truth(recorded: tuple[Path, Truth], tmp_path: Path) -
     expected = np.column_stack([truth.t, truth.X, truth.Y, truth.bL, truth.E, truth.U])
     # force stamps are t rounded to ns
     np.testing.assert_allclose(got[:, 0], truth.t, rtol=0, atol=1e-9)
-    np.testing.assert_array_equal(got[:, 1:], expected[:, 1:])
+    np.testing.assert_array_equal(got[:, 1:6], expected[:, 1:])
+    assert got.shape[1] == len(CSV_COLUMNS)  # crane_position_m, applied_force_N beside them
 
 
 def test_zero_order_hold_on_force_time_base(tmp_path: Path) -> None:
@@ -161,7 +162,7 @@ def test_zero_order_hold_on_force_time_base(tmp_path: Path) -> None:
                 rec.write(TRUTH, ns, wire.truth_summary([k / 1e3, k, -k, 0, 2 * k, 100 - k, 0, 0]))
             rec.write(FORCE, ns, wire.wrench(ns, float(k)))
     rows = np.loadtxt(_csv(bag, tmp_path), delimiter=",", skiprows=1)
-    assert rows.shape == (50, 6)
+    assert rows.shape == (50, 8)
     np.testing.assert_array_equal(rows[:, 1], (np.arange(50) // 10) * 10)
     np.testing.assert_array_equal(rows[:, 5], np.arange(50))
 

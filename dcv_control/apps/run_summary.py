@@ -30,9 +30,11 @@ from dcv_control.io.scenario_record import ScenarioRecordError, parse_value
 from dcv_control.io.topics import FAULT_COUNTERS, TRUTH
 
 __all__ = [
+    "CRANE_KEYS",
     "CSV_COLUMNS",
     "LOOP_KEYS",
     "completeness",
+    "crane_figures",
     "energy_decay_rate",
     "node_faults_of",
     "observer_error_final",
@@ -61,6 +63,15 @@ CSV_COLUMNS = (
     "payload_displacement_m",
     "cable_energy_J",
     "force_N",
+    "crane_position_m",
+    "applied_force_N",
+)
+#: The summary keys of the crane drive's figures (:func:`crane_figures`).
+CRANE_KEYS = (
+    "applied_force_max_abs_N",
+    "applied_force_rate_max_abs_Nps",
+    "crane_speed_max_abs_mps",
+    "crane_stroke_max_abs_m",
 )
 
 
@@ -168,7 +179,8 @@ def summarize(run: Run) -> dict[str, Any]:
     plant's batches: ``control_period_s``, ``real_time_factor`` (simulated over the
     plant's wall time between the first and the last batch: the loop without start-up),
     ``loop_latency_p50_s``, ``loop_latency_p99_s``, ``deadline_misses``; from
-    /diagnostics: ``node_faults`` (:func:`node_faults_of`).
+    /diagnostics: ``node_faults`` (:func:`node_faults_of`); from the truth summary the
+    crane's figures :data:`CRANE_KEYS` (:func:`crane_figures`).
     Unavailable values are None (JSON null; an offline bag has no wall time or latency).
 
     Raises
@@ -217,8 +229,33 @@ def summarize(run: Run) -> dict[str, Any]:
         "state_decay_rate_per_s": _f(state_decay_rate_of(run)),
         "plant_params": plant_params_of(run),
         **_loop_summary(run.loop),
+        **crane_figures(run),
         "node_faults": node_faults_of(run),
         "topics": dict(run.counts),
+    }
+
+
+def crane_figures(run: Run) -> dict[str, float | None]:
+    """What the crane did, from the truth summary (the applied force, not the command):
+    ``applied_force_max_abs_N``, ``applied_force_rate_max_abs_Nps`` (largest change of the
+    applied force between consecutive truth rows over their time step),
+    ``crane_speed_max_abs_mps`` and ``crane_stroke_max_abs_m`` (max |b0 - b0(start)|):
+    the figures the ``crane.*`` limits bound."""
+    t = run.column("t")
+    force = run.column("force")
+    b0 = run.column("crane_displacement")
+    rate = None
+    if t.size > 1:
+        dt = np.diff(t)
+        ok = dt > 0.0
+        rate = _f(np.max(np.abs(np.diff(force)[ok]) / dt[ok])) if np.any(ok) else None
+    return {
+        "applied_force_max_abs_N": _f(np.max(np.abs(force))) if force.size else None,
+        "applied_force_rate_max_abs_Nps": rate,
+        "crane_speed_max_abs_mps": _f(np.max(np.abs(run.column("crane_velocity"))))
+        if t.size
+        else None,
+        "crane_stroke_max_abs_m": _f(np.max(np.abs(b0 - b0[0]))) if b0.size else None,
     }
 
 
@@ -273,7 +310,8 @@ def resample_on_force(run: Run) -> FloatArray:
     ``t <= t_k + SAME_STEP_S``: the truth at the same step when both are logged
     every step, a zero-order hold otherwise; NaN before the first truth sample.
     Without force messages the truth summary's own time base and ``force``
-    column are used.
+    column are used. ``crane_position_m`` is the truth's b0 and ``applied_force_N`` the
+    force the crane drive applied (``force_N`` is the commanded force of the force topic).
     """
     if run.summary.shape[0] == 0:
         raise AnalysisError(f"bag {str(run.path)!r} holds no {TRUTH.name} message")
@@ -284,8 +322,9 @@ def resample_on_force(run: Run) -> FloatArray:
         run.column("payload_displacement"),
         run.column("cable_energy"),
     ]
+    tail = [run.column("crane_displacement"), run.column("force")]
     if run.force.size == 0:
-        return np.column_stack([t_truth, *cols, run.column("force")])
+        return np.column_stack([t_truth, *cols, run.column("force"), *tail])
     order = np.argsort(t_truth, kind="stable")
     t_sorted = t_truth[order]
     idx = np.searchsorted(t_sorted, run.force_t + SAME_STEP_S, side="right") - 1
@@ -295,6 +334,8 @@ def resample_on_force(run: Run) -> FloatArray:
     out[:, 5] = run.force
     src = order[np.clip(idx, 0, None)]
     for j, c in enumerate(cols, start=1):
+        out[valid, j] = c[src[valid]]
+    for j, c in enumerate(tail, start=6):
         out[valid, j] = c[src[valid]]
     return out
 

@@ -19,6 +19,7 @@ from typing import Any, cast
 import yaml
 
 from dcv_control.core import design_cache
+from dcv_control.core.crane_limits import CraneLimits
 from dcv_control.core.estimators import EstimatorContext, estimator_class
 from dcv_control.core.grid import CharacteristicGrid, characteristic_grid, period_steps
 from dcv_control.core.laws import LawContext, law_class
@@ -246,6 +247,8 @@ class Scenario:
     observer: ObserverConfig = field(default_factory=ObserverConfig)
     #: ``crane_state.*``: the crane state sensor's rate and noise
     crane_state: CraneStateConfig = field(default_factory=CraneStateConfig)
+    #: ``crane.*``: the crane drive's limits (force, rate, speed, stroke; 0 = none)
+    crane: CraneLimits = field(default_factory=CraneLimits)
     controller: Mapping[str, ParameterValue] = field(default_factory=lambda: defaults("controller"))
 
     @cached_property
@@ -286,7 +289,12 @@ class Scenario:
     def law_context(self) -> LawContext:
         """What the scenario's law is designed from (:class:`LawContext`)."""
         return LawContext(
-            self.system, self.grid, self.gains, self.controller, period_steps=self.period_steps
+            self.system,
+            self.grid,
+            self.gains,
+            self.controller,
+            period_steps=self.period_steps,
+            crane=self.crane,
         )
 
     def with_law(self, law: str, values: Mapping[str, ParameterValue] | None = None) -> Scenario:
@@ -380,6 +388,7 @@ def scenario_from_params(
         general=_section("system", SystemConfig, params),
         observer=_section("observer", ObserverConfig, params),
         crane_state=_section("crane_state", CraneStateConfig, params),
+        crane=_section("crane", CraneLimits, params),
         controller={k: v for k, v in node_values.items() if SCHEMA[k].scope == "controller"},
     )
     check_scenario(scenario, validate_gains=validate and law_class(scenario.law).designs_on_gains)

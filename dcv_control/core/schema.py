@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
+from dcv_control.core.crane_limits import CraneLimits
 from dcv_control.core.laws import DEFAULT_LAW, law_names, law_parameters
 from dcv_control.core.model import (
     DEFAULT_GAINS,
@@ -130,6 +131,7 @@ SECTIONS: dict[str, Any] = {
     "system": SystemConfig,
     "observer": ObserverConfig,
     "crane_state": CraneStateConfig,
+    "crane": CraneLimits,
 }
 
 _OBS: tuple[str, ...] = ("observer",)
@@ -277,6 +279,41 @@ _DESCRIBED: tuple[
     ("crane_state.position_std", "m", "crane_state sensor: position noise std", _POS, None, ()),
     ("crane_state.velocity_std", "m/s", "crane_state sensor: velocity noise std", _POS, None, ()),
     (
+        "crane.force_max",
+        "N",
+        "crane drive: |applied force| <= value (the plant clips it); the laws' "
+        "controller.saturation defaults to it; 0 = no limit",
+        _POS,
+        None,
+        (),
+    ),
+    (
+        "crane.force_rate_max",
+        "N/s",
+        "crane drive: |change of the applied force| <= value dt per model step; 0 = no limit",
+        _POS,
+        None,
+        (),
+    ),
+    (
+        "crane.speed_max",
+        "m/s",
+        "crane drive: |crane velocity| <= value (the drive reduces its force, docs/crane.md); "
+        "0 = no limit",
+        _POS,
+        None,
+        (),
+    ),
+    (
+        "crane.stroke",
+        "m",
+        "crane drive: |crane position - its position at the run's start| <= value (the "
+        "drive brakes into the stroke end and holds the crane there); 0 = no limit",
+        _POS,
+        None,
+        (),
+    ),
+    (
         "system.file",
         "-",
         "a general system file (params/systems/*.yaml, docs/general_systems.md): the three "
@@ -312,7 +349,10 @@ _OTHER: tuple[ParameterSpec, ...] = (
     ParameterSpec("controller.law", DEFAULT_LAW, "-",
                   "the crane force law (see docs/architecture.md): " + ", ".join(law_names()),
                   choices=law_names(), scope="controller"),
-    ParameterSpec("controller.saturation", 0.0, "N", "force saturation |U| <= value; 0 = off",
+    ParameterSpec("controller.saturation", 0.0, "N",
+                  "the law's own command bound |U| <= value (the plant's drive enforces "
+                  "crane.force_max on the applied force); 0 = crane.force_max (off if that "
+                  "is 0 too)",
                   bounds=_POS, scope="controller", tunable=_CTL),
     ParameterSpec("controller.autostart", True, "-",
                   "the managed (lifecycle) controller configures and activates itself at "

@@ -58,6 +58,7 @@ def scenario_params(scenario: Scenario) -> dict[str, Any]:
     for section in ("disturbance", "initial", "sim"):
         out.update({f"{section}.{k}": v for k, v in vars(getattr(scenario, section)).items()})
     out.update({f"system.{k}": v for k, v in vars(scenario.general).items()})
+    out.update({f"crane.{k}": v for k, v in vars(scenario.crane).items()})
     out.update(scenario.controller)
     return out
 

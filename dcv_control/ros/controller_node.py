@@ -258,6 +258,7 @@ class ControllerNode(LifecycleNode):
             gains,
             values,
             period_steps=self.scenario.period_steps,
+            crane=self.scenario.crane,
         )
 
     def make_law(self, wanted: dict[str, ParameterValue]) -> ControlLaw:

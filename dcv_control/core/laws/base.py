@@ -10,9 +10,10 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import ClassVar
 
+from dcv_control.core.crane_limits import CraneLimits
 from dcv_control.core.estimate import EstimateLike
 from dcv_control.core.grid import CharacteristicGrid
 from dcv_control.core.model import Gains, ModelError, SandwichedSystem
@@ -41,6 +42,8 @@ class LawContext:
         the law's own parameters), checked against the schema.
     period_steps : the control period in grid steps m (``controller.period``): ``force`` is
         called once per period and its result held over m dt.
+    crane : the crane drive's limits (``crane.*``): ``controller.saturation`` 0 takes
+        ``crane.force_max``; a constrained law designs on all four.
     """
 
     system: SandwichedSystem
@@ -48,6 +51,7 @@ class LawContext:
     gains: Gains
     values: Mapping[str, ParameterValue]
     period_steps: int = 1
+    crane: CraneLimits = field(default_factory=CraneLimits)
 
     @property
     def period(self) -> float:
@@ -102,6 +106,8 @@ class ControlLaw(ABC):
         saturation = context.value("controller.saturation")
         if not (math.isfinite(saturation) and saturation >= 0.0):
             raise LawError(f"controller.saturation = {saturation!r} must be >= 0 N (0 = off)")
+        if saturation == 0.0:  # the law's bound defaults to the drive's
+            saturation = context.crane.bound("force_max") or 0.0
         #: |U| limit (N), or None for no limit.
         self.saturation = saturation if saturation > 0.0 else None
         self.steps = 0

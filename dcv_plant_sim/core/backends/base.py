@@ -12,7 +12,6 @@ the recorded batch) reads only this.
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import ClassVar
@@ -22,6 +21,7 @@ from numpy.typing import NDArray
 
 from dcv_control.core.config import Scenario
 from dcv_control.core.measurement import Measurement
+from dcv_plant_sim.core.backends.crane_drive import CraneDrive, make_drive
 from dcv_plant_sim.core.sensors import make_sensors
 from dcv_plant_sim.core.truth_view import PlantBackendError, TruthView
 
@@ -34,29 +34,6 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-
-
-class CraneDrive:
-    """The crane's drive: the commanded force (N) in, the applied force (N) out.
-
-    This drive holds the commanded force over the step (zero-order hold) and refuses a
-    non-finite one; a drive with force, rate, speed or stroke limits derives from it and
-    overrides :meth:`apply`.
-    """
-
-    def __init__(self, dt: float) -> None:
-        self.dt = float(dt)
-        #: The force applied over the last step (N).
-        self.applied = 0.0
-
-    def apply(self, commanded: float, crane_velocity: float) -> float:
-        """The force applied over the next step for ``commanded`` (N) at the crane velocity
-        ``crane_velocity`` (m/s)."""
-        U = float(commanded)
-        if not math.isfinite(U):
-            raise PlantBackendError(f"commanded crane force U = {commanded!r} N must be finite")
-        self.applied = U
-        return U
 
 
 @dataclass
@@ -110,7 +87,8 @@ class PlantBackend(ABC):
         self.dt = float(model.grid.dt)
         #: Model steps taken.
         self.k = 0
-        self.drive = CraneDrive(self.dt)
+        #: The crane drive (``crane.*`` limits of the plant's scenario; none: a hold).
+        self.drive = make_drive(self.scenario, self.dt)
         #: The optional sensors of ``sim.sensors`` (the accelerometer is :meth:`measurement`).
         self.sensors = make_sensors(self.scenario, self.dt)
         self._arrived: tuple[int, list[Measurement]] = (-1, [])
@@ -148,8 +126,16 @@ class PlantBackend(ABC):
 
     def step(self, commanded: float) -> float:
         """One model step under the commanded force; returns the applied force (N)."""
-        U = self.drive.apply(commanded, self.truth.X)
-        self._advance(U)
+        drive = self.drive
+        if drive.limited:
+            truth = self.truth
+            U = drive.apply(commanded, truth.X, truth.b0)
+            self._advance(U)
+            truth = self.truth
+            drive.observe(truth.X, truth.b0)
+        else:
+            U = drive.apply(commanded, self.truth.X)
+            self._advance(U)
         self.k += 1
         return U
 
@@ -194,7 +180,11 @@ class PlantBackend(ABC):
 
     def diagnostics(self) -> dict[str, str | int]:
         """Figures of the backend for ``/diagnostics``: its name and cable nodes."""
-        return {"plant_backend": self.name, "plant_cells": int(self.truth.z.size - 1)}
+        return {
+            "plant_backend": self.name,
+            "plant_cells": int(self.truth.z.size - 1),
+            **self.drive.diagnostics(),
+        }
 
     def metadata(self) -> dict[str, str]:
         """What a bag records of the backend beside the scenario (``custom_data``)."""
