@@ -71,12 +71,14 @@ def timings(rec: Recorder) -> None:
     est = loop.observer.update(0.0)
     law = loop.law
     assert isinstance(law, PositioningLaw)
-    # the same estimate once the absorber blend is on (t past absorb_after + absorb_ramp)
-    late = SimpleNamespace(t=law.absorb_after + law.absorb_ramp + 1.0, X=est.X, Y=est.Y,
-                           b_L_hat=est.b_L_hat, z=est.z, w=est.w)  # fmt: skip
+    # the same estimate, LQR alone, then with the absorber blend latched on (the payload
+    # settled: hold and absorber started long ago)
+    late = SimpleNamespace(t=0.0, X=est.X, Y=est.Y, b_L_hat=est.b_L_hat, z=est.z, w=est.w)
     steps = []
     for e in (est, late):
         reps = []
+        if e is late:
+            law.armed, law.hold_at, law.absorb_at = True, -(10**6), -(10**6)
         for _ in range(5):
             t0 = time.perf_counter()
             for _ in range(10000):

@@ -37,6 +37,9 @@
       filter_omega_c: 0.0  # paper law: cut-off of the low-pass Omega (rad/s); 0 = automatic
       payload_setpoint: 0.0  # positioning law: payload position to hold (m); its positioning.*
                              # weights and its force bound u_max = 6.7e6 N are the law's defaults
+    setpoint:            # the placing laws' set point: setpoint.initial, then payload_setpoint
+      initial: 0.0       # the set point before move_at (m)
+      move_at: 0.0       # s after the law's first call; 0 = payload_setpoint from the start
     disturbance:
       enabled: true
       scale: per_mass    # per_mass: f/rho (eq:5.3) | literal: f added to z_t, w_t as printed (eq:x2-x3)

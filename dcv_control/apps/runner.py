@@ -7,8 +7,8 @@ message and force per control period). The loop per step k is exactly the one th
 nodes run in lockstep::
 
     a_k = plant.measurement()          # accelerometer sample arriving at t_k (stamp t_k - tau)
-    U = loop.step(a_k)                 # observer.update; law.force once per period (held)
-    plant.step(U)                      # crane force held over [t_k, t_k + dt)
+    U = loop.command(a_k)              # observer.update; law.force once per period (held)
+    loop.apply(plant.step(U))          # the force the crane drive applied over [t_k, t_k + dt)
 
 (:class:`dcv_control.core.loop.ClosedLoop`, the one closed-loop step), so the ROS path and
 this path give the same numbers for the same inputs.
@@ -264,13 +264,14 @@ def _run_steps(
             series.force[k] = last_force
             break
         start = loop.period_start
-        U = loop.step(accel, arrived)
+        U = loop.command(accel, arrived)
         est = loop.estimate
         if est is not None and k % decim == 0:
             series.observer_error.append(_estimate_error(est, truth))
         if recorder is not None:
             recorder.step(k, plant.t, est if start else None, U, loop, start)
         series.force[k] = last_force = plant.step(U)
+        loop.apply(last_force)  # the observer's input: the force the crane drive applied
         if progress is not None and k % 1000 == 0:
             progress(k / n_steps)
 

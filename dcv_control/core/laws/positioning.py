@@ -35,22 +35,28 @@ w(0, t_{k+m}) / 2 (w(0, t_{k+j}) ~ w_j^, the exact shift) reflects nothing at th
 end (:meth:`PositioningLaw.absorber_force`, the crane's exponential update composed over
 m steps and solved for U; O(m)). Content faster than the period (above 1 / (2 m dt)) cannot
 be followed by a held force and is still reflected. The force is
-``(1 - s(t)) U_LQR + s(t) U_abs`` with s = 0 before ``positioning.absorb_after``
-(default 40 s), a C1 ramp over ``positioning.absorb_ramp`` (5 s) to
-``positioning.absorb_gain`` (default 1; 0 = LQR only). At s = 1 the position is not
-regulated (nominally the payload drifts by millimetres; the state decays at the payload's
-own rate |A1| ~ 0.49 1/s), so the absorber hands back to the LQR for good (the weight ramps
-down over ``absorb_ramp`` from its value at that step) as soon as abs(b_L^ - b_set) >
-``positioning.absorb_release`` (0.25 m) or its force exceeds the bound (a disturbance,
-model mismatch). Time is the estimate's ``t`` (the step count times the period for an
-estimate without one).
+``(1 - s) U_LQR + s U_abs`` with s = 0 until the payload has *settled*: the hold gains
+fully on and abs(b_L^ - b_set) <= ``positioning.absorb_band`` (default 1 mm) with
+abs(Y^) <= absorb_band per second; from that step (a latch: the law's own state) s rises
+by a C1 ramp over ``positioning.absorb_ramp`` (5 s) to ``positioning.absorb_gain``
+(default 1; 0 = LQR only). At s = 1 the position is not regulated (nominally the payload
+drifts by millimetres; the state decays at the payload's own rate |A1| ~ 0.49 1/s), so
+the absorber hands back to the LQR for good (the weight ramps down over ``absorb_ramp``
+from its value at that step) as soon as abs(b_L^ - b_set) > ``positioning.absorb_release``
+(0.25 m) or its force exceeds the bound (a disturbance, model mismatch).
+
+No clock. Both hand-overs are switched by the state (the estimate and the set point) and
+timed by the law's own calls since the switch (one control period each): the force does
+not depend on when the run began, nor on the estimate's ``t``.
 
 Hold gains. The placing gains (small r) limit-cycle at the force bound when the plant's
 wave speed or travel time differs from the model's (ML +-20 %, L +-10 %). A second design
-with ``positioning.r_hold`` (default 1e-8) in place of r is stable there; from
-``positioning.hold_after`` (default 20 s) the LQR part blends to it over ``absorb_ramp``
-(the same C1 ramp): U_LQR = (1 - h) U_place + h U_hold. Before that the force is the
-placing gains' bit for bit. ``r_hold == r``: no second design.
+with ``positioning.r_hold`` (default 1e-8) in place of r is stable there; from the first
+step at which the payload is near its set point, abs(b_L^ - b_set) <=
+``positioning.hold_band`` (default 0.1 m) with abs(Y^) <= hold_band per second (a latch),
+the LQR part blends to it over ``absorb_ramp`` (the same C1 ramp):
+U_LQR = (1 - h) U_place + h U_hold. Before that the force is the placing gains' bit for
+bit. ``r_hold == r``: no second design.
 
 The coarse gains depend only on numbers and are kept in the design cache
 (:mod:`dcv_control.core.design_cache`, kind ``positioning-gains``); each DARE (placing,
@@ -68,6 +74,11 @@ import numpy as np
 
 from dcv_control.core.estimate import EstimateLike, FloatArray
 from dcv_control.core.laws.base import ControlLaw, LawContext, LawError
+from dcv_control.core.laws.setpoint import (
+    SETPOINT_PARAMETERS,
+    SetpointSchedule,
+    payload_position,
+)
 from dcv_control.core.model import SandwichedSystem
 from dcv_control.core.parameters import ParameterSpec, ParameterValue
 from dcv_control.core.step_map import one_step_map
@@ -88,12 +99,14 @@ __all__ = [
 DEFAULT_U_MAX = 6.7e6
 #: Absorber blend (see :meth:`PositioningLaw.force`): final weight, start (s), ramp (s).
 DEFAULT_ABSORB_GAIN = 1.0
-DEFAULT_ABSORB_AFTER = 40.0
 DEFAULT_ABSORB_RAMP = 5.0
+#: The absorber starts once the payload is this near its set point (m; and this slow, m/s).
+DEFAULT_ABSORB_BAND = 1.0e-3
 #: The absorber hands the crane back to the LQR once abs(b_L^ - b_set) exceeds this (m).
 DEFAULT_ABSORB_RELEASE = 0.25
-#: Hand-over from the placing gains to the hold gains (weight r_hold on U^2) at this time (s).
-DEFAULT_HOLD_AFTER = 20.0
+#: Hand-over from the placing gains to the hold gains (weight r_hold on U^2) once the payload
+#: is this near its set point (m; and this slow, m/s).
+DEFAULT_HOLD_BAND = 0.1
 DEFAULT_R_HOLD = 1.0e-8
 _CTL = ("controller",)
 _N_DESIGN_RANGE = (16, 400)
@@ -289,25 +302,6 @@ def design_positioning(
     )
 
 
-def payload_position(est: EstimateLike) -> float:
-    """b_L (m) of an estimate: ``b_L_hat`` of the observer's
-    :class:`~dcv_control.core.observer.Estimate`, or ``b_L`` of the plant (full state).
-
-    Raises
-    ------
-    LawError
-        If the estimate has neither attribute.
-    """
-    b = getattr(est, "b_L_hat", None)
-    if b is None:
-        b = getattr(est, "b_L", None)
-        if b is None:
-            raise LawError(
-                f"the positioning law reads b_L_hat or b_L; {type(est).__name__} has neither"
-            )
-    return float(b)
-
-
 def _smooth_step(elapsed: float, ramp: float) -> float:
     """The C1 ramp 3 u^2 - 2 u^3 of u = elapsed / ramp clipped to [0, 1] (a step if
     ramp <= 0)."""
@@ -327,8 +321,7 @@ class PositioningLaw(ControlLaw):
 
     name: ClassVar[str] = "positioning"
     parameters: ClassVar[tuple[ParameterSpec, ...]] = (
-        _spec("controller.payload_setpoint", 0.0, "m",
-              "payload position b_set the positioning law regulates b_L^ to", (-100.0, 100.0)),
+        *SETPOINT_PARAMETERS,
         _spec("positioning.q_b", PositioningWeights.q_b, "J/(m^2 s)",
               "positioning LQR: weight on (b_L - b_set)^2", (1e-12, math.inf)),
         _spec("positioning.r", PositioningWeights.r, "J/(N^2 s)",
@@ -346,15 +339,16 @@ class PositioningLaw(ControlLaw):
         _spec("positioning.absorb_gain", DEFAULT_ABSORB_GAIN, "-",
               "positioning: final weight of the crane absorber (0 = LQR only, 1 = absorber "
               "only)", (0.0, 1.0)),
-        _spec("positioning.absorb_after", DEFAULT_ABSORB_AFTER, "s",
-              "positioning: time at which the blend from the LQR to the absorber starts",
-              (0.0, 1e9)),
+        _spec("positioning.absorb_band", DEFAULT_ABSORB_BAND, "m",
+              "positioning: the blend to the absorber starts once the hold gains are on and "
+              "abs(b_L^ - b_set) <= value with abs(Y^) <= value per second", (1e-9, 100.0)),
         _spec("positioning.absorb_ramp", DEFAULT_ABSORB_RAMP, "s",
               "positioning: duration of the smooth blend to the absorber (and back)",
               (0.0, 1e9)),
-        _spec("positioning.hold_after", DEFAULT_HOLD_AFTER, "s",
-              "positioning: time at which the smooth blend (over absorb_ramp) from the "
-              "placing LQR gains to the hold gains starts", (0.0, 1e9)),
+        _spec("positioning.hold_band", DEFAULT_HOLD_BAND, "m",
+              "positioning: the smooth blend (over absorb_ramp) from the placing LQR gains "
+              "to the hold gains starts at the first step with abs(b_L^ - b_set) <= value "
+              "and abs(Y^) <= value per second", (1e-9, 100.0)),
         _spec("positioning.r_hold", DEFAULT_R_HOLD, "J/(N^2 s)",
               "positioning: weight on U^2 of the hold gains (same q_b, q_cable, q_kinetic; "
               "equal to positioning.r: no hand-over)", (1e-30, math.inf)),
@@ -371,12 +365,9 @@ class PositioningLaw(ControlLaw):
             raise LawError(f"parameter positioning.u_max = {u_max!r} must be > 0 N")
         if self.saturation is None:
             self.saturation = u_max
-        self.setpoint = context.value("controller.payload_setpoint")
-        if not (math.isfinite(self.setpoint) and abs(self.setpoint) <= 100.0):
-            raise LawError(
-                f"parameter controller.payload_setpoint = {self.setpoint!r} m must lie in "
-                "[-100, 100]"
-            )
+        self.schedule = SetpointSchedule(context)
+        #: The set point (m) of this call (:class:`SetpointSchedule`).
+        self.setpoint = self.schedule.value(0)
         self.weights = self.weights_of(context)
         self.design = design_positioning(context.system, context.grid.N, self.weights)
         d = self.design
@@ -384,9 +375,13 @@ class PositioningLaw(ControlLaw):
         self._kz = np.ascontiguousarray(d.k_z)
         self._kw = np.ascontiguousarray(d.k_w)
         self._n = context.grid.N + 1
-        self.hold_after = context.value("positioning.hold_after")
-        if not (math.isfinite(self.hold_after) and self.hold_after >= 0.0):
-            raise LawError(f"parameter positioning.hold_after = {self.hold_after!r} must be >= 0 s")
+        self.hold_band = context.value("positioning.hold_band")
+        if not (math.isfinite(self.hold_band) and self.hold_band > 0.0):
+            raise LawError(f"parameter positioning.hold_band = {self.hold_band!r} must be > 0 m")
+        #: The call (``steps``) at which the hold blend started; None before.
+        self.hold_at: int | None = None
+        #: Whether the payload has been outside ``hold_band`` since the set point was set.
+        self.armed = False
         self.hold_weights = replace(self.weights, r=context.value("positioning.r_hold"))
         self.hold_design: PositioningDesign | None = None
         if self.hold_weights.r != self.weights.r:
@@ -398,19 +393,22 @@ class PositioningLaw(ControlLaw):
         from dcv_control.core.discretisation import StepCoefficients
 
         self.absorb_gain = context.value("positioning.absorb_gain")
-        self.absorb_after = context.value("positioning.absorb_after")
+        self.absorb_band = context.value("positioning.absorb_band")
         self.absorb_ramp = context.value("positioning.absorb_ramp")
         self.absorb_release = context.value("positioning.absorb_release")
         for name, v, hi in (("absorb_gain", self.absorb_gain, 1.0),
-                            ("absorb_after", self.absorb_after, math.inf),
+                            ("absorb_band", self.absorb_band, 100.0),
                             ("absorb_ramp", self.absorb_ramp, math.inf),
                             ("absorb_release", self.absorb_release, 100.0)):  # fmt: skip
             if not (math.isfinite(v) and 0.0 <= v <= hi):
                 raise LawError(f"parameter positioning.{name} = {v!r} must lie in [0, {hi}]")
-        if not self.absorb_release > 0.0:
-            raise LawError("parameter positioning.absorb_release = 0.0 must be > 0 m")
-        #: (t (s), weight) at the hand-back to the LQR; None while the absorber may act.
-        self.released: tuple[float, float] | None = None
+        for name, v in (("absorb_release", self.absorb_release), ("absorb_band", self.absorb_band)):
+            if not v > 0.0:
+                raise LawError(f"parameter positioning.{name} = {v!r} must be > 0 m")
+        #: The call (``steps``) at which the absorber blend started; None before.
+        self.absorb_at: int | None = None
+        #: (call, weight) at the hand-back to the LQR; None while the absorber may act.
+        self.released: tuple[int, float] | None = None
         co = StepCoefficients.from_system(context.system, context.grid)
         self._period = float(context.period)  # one call of force per control period
         m = int(context.period_steps)
@@ -426,24 +424,49 @@ class PositioningLaw(ControlLaw):
         self._abs_c = c
         self._abs_ginv = 1.0 / ((co.W0_0 + co.W1_0) * co.B0 * float(np.sum(pw[1:])))
 
-    def absorb_weight(self, t: float) -> float:
-        """The absorber's weight at time t (s): 0 before ``absorb_after``, then a smooth
-        (C1) ramp to ``absorb_gain`` over ``absorb_ramp``; after a hand-back at t_r with
-        weight s_r (:attr:`released`), s_r times the mirrored ramp down to 0."""
-        if self.released is not None:
-            t_r, s_r = self.released
-            return s_r * (1.0 - _smooth_step(t - t_r, self.absorb_ramp))
-        a = self.absorb_gain
-        if a <= 0.0 or t < self.absorb_after:
-            return 0.0
-        return a * _smooth_step(t - self.absorb_after, self.absorb_ramp)
+    def _elapsed(self, since: int) -> float:
+        """Time (s) from the call ``since`` to this one: the law's calls, one period each."""
+        return (self.steps - since) * self._period
 
-    def hold_weight(self, t: float) -> float:
-        """The hold gains' weight at time t (s): 0 before ``hold_after``, then the C1 ramp
-        to 1 over ``absorb_ramp`` (0 throughout without a hold design)."""
-        if self.hold_design is None:
+    def absorb_weight(self) -> float:
+        """The absorber's weight at this call: 0 before the payload settled, then a smooth
+        (C1) ramp to ``absorb_gain`` over ``absorb_ramp``; after a hand-back with weight s_r
+        (:attr:`released`), s_r times the mirrored ramp down to 0."""
+        if self.released is not None:
+            k_r, s_r = self.released
+            return s_r * (1.0 - _smooth_step(self._elapsed(k_r), self.absorb_ramp))
+        a = self.absorb_gain
+        if a <= 0.0 or self.absorb_at is None:
             return 0.0
-        return _smooth_step(t - self.hold_after, self.absorb_ramp)
+        return a * _smooth_step(self._elapsed(self.absorb_at), self.absorb_ramp)
+
+    def hold_weight(self) -> float:
+        """The hold gains' weight at this call: 0 before the payload first came within
+        ``hold_band``, then the C1 ramp to 1 over ``absorb_ramp`` (0 throughout without a
+        hold design)."""
+        if self.hold_design is None or self.hold_at is None:
+            return 0.0
+        return _smooth_step(self._elapsed(self.hold_at), self.absorb_ramp)
+
+    def _switch(self, error: float, speed: float) -> None:
+        """The state-based latches: the hold blend once abs(error) and abs(speed) are
+        within ``hold_band`` after they have been outside it (:attr:`armed`: a payload that
+        rests at its set point is not placed), the absorber once the hold is on and both
+        are within ``absorb_band`` (m, m/s)."""
+        near = abs(error) <= self.hold_band and abs(speed) <= self.hold_band
+        if not near:
+            self.armed = True
+        if self.hold_at is None and near and self.armed:
+            self.hold_at = self.steps
+        held = self.hold_design is None or self.hold_weight() >= 1.0
+        if (
+            self.absorb_at is None
+            and self.absorb_gain > 0.0
+            and held
+            and abs(error) <= self.absorb_band
+            and abs(speed) <= self.absorb_band
+        ):
+            self.absorb_at = self.steps
 
     def _lqr(self, est: EstimateLike, b_hat: float, kX: float, kY: float, kb: float,
              kz: FloatArray, kw: FloatArray) -> float:  # fmt: skip
@@ -487,9 +510,12 @@ class PositioningLaw(ControlLaw):
     def _force(self, est: EstimateLike) -> float:
         """U_k (N): the linear feedback, before the template's clip."""
         b_hat = payload_position(est)
-        t_attr = getattr(est, "t", None)
-        t = float(t_attr) if t_attr is not None else self.steps * self._period
-        h = self.hold_weight(t)
+        setpoint = self.schedule.value(self.steps)
+        if setpoint != self.setpoint:  # a new task: the latches open again
+            self.reset_latches()
+            self.setpoint = setpoint
+        self._switch(b_hat - self.setpoint, float(est.Y))
+        h = self.hold_weight()
         raw = 0.0
         if h < 1.0:
             fast = self._lqr(est, b_hat, self._kX, self._kY, self._kb, self._kz, self._kw)
@@ -497,17 +523,37 @@ class PositioningLaw(ControlLaw):
         if h > 0.0 and self.hold_design is not None:
             d = self.hold_design
             raw += h * self._lqr(est, b_hat, d.k_X, d.k_Y, d.k_b, d.k_z, d.k_w)
-        sigma = self.absorb_weight(t)
+        sigma = self.absorb_weight()
         if sigma > 0.0:
             u_abs = self.absorber_force(est)
             if self.released is None and (
                 abs(b_hat - self.setpoint) > self.absorb_release
                 or not abs(u_abs) <= float(self.saturation or math.inf)
             ):
-                self.released = (t, sigma)  # the ramp down starts at this step's weight
+                self.released = (self.steps, sigma)  # the ramp down starts at this weight
             raw = (1.0 - sigma) * raw + sigma * u_abs
         self.last_unclipped = raw
         return raw
+
+    def reset_latches(self) -> None:
+        """Open the latches (hold, absorber, hand-back): a new task."""
+        self.hold_at = self.absorb_at = self.released = None
+        self.armed = False
+
+    def reset(self) -> None:
+        """Zero the counters and open the latches."""
+        super().reset()
+        self.reset_latches()
+
+    def carry_state_from(self, other: ControlLaw) -> None:
+        """Keep the latches of the law this one replaces, at the same age in calls."""
+        if isinstance(other, PositioningLaw) and other.setpoint == self.setpoint:
+            shift = self.steps - other.steps
+            self.armed = other.armed
+            self.hold_at = None if other.hold_at is None else other.hold_at + shift
+            self.absorb_at = None if other.absorb_at is None else other.absorb_at + shift
+            if other.released is not None:
+                self.released = (other.released[0] + shift, other.released[1])
 
     def diagnostics(self) -> dict[str, ParameterValue]:
         d = self.design
@@ -522,9 +568,11 @@ class PositioningLaw(ControlLaw):
             "spectral_rate_per_s": d.spectral_rate,
             "design_time_s": d.design_time_s,
             "absorb_gain": self.absorb_gain,
-            "absorb_after_s": self.absorb_after,
-            "absorb_released_at_s": self.released[0] if self.released else -1.0,
-            "hold_after_s": self.hold_after,
+            "absorb_band_m": self.absorb_band,
+            "absorb_started_at_step": -1 if self.absorb_at is None else self.absorb_at,
+            "absorb_released_at_step": self.released[0] if self.released else -1,
+            "hold_band_m": self.hold_band,
+            "hold_started_at_step": -1 if self.hold_at is None else self.hold_at,
             "hold_spectral_rate_per_s": (
                 self.hold_design.spectral_rate if self.hold_design else d.spectral_rate
             ),
