@@ -49,7 +49,7 @@ def _check_within(figures: dict[str, float | None], limits: dict[str, float]) ->
         assert value <= limits[name] * (1.0 + REL), f"{key} = {value} > {name} = {limits[name]}"
 
 
-@pytest.mark.parametrize("law", ["positioning", "paper"])
+@pytest.mark.parametrize("law", ["positioning", "paper", "mpc"])
 def test_recorded_truth_stays_within_every_limit(law: str, tmp_path: Path) -> None:
     """A run that asks for more than the crane can do (the positioning law wants 6.7 MN
     and 8 m/s) stays within every limit on the recorded truth, and the force topic holds

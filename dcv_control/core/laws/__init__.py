@@ -10,6 +10,7 @@ the docstring of :class:`~dcv_control.core.laws.base.ControlLaw` and in
 from __future__ import annotations
 
 from dcv_control.core.laws.base import SAFE_FORCE, ControlLaw, LawContext, LawError
+from dcv_control.core.laws.mpc import MpcLaw
 from dcv_control.core.laws.paper import PaperLaw
 from dcv_control.core.laws.positioning import PositioningLaw
 from dcv_control.core.laws.simple import ConstantLaw, OffLaw
@@ -31,7 +32,7 @@ __all__ = [
 
 #: name -> law class. The paper's law is the default and the reference.
 LAWS: dict[str, type[ControlLaw]] = {
-    cls.name: cls for cls in (PaperLaw, PositioningLaw, OffLaw, ConstantLaw)
+    cls.name: cls for cls in (PaperLaw, PositioningLaw, OffLaw, ConstantLaw, MpcLaw)
 }
 DEFAULT_LAW = PaperLaw.name
 

@@ -1,0 +1,304 @@
+"""``controller.law: mpc`` — linear MPC within the crane's limits, solved by OSQP.
+
+Model: :mod:`dcv_control.core.laws.mpc_model` (modal truncation of the design model on a
+coarse grid, the force piecewise linear: its rate v is the decision; the crane position
+b0 and the integral q of the payload error e_b = b_L^ - b_set are states). At every call
+(one control period) the law
+
+1. projects the estimate onto the modal coordinates (z, w sampled at the coarse nodes),
+   and advances its own states: q += period e_b, b0 += period X^ (the crane position
+   relative to its position at the first call), U = its last force;
+2. solves, over ``mpc.horizon`` (s) in steps of ``mpc.step`` (s), the QP
+
+       min  sum_k [ q_b e_k^2 + q_i q_k^2 ] + r_v sum_k (v_k / 1 MN/s)^2 + slack terms
+       s.t. |v_k| <= crane.force_rate_max, |U_k| <= the force bound,
+            |X_k| <= crane.speed_max (1 - margin) + s_X, |b0_k| <= crane.stroke (1 - margin) + s_b,
+
+   (a limit of 0 drops its rows; speed and stroke are soft, their slacks s >= 0 priced by
+   ``mpc.slack_weight``), warm-started from the last solution (OSQP's own warm start);
+3. sends U + v_0 period: the force ramps at the planned rate, never faster than
+   ``crane.force_rate_max``.
+
+The integral state rejects a steady force on the payload (a current): at rest with
+e_b = 0 only q can hold the force that cancels it. A solve that fails (not "solved") or
+takes longer than ``mpc.time_budget`` of the control period (wall time) is not used: the
+fallback continues the last solution's plan (its rate at this call), or holds the force
+when there is none; both are counted (``diagnostics``: ``mpc_failed``, ``mpc_late``,
+``mpc_fallbacks``, and the solve-time percentiles). No clock: the force depends on the
+estimate, the set point and these states only.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, ClassVar
+
+import numpy as np
+
+from dcv_control.core.estimate import EstimateLike, FloatArray
+from dcv_control.core.laws.base import ControlLaw, LawContext, LawError
+from dcv_control.core.laws.mpc_model import ReducedModel, reduced_model
+from dcv_control.core.laws.setpoint import SetpointSchedule, payload_position
+from dcv_control.core.parameters import ParameterSpec, ParameterValue
+
+__all__ = ["MPC_MARGIN", "MpcLaw", "MpcProblem"]
+
+#: The MPC aims at (1 - MPC_MARGIN) of speed_max and stroke: room for the model's error.
+MPC_MARGIN = 0.05
+#: The decision's unit: 1 MN/s.
+_RS = 1.0e6
+_CTL = ("controller",)
+
+
+def _spec(name: str, default: ParameterValue, unit: str, text: str,
+          bounds: tuple[float, float]) -> ParameterSpec:  # fmt: skip
+    return ParameterSpec(name, default, unit, text, bounds=bounds, scope="controller")
+
+
+class MpcProblem:
+    """The condensed QP of one model, horizon and weights; :meth:`solve` per call."""
+
+    def __init__(self, model: ReducedModel, steps: int, weights: dict[str, float],
+                 limits: dict[str, float | None]) -> None:  # fmt: skip
+        import osqp
+        import scipy.sparse as sp
+
+        self.model, self.steps, self.limits = model, steps, limits
+        nz = model.A.shape[0]
+        powers = [np.eye(nz)]
+        for _ in range(steps):
+            powers.append(model.A @ powers[-1])
+
+        def rows(c: FloatArray) -> tuple[FloatArray, FloatArray]:
+            phi = np.array([c @ powers[k] for k in range(1, steps + 1)])
+            h = np.array([c @ powers[k] @ model.Bv for k in range(steps)]) * _RS
+            gam = np.zeros((steps, steps))
+            for k in range(steps):
+                gam[k, : k + 1] = h[k::-1]
+            return phi, gam
+
+        unit = np.eye(nz)
+        self.out = {
+            "e": rows(model.c_e),
+            "q": rows(unit[model.i_q]),
+            "X": rows(model.c_X),
+            "U": rows(unit[model.i_U]),
+            "b0": rows(unit[model.i_b0]),
+        }
+        n = steps + 2
+        H = np.zeros((n, n))
+        self._lin = np.zeros((n, nz))
+        for key, w in (("e", weights["q_b"]), ("q", weights["q_i"])):
+            phi, gam = self.out[key]
+            H[:steps, :steps] += 2.0 * w * gam.T @ gam
+            self._lin[:steps] += 2.0 * w * gam.T @ phi
+        H[:steps, :steps] += 2.0 * weights["r_v"] * np.eye(steps)
+        rho = weights["slack"]
+        H[steps:, steps:] = 2.0 * rho * np.eye(2)
+        self._q_slack = np.full(2, rho)
+        A, self._bounds = self._constraints()
+        self._H, self._A = sp.csc_matrix(np.triu(H)), sp.csc_matrix(A)
+        self._osqp = osqp.OSQP
+        self.restart()
+
+    def restart(self) -> None:
+        """A fresh solver (no warm start, no adapted step size): a new task."""
+        nz = self.model.A.shape[0]
+        lo, hi = self.bounds(np.zeros(nz))
+        self.solver = self._osqp()
+        self.solver.setup(
+            self._H, self.linear(np.zeros(nz)), self._A, lo, hi, warm_starting=True,
+            verbose=False, polishing=False, eps_abs=1e-4, eps_rel=1e-4, max_iter=20000,
+        )  # fmt: skip
+
+    def _constraints(self) -> tuple[FloatArray, list[tuple[str, float, float, float]]]:
+        """Rows of A and, per row group, (output, side, slack column, limit)."""
+        m, lim = self.steps, self.limits
+        blocks: list[FloatArray] = []
+        spec: list[tuple[str, float, float, float]] = []
+        eye = np.hstack([np.eye(m), np.zeros((m, 2))])
+        blocks.append(eye)
+        spec.append(("v", 0.0, 0.0, (lim["rate"] or 1e9) / _RS))
+        if lim["force"] is not None:
+            blocks.append(np.hstack([self.out["U"][1] / 1e6, np.zeros((m, 2))]))
+            spec.append(("U", 0.0, 0.0, lim["force"] / 1e6))
+        for key, col, name in (("X", 0, "speed"), ("b0", 1, "stroke")):
+            value = lim[name]
+            if value is None:
+                continue
+            for side in (-1.0, 1.0):
+                s = np.zeros((m, 2))
+                s[:, col] = side
+                blocks.append(np.hstack([self.out[key][1], s]))
+                spec.append((key, side, float(col), value * (1.0 - MPC_MARGIN)))
+        blocks.append(np.hstack([np.zeros((2, m)), np.eye(2)]))
+        spec.append(("s", 0.0, 0.0, 0.0))
+        return np.vstack(blocks), spec
+
+    def bounds(self, z0: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Lower and upper bounds of every row for the state ``z0``."""
+        lo: list[FloatArray] = []
+        hi: list[FloatArray] = []
+        m, inf = self.steps, np.full(self.steps, np.inf)
+        for key, side, _col, value in self._bounds:
+            if key == "v":
+                lo.append(np.full(m, -value))
+                hi.append(np.full(m, value))
+            elif key == "U":
+                free = self.out["U"][0] @ z0 / 1e6
+                lo.append(-value - free)
+                hi.append(value - free)
+            elif key == "s":
+                lo.append(np.zeros(2))
+                hi.append(np.full(2, np.inf))
+            else:
+                free = self.out[key][0] @ z0
+                if side < 0.0:  # X - s <= limit
+                    lo.append(-inf)
+                    hi.append(value - free)
+                else:  # X + s >= -limit
+                    lo.append(-value - free)
+                    hi.append(inf)
+        return np.concatenate(lo), np.concatenate(hi)
+
+    def linear(self, z0: FloatArray) -> FloatArray:
+        """The QP's linear term for the state ``z0``."""
+        q = self._lin @ z0
+        q[self.steps :] += self._q_slack
+        return q
+
+    def solve(self, z0: FloatArray) -> tuple[FloatArray | None, float]:
+        """(the planned rates v_k (N/s) or None if the solve failed, wall time (s))."""
+        t0 = time.perf_counter()
+        lo, hi = self.bounds(z0)
+        self.solver.update(q=self.linear(z0), l=lo, u=hi)
+        res = self.solver.solve(raise_error=False)
+        wall = time.perf_counter() - t0
+        x = res.x
+        self.last_status = str(res.info.status)
+        if str(res.info.status) != "solved" or x is None or not np.all(np.isfinite(x)):
+            return None, wall
+        return np.asarray(x[: self.steps], dtype=np.float64) * _RS, wall
+
+
+class MpcLaw(ControlLaw):
+    """Linear MPC on the reduced design model within the crane's limits (module docstring)."""
+
+    name: ClassVar[str] = "mpc"
+    parameters: ClassVar[tuple[ParameterSpec, ...]] = (
+        _spec("mpc.horizon", 20.0, "s", "mpc: prediction horizon", (0.1, 600.0)),
+        _spec("mpc.step", 0.5, "s", "mpc: prediction step (rounded to whole coarse steps)",
+              (1e-3, 60.0)),
+        _spec("mpc.n_design", 40, "-", "mpc: cells of the coarse design grid", (8, 400)),
+        _spec("mpc.modes", 16, "-", "mpc: slowest modes of the design model kept", (2, 805)),
+        _spec("mpc.q_b", 1.0, "1/m^2", "mpc: weight on (b_L - b_set)^2", (0.0, 1e12)),
+        _spec("mpc.q_i", 1.0e-4, "1/(m s)^2", "mpc: weight on the integral of b_L - b_set, "
+              "squared (the integral action)", (0.0, 1e12)),
+        _spec("mpc.r_v", 0.05, "-", "mpc: weight on (force rate / 1 MN/s)^2", (1e-12, 1e12)),
+        _spec("mpc.slack_weight", 1.0e4, "-", "mpc: price of a speed or stroke overrun "
+              "(m/s or m; linear and squared)", (0.0, 1e12)),
+        _spec("mpc.solve_every", 10, "-", "mpc: control periods per solve (the outer loop); "
+              "between solves the force follows the plan's rate", (1, 100000)),
+        _spec("mpc.time_budget", 1.0, "-", "mpc: a solve longer than this fraction of the "
+              "outer period (mpc.solve_every control periods, wall time) is late: its plan is "
+              "not used (fallback); 0 = no budget", (0.0, 1e6)),
+    )  # fmt: skip
+
+    def __init__(self, context: LawContext) -> None:
+        super().__init__(context)
+        v = context.value
+        steps = round(v("mpc.horizon") / v("mpc.step"))
+        if steps < 1:
+            raise LawError("parameter mpc.horizon must be at least one mpc.step")
+        self.model = reduced_model(context.system, int(v("mpc.n_design")),
+                                   int(v("mpc.modes")), v("mpc.step"))  # fmt: skip
+        cr = context.crane
+        limits = {"force": self.saturation, "rate": cr.bound("force_rate_max"),
+                  "speed": cr.bound("speed_max"), "stroke": cr.bound("stroke")}  # fmt: skip
+        weights = {"q_b": v("mpc.q_b"), "q_i": v("mpc.q_i"), "r_v": v("mpc.r_v"),
+                   "slack": v("mpc.slack_weight")}  # fmt: skip
+        self.problem = MpcProblem(self.model, steps, weights, limits)
+        self.schedule = SetpointSchedule(context)
+        self.setpoint = self.schedule.value(0)
+        self._period = float(context.period)
+        self.solve_every = int(v("mpc.solve_every"))
+        if self.solve_every < 1:
+            raise LawError(f"parameter mpc.solve_every = {self.solve_every} must be >= 1")
+        self._budget = v("mpc.time_budget") * self._period * self.solve_every
+        self._nodes = np.linspace(0.0, 1.0, self.model.n_cells + 1)
+        self._fine = np.linspace(0.0, 1.0, context.grid.N + 1)
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero the counters, the law's states (U, b0, q) and the plan."""
+        super().reset()
+        self.U = self.b0 = self.q = 0.0
+        self.plan: FloatArray | None = None
+        self._plan_age = 0
+        self._since_solve = self.solve_every
+        self.counts = {"mpc_failed": 0, "mpc_late": 0, "mpc_fallbacks": 0}
+        self.solve_times: list[float] = []
+
+    def modal_state(self, est: EstimateLike, error: float) -> FloatArray:
+        """z = [xi, U, b0, q] of the estimate (module docstring, step 1)."""
+        z_c = np.interp(self._nodes, self._fine, est.z)
+        w_c = np.interp(self._nodes, self._fine, est.w)
+        x = np.concatenate([[float(est.X), float(est.Y)], z_c, w_c, [error]])
+        return np.concatenate([self.model.P @ x, [self.U, self.b0, self.q]])
+
+    def _force(self, est: EstimateLike) -> float:
+        setpoint = self.schedule.value(self.steps)
+        if setpoint != self.setpoint:  # a new task: integral, plan and solver start again
+            self.setpoint, self.q, self.plan = setpoint, 0.0, None
+            self._since_solve = self.solve_every
+            self.problem.restart()
+        error = payload_position(est) - self.setpoint
+        if self._since_solve >= self.solve_every:
+            self._since_solve = 0
+            rate = self._solved_rate(self.modal_state(est, error))
+        else:
+            rate = self._plan_rate()
+        self._since_solve += 1
+        self.U = self.U + rate * self._period
+        self.q += self._period * error
+        self.b0 += self._period * float(est.X)
+        return self.U
+
+    def _solved_rate(self, z0: FloatArray) -> float:
+        """The first rate of a new plan for the state ``z0``; the fallback (the last plan
+        continued) when the solve fails or is late, counted."""
+        plan, wall = self.problem.solve(z0)
+        self.solve_times.append(wall)
+        if plan is None or wall > self._budget > 0.0:
+            self.counts["mpc_failed" if plan is None else "mpc_late"] += 1
+            self.counts["mpc_fallbacks"] += 1
+            return self._plan_rate()
+        self.plan, self._plan_age = plan, 0
+        return float(plan[0])
+
+    def _plan_rate(self) -> float:
+        """The current plan's rate at this call (0, a held force, past its end or with no
+        plan)."""
+        self._plan_age += 1
+        if self.plan is None:
+            return 0.0
+        k = int(self._plan_age * self._period / self.model.step)
+        return float(self.plan[k]) if k < self.plan.size else 0.0
+
+    def diagnostics(self) -> dict[str, ParameterValue]:
+        times = np.array(self.solve_times) if self.solve_times else np.zeros(1)
+        out: dict[str, Any] = {**super().diagnostics(), **self.counts}
+        out |= {
+            "mpc_solve_p50_s": float(np.percentile(times, 50)),
+            "mpc_solve_p99_s": float(np.percentile(times, 99)),
+            "mpc_modes": self.model.modes,
+            "mpc_step_s": self.model.step,
+            "payload_setpoint_m": self.setpoint,
+        }
+        return out
+
+    def carry_state_from(self, other: ControlLaw) -> None:
+        """Keep the force, crane position and integral of the law this one replaces."""
+        if isinstance(other, MpcLaw):
+            self.U, self.b0 = other.U, other.b0
+            self.q = other.q if other.setpoint == self.setpoint else 0.0
