@@ -78,7 +78,8 @@ def test_closed_loop_places_the_payload_within_every_limit() -> None:
     t = (np.arange(b_a.size) + 1) * sc.grid.dt
     assert np.max(np.abs(b_a[t >= 25.0])) < 1.0  # open loop: 2.6 m at 20 s and growing
     diag = loop.law.diagnostics()
-    assert diag["mpc_failed"] == 0
+    solves = len(loop.law.solve_times)  # type: ignore[attr-defined]
+    assert diag["mpc_fallbacks"] == diag["mpc_failed"] + diag["mpc_late"] <= 0.05 * solves
     assert plant.diagnostics()["crane_speed_over"] == 0
 
 

@@ -108,7 +108,7 @@ class MpcProblem:
         self.solver = self._osqp()
         self.solver.setup(
             self._H, self.linear(np.zeros(nz)), self._A, lo, hi, warm_starting=True,
-            verbose=False, polishing=False, eps_abs=1e-4, eps_rel=1e-4, max_iter=20000,
+            verbose=False, polishing=False, eps_abs=1e-3, eps_rel=1e-3, max_iter=4000,
         )  # fmt: skip
 
     def _constraints(self) -> tuple[FloatArray, list[tuple[str, float, float, float]]]:
@@ -195,7 +195,7 @@ class MpcLaw(ControlLaw):
         _spec("mpc.q_i", 1.0e-4, "1/(m s)^2", "mpc: weight on the integral of b_L - b_set, "
               "squared (the integral action)", (0.0, 1e12)),
         _spec("mpc.r_v", 0.05, "-", "mpc: weight on (force rate / 1 MN/s)^2", (1e-12, 1e12)),
-        _spec("mpc.slack_weight", 1.0e4, "-", "mpc: price of a speed or stroke overrun "
+        _spec("mpc.slack_weight", 100.0, "-", "mpc: price of a speed or stroke overrun "
               "(m/s or m; linear and squared)", (0.0, 1e12)),
         _spec("mpc.solve_every", 10, "-", "mpc: control periods per solve (the outer loop); "
               "between solves the force follows the plan's rate", (1, 100000)),
