@@ -4,8 +4,10 @@
 and writes the figure (:func:`main`). The problem and its derivation:
 :mod:`dcv_control.apps.frontier_lp` (the frontier, its linear-program cross-check and the
 curve over the force bound); the plant runs: :mod:`dcv_control.apps.frontier_response`;
-the figure: :mod:`dcv_control.apps.frontier_plot`. This module is the study's one import
-(its names are those of the three).
+the figure: :mod:`dcv_control.apps.frontier_plot`; the frontier with every crane limit
+(force, rate, speed, stroke: best |b_L(T)|, the smallest hold band after T, the earliest
+time a band can hold): :mod:`dcv_control.apps.frontier_limits`. This module is the
+study's one import (its names are those of the four).
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from dcv_control.apps.frontier_limits import LimitedFrontier
 from dcv_control.apps.frontier_lp import (
     NOTES_FRONTIER,
     FrontierCurve,
@@ -39,6 +42,7 @@ __all__ = [
     "FrontierArgumentError",
     "FrontierCurve",
     "FrontierResult",
+    "LimitedFrontier",
     "PulseResponse",
     "Scenario",
     "Schedule",
