@@ -39,6 +39,9 @@
       filter_omega_c: 0.0  # paper law: cut-off of the low-pass Omega (rad/s); 0 = automatic
       payload_setpoint: 0.0  # positioning law: payload position to hold (m); its positioning.*
                              # weights and its force bound u_max = 6.7e6 N are the law's defaults
+    setpoint:            # the placing laws' set point: setpoint.initial, then payload_setpoint
+      initial: 0.0       # the set point before move_at (m)
+      move_at: 0.0       # s after the law's first call; 0 = payload_setpoint from the start
     disturbance:
       enabled: true
       scale: per_mass    # per_mass: f/rho (eq:5.3) | literal: f added to z_t, w_t as printed (eq:x2-x3)
@@ -79,6 +82,11 @@
       rate: 10.0         # readings per second (Hz)
       position_std: 0.01 # position noise (m)
       velocity_std: 0.005  # velocity noise (m/s)
+    crane:               # the crane drive's limits, enforced by the plant (docs/crane.md); 0 = none
+      force_max: 0.0     # |applied force| (N); controller.saturation 0 takes it as the law's bound
+      force_rate_max: 0.0  # |d applied force / dt| (N/s)
+      speed_max: 0.0     # |crane velocity| (m/s)
+      stroke: 0.0        # |crane position - its position at the start| (m)
     system:
       file: ""           # a general system (params/systems/*.yaml) run by the nodes instead of the DCV; "" = the DCV
       cells: 0           # with file: grid cells N (0 = dt closest to 1 ms)

@@ -175,8 +175,9 @@ DEFAULTED_IF_MISSING: frozenset[str] = frozenset(
     }
 )
 #: Sections added after bags were recorded: a bag without them ran without what they
-#: configure (a sensor not in its ``sim.sensors``), so their defaults stand.
-DEFAULTED_SECTIONS: tuple[str, ...] = ("crane_state.", "moordyn.", "hydro.", "current.")
+#: configure (a sensor not in its ``sim.sensors``; no crane limits; the linear plant), so
+#: their defaults stand.
+DEFAULTED_SECTIONS: tuple[str, ...] = ("crane_state.", "crane.", "moordyn.", "hydro.", "current.")
 
 
 def _defaulted(name: str) -> bool:
