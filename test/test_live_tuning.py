@@ -53,6 +53,7 @@ def run(bag: Path) -> dict[str, Any]:
     from dcv_control.core.config import load_params_files, scenario_from_params
     from dcv_control.core.controller import Controller
     from dcv_control.core.model import Gains
+    from dcv_control.io import topics
     from dcv_control.io.recording import BagRecorder
     from dcv_control.ros.controller_node import ControllerNode
     from dcv_control.ros.observer_node import ObserverNode
@@ -70,7 +71,7 @@ def run(bag: Path) -> dict[str, Any]:
     context = Context()
     rclpy.init(context=context)
     params = [Parameter(k, value=v) for k, v in PARAMS.items()]
-    recorder = BagRecorder(bag)
+    recorder = BagRecorder(bag, topics=(*topics.ALL_TOPICS, *topics.VIZ_TOPICS))  # dcv-run's
     executor = SingleThreadedExecutor(context=context)
     results: dict[str, Any] = {}
     nodes: list[Node] = []
