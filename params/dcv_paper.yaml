@@ -69,13 +69,41 @@
       noise_seed: 2
       realtime_priority: 20  # realtime mode: SCHED_FIFO priority of the nodes (1-99; without root: a warning); 0 = off
       plant: linear      # plant backend: linear (the exact characteristic plant of the design model)
-      sensors: ""        # optional sensors besides the accelerometer, comma-separated: crane_state
+      sensors: ""        # optional sensors besides the accelerometer, comma-separated: crane_state, position_fix
     observer:
-      estimator: paper   # the state estimator: paper (the paper's delay-compensated observer)
+      estimator: paper   # the state estimator: paper (the paper's delay-compensated observer) | kalman (docs/sensing.md)
     crane_state:         # the crane_state sensor (sim.sensors: crane_state)
       rate: 10.0         # readings per second (Hz)
       position_std: 0.01 # position noise (m)
       velocity_std: 0.005  # velocity noise (m/s)
+    accelerometer:       # the payload accelerometer's errors (all 0.0: the ideal sensor, the paper's)
+      bias: 0.0          # constant bias (m/s^2)
+      bias_walk: 0.0     # bias random-walk density (m/s^2/sqrt(s))
+      noise_density: 0.0 # white-noise density (m/s^2/sqrt(Hz))
+      scale_factor: 0.0  # scale-factor error (-)
+      quantisation: 0.0  # resolution (m/s^2); 0 = none
+      dropout_rate: 0.0  # probability that a sample is lost
+    position_fix:        # the acoustic payload position fix (sim.sensors: position_fix)
+      mode: usbl         # usbl: std range_fraction x slant range | lbl: std sigma
+      range_fraction: 0.002  # usbl: std / slant range (-)
+      sigma: 0.2         # lbl: std (m)
+      period: 2.0        # time between fixes (s)
+      processing_time: 0.1   # latency beyond the acoustic travel slant / sound_speed (s)
+      sound_speed: 1500.0    # m/s
+      outlier_rate: 0.0  # probability that a fix is off by +-outlier_size
+      outlier_size: 30.0 # m
+      dropout_rate: 0.0  # probability that a fix is lost
+      outage_start: 0.0  # an outage: no fix taken in [start, start + duration) (s)
+      outage_duration: 0.0
+    kalman:              # observer.estimator: kalman, its model of the sensors
+      accel_noise_density: 2.0e-4  # m/s^2/sqrt(Hz)
+      bias_walk: 1.0e-5  # m/s^2/sqrt(s)
+      initial_position_std: 1.0   # m
+      initial_velocity_std: 0.01  # m/s
+      initial_bias_std: 0.05      # m/s^2
+      fix_std: 2.0       # std of a fix that states none (m)
+      gate_sigma: 4.0    # innovations beyond this many std are gated out; 0 = no gate
+      history: 5.0       # fixes older than this at arrival are refused as stale (s)
     system:
       file: ""           # a general system (params/systems/*.yaml) run by the nodes instead of the DCV; "" = the DCV
       cells: 0           # with file: grid cells N (0 = dt closest to 1 ms)

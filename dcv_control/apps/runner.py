@@ -153,7 +153,10 @@ def with_control(
 def build_loop(scenario: Scenario) -> ClosedLoop:
     """The scenario's law (``controller.law``) and, if it reads an estimate, its observer."""
     return ClosedLoop.for_law(
-        scenario.law, scenario.law_context(), estimator=scenario.observer.estimator
+        scenario.law,
+        scenario.law_context(),
+        estimator=scenario.observer.estimator,
+        estimator_values=scenario.estimator_values(),
     )
 
 
@@ -264,7 +267,7 @@ def _run_steps(
             series.force[k] = last_force
             break
         start = loop.period_start
-        U = loop.step(accel, arrived)
+        U = loop.step(accel if math.isfinite(accel) else None, arrived)  # NaN: lost
         est = loop.estimate
         if est is not None and k % decim == 0:
             series.observer_error.append(_estimate_error(est, truth))

@@ -39,10 +39,13 @@ from dcv_control.core.schema import (
     PLANT_PREFIX,
     PLANT_SCHEMA,
     SCHEMA,
+    AccelerometerConfig,
     CraneStateConfig,
     DisturbanceConfig,
     InitialConfig,
+    KalmanConfig,
     ObserverConfig,
+    PositionFixConfig,
     SimConfig,
     SystemConfig,
     defaults,
@@ -246,6 +249,12 @@ class Scenario:
     observer: ObserverConfig = field(default_factory=ObserverConfig)
     #: ``crane_state.*``: the crane state sensor's rate and noise
     crane_state: CraneStateConfig = field(default_factory=CraneStateConfig)
+    #: ``accelerometer.*``: the payload accelerometer's errors (all zero: ideal)
+    accelerometer: AccelerometerConfig = field(default_factory=AccelerometerConfig)
+    #: ``position_fix.*``: the acoustic position fix sensor
+    position_fix: PositionFixConfig = field(default_factory=PositionFixConfig)
+    #: ``kalman.*``: the kalman estimator's model of its sensors
+    kalman: KalmanConfig = field(default_factory=KalmanConfig)
     controller: Mapping[str, ParameterValue] = field(default_factory=lambda: defaults("controller"))
 
     @cached_property
@@ -281,7 +290,11 @@ class Scenario:
 
     def estimator_context(self) -> EstimatorContext:
         """What the scenario's estimator (``observer.estimator``) is designed from."""
-        return EstimatorContext(self.system, self.grid, self.gains)
+        return EstimatorContext(self.system, self.grid, self.gains, values=self.estimator_values())
+
+    def estimator_values(self) -> dict[str, ParameterValue]:
+        """The estimators' own parameters by dotted name (``kalman.*``)."""
+        return {f"kalman.{f.name}": getattr(self.kalman, f.name) for f in fields(KalmanConfig)}
 
     def law_context(self) -> LawContext:
         """What the scenario's law is designed from (:class:`LawContext`)."""
@@ -380,6 +393,9 @@ def scenario_from_params(
         general=_section("system", SystemConfig, params),
         observer=_section("observer", ObserverConfig, params),
         crane_state=_section("crane_state", CraneStateConfig, params),
+        accelerometer=_section("accelerometer", AccelerometerConfig, params),
+        position_fix=_section("position_fix", PositionFixConfig, params),
+        kalman=_section("kalman", KalmanConfig, params),
         controller={k: v for k, v in node_values.items() if SCHEMA[k].scope == "controller"},
     )
     check_scenario(scenario, validate_gains=validate and law_class(scenario.law).designs_on_gains)

@@ -32,10 +32,13 @@ __all__ = [
     "PLANT_PREFIX",
     "PLANT_SCHEMA",
     "SCHEMA",
+    "AccelerometerConfig",
     "CraneStateConfig",
     "DisturbanceConfig",
     "InitialConfig",
+    "KalmanConfig",
     "ObserverConfig",
+    "PositionFixConfig",
     "SimConfig",
     "SystemConfig",
     "defaults",
@@ -108,6 +111,50 @@ class CraneStateConfig:
 
 
 @dataclass(frozen=True)
+class AccelerometerConfig:
+    """Errors of the payload accelerometer, applied to every backend's channel (all zero:
+    the ideal sensor, bit for bit; ``dcv_plant_sim/core/sensors/accelerometer.py``)."""
+
+    bias: float = 0.0
+    bias_walk: float = 0.0
+    noise_density: float = 0.0
+    scale_factor: float = 0.0
+    quantisation: float = 0.0
+    dropout_rate: float = 0.0
+
+
+@dataclass(frozen=True)
+class PositionFixConfig:
+    """The acoustic payload position fix (``sim.sensors: position_fix``)."""
+
+    mode: str = "usbl"
+    range_fraction: float = 0.002
+    sigma: float = 0.2
+    period: float = 2.0
+    processing_time: float = 0.1
+    sound_speed: float = 1500.0
+    outlier_rate: float = 0.0
+    outlier_size: float = 30.0
+    dropout_rate: float = 0.0
+    outage_start: float = 0.0
+    outage_duration: float = 0.0
+
+
+@dataclass(frozen=True)
+class KalmanConfig:
+    """The fusion estimator's model of its sensors (``observer.estimator: kalman``)."""
+
+    accel_noise_density: float = 2.0e-4
+    bias_walk: float = 1.0e-5
+    initial_position_std: float = 1.0
+    initial_velocity_std: float = 0.01
+    initial_bias_std: float = 0.05
+    fix_std: float = 2.0
+    gate_sigma: float = 4.0
+    history: float = 5.0
+
+
+@dataclass(frozen=True)
 class ObserverConfig:
     """The state estimator every node and command builds (the estimator seam)."""
 
@@ -130,11 +177,61 @@ SECTIONS: dict[str, Any] = {
     "system": SystemConfig,
     "observer": ObserverConfig,
     "crane_state": CraneStateConfig,
+    "accelerometer": AccelerometerConfig,
+    "position_fix": PositionFixConfig,
+    "kalman": KalmanConfig,
 }
 
 _OBS: tuple[str, ...] = ("observer",)
 _CTL: tuple[str, ...] = ("controller",)
 _BOTH: tuple[str, ...] = ("observer", "controller")
+
+_FRACTION = (0.0, 1.0)
+_SENSING: tuple[
+    tuple[str, str, str, tuple[float, float] | None, tuple[str, ...] | None, tuple[str, ...]], ...
+] = (
+    ("accelerometer.bias", "m/s^2", "accelerometer: constant bias", _ANY, None, ()),
+    ("accelerometer.bias_walk", "m/s^2/sqrt(s)", "accelerometer: bias random-walk density",
+     _POS, None, ()),
+    ("accelerometer.noise_density", "m/s^2/sqrt(Hz)",
+     "accelerometer: white-noise density (std per sample = density / sqrt(dt))", _POS, None, ()),
+    ("accelerometer.scale_factor", "-", "accelerometer: scale-factor error (reading "
+     "(1 + scale_factor) a)", (-0.5, 0.5), None, ()),
+    ("accelerometer.quantisation", "m/s^2", "accelerometer: resolution (one LSB); 0 = none",
+     _POS, None, ()),
+    ("accelerometer.dropout_rate", "-", "accelerometer: probability that a sample is lost",
+     _FRACTION, None, ()),
+    ("position_fix.mode", "-", "usbl: std range_fraction x slant range; lbl: std sigma",
+     None, ("usbl", "lbl"), ()),
+    ("position_fix.range_fraction", "-", "usbl: fix std / slant range", _POS, None, ()),
+    ("position_fix.sigma", "m", "lbl: fix std", _POS, None, ()),
+    ("position_fix.period", "s", "time between fixes", (1.0e-3, INF), None, ()),
+    ("position_fix.processing_time", "s",
+     "latency beyond the acoustic travel (slant range / sound_speed)", _POS, None, ()),
+    ("position_fix.sound_speed", "m/s", "speed of sound in sea water", (1.0, INF), None, ()),
+    ("position_fix.outlier_rate", "-", "probability that a fix is an outlier", _FRACTION,
+     None, ()),
+    ("position_fix.outlier_size", "m", "an outlier is off by +-outlier_size", _POS, None, ()),
+    ("position_fix.dropout_rate", "-", "probability that a fix is lost", _FRACTION, None, ()),
+    ("position_fix.outage_start", "s", "start of an outage (no fix sampled)", _POS, None, ()),
+    ("position_fix.outage_duration", "s", "length of the outage; 0 = none", _POS, None, ()),
+    ("kalman.accel_noise_density", "m/s^2/sqrt(Hz)",
+     "kalman estimator: accelerometer white-noise density it assumes", _POS, None, ()),
+    ("kalman.bias_walk", "m/s^2/sqrt(s)", "kalman estimator: bias random-walk density it "
+     "assumes", _POS, None, ()),
+    ("kalman.initial_position_std", "m", "kalman estimator: std of b_L(0)", (1.0e-9, INF),
+     None, ()),
+    ("kalman.initial_velocity_std", "m/s", "kalman estimator: std of Y(0)", (1.0e-9, INF),
+     None, ()),
+    ("kalman.initial_bias_std", "m/s^2", "kalman estimator: std of the accelerometer bias",
+     (1.0e-9, INF), None, ()),
+    ("kalman.fix_std", "m", "kalman estimator: std of a position fix that states none",
+     (1.0e-9, INF), None, ()),
+    ("kalman.gate_sigma", "-", "kalman estimator: a fix whose innovation exceeds this many "
+     "standard deviations is gated out; 0 = no gate", (0.0, INF), None, ()),
+    ("kalman.history", "s", "kalman estimator: a fix older than this (at its arrival) is "
+     "refused as stale", (1.0e-3, 3600.0), None, ()),
+)  # fmt: skip
 
 # name, unit, description, bounds, choices, tunable: the parameters whose defaults are
 # stated elsewhere (Table 1, gains, sections)
@@ -250,7 +347,8 @@ _DESCRIBED: tuple[
         "observer.estimator",
         "-",
         "the state estimator (dcv_control/core/estimators, or a DCV_PLUGINS module's): "
-        "paper = the paper's delay-compensated observer",
+        "paper = the paper's delay-compensated observer; kalman = the paper's observer aided by "
+        "a Kalman filter fusing position fixes (docs/sensing.md)",
         None,
         None,
         (),
@@ -268,7 +366,7 @@ _DESCRIBED: tuple[
         "sim.sensors",
         "-",
         "optional sensors besides the payload accelerometer, comma-separated "
-        "(dcv_plant_sim/core/sensors): crane_state; empty = the accelerometer alone",
+        "(dcv_plant_sim/core/sensors): crane_state, position_fix; empty = the accelerometer alone",
         None,
         None,
         (),
@@ -276,6 +374,7 @@ _DESCRIBED: tuple[
     ("crane_state.rate", "Hz", "crane_state sensor: readings per second", (1.0e-3, INF), None, ()),
     ("crane_state.position_std", "m", "crane_state sensor: position noise std", _POS, None, ()),
     ("crane_state.velocity_std", "m/s", "crane_state sensor: velocity noise std", _POS, None, ()),
+    *_SENSING,
     (
         "system.file",
         "-",

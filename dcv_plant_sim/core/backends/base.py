@@ -12,10 +12,11 @@ the recorded batch) reads only this.
 
 from __future__ import annotations
 
+import functools
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,6 +24,7 @@ from numpy.typing import NDArray
 from dcv_control.core.config import Scenario
 from dcv_control.core.measurement import Measurement
 from dcv_plant_sim.core.sensors import make_sensors
+from dcv_plant_sim.core.sensors.accelerometer import AccelerometerModel
 from dcv_plant_sim.core.truth_view import PlantBackendError, TruthView
 
 __all__ = [
@@ -114,6 +116,39 @@ class PlantBackend(ABC):
         #: The optional sensors of ``sim.sensors`` (the accelerometer is :meth:`measurement`).
         self.sensors = make_sensors(self.scenario, self.dt)
         self._arrived: tuple[int, list[Measurement]] = (-1, [])
+        #: The accelerometer's errors (``accelerometer.*``), applied to :meth:`measurement`.
+        self.accelerometer = AccelerometerModel(self.scenario, self.dt)
+        self._sensed: tuple[int, float] = (-1, 0.0)
+        self._sensing = False
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """Wrap a backend's own :meth:`measurement` (the ideal channel) in the
+        accelerometer's errors: every backend, plugins included, gets them."""
+        super().__init_subclass__(**kwargs)
+        raw = cls.__dict__.get("measurement")
+        if raw is None or getattr(raw, "_with_errors", False):
+            return
+
+        @functools.wraps(raw)
+        def measurement(self: PlantBackend) -> float:
+            return self._sensed_sample(raw)
+
+        measurement._with_errors = True  # type: ignore[attr-defined]
+        cls.measurement = measurement  # type: ignore[method-assign]
+
+    def _sensed_sample(self, raw: Any) -> float:
+        """The ideal sample of ``raw`` with the accelerometer's errors, drawn once per step
+        (the same value on a second call at the same step); the identity when ideal."""
+        if not self.accelerometer.active or self._sensing:
+            return float(raw(self))
+        if self._sensed[0] != self.k:
+            self._sensing = True
+            try:
+                ideal = float(raw(self))
+            finally:
+                self._sensing = False
+            self._sensed = (self.k, self.accelerometer.apply(ideal))
+        return self._sensed[1]
 
     @property
     def t(self) -> float:

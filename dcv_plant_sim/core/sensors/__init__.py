@@ -19,6 +19,7 @@ __all__ = ["SENSORS", "Sensor", "make_sensors", "register_sensor", "sensor_names
 #: ``sim.sensors`` entry -> "module:Class" of its sensor.
 SENSORS: dict[str, str] = {
     "crane_state": "dcv_plant_sim.core.sensors.crane_state:CraneStateSensor",
+    "position_fix": "dcv_plant_sim.core.sensors.position_fix:PositionFixSensor",
 }
 
 
