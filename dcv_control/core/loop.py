@@ -19,7 +19,7 @@ paper's loop, a new force every step. Nothing here imports ROS or the plant.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -35,6 +35,7 @@ from dcv_control.core.laws import SAFE_FORCE, ControlLaw, LawContext, make_law
 from dcv_control.core.measurement import Measurement
 from dcv_control.core.model import PAPER_PAYLOAD_VELOCITY_AT_START
 from dcv_control.core.observer_estimate import Estimate
+from dcv_control.core.parameters import ParameterValue
 
 __all__ = ["NO_ESTIMATE", "ClosedLoop", "LoopCounts"]
 
@@ -100,6 +101,7 @@ class ClosedLoop:
         *,
         payload_velocity_at_start: float = PAPER_PAYLOAD_VELOCITY_AT_START,
         estimator: str = DEFAULT_ESTIMATOR,
+        estimator_values: Mapping[str, ParameterValue] | None = None,
     ) -> ClosedLoop:
         """Design the law ``name`` and, if it reads an estimate, the estimator ``estimator``
         (an integrated payload velocity starts at ``payload_velocity_at_start``, m/s)."""
@@ -111,6 +113,7 @@ class ClosedLoop:
                 context.grid,
                 context.gains,
                 payload_velocity_at_start=payload_velocity_at_start,
+                values=dict(estimator_values or {}),
             )
             observer = make_estimator(estimator, est_context)
         return cls(law, observer, context.period_steps)

@@ -44,6 +44,8 @@ class Estimate:
     z, w : (N+1,) Riemann variables on the nodes x_i = i / N (m/s).
     v : (n_delay+1,) delay line v^(1 + l / n_delay) = C1 Y^(t_k - l dt), l = 0..n_delay (m/s).
     wave_speed : c = sqrt(T0 / rho) (m/s), for the physical fields.
+    b_L_variance : variance of b_L_hat (m^2) from an estimator that keeps a covariance
+        (``kalman``); NaN when it states none (the paper's observer).
 
     Array layout of :meth:`as_array` (std_msgs/Float64MultiArray)::
 
@@ -60,6 +62,7 @@ class Estimate:
     w: FloatArray
     v: FloatArray
     wave_speed: float
+    b_L_variance: float = math.nan
 
     @property
     def u_t(self) -> FloatArray:

@@ -182,7 +182,13 @@ class ObserverNode(Node):
         """The estimator of ``observer.estimator`` (the paper's observer reads its kernels
         from the on-disk design cache: a warm start reads O(N) numbers)."""
         self.start_velocity = payload_velocity
-        context = EstimatorContext(self.scenario.system, self.grid, gains, payload_velocity)
+        context = EstimatorContext(
+            self.scenario.system,
+            self.grid,
+            gains,
+            payload_velocity,
+            self.scenario.estimator_values(),
+        )
         return make_estimator(self.scenario.observer.estimator, context)
 
     def step_of(self, t: float) -> int:

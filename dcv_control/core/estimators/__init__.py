@@ -29,6 +29,7 @@ __all__ = [
 #: ``observer.estimator`` value -> "module:Class" of its estimator.
 ESTIMATORS: dict[str, str] = {
     "paper": "dcv_control.core.observer:Observer",
+    "kalman": "dcv_control.core.estimators.kalman:KalmanEstimator",
 }
 DEFAULT_ESTIMATOR = "paper"
 
