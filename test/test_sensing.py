@@ -154,3 +154,52 @@ def test_accelerometer_alone_drifts_as_b_t2_over_2() -> None:
         k = round(t / sc.grid.dt)
         expected = b * (s.t[k] - tau) ** 2 / 2.0
         assert e[k] == pytest.approx(expected, rel=0.05), t
+
+
+def _sim_json(*args: str) -> tuple[int, str, str]:
+    import io
+    from contextlib import redirect_stderr, redirect_stdout
+
+    from dcv_control.apps.sim_cli import command
+
+    out, err = io.StringIO(), io.StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        try:
+            code = command(list(args))
+        except SystemExit as exc:  # argparse
+            code = int(exc.code or 0)
+    return code, out.getvalue(), err.getvalue()
+
+
+def test_seed_seeds_every_source_and_a_negative_seed_is_refused(tmp_path: Path) -> None:
+    """--seed S seeds the sensors too: without a disturbance two runs of one seed are
+    alike and another seed differs (the accelerometer's noise and walk, the fixes);
+    --seed -1: exit 2 naming --seed."""
+    import json
+
+    import yaml
+
+    params = tmp_path / "sensing.yaml"
+    body = {k.split(".")[0]: {} for k in COARSE}
+    for key, value in COARSE.items():
+        body[key.split(".")[0]][key.split(".")[1]] = value
+    body["accelerometer"] = {"noise_density": 1.0e-3, "bias_walk": 1.0e-4}
+    body["sim"] |= {"sensors": "position_fix"}
+    params.write_text(yaml.safe_dump({"/**": {"ros__parameters": body}}))
+    base = ("--params", str(PAPER), "--params", str(params), "--duration", "5.0", "--json")
+    runs = []
+    for seed in ("3", "3", "4"):
+        code, out, _ = _sim_json(*base, "--seed", seed, "--disturbance", "off")
+        assert code == 0
+        runs.append(json.loads(out))
+    keys = ("payload_displacement_final_m", "force_max_abs_N")
+    assert [runs[0][k] for k in keys] == [runs[1][k] for k in keys]
+    assert [runs[0][k] for k in keys] != [runs[2][k] for k in keys]
+    code, _, err = _sim_json(*base, "--seed", "-1")
+    assert code == 2 and "--seed = -1" in err
+
+
+def test_seed_sets_the_noise_seed_apart_from_the_disturbance_seed() -> None:
+    from dcv_control.apps.sim_cli import SEED_MAX, noise_seed_of
+
+    assert noise_seed_of(3) == 4 and noise_seed_of(SEED_MAX) == 0

@@ -27,7 +27,30 @@ from dcv_control.core.laws import law_class, law_names
 from dcv_control.core.model import ModelError
 from dcv_plant_sim.core.mismatch import plant_overrides_from_files, plant_scenario
 
-__all__ = ["command", "main", "plant_scenario_for"]
+__all__ = ["SEED_MAX", "command", "main", "noise_seed_of", "plant_scenario_for"]
+
+
+#: The largest seed (the schema's bound of disturbance.seed and sim.noise_seed).
+SEED_MAX = 2**31 - 1
+
+
+def noise_seed_of(seed: int) -> int:
+    """``sim.noise_seed`` for ``--seed seed``: seed + 1 (wrapping at :data:`SEED_MAX`), so
+    that the accelerometer's white noise (``default_rng(noise_seed)``) does not repeat the
+    disturbance's stream (``default_rng(seed)``); every sensor draws from
+    ``(noise_seed, crc32(its name))``."""
+    return (int(seed) + 1) % (SEED_MAX + 1)
+
+
+def _checked_seed(value: str) -> int:
+    """``--seed``: a whole number in [0, SEED_MAX] (argparse exits 2 naming it otherwise)."""
+    try:
+        seed = int(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--seed = {value!r} must be a whole number") from None
+    if not 0 <= seed <= SEED_MAX:
+        raise argparse.ArgumentTypeError(f"--seed = {seed} must lie in [0, {SEED_MAX}]")
+    return seed
 
 
 def _cli_adjust(args: argparse.Namespace) -> Callable[[Scenario], Scenario]:
@@ -40,6 +63,8 @@ def _cli_adjust(args: argparse.Namespace) -> Callable[[Scenario], Scenario]:
             dist = replace(dist, scale=args.disturbance)
         if args.seed is not None:
             dist = replace(dist, seed=args.seed)
+            sim = replace(scenario.sim, noise_seed=noise_seed_of(args.seed))
+            scenario = replace(scenario, sim=sim)
         scenario = replace(scenario, disturbance=dist)
         if args.payload_sign is not None:
             scenario = replace(scenario, payload_sign=args.payload_sign)
@@ -117,7 +142,12 @@ def command(argv: Sequence[str] | None = None) -> int:
         help="off; paper (as in the params file); or force the scale convention",
     )
     parser.add_argument("--payload-sign", choices=["paper", "passive"], default=None)
-    parser.add_argument("--seed", type=int, help="disturbance seed")
+    parser.add_argument(
+        "--seed",
+        type=_checked_seed,
+        help="seed of every random source: disturbance.seed = SEED, sim.noise_seed = SEED + 1 "
+        "(the accelerometer's noise and errors, every sensor's own stream)",
+    )
     parser.add_argument("--out", help="bag directory to create (must not exist)")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
     parser.add_argument(
