@@ -146,3 +146,24 @@ def test_without_fixes_and_bias_kalman_is_the_paper_observer() -> None:
     assert e2.b_L_hat == pytest.approx(e1.b_L_hat, abs=1e-9)
     assert e2.Y == pytest.approx(e1.Y, abs=1e-12)
     assert np.allclose(e2.z, e1.z, atol=1e-9) and np.allclose(e2.w, e1.w, atol=1e-9)
+
+
+def test_the_estimate_message_carries_the_variance_and_old_messages_decode() -> None:
+    from dcv_control.io import wire
+    from dcv_control.io.estimate_msg import estimate_from_message, estimate_message
+
+    sc = _scenario("nav_usbl")
+    est = make_estimator("kalman", sc.estimator_context())
+    e = est.update(0.0)
+    N, nd = sc.grid.N, sc.grid.n_delay
+    got = estimate_from_message(estimate_message(e), n_cells=N, n_delay=nd)
+    assert got.b_L_variance == e.b_L_variance > 0.0
+    paper = make_estimator("paper", sc.estimator_context()).update(0.0)
+    assert math.isnan(
+        estimate_from_message(estimate_message(paper), n_cells=N, n_delay=nd).b_L_variance
+    )
+    # a message recorded before the field was appended ends after v: NaN, the rest intact
+    data = estimate_message(e)
+    old = estimate_from_message(data[:-8], n_cells=N, n_delay=nd)
+    assert math.isnan(old.b_L_variance) and old.b_L_hat == e.b_L_hat
+    assert wire.decode_state(wire.ESTIMATE_TYPE, data).trailing == (e.b_L_variance,)

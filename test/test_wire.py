@@ -151,10 +151,11 @@ def _typed_cases() -> list[tuple[str, bytes, Callable[[], Any]]]:
     z, w, v = rng.normal(size=11), rng.normal(size=11), rng.normal(size=4)
     est = {"t": 0.25, "crane_velocity": 1.0, "payload_velocity": -2.0}
     est |= {"payload_displacement": 3.0, "z": z, "w": w, "v": v, "run_id": "ab"}
+    est |= {"payload_displacement_variance": 0.5}
     cases.append(
         (
             "estimate",
-            wire.estimate(0.25, 1.0, -2.0, 3.0, z, w, v, run_id="ab"),
+            wire.estimate(0.25, 1.0, -2.0, 3.0, z, w, v, run_id="ab", bL_variance=0.5),
             partial(state_msg, msgs.ObserverEstimate, "cable", est),
         )
     )

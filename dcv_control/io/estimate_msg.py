@@ -8,6 +8,7 @@ As a vector (the layout of old bags and of the readers, msg_docs/topics.md):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,11 +51,16 @@ class WireEstimate:
     w: FloatArray
     v: FloatArray
     run_id: str = ""
+    #: Var b_L^ (m^2); NaN: the estimator states none, or a message recorded before it
+    b_L_variance: float = math.nan
 
 
 def estimate_message(est: ObserverEstimateLike, run_id: str = "") -> bytes:
     """``ObserverEstimate`` CDR of an estimate (attributes t, X, Y, b_L_hat, z, w, v)."""
-    return wire.estimate(est.t, est.X, est.Y, est.b_L_hat, est.z, est.w, est.v, run_id=run_id)
+    variance = float(getattr(est, "b_L_variance", math.nan))
+    return wire.estimate(
+        est.t, est.X, est.Y, est.b_L_hat, est.z, est.w, est.v, run_id=run_id, bL_variance=variance
+    )
 
 
 def physical_message(est: ObserverEstimateLike, wave_speed: float) -> bytes:
@@ -93,7 +99,7 @@ def estimate_from_message(data: bytes | memoryview, *, n_cells: int, n_delay: in
             f"(N = {n_cells}, n_delay = {n_delay})"
         )
     t, X, Y, b_L = msg.scalars
-    return WireEstimate(t, X, Y, b_L, z, w, v, msg.run_id)
+    return WireEstimate(t, X, Y, b_L, z, w, v, msg.run_id, msg.trailing[0])
 
 
 def estimate_vector(est: ObserverEstimateLike) -> FloatArray:

@@ -184,10 +184,12 @@ class StateLayout:
     scalars: int
     arrays: int
     n_delay: bool
+    #: float64 fields after the arrays (appended later: NaN when a message has none)
+    trailing: int = 0
 
 
 STATE_LAYOUTS = {
-    ESTIMATE_TYPE: StateLayout(run_id=True, scalars=4, arrays=3, n_delay=True),
+    ESTIMATE_TYPE: StateLayout(run_id=True, scalars=4, arrays=3, n_delay=True, trailing=1),
     ESTIMATE_PHYSICAL_TYPE: StateLayout(run_id=False, scalars=4, arrays=3, n_delay=True),
     TRUTH_STATE_TYPE: StateLayout(run_id=False, scalars=5, arrays=2, n_delay=False),
 }
@@ -206,6 +208,9 @@ class StateMessage:
     run_id: str
     scalars: tuple[float, ...]
     arrays: tuple[FloatArray, ...]
+    #: the float64 fields after the arrays (NaN for those a message recorded before
+    #: they were appended does not carry)
+    trailing: tuple[float, ...] = ()
 
 
 def pack_state(
@@ -214,9 +219,11 @@ def pack_state(
     run_id: str,
     scalars: Sequence[float],
     arrays: Sequence[ArrayLike],
+    trailing: Sequence[float] = (),
 ) -> bytes:
     """A state message ``msgtype`` (:data:`STATE_LAYOUTS`): header stamped ``scalars[0]``
-    (``t``, s), the run id if the type has one, the float64 fields, the float64[] fields."""
+    (``t``, s), the run id if the type has one, the float64 fields, the float64[] fields,
+    the float64 fields after them (``trailing``, NaN for those not given)."""
     layout = STATE_LAYOUTS[msgtype]
     p = Packer()
     pack_header(p, seconds_to_ns(float(scalars[0])), frame_id)
@@ -225,6 +232,9 @@ def pack_state(
     p.f64s([float(x) for x in scalars])
     for arr in arrays:
         p.seq_f64(arr)
+    if layout.trailing:
+        tail = [float(x) for x in trailing][: layout.trailing]
+        p.f64s(tail + [math.nan] * (layout.trailing - len(tail)))
     return bytes(p.buf)
 
 
@@ -239,7 +249,15 @@ def decode_state(msgtype: str, data: bytes | memoryview) -> StateMessage:
     run_id = r.string() if layout.run_id else ""
     scalars = r.f64s(layout.scalars)
     arrays = tuple(r.seq_f64() for _ in range(layout.arrays))
-    return StateMessage(stamp, frame, run_id, scalars, arrays)
+    trailing: tuple[float, ...] = ()
+    if layout.trailing:
+        end = r.pos
+        r.align(8)
+        if len(r.data) <= end:  # recorded before the fields were appended
+            trailing = (math.nan,) * layout.trailing
+        else:
+            trailing = r.f64s(layout.trailing)
+    return StateMessage(stamp, frame, run_id, scalars, arrays, trailing)
 
 
 def truth_summary(values: ArrayLike, stamp_ns: int | None = None) -> bytes:
@@ -302,16 +320,19 @@ def estimate(
     v: ArrayLike,
     *,
     run_id: str = "",
+    bL_variance: float = math.nan,
 ) -> bytes:
     """/dcv/observer/state (``ObserverEstimate``) at ``t`` (s): X^, Y^ (m/s), b_L^ (m),
     z^, w^ (m/s, N+1 nodes each), delay line v^ (m/s, n_delay+1 cells); ``run_id`` of the
-    ``dcv-run`` system."""
+    ``dcv-run`` system; ``bL_variance`` Var b_L^ (m^2, NaN: the estimator states none)."""
     z_arr = np.asarray(z, dtype=np.float64).reshape(-1)
     w_arr = np.asarray(w, dtype=np.float64).reshape(-1)
     v_arr = np.asarray(v, dtype=np.float64).reshape(-1)
     if z_arr.size != w_arr.size or z_arr.size < 2 or v_arr.size < 1:
         raise WireError(f"estimate: z has {z_arr.size} nodes, w {w_arr.size}, v {v_arr.size}")
-    return pack_state(ESTIMATE_TYPE, CABLE_FRAME, run_id, (t, X, Y, bL), (z_arr, w_arr, v_arr))
+    return pack_state(
+        ESTIMATE_TYPE, CABLE_FRAME, run_id, (t, X, Y, bL), (z_arr, w_arr, v_arr), (bL_variance,)
+    )
 
 
 def estimate_physical(

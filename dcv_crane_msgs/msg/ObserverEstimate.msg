@@ -24,3 +24,8 @@ float64[] z
 float64[] w
 # v^(1 + i / n_delay), i = 0..n_delay (n_delay + 1 values, m/s).
 float64[] v
+
+# Var b_L^ (m^2) from an estimator that keeps a covariance (observer.estimator: kalman);
+# NaN: none (the paper's observer). Appended: a message recorded before it has none,
+# and decodes with NaN.
+float64 payload_displacement_variance
