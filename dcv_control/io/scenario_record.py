@@ -168,8 +168,9 @@ DEFAULTED_IF_MISSING: frozenset[str] = frozenset(
     }
 )
 #: Sections added after bags were recorded: a bag without them ran without what they
-#: configure (a sensor not in its ``sim.sensors``), so their defaults stand.
-DEFAULTED_SECTIONS: tuple[str, ...] = ("crane_state.",)
+#: configure (a sensor not in its ``sim.sensors``, the ideal accelerometer whose errors
+#: default to zero, an estimator it did not select), so their defaults stand.
+DEFAULTED_SECTIONS: tuple[str, ...] = ("crane_state.", "accelerometer.", "position_fix.", "kalman.")
 
 
 def _defaulted(name: str) -> bool:
