@@ -167,3 +167,28 @@ def test_the_estimate_message_carries_the_variance_and_old_messages_decode() -> 
     old = estimate_from_message(data[:-8], n_cells=N, n_delay=nd)
     assert math.isnan(old.b_L_variance) and old.b_L_hat == e.b_L_hat
     assert wire.decode_state(wire.ESTIMATE_TYPE, data).trailing == (e.b_L_variance,)
+
+
+def test_dcv_sim_bag_analysis_reports_the_estimate_error(tmp_path: Path) -> None:
+    """dcv-sim with nav_usbl records the fixes in the batches and the estimates;
+    dcv-analyze's summary gives the estimate error on [60 s, end] and the fixes."""
+    import yaml
+
+    from dcv_control.apps.run_summary import summarize
+    from dcv_control.apps.sim_cli import command
+    from dcv_control.io.recorded_run import load_run
+
+    coarse = tmp_path / "coarse.yaml"
+    body: dict[str, dict[str, object]] = {}
+    for key, value in COARSE.items():
+        section, name = key.split(".")
+        body.setdefault(section, {})[name] = value
+    coarse.write_text(yaml.safe_dump({"/**": {"ros__parameters": body}}))
+    nav = ROOT / "params" / "sensors" / "nav_usbl.yaml"
+    bag = tmp_path / "bag"
+    args = ["--params", str(PAPER), "--params", str(coarse), "--params", str(nav)]
+    assert command([*args, "--disturbance", "off", "--duration", "80.0", "--out", str(bag)]) == 0
+    summary = summarize(load_run(bag))
+    assert summary["position_fixes_received"] == pytest.approx(40, abs=1)
+    assert 0.0 < summary["estimate_error_rms_m"] <= 1.0
+    assert summary["estimate_error_rms_m"] <= summary["estimate_error_max_m"] <= 3.0

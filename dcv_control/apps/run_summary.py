@@ -34,6 +34,7 @@ __all__ = [
     "LOOP_KEYS",
     "completeness",
     "energy_decay_rate",
+    "estimate_error_of",
     "node_faults_of",
     "observer_error_final",
     "observer_scalar_errors",
@@ -168,7 +169,9 @@ def summarize(run: Run) -> dict[str, Any]:
     plant's batches: ``control_period_s``, ``real_time_factor`` (simulated over the
     plant's wall time between the first and the last batch: the loop without start-up),
     ``loop_latency_p50_s``, ``loop_latency_p99_s``, ``deadline_misses``; from
-    /diagnostics: ``node_faults`` (:func:`node_faults_of`).
+    /diagnostics: ``node_faults`` (:func:`node_faults_of`); of the estimate:
+    ``estimate_error_rms_m``, ``estimate_error_max_m``, ``position_fixes_received``
+    (:func:`estimate_error_of`).
     Unavailable values are None (JSON null; an offline bag has no wall time or latency).
 
     Raises
@@ -218,7 +221,32 @@ def summarize(run: Run) -> dict[str, Any]:
         "plant_params": plant_params_of(run),
         **_loop_summary(run.loop),
         "node_faults": node_faults_of(run),
+        **estimate_error_of(run),
         "topics": dict(run.counts),
+    }
+
+
+#: Start of the window of the estimate error (s): the fixes have had time to converge.
+ESTIMATE_ERROR_FROM_S = 60.0
+
+
+def estimate_error_of(run: Run) -> dict[str, float | int | None]:
+    """``estimate_error_rms_m`` and ``estimate_error_max_m``: RMS and max of
+    |b_L^ - b_L| (m) over the recorded estimates at t >= 60 s (b_L of the truth summary at
+    the estimate's step; None for a run shorter than 60 s or without estimates);
+    ``position_fixes_received``: the position fixes the plant's batches carried."""
+    t = run.column("t")
+    sel = run.estimate_t >= ESTIMATE_ERROR_FROM_S - 0.5 * SAME_STEP_S
+    rms = mx = None
+    if t.size > 1 and bool(np.any(sel)):
+        truth = np.interp(run.estimate_t[sel], t, run.column("payload_displacement"))
+        err = run.estimate_head[sel, 2] - truth
+        rms, mx = _f(np.sqrt(np.mean(err**2))), _f(np.max(np.abs(err)))
+    fixes = sum(m.sensor == "position_fix" for m in run.loop.measurements) if run.loop else 0
+    return {
+        "estimate_error_rms_m": rms,
+        "estimate_error_max_m": mx,
+        "position_fixes_received": int(fixes),
     }
 
 
