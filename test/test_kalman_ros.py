@@ -13,6 +13,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from dcv_control.ros.system import write_run_params
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -51,3 +53,26 @@ def test_nav_usbl_through_the_nodes_equals_dcv_sim(tmp_path: Path) -> None:
     keys = ("payload_displacement_final_m", "position_fixes_received", "force_max_abs_N")
     assert summaries[0]["position_fixes_received"] == 15
     assert [summaries[0][k] for k in keys] == [summaries[1][k] for k in keys]
+    fixes = [_fixes(bag) for bag in (offline, ros)]
+    assert len(fixes[0]) == 15
+    assert [f[1:] for f in fixes[0]] == [f[1:] for f in fixes[1]]  # stamps, values, variances
+    for log_ns, stamp_ns, x, var in fixes[0]:
+        # taken at the stamp, logged with the period it arrived in: 1000 m of water later
+        assert 0.6e9 < log_ns - stamp_ns < 1.0e9
+        assert abs(x) < 20.0 and var == pytest.approx(4.0, rel=0.01)
+
+
+def _fixes(bag: Path) -> list[tuple[int, int, float, float]]:
+    """(log time, header stamp (ns), b_L (m), variance (m^2)) of /dcv/payload/position_fix."""
+    from rosbags.highlevel import AnyReader
+
+    from dcv_control.io import wire
+
+    out = []
+    with AnyReader([bag], default_typestore=wire.typestore()) as reader:
+        conns = [c for c in reader.connections if c.topic == "/dcv/payload/position_fix"]
+        for conn, log_ns, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            out.append((log_ns, stamp, msg.pose.pose.position.x, msg.pose.covariance[0]))
+    return out

@@ -81,6 +81,8 @@ def test_old_layout_bag_analysed_as_the_typed_one(sim_bag: Path) -> None:
     old, new = _analyze_json(OLD_BAG), _analyze_json(sim_bag)
     old.pop("bag")
     new.pop("bag")
+    for name in ("/dcv/payload/position_fix", "/dcv/crane/odom"):  # topics added since
+        assert new["topics"].pop(name) == 0  # no such sensor in the scenario
     _assert_same_summary(old, new)
     assert old["steps"] == 51 and old["topics"][ACCEL_BATCH.name] == 26
 

@@ -11,6 +11,7 @@ import pytest
 
 from dcv_control.io import wire
 from dcv_control.io.topics import ALL_TOPICS, TRUTH_SUMMARY_LAYOUT
+from dcv_control.io.wire_sensors import odometry, pose_with_covariance
 
 HAVE_RCLPY = importlib.util.find_spec("rclpy") is not None
 STAMPS = [0, 1, 999_999_999, 1_000_000_000, 20_001_087_922]
@@ -440,6 +441,8 @@ def test_builder_for_every_topic() -> None:
         wire.TRUTH_STATE_TYPE: wire.truth_state(0, 0, 0, 0, 0, z, z),
         "diagnostic_msgs/msg/DiagnosticArray": wire.diagnostic_array(1, []),
         "rcl_interfaces/msg/ParameterEvent": wire.parameter_event(1, "/n"),
+        "geometry_msgs/msg/PoseWithCovarianceStamped": pose_with_covariance(1, 0.5, 4.0),
+        "nav_msgs/msg/Odometry": odometry(1, 0.1, 0.2, 1e-4, 2.5e-5),
     }
     ts = wire.typestore()
     for spec in ALL_TOPICS:

@@ -14,6 +14,7 @@ from dcv_control.core.measurement import Measurement
 from dcv_control.core.observer import Estimate
 from dcv_control.io import topics, wire
 from dcv_control.io.estimate_msg import estimate_message, physical_message
+from dcv_control.io.wire_sensors import sensor_messages
 from dcv_plant_sim.core.backends import TruthView
 from dcv_plant_sim.core.schedule import PeriodBatch
 from dcv_plant_sim.core.truth import truth_state_vector, truth_summary_vector
@@ -87,6 +88,8 @@ class StepRecorder:
             measurements=self.batch.take_measurements(),
         )
         self.bag.write(topics.ACCEL_BATCH, stamp, wire.accel_batch(batch))
+        for spec, _arrival, data in sensor_messages(batch.measurements):
+            self.bag.write(spec, stamp, data)  # logged with the period, as plant_sim sends
         self.bag.write(topics.TRUTH, stamp, wire.truth_summary(np.concatenate(rows), stamp))
 
     def step(

@@ -201,6 +201,30 @@ FAULT_COUNTERS: dict[str, tuple[str, ...]] = {
         "strangers",
     ),
 }
+POSITION_FIX = TopicSpec(
+    "/dcv/payload/position_fix",
+    "geometry_msgs/msg/PoseWithCovarianceStamped",
+    rate="per fix (sim.sensors: position_fix; position_fix.period, about 0.5 Hz)",
+    meaning=(
+        "acoustic fix of the payload (docs/sensing.md): pose.pose.position.x = b_L in m, "
+        "header.stamp = when it was taken; published (and logged) with the control period "
+        "in which it arrived, latency = slant range / sound speed + processing after the "
+        "stamp; covariance[0] its variance (m^2), the other "
+        "diagonal entries -1 (not measured); frame_id 'world'. The same reading rides in "
+        "/dcv/payload/accel_batch, the observer's input"
+    ),
+)
+CRANE_ODOM = TopicSpec(
+    "/dcv/crane/odom",
+    "nav_msgs/msg/Odometry",
+    rate="per reading (sim.sensors: crane_state; crane_state.rate, 10 Hz)",
+    meaning=(
+        "the crane's own position and velocity, published with the control period in "
+        "which it arrived: pose.pose.position.x = b0 in m, "
+        "twist.twist.linear.x = b0' in m/s, covariance[0] of each their variances, the "
+        "other diagonal entries -1; frame_id 'world', child_frame_id 'crane'"
+    ),
+)
 PARAMETER_EVENTS = TopicSpec(
     "/parameter_events",
     "rcl_interfaces/msg/ParameterEvent",
@@ -220,6 +244,8 @@ ALL_TOPICS: tuple[TopicSpec, ...] = (
     TRUTH_STATE,
     DIAGNOSTICS,
     PARAMETER_EVENTS,
+    POSITION_FIX,
+    CRANE_ODOM,
 )
 
 GENERAL_BATCH = TopicSpec(

@@ -8,7 +8,8 @@ from __future__ import annotations
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
+from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.context import Context
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -34,6 +35,8 @@ MESSAGE_CLASSES: dict[str, Any] = {
     "rosgraph_msgs/msg/Clock": Clock,
     "sensor_msgs/msg/Imu": Imu,
     "geometry_msgs/msg/WrenchStamped": WrenchStamped,
+    "geometry_msgs/msg/PoseWithCovarianceStamped": PoseWithCovarianceStamped,
+    "nav_msgs/msg/Odometry": Odometry,
     "diagnostic_msgs/msg/DiagnosticArray": DiagnosticArray,
     "rcl_interfaces/msg/ParameterEvent": ParameterEvent,
     **interfaces.MESSAGE_CLASSES,

@@ -67,7 +67,8 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
+from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.context import Context
 from rclpy.node import Node
@@ -75,6 +76,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from dcv_control.io import topics, wire
+from dcv_control.io.wire_sensors import sensor_messages
 from dcv_control.ros.interfaces import AccelBatch, TruthState, TruthSummary
 from dcv_control.ros.ros_io import (
     RateMeter,
@@ -156,6 +158,12 @@ class PlantSimNode(Node):
         self.pub_diag = self.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS.ros_name, qos_of(topics.DIAGNOSTICS)
         )
+        # the sensors' readings in standard messages (the batch carries them too)
+        self.pub_sensors = {
+            spec.name: self.create_publisher(cls, spec.ros_name, qos_of(spec))
+            for spec, cls in ((topics.POSITION_FIX, PoseWithCovarianceStamped),
+                              (topics.CRANE_ODOM, Odometry))
+        }  # fmt: skip
         self.sub_force = self.create_subscription(
             WrenchStamped, topics.FORCE.ros_name, self.on_force, qos_of(topics.FORCE), raw=True
         )
@@ -353,6 +361,7 @@ class PlantSimNode(Node):
         self.pub_clock.publish(wire.clock(wire.seconds_to_ns(t)))
         ks, samples, kf, forces, rows = self.batch.flush()
         now = time.monotonic()
+        arrived = self.batch.take_measurements()
         batch = wire.AccelBatch(
             ks,
             tuple(samples),
@@ -364,10 +373,12 @@ class PlantSimNode(Node):
             now - self._wall0,
             wire.seconds_to_ns(t),
             self.run_id,
-            self.batch.take_measurements(),
+            arrived,
         )
         self._batch_latency = math.nan
         self.pub_batch.publish(wire.accel_batch(batch))
+        for spec, _arrival, data in sensor_messages(arrived):
+            self.pub_sensors[spec.name].publish(data)
         if samples:
             self.schedule.published(ks + len(samples) - 1, now)
         self.pub_truth.publish(wire.truth_summary(np.concatenate(rows), wire.seconds_to_ns(t)))
