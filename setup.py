@@ -17,6 +17,7 @@ CONSOLE_SCRIPTS = [
     "dcv-replay = dcv_control.apps.replay:main",
     "dcv-constants = dcv_control.apps.constants_table:main",
     "dcv-sweep = dcv_control.apps.sweep:main",
+    "dcv-plant-check = dcv_control.apps.plant_check:main",
 ]
 
 # The hot loops compiled ahead of time (dcv_control/core/_native.c; dcv_control.core.jit
@@ -42,6 +43,7 @@ setup(
         (f"share/{PACKAGE}/params", glob("params/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
         (f"share/{PACKAGE}/msg_docs", glob("msg_docs/*.md")),
+        (f"share/{PACKAGE}/foxglove", glob("foxglove/*.json")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

@@ -12,7 +12,7 @@ import pytest
 
 from dcv_control.apps.sensing_study import run_sensing
 from dcv_control.core.config import load_params_files, scenario_from_params
-from dcv_control.core.schema import AccelerometerConfig, PositionFixConfig
+from dcv_control.core.schema_sensing import AccelerometerConfig, PositionFixConfig
 from dcv_plant_sim.core.backends.linear import LinearPlant
 from dcv_plant_sim.core.sensors.position_fix import PositionFixSensor
 

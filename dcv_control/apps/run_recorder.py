@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -12,7 +13,7 @@ from dcv_control.core.config import Scenario
 from dcv_control.core.loop import ClosedLoop
 from dcv_control.core.measurement import Measurement
 from dcv_control.core.observer import Estimate
-from dcv_control.io import topics, wire
+from dcv_control.io import markers, topics, wire
 from dcv_control.io.estimate_msg import estimate_message, physical_message
 from dcv_control.io.wire_sensors import sensor_messages
 from dcv_plant_sim.core.backends import TruthView
@@ -44,7 +45,9 @@ class StepRecorder:
 
         custom = scenario_custom_data(scenario, source="dcv-sim", plant=plant)
         custom |= completeness_data(False, 0.0, n_steps * scenario.grid.dt)
-        self.bag = BagRecorder(out, custom_data=custom | (extra or {}))
+        recorded = (*topics.ALL_TOPICS, *topics.VIZ_TOPICS)
+        self.bag = BagRecorder(out, recorded, custom_data=custom | (extra or {}))
+        self.cable = markers.CableScene.of(scenario, plant)
         self.scenario = scenario
         self.decim = scenario.sim.truth_decimation
         self.estimate_every = self.decim
@@ -74,6 +77,11 @@ class StepRecorder:
         if k % self.decim == 0:
             state = truth_state_vector(plant)
             self.bag.write(topics.TRUTH_STATE, stamp, _truth_state_bytes(state))
+        if self.cable.due(k):  # a backend without an ocean current has none (NaN)
+            p, current = plant, float(getattr(plant, "current", math.nan))
+            cable, tf = self.cable.truth(stamp, p.z, p.w, p.b0, p.b_L, current)
+            self.bag.write(topics.TRUTH_CABLE, stamp, cable)
+            self.bag.write(topics.TF, stamp, tf)
         if not flush:
             return
         self.bag.write(topics.CLOCK, stamp, wire.clock(stamp))
@@ -124,6 +132,9 @@ class StepRecorder:
         if k % self.decim == 0:
             data = physical_message(est, self.scenario.constants.wave_speed)
             self.bag.write(topics.ESTIMATE_PHYSICAL, stamp, data)
+        if self.cable.due(k):
+            cable = self.cable.estimate(stamp, est.z, est.w, est.b_L_hat)
+            self.bag.write(topics.ESTIMATE_CABLE, stamp, cable)
 
     def recorded(self) -> int:
         """Messages written so far."""

@@ -19,6 +19,7 @@ from typing import Any, cast
 import yaml
 
 from dcv_control.core import design_cache
+from dcv_control.core.crane_limits import CraneLimits
 from dcv_control.core.estimators import EstimatorContext, estimator_class
 from dcv_control.core.grid import CharacteristicGrid, characteristic_grid, period_steps
 from dcv_control.core.laws import LawContext, law_class
@@ -40,18 +41,18 @@ from dcv_control.core.schema import (
     PLANT_SCHEMA,
     SCHEMA,
     SECTIONS,
-    AccelerometerConfig,
     CraneStateConfig,
     DisturbanceConfig,
     InitialConfig,
-    KalmanConfig,
     ObserverConfig,
-    PositionFixConfig,
     SimConfig,
     SystemConfig,
+    VizConfig,
     defaults,
     scope_names,
 )
+from dcv_control.core.schema_plant import CurrentConfig, HydroConfig, MoorDynConfig
+from dcv_control.core.schema_sensing import AccelerometerConfig, KalmanConfig, PositionFixConfig
 
 __all__ = [
     "NODE_PARAMETERS",
@@ -232,6 +233,11 @@ SCENARIO_SECTIONS: dict[str, str] = {
     "system": "general",
     "observer": "observer",
     "crane_state": "crane_state",
+    "viz": "viz",
+    "moordyn": "moordyn",
+    "hydro": "hydro",
+    "current": "current",
+    "crane": "crane",
     "accelerometer": "accelerometer",
     "position_fix": "position_fix",
     "kalman": "kalman",
@@ -260,10 +266,18 @@ class Scenario:
     sim: SimConfig = field(default_factory=SimConfig)
     #: ``system.*``: a general system file the nodes run instead of the DCV ('' = none)
     general: SystemConfig = field(default_factory=SystemConfig)
+    #: ``viz.*``: the cable as shapes (docs/visualisation.md)
+    viz: VizConfig = field(default_factory=VizConfig)
+    #: ``moordyn.*``, ``hydro.*``, ``current.*``: the MoorDyn plant's (sim.plant: moordyn)
+    moordyn: MoorDynConfig = field(default_factory=MoorDynConfig)
+    hydro: HydroConfig = field(default_factory=HydroConfig)
+    current: CurrentConfig = field(default_factory=CurrentConfig)
     #: ``observer.estimator``: the estimator seam's choice
     observer: ObserverConfig = field(default_factory=ObserverConfig)
     #: ``crane_state.*``: the crane state sensor's rate and noise
     crane_state: CraneStateConfig = field(default_factory=CraneStateConfig)
+    #: ``crane.*``: the crane drive's limits (force, rate, speed, stroke; 0 = none)
+    crane: CraneLimits = field(default_factory=CraneLimits)
     #: ``accelerometer.*``: the payload accelerometer's errors (all zero: ideal)
     accelerometer: AccelerometerConfig = field(default_factory=AccelerometerConfig)
     #: ``position_fix.*``: the acoustic position fix sensor
@@ -314,7 +328,12 @@ class Scenario:
     def law_context(self) -> LawContext:
         """What the scenario's law is designed from (:class:`LawContext`)."""
         return LawContext(
-            self.system, self.grid, self.gains, self.controller, period_steps=self.period_steps
+            self.system,
+            self.grid,
+            self.gains,
+            self.controller,
+            period_steps=self.period_steps,
+            crane=self.crane,
         )
 
     def with_law(self, law: str, values: Mapping[str, ParameterValue] | None = None) -> Scenario:

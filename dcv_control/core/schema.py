@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
+from dcv_control.core.crane_limits import CraneLimits
 from dcv_control.core.laws import DEFAULT_LAW, law_names, law_parameters
 from dcv_control.core.model import (
     DEFAULT_GAINS,
@@ -27,20 +28,29 @@ from dcv_control.core.model import (
     PhysicalParameters,
 )
 from dcv_control.core.parameters import ParameterSpec, ParameterValue, Scope
+from dcv_control.core.schema_plant import (
+    PLANT_DESCRIBED,
+    PLANT_SECTIONS,
+    CurrentConfig,
+    HydroConfig,
+    MoorDynConfig,
+)
+from dcv_control.core.schema_sensing import SENSING_DESCRIBED, SENSING_SECTIONS
 
 __all__ = [
     "PLANT_PREFIX",
     "PLANT_SCHEMA",
     "SCHEMA",
-    "AccelerometerConfig",
     "CraneStateConfig",
+    "CurrentConfig",
     "DisturbanceConfig",
+    "HydroConfig",
     "InitialConfig",
-    "KalmanConfig",
+    "MoorDynConfig",
     "ObserverConfig",
-    "PositionFixConfig",
     "SimConfig",
     "SystemConfig",
+    "VizConfig",
     "defaults",
     "parameters_markdown",
     "plant_parameter_names",
@@ -81,6 +91,7 @@ class InitialConfig:
     w_amplitude: float = 4.0
     b0: float = 0.0
     bL: float = 0.0
+    settled: bool = False
 
 
 @dataclass(frozen=True)
@@ -111,50 +122,6 @@ class CraneStateConfig:
 
 
 @dataclass(frozen=True)
-class AccelerometerConfig:
-    """Errors of the payload accelerometer, applied to every backend's channel (all zero:
-    the ideal sensor, bit for bit; ``dcv_plant_sim/core/sensors/accelerometer.py``)."""
-
-    bias: float = 0.0
-    bias_walk: float = 0.0
-    noise_density: float = 0.0
-    scale_factor: float = 0.0
-    quantisation: float = 0.0
-    dropout_rate: float = 0.0
-
-
-@dataclass(frozen=True)
-class PositionFixConfig:
-    """The acoustic payload position fix (``sim.sensors: position_fix``)."""
-
-    mode: str = "usbl"
-    range_fraction: float = 0.002
-    sigma: float = 0.2
-    period: float = 2.0
-    processing_time: float = 0.1
-    sound_speed: float = 1500.0
-    outlier_rate: float = 0.0
-    outlier_size: float = 30.0
-    dropout_rate: float = 0.0
-    outage_start: float = 0.0
-    outage_duration: float = 0.0
-
-
-@dataclass(frozen=True)
-class KalmanConfig:
-    """The fusion estimator's model of its sensors (``observer.estimator: kalman``)."""
-
-    accel_noise_density: float = 2.0e-4
-    bias_walk: float = 1.0e-5
-    initial_position_std: float = 1.0
-    initial_velocity_std: float = 0.01
-    initial_bias_std: float = 0.05
-    fix_std: float = 2.0
-    gate_sigma: float = 4.0
-    history: float = 5.0
-
-
-@dataclass(frozen=True)
 class ObserverConfig:
     """The state estimator every node and command builds (the estimator seam)."""
 
@@ -169,69 +136,32 @@ class SystemConfig:
     cells: int = 0
 
 
+@dataclass(frozen=True)
+class VizConfig:
+    """The cable as shapes (``docs/visualisation.md``): not part of the physics."""
+
+    lateral_scale: float = 20.0
+    rate: float = 10.0
+    live_port: int = 0
+
+
 #: Sections of the scenario stated by a dataclass above.
 SECTIONS: dict[str, Any] = {
     "disturbance": DisturbanceConfig,
     "initial": InitialConfig,
     "sim": SimConfig,
     "system": SystemConfig,
+    "viz": VizConfig,
+    **PLANT_SECTIONS,
     "observer": ObserverConfig,
     "crane_state": CraneStateConfig,
-    "accelerometer": AccelerometerConfig,
-    "position_fix": PositionFixConfig,
-    "kalman": KalmanConfig,
+    "crane": CraneLimits,
+    **SENSING_SECTIONS,
 }
 
 _OBS: tuple[str, ...] = ("observer",)
 _CTL: tuple[str, ...] = ("controller",)
 _BOTH: tuple[str, ...] = ("observer", "controller")
-
-_FRACTION = (0.0, 1.0)
-_SENSING: tuple[
-    tuple[str, str, str, tuple[float, float] | None, tuple[str, ...] | None, tuple[str, ...]], ...
-] = (
-    ("accelerometer.bias", "m/s^2", "accelerometer: constant bias", _ANY, None, ()),
-    ("accelerometer.bias_walk", "m/s^2/sqrt(s)", "accelerometer: bias random-walk density",
-     _POS, None, ()),
-    ("accelerometer.noise_density", "m/s^2/sqrt(Hz)",
-     "accelerometer: white-noise density (std per sample = density / sqrt(dt))", _POS, None, ()),
-    ("accelerometer.scale_factor", "-", "accelerometer: scale-factor error (reading "
-     "(1 + scale_factor) a)", (-0.5, 0.5), None, ()),
-    ("accelerometer.quantisation", "m/s^2", "accelerometer: resolution (one LSB); 0 = none",
-     _POS, None, ()),
-    ("accelerometer.dropout_rate", "-", "accelerometer: probability that a sample is lost",
-     _FRACTION, None, ()),
-    ("position_fix.mode", "-", "usbl: std range_fraction x slant range; lbl: std sigma",
-     None, ("usbl", "lbl"), ()),
-    ("position_fix.range_fraction", "-", "usbl: fix std / slant range", _POS, None, ()),
-    ("position_fix.sigma", "m", "lbl: fix std", _POS, None, ()),
-    ("position_fix.period", "s", "time between fixes", (1.0e-3, INF), None, ()),
-    ("position_fix.processing_time", "s",
-     "latency beyond the acoustic travel (slant range / sound_speed)", _POS, None, ()),
-    ("position_fix.sound_speed", "m/s", "speed of sound in sea water", (1.0, INF), None, ()),
-    ("position_fix.outlier_rate", "-", "probability that a fix is an outlier", _FRACTION,
-     None, ()),
-    ("position_fix.outlier_size", "m", "an outlier is off by +-outlier_size", _POS, None, ()),
-    ("position_fix.dropout_rate", "-", "probability that a fix is lost", _FRACTION, None, ()),
-    ("position_fix.outage_start", "s", "start of an outage (no fix sampled)", _POS, None, ()),
-    ("position_fix.outage_duration", "s", "length of the outage; 0 = none", _POS, None, ()),
-    ("kalman.accel_noise_density", "m/s^2/sqrt(Hz)",
-     "kalman estimator: accelerometer white-noise density it assumes", _POS, None, ()),
-    ("kalman.bias_walk", "m/s^2/sqrt(s)", "kalman estimator: bias random-walk density it "
-     "assumes", _POS, None, ()),
-    ("kalman.initial_position_std", "m", "kalman estimator: std of b_L(0)", (1.0e-9, INF),
-     None, ()),
-    ("kalman.initial_velocity_std", "m/s", "kalman estimator: std of Y(0)", (1.0e-9, INF),
-     None, ()),
-    ("kalman.initial_bias_std", "m/s^2", "kalman estimator: std of the accelerometer bias",
-     (1.0e-9, INF), None, ()),
-    ("kalman.fix_std", "m", "kalman estimator: std of a position fix that states none",
-     (1.0e-9, INF), None, ()),
-    ("kalman.gate_sigma", "-", "kalman estimator: a fix whose innovation exceeds this many "
-     "standard deviations is gated out; 0 = no gate", (0.0, INF), None, ()),
-    ("kalman.history", "s", "kalman estimator: a fix older than this (at its arrival) is "
-     "refused as stale", (1.0e-3, 3600.0), None, ()),
-)  # fmt: skip
 
 # name, unit, description, bounds, choices, tunable: the parameters whose defaults are
 # stated elsewhere (Table 1, gains, sections)
@@ -251,6 +181,24 @@ _DESCRIBED: tuple[
     ("model.d_L", "N s/m", "payload damping", _POS, None, ()),
     ("model.d0", "N s/m", "crane damping", _POS, None, ()),
     ("model.rho_s", "kg/m^3", "seawater density", _POS, None, ()),
+    (
+        "model.added_mass",
+        "-",
+        "the cable's added-mass coefficient in the design model: lateral inertia rho + "
+        "added_mass rho_s pi R_D^2 / 4 per length, tension unchanged (0 = the paper)",
+        (0.0, 100.0),
+        None,
+        (),
+    ),
+    (
+        "model.payload_added_mass",
+        "-",
+        "the payload's added-mass coefficient in the design model: lateral inertia ML + "
+        "payload_added_mass rho_s pi/4 D_c^2 h_c, tension unchanged (0 = the paper)",
+        (0.0, 100.0),
+        None,
+        (),
+    ),
     ("gains.L0", "1/s", "observer gain at the crane ODE, Abar0 = A0 - L0 C0", None, None, _BOTH),
     ("gains.L1", "1/s", "observer gain at the payload ODE, Abar1 = A1 - L1 C1", None, None, _BOTH),
     ("gains.F0", "N s/m", "paper-law gain on Z^, Ahat0 = A0 - B0 F0", None, None, _CTL),
@@ -280,6 +228,17 @@ _DESCRIBED: tuple[
     ("initial.w_amplitude", "m/s", "w(x, 0) = w_amplitude cos(pi x / L)", None, None, ()),
     ("initial.b0", "m", "initial crane displacement", None, None, ()),
     ("initial.bL", "m", "initial payload displacement", None, None, ()),
+    (
+        "initial.settled",
+        "-",
+        "sim.plant moordyn: start at rest in the static equilibrium of the current, the "
+        "payload at initial.bL and the crane upstream by the offset (a damped settling run, "
+        "cached); the z, w amplitudes are then not used; the linear plant has no current "
+        "and ignores it",
+        None,
+        None,
+        (),
+    ),
     (
         "sim.dt",
         "s",
@@ -347,8 +306,7 @@ _DESCRIBED: tuple[
         "observer.estimator",
         "-",
         "the state estimator (dcv_control/core/estimators, or a DCV_PLUGINS module's): "
-        "paper = the paper's delay-compensated observer; kalman = the paper's observer aided by "
-        "a Kalman filter fusing position fixes (docs/sensing.md)",
+        "paper = the paper's delay-compensated observer; kalman = with fixes (docs/sensing.md)",
         None,
         None,
         (),
@@ -374,7 +332,41 @@ _DESCRIBED: tuple[
     ("crane_state.rate", "Hz", "crane_state sensor: readings per second", (1.0e-3, INF), None, ()),
     ("crane_state.position_std", "m", "crane_state sensor: position noise std", _POS, None, ()),
     ("crane_state.velocity_std", "m/s", "crane_state sensor: velocity noise std", _POS, None, ()),
-    *_SENSING,
+    (
+        "crane.force_max",
+        "N",
+        "crane drive: |applied force| <= value (the plant clips it); the laws' "
+        "controller.saturation defaults to it; 0 = no limit",
+        _POS,
+        None,
+        (),
+    ),
+    (
+        "crane.force_rate_max",
+        "N/s",
+        "crane drive: |change of the applied force| <= value dt per model step; 0 = no limit",
+        _POS,
+        None,
+        (),
+    ),
+    (
+        "crane.speed_max",
+        "m/s",
+        "crane drive: |crane velocity| <= value (the drive reduces its force, docs/crane.md); "
+        "0 = no limit",
+        _POS,
+        None,
+        (),
+    ),
+    (
+        "crane.stroke",
+        "m",
+        "crane drive: |crane position - its position at the run's start| <= value (the "
+        "drive brakes into the stroke end and holds the crane there); 0 = no limit",
+        _POS,
+        None,
+        (),
+    ),
     (
         "system.file",
         "-",
@@ -391,6 +383,35 @@ _DESCRIBED: tuple[
         "with system.file: grid cells N of the general system (dt = 1/(N q1)); 0 = dt "
         "closest to 1 ms",
         (0, 100000),
+        None,
+        (),
+    ),
+    (
+        "viz.lateral_scale",
+        "-",
+        "/dcv/truth/cable, /dcv/estimate/cable, /tf and dcv-analyze --animate: lateral "
+        "displacements drawn multiplied by this (depths at true scale; recorded in the bag "
+        "and in each MarkerArray's label)",
+        (1.0e-3, 1.0e6),
+        None,
+        (),
+    ),
+    (
+        "viz.rate",
+        "Hz",
+        "rate of the cable topics in simulation time (rounded to whole control periods); "
+        "0 = no cable topics",
+        (0.0, 1000.0),
+        None,
+        (),
+    ),
+    (
+        "viz.live_port",
+        "-",
+        "plant_sim and observer: stream their topics on a Foxglove WebSocket server on "
+        "localhost at this port (plant_sim) and this port + 1 (observer); dcv-run --live "
+        "serves every topic on one port instead; 0 = off",
+        (0, 65534),
         None,
         (),
     ),
@@ -411,7 +432,10 @@ _OTHER: tuple[ParameterSpec, ...] = (
     ParameterSpec("controller.law", DEFAULT_LAW, "-",
                   "the crane force law (see docs/architecture.md): " + ", ".join(law_names()),
                   choices=law_names(), scope="controller"),
-    ParameterSpec("controller.saturation", 0.0, "N", "force saturation |U| <= value; 0 = off",
+    ParameterSpec("controller.saturation", 0.0, "N",
+                  "the law's own command bound |U| <= value (the plant's drive enforces "
+                  "crane.force_max on the applied force); 0 = crane.force_max (off if that "
+                  "is 0 too)",
                   bounds=_POS, scope="controller", tunable=_CTL),
     ParameterSpec("controller.autostart", True, "-",
                   "the managed (lifecycle) controller configures and activates itself at "
@@ -444,9 +468,10 @@ def _stated_default(name: str) -> ParameterValue:
 
 
 def _build() -> dict[str, ParameterSpec]:
+    described = (*_DESCRIBED, *PLANT_DESCRIBED, *SENSING_DESCRIBED)
     specs = [
         ParameterSpec(name, _stated_default(name), unit, text, bounds, choices, "scenario", tun)
-        for name, unit, text, bounds, choices, tun in _DESCRIBED
+        for name, unit, text, bounds, choices, tun in described
     ]
     specs += [*_OTHER, *law_parameters()]
     out: dict[str, ParameterSpec] = {}
@@ -472,7 +497,13 @@ SCHEMA: dict[str, ParameterSpec] = _build()
 PLANT_PREFIX = "plant."
 #: What the plant reads, so what a plant of its own may differ in: its physics, delay,
 #: disturbance, initial data, its step (its own grid) and its accelerometer noise.
-_PLANT_SECTIONS = ("model.", "delay.", "disturbance.", "initial.")
+_PLANT_SECTIONS = (
+    "model.",
+    "delay.",
+    "disturbance.",
+    "initial.",
+    *(f"{section}." for section in PLANT_SECTIONS),
+)
 _PLANT_SIM = ("sim.dt", "sim.measurement_noise_std", "sim.noise_seed")
 
 

@@ -154,8 +154,9 @@ def parse_value(name: str, text: str, default: Any, where: str) -> Any:
 
 
 #: Parameters added after bags were recorded whose default is what those bags ran: the
-#: nodes' start-up coordination (no number of a run) and ``sim.plant`` (every earlier bag
-#: ran the linear plant). A bag without them takes their defaults.
+#: nodes' start-up coordination (no number of a run), ``viz.*`` (drawing only) and
+#: ``sim.plant`` (every earlier bag ran the linear plant). A bag without them takes their
+#: defaults.
 DEFAULTED_IF_MISSING: frozenset[str] = frozenset(
     {
         "sim.recorders",
@@ -165,12 +166,28 @@ DEFAULTED_IF_MISSING: frozenset[str] = frozenset(
         "system.file",
         "system.cells",
         "observer.estimator",
+        "viz.lateral_scale",
+        "viz.rate",
+        "viz.live_port",
+        "initial.settled",
+        "model.added_mass",
+        "model.payload_added_mass",
     }
 )
 #: Sections added after bags were recorded: a bag without them ran without what they
-#: configure (a sensor not in its ``sim.sensors``, the ideal accelerometer whose errors
-#: default to zero, an estimator it did not select), so their defaults stand.
-DEFAULTED_SECTIONS: tuple[str, ...] = ("crane_state.", "accelerometer.", "position_fix.", "kalman.")
+#: configure (a sensor not in its ``sim.sensors``; no crane limits; the linear plant; the ideal
+#: accelerometer, whose errors default to zero; an estimator it did not select), so
+#: their defaults stand.
+DEFAULTED_SECTIONS: tuple[str, ...] = (
+    "crane_state.",
+    "crane.",
+    "moordyn.",
+    "hydro.",
+    "current.",
+    "accelerometer.",
+    "position_fix.",
+    "kalman.",
+)
 
 
 def _defaulted(name: str) -> bool:

@@ -15,76 +15,19 @@ create their publishers and subscriptions with ``TopicSpec.ros_name``: relative
 (``dcv/crane/force``), so ROS resolves it in the node's namespace and applies remapping,
 except the global topics ``/clock``, ``/diagnostics`` and ``/parameter_events``. A system
 started in namespace ``/ship1`` uses ``/ship1/dcv/crane/force``
-(:meth:`TopicSpec.in_namespace`); :func:`canonical_topic` maps such a name back.
+(:meth:`TopicSpec.in_namespace`); :func:`canonical_topic` maps such a name back. The type
+and the namespace rules are in :mod:`dcv_control.io.topic_spec` (re-exported here).
 """
 
 from __future__ import annotations
 
-import re
-from dataclasses import dataclass
-from typing import Literal
-
 from dcv_control.io import msg_types
-
-Reliability = Literal["reliable", "best_effort"]
-#: Topics that stay absolute whatever the node's namespace (ROS conventions).
-GLOBAL_TOPIC_NAMES: frozenset[str] = frozenset({"/clock", "/diagnostics", "/parameter_events"})
-_NAMESPACE_PART = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
-
-
-class NamespaceError(ValueError):
-    """A ROS namespace that breaks the naming rules, or a bag mixing namespaces."""
-
-
-def normalise_namespace(namespace: str) -> str:
-    """``''``, ``'/'`` -> ``'/'``; ``'ship1'``, ``'/a/b'`` -> ``'/ship1'``, ``'/a/b'``.
-
-    Raises
-    ------
-    NamespaceError
-        If a part is empty or not ``[A-Za-z_][A-Za-z0-9_]*`` (the ROS 2 name rules).
-    """
-    ns = namespace.strip()
-    if ns in ("", "/"):
-        return "/"
-    parts = ns.strip("/").split("/")
-    bad = [p for p in parts if not _NAMESPACE_PART.fullmatch(p)]
-    if bad or ns.endswith("/"):
-        raise NamespaceError(
-            f"namespace = {namespace!r} is not a ROS namespace: parts must match "
-            "[A-Za-z_][A-Za-z0-9_]*, separated by single '/', no trailing '/'"
-        )
-    return "/" + "/".join(parts)
-
-
-Durability = Literal["volatile", "transient_local"]
-
-
-@dataclass(frozen=True)
-class TopicSpec:
-    """A topic: name, ROS message type (``pkg/msg/Type``), QoS, rate and meaning."""
-
-    name: str
-    msgtype: str
-    reliability: Reliability = "reliable"
-    durability: Durability = "volatile"
-    depth: int = 100
-    rate: str = "every step (1/dt, about 1 kHz)"
-    meaning: str = ""
-
-    @property
-    def ros_name(self) -> str:
-        """The name nodes create endpoints with: relative (namespaced, remappable), except
-        the global topics."""
-        return self.name if self.name in GLOBAL_TOPIC_NAMES else self.name.lstrip("/")
-
-    def in_namespace(self, namespace: str) -> str:
-        """The fully qualified name in ``namespace`` (no remapping), e.g. ``/ship1/dcv/...``."""
-        if self.name in GLOBAL_TOPIC_NAMES:
-            return self.name
-        ns = normalise_namespace(namespace)
-        return self.name if ns == "/" else f"{ns}/{self.ros_name}"
-
+from dcv_control.io.topic_spec import GLOBAL_TOPIC_NAMES as GLOBAL_TOPIC_NAMES
+from dcv_control.io.topic_spec import Durability as Durability
+from dcv_control.io.topic_spec import NamespaceError as NamespaceError
+from dcv_control.io.topic_spec import Reliability as Reliability
+from dcv_control.io.topic_spec import TopicSpec as TopicSpec
+from dcv_control.io.topic_spec import normalise_namespace as normalise_namespace
 
 CLOCK = TopicSpec(
     "/clock",
@@ -248,6 +191,56 @@ ALL_TOPICS: tuple[TopicSpec, ...] = (
     CRANE_ODOM,
 )
 
+_CABLE_RATE = (
+    "viz.rate (default 10 Hz) of simulation time, every round(1/(viz.rate m dt)) control "
+    "periods; none with viz.rate 0"
+)
+TRUTH_CABLE = TopicSpec(
+    "/dcv/truth/cable",
+    "visualization_msgs/msg/MarkerArray",
+    depth=10,
+    rate=_CABLE_RATE,
+    meaning=(
+        "the plant's cable as shapes in frame 'world' (x lateral, z up, sea surface z = 0; "
+        "lateral positions x viz.lateral_scale, depths true): ns 'truth', id 0 LINE_STRIP "
+        "crane -> payload through the grid nodes (every node up to 256, else a whole "
+        "stride of them, first and last kept: markers.line_nodes), u from u_x = (w - z)/(2c) "
+        "with u(0) = b0, u(L) = b_L (docs/visualisation.md); 1 payload SPHERE; 2 crane "
+        "CUBE; 3 target zone CUBE (+-2.5 m) at the seabed; 4 current ARROW (50 m per m/s "
+        "of surface current; deleted without a current); 5 TEXT stating the scale"
+    ),
+)
+ESTIMATE_CABLE = TopicSpec(
+    "/dcv/estimate/cable",
+    "visualization_msgs/msg/MarkerArray",
+    depth=10,
+    rate=_CABLE_RATE + "; published by the observer",
+    meaning=(
+        "the observer's cable as shapes, as /dcv/truth/cable in ns 'estimate' (orange): 0 "
+        "LINE_STRIP of u^ from u_x = (w^ - z^)/(2c) anchored at u(L) = b_L^, 1 payload, 2 "
+        "crane (at the u^(0) it implies); "
+        "6, 7 the 2-sigma band (LINE_STRIPs at u +- 2 sigma) where an estimator has a "
+        "variance (the observer has none)"
+    ),
+)
+TF = TopicSpec(
+    "/tf",
+    "tf2_msgs/msg/TFMessage",
+    depth=100,
+    rate="with /dcv/truth/cable; in dcv-sim bags, in dcv-run bags (written by its recorder "
+    "from the truth cable: the PyPI ROS wheels have no tf2_msgs for the nodes) and the "
+    "live view",
+    meaning=(
+        "frames 'crane' (s b0, 0, 0) and 'payload' (s b_L, 0, -L), children of 'world', "
+        "identity rotation; s = viz.lateral_scale"
+    ),
+)
+#: The cable as shapes (docs/visualisation.md): the cable topics are in every DCV bag,
+#: /tf only where the package can build it without ROS (dcv-sim, the live view).
+VIZ_TOPICS: tuple[TopicSpec, ...] = (TRUTH_CABLE, ESTIMATE_CABLE, TF)
+#: The cable topics the nodes publish (plant_sim the truth's, the observer the estimate's).
+CABLE_TOPICS: tuple[TopicSpec, ...] = (TRUTH_CABLE, ESTIMATE_CABLE)
+
 GENERAL_BATCH = TopicSpec(
     "/dcv/general/output_batch",
     "dcv_crane_msgs/msg/GeneralBatch",
@@ -288,6 +281,7 @@ GENERAL_SYSTEM_TOPICS: tuple[TopicSpec, ...] = (
 #: Every topic either system records (the DCV's and the general system's).
 KNOWN_TOPICS: tuple[TopicSpec, ...] = (
     *ALL_TOPICS,
+    *VIZ_TOPICS,
     GENERAL_BATCH,
     GENERAL_ESTIMATE,
     GENERAL_TRUTH_STATE,
@@ -336,8 +330,9 @@ ESTIMATE_PHYSICAL_HEADER: tuple[str, ...] = ("t", "X", "Y", "bL", "N", "n_delay"
 
 #: Global topics that a namespaced ``dcv-run`` system moves into its namespace (remapped
 #: on every node), so that two systems on one domain share none: a second plant's
-#: ``/clock`` would otherwise drive this system's sim time and bag stamps.
-NAMESPACED_GLOBALS: tuple[str, ...] = ("/clock", "/diagnostics")
+#: ``/clock`` would otherwise drive this system's sim time and bag stamps (and its ``/tf``
+#: frames, named alike, would mix with this one's).
+NAMESPACED_GLOBALS: tuple[str, ...] = ("/clock", "/diagnostics", "/tf")
 
 
 def system_topic_name(spec: TopicSpec, namespace: str) -> str:
@@ -438,7 +433,7 @@ def topics_markdown() -> str:
         "Names are given in the root namespace. The nodes use them relative (`dcv/...`), so",
         "a namespace (`--ros-args -r __ns:=/ship1`, `dcv-run --namespace ship1`, the launch",
         "file's `namespace:=ship1`) moves them to `/ship1/dcv/...` and remapping applies;",
-        "`/clock`, `/diagnostics` and `/parameter_events` stay global.",
+        "`/clock`, `/diagnostics`, `/parameter_events` and `/tf` stay global.",
         "",
         "| topic | type | QoS | rate | meaning |",
         "|---|---|---|---|---|",

@@ -38,7 +38,7 @@ from dcv_control.core.estimators.payload_filter import PayloadFilter, payload_mo
 from dcv_control.core.measurement import Measurement
 from dcv_control.core.observer import Observer
 from dcv_control.core.observer_estimate import Estimate, ObserverError
-from dcv_control.core.schema import KalmanConfig
+from dcv_control.core.schema_sensing import KalmanConfig
 
 __all__ = ["FIX_SENSOR", "KalmanEstimator"]
 
@@ -66,7 +66,8 @@ class KalmanEstimator(Estimator):
     Parameters
     ----------
     context : the design (system, grid, gains, Y(0)); ``context.values`` holds the
-        ``kalman.*`` parameters (defaults: :class:`~dcv_control.core.schema.KalmanConfig`).
+        ``kalman.*`` parameters (defaults:
+        :class:`~dcv_control.core.schema_sensing.KalmanConfig`).
     """
 
     name: ClassVar[str] = "kalman"

@@ -13,8 +13,8 @@ the recorded batch) reads only this.
 from __future__ import annotations
 
 import functools
-import math
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 
 from dcv_control.core.config import Scenario
 from dcv_control.core.measurement import Measurement
+from dcv_plant_sim.core.backends.crane_drive import CraneDrive, make_drive
 from dcv_plant_sim.core.sensors import make_sensors
 from dcv_plant_sim.core.sensors.accelerometer import AccelerometerModel
 from dcv_plant_sim.core.truth_view import PlantBackendError, TruthView
@@ -36,29 +37,6 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-
-
-class CraneDrive:
-    """The crane's drive: the commanded force (N) in, the applied force (N) out.
-
-    This drive holds the commanded force over the step (zero-order hold) and refuses a
-    non-finite one; a drive with force, rate, speed or stroke limits derives from it and
-    overrides :meth:`apply`.
-    """
-
-    def __init__(self, dt: float) -> None:
-        self.dt = float(dt)
-        #: The force applied over the last step (N).
-        self.applied = 0.0
-
-    def apply(self, commanded: float, crane_velocity: float) -> float:
-        """The force applied over the next step for ``commanded`` (N) at the crane velocity
-        ``crane_velocity`` (m/s)."""
-        U = float(commanded)
-        if not math.isfinite(U):
-            raise PlantBackendError(f"commanded crane force U = {commanded!r} N must be finite")
-        self.applied = U
-        return U
 
 
 @dataclass
@@ -90,7 +68,8 @@ class PlantBackend(ABC):
     1. Write one module in ``dcv_plant_sim/core/backends/`` with a subclass that sets
        :attr:`name` (the ``sim.plant`` value) and implements :meth:`_advance` (one model
        step under the applied force), :meth:`measurement` (the accelerometer sample that
-       arrives at t_k) and :attr:`truth` (a :class:`TruthView` at t_k). Its physical
+       arrives at t_k) and :attr:`truth` (a :class:`TruthView` at t_k); its ``__init__``
+       takes ``(model, plant)`` (what :meth:`reset` builds it from again). Its physical
        parameters belong to the one schema (``dcv_control/core/schema.py``), read from
        ``plant`` (a scenario); validate them in ``__init__`` and raise
        :class:`PlantBackendError` naming the parameter and the bound.
@@ -106,13 +85,15 @@ class PlantBackend(ABC):
     name: ClassVar[str]
 
     def __init__(self, model: Scenario, plant: Scenario | None = None) -> None:
+        self._built_from = (model, plant)
         self.model = model
         self.scenario = plant if plant is not None else model
         #: The loop's step (s): the model's grid step.
         self.dt = float(model.grid.dt)
         #: Model steps taken.
         self.k = 0
-        self.drive = CraneDrive(self.dt)
+        #: The crane drive (``crane.*`` limits of the plant's scenario; none: a hold).
+        self.drive = make_drive(self.scenario, self.dt)
         #: The optional sensors of ``sim.sensors`` (the accelerometer is :meth:`measurement`).
         self.sensors = make_sensors(self.scenario, self.dt)
         self._arrived: tuple[int, list[Measurement]] = (-1, [])
@@ -150,6 +131,11 @@ class PlantBackend(ABC):
             self._sensed = (self.k, self.accelerometer.apply(ideal))
         return self._sensed[1]
 
+    def reset(self) -> None:
+        """Back to the initial data at k = 0: the backend as built from its scenarios (its
+        sensors' random streams start again)."""
+        type(self).__init__(self, *self._built_from)
+
     @property
     def t(self) -> float:
         """The model's time t_k = k dt (s): the clock of the loop's messages."""
@@ -169,9 +155,11 @@ class PlantBackend(ABC):
     def measurement(self) -> float:
         """The accelerometer sample arriving at t_k (m/s^2)."""
 
-    def measurements(self) -> list[Measurement]:
+    def measurements(self) -> Sequence[Measurement]:
         """The optional sensors' readings arriving at t_k (each sensor asked once per step;
         the same list on a second call at the same step)."""
+        if not self.sensors:
+            return ()
         if self._arrived[0] != self.k:
             truth, t = self.truth, self.t
             self._arrived = (self.k, [m for s in self.sensors for m in s.observe(truth, t)])
@@ -183,8 +171,16 @@ class PlantBackend(ABC):
 
     def step(self, commanded: float) -> float:
         """One model step under the commanded force; returns the applied force (N)."""
-        U = self.drive.apply(commanded, self.truth.X)
-        self._advance(U)
+        drive = self.drive
+        if drive.limited:
+            truth = self.truth
+            U = drive.apply(commanded, truth.X, truth.b0)
+            self._advance(U)
+            truth = self.truth
+            drive.observe(truth.X, truth.b0)
+        else:
+            U = drive.apply(commanded, self.truth.X)
+            self._advance(U)
         self.k += 1
         return U
 
@@ -229,7 +225,11 @@ class PlantBackend(ABC):
 
     def diagnostics(self) -> dict[str, str | int]:
         """Figures of the backend for ``/diagnostics``: its name and cable nodes."""
-        return {"plant_backend": self.name, "plant_cells": int(self.truth.z.size - 1)}
+        return {
+            "plant_backend": self.name,
+            "plant_cells": int(self.truth.z.size - 1),
+            **self.drive.diagnostics(),
+        }
 
     def metadata(self) -> dict[str, str]:
         """What a bag records of the backend beside the scenario (``custom_data``)."""
