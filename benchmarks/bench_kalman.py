@@ -9,7 +9,12 @@ observer's. Target: p99 <= 2 ms (the issue's bound; a control period is 10 ms).
 Part 2 (``--runs``): the three presets for 600 s on the linear plant under the positioning
 law at the default grid (each a few minutes), their figures of ``docs/sensing.md``.
 
-Usage: ``.venv/bin/python benchmarks/bench_kalman.py [--steps 20000] [--runs]``.
+Part 3 (``--seeds K``): the presets for 600 s on the coarse grid of the tests (sim.dt =
+0.01 s) for seeds 0..K-1 (``disturbance.seed`` and ``sim.noise_seed`` as ``dcv-sim --seed``
+sets them): the 95th percentile over the seeds of each figure, and of the worst relative
+bias error after 300 s.
+
+Usage: ``.venv/bin/python benchmarks/bench_kalman.py [--steps 20000] [--runs] [--seeds K]``.
 Prints wall and thread-CPU figures; asserts nothing.
 """
 
@@ -66,11 +71,48 @@ def long_runs() -> dict[str, dict[str, float | int]]:
     return out
 
 
+def seed_study(seeds: int) -> None:
+    """Part 3 of the module docstring."""
+    from dcv_control.apps.sim_cli import noise_seed_of
+
+    for preset in ("nav_usbl", "tactical_lbl", "mems_usbl"):
+        files = [ROOT / "params" / "dcv_paper.yaml", ROOT / "params" / "sensors" / f"{preset}.yaml"]
+        rows = []
+        for seed in range(seeds):
+            params = load_params_files(files) | {
+                "controller.law": "positioning",
+                "disturbance.enabled": False,
+                "sim.dt": 0.01,
+                "controller.period": 0.01,
+                "disturbance.seed": seed,
+                "sim.noise_seed": noise_seed_of(seed),
+            }
+            s = run_sensing(scenario_from_params(params), 600.0)
+            fig = sensing_figures(s)
+            late = s.t >= 300.0
+            worst = float(np.max(np.abs(s.bias_hat[late] - s.bias[late]) / np.abs(s.bias[late])))
+            rows.append(
+                (
+                    fig["estimate_error_rms_m"],
+                    fig["estimate_error_max_m"],
+                    fig["estimate_error_rms_late_m"] / fig["estimate_error_rms_early_m"],
+                    worst,
+                )
+            )
+        p95 = np.percentile(np.array(rows), 95, axis=0)
+        print(
+            f"{preset:>12} over {seeds} seeds, p95: rms {p95[0]:.3f} m, max {p95[1]:.3f} m, "
+            f"late/early rms {p95[2]:.3f}, bias error after 300 s {100 * p95[3]:.1f} %",
+            flush=True,
+        )
+
+
 def main() -> None:
     """Print the step figures (and the long runs with ``--runs``)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000)
     parser.add_argument("--runs", action="store_true")
+    parser.add_argument("--seeds", type=int, default=0)
     args = parser.parse_args()
     for name in ("paper", "kalman"):
         for clock, t in zip(("wall", "cpu"), step_times(name, args.steps), strict=True):
@@ -80,6 +122,8 @@ def main() -> None:
                   f"max {mx:8.1f} us")  # fmt: skip
     if args.runs:
         long_runs()
+    if args.seeds:
+        seed_study(args.seeds)
 
 
 if __name__ == "__main__":
