@@ -52,6 +52,7 @@ from dcv_control.core.schema import (
     scope_names,
 )
 from dcv_control.core.schema_plant import CurrentConfig, HydroConfig, MoorDynConfig
+from dcv_control.core.schema_sensing import AccelerometerConfig, KalmanConfig, PositionFixConfig
 
 __all__ = [
     "NODE_PARAMETERS",
@@ -237,6 +238,9 @@ SCENARIO_SECTIONS: dict[str, str] = {
     "hydro": "hydro",
     "current": "current",
     "crane": "crane",
+    "accelerometer": "accelerometer",
+    "position_fix": "position_fix",
+    "kalman": "kalman",
 }
 
 _DEFAULT_TAU = float(SCHEMA["delay.tau"].default)
@@ -274,6 +278,12 @@ class Scenario:
     crane_state: CraneStateConfig = field(default_factory=CraneStateConfig)
     #: ``crane.*``: the crane drive's limits (force, rate, speed, stroke; 0 = none)
     crane: CraneLimits = field(default_factory=CraneLimits)
+    #: ``accelerometer.*``: the payload accelerometer's errors (all zero: ideal)
+    accelerometer: AccelerometerConfig = field(default_factory=AccelerometerConfig)
+    #: ``position_fix.*``: the acoustic position fix sensor
+    position_fix: PositionFixConfig = field(default_factory=PositionFixConfig)
+    #: ``kalman.*``: the kalman estimator's model of its sensors
+    kalman: KalmanConfig = field(default_factory=KalmanConfig)
     controller: Mapping[str, ParameterValue] = field(default_factory=lambda: defaults("controller"))
 
     @cached_property
@@ -309,7 +319,11 @@ class Scenario:
 
     def estimator_context(self) -> EstimatorContext:
         """What the scenario's estimator (``observer.estimator``) is designed from."""
-        return EstimatorContext(self.system, self.grid, self.gains)
+        return EstimatorContext(self.system, self.grid, self.gains, values=self.estimator_values())
+
+    def estimator_values(self) -> dict[str, ParameterValue]:
+        """The estimators' own parameters by dotted name (``kalman.*``)."""
+        return {f"kalman.{f.name}": getattr(self.kalman, f.name) for f in fields(KalmanConfig)}
 
     def law_context(self) -> LawContext:
         """What the scenario's law is designed from (:class:`LawContext`)."""

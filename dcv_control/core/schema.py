@@ -35,6 +35,7 @@ from dcv_control.core.schema_plant import (
     HydroConfig,
     MoorDynConfig,
 )
+from dcv_control.core.schema_sensing import SENSING_DESCRIBED, SENSING_SECTIONS
 
 __all__ = [
     "PLANT_PREFIX",
@@ -155,6 +156,7 @@ SECTIONS: dict[str, Any] = {
     "observer": ObserverConfig,
     "crane_state": CraneStateConfig,
     "crane": CraneLimits,
+    **SENSING_SECTIONS,
 }
 
 _OBS: tuple[str, ...] = ("observer",)
@@ -304,7 +306,7 @@ _DESCRIBED: tuple[
         "observer.estimator",
         "-",
         "the state estimator (dcv_control/core/estimators, or a DCV_PLUGINS module's): "
-        "paper = the paper's delay-compensated observer",
+        "paper = the paper's delay-compensated observer; kalman = with fixes (docs/sensing.md)",
         None,
         None,
         (),
@@ -322,7 +324,7 @@ _DESCRIBED: tuple[
         "sim.sensors",
         "-",
         "optional sensors besides the payload accelerometer, comma-separated "
-        "(dcv_plant_sim/core/sensors): crane_state; empty = the accelerometer alone",
+        "(dcv_plant_sim/core/sensors): crane_state, position_fix; empty = the accelerometer alone",
         None,
         None,
         (),
@@ -466,9 +468,10 @@ def _stated_default(name: str) -> ParameterValue:
 
 
 def _build() -> dict[str, ParameterSpec]:
+    described = (*_DESCRIBED, *PLANT_DESCRIBED, *SENSING_DESCRIBED)
     specs = [
         ParameterSpec(name, _stated_default(name), unit, text, bounds, choices, "scenario", tun)
-        for name, unit, text, bounds, choices, tun in (*_DESCRIBED, *PLANT_DESCRIBED)
+        for name, unit, text, bounds, choices, tun in described
     ]
     specs += [*_OTHER, *law_parameters()]
     out: dict[str, ParameterSpec] = {}

@@ -175,9 +175,19 @@ DEFAULTED_IF_MISSING: frozenset[str] = frozenset(
     }
 )
 #: Sections added after bags were recorded: a bag without them ran without what they
-#: configure (a sensor not in its ``sim.sensors``; no crane limits; the linear plant), so
+#: configure (a sensor not in its ``sim.sensors``; no crane limits; the linear plant; the ideal
+#: accelerometer, whose errors default to zero; an estimator it did not select), so
 #: their defaults stand.
-DEFAULTED_SECTIONS: tuple[str, ...] = ("crane_state.", "crane.", "moordyn.", "hydro.", "current.")
+DEFAULTED_SECTIONS: tuple[str, ...] = (
+    "crane_state.",
+    "crane.",
+    "moordyn.",
+    "hydro.",
+    "current.",
+    "accelerometer.",
+    "position_fix.",
+    "kalman.",
+)
 
 
 def _defaulted(name: str) -> bool:

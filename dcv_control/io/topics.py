@@ -15,78 +15,19 @@ create their publishers and subscriptions with ``TopicSpec.ros_name``: relative
 (``dcv/crane/force``), so ROS resolves it in the node's namespace and applies remapping,
 except the global topics ``/clock``, ``/diagnostics`` and ``/parameter_events``. A system
 started in namespace ``/ship1`` uses ``/ship1/dcv/crane/force``
-(:meth:`TopicSpec.in_namespace`); :func:`canonical_topic` maps such a name back.
+(:meth:`TopicSpec.in_namespace`); :func:`canonical_topic` maps such a name back. The type
+and the namespace rules are in :mod:`dcv_control.io.topic_spec` (re-exported here).
 """
 
 from __future__ import annotations
 
-import re
-from dataclasses import dataclass
-from typing import Literal
-
 from dcv_control.io import msg_types
-
-Reliability = Literal["reliable", "best_effort"]
-#: Topics that stay absolute whatever the node's namespace (ROS conventions).
-GLOBAL_TOPIC_NAMES: frozenset[str] = frozenset(
-    {"/clock", "/diagnostics", "/parameter_events", "/tf"}
-)
-_NAMESPACE_PART = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
-
-
-class NamespaceError(ValueError):
-    """A ROS namespace that breaks the naming rules, or a bag mixing namespaces."""
-
-
-def normalise_namespace(namespace: str) -> str:
-    """``''``, ``'/'`` -> ``'/'``; ``'ship1'``, ``'/a/b'`` -> ``'/ship1'``, ``'/a/b'``.
-
-    Raises
-    ------
-    NamespaceError
-        If a part is empty or not ``[A-Za-z_][A-Za-z0-9_]*`` (the ROS 2 name rules).
-    """
-    ns = namespace.strip()
-    if ns in ("", "/"):
-        return "/"
-    parts = ns.strip("/").split("/")
-    bad = [p for p in parts if not _NAMESPACE_PART.fullmatch(p)]
-    if bad or ns.endswith("/"):
-        raise NamespaceError(
-            f"namespace = {namespace!r} is not a ROS namespace: parts must match "
-            "[A-Za-z_][A-Za-z0-9_]*, separated by single '/', no trailing '/'"
-        )
-    return "/" + "/".join(parts)
-
-
-Durability = Literal["volatile", "transient_local"]
-
-
-@dataclass(frozen=True)
-class TopicSpec:
-    """A topic: name, ROS message type (``pkg/msg/Type``), QoS, rate and meaning."""
-
-    name: str
-    msgtype: str
-    reliability: Reliability = "reliable"
-    durability: Durability = "volatile"
-    depth: int = 100
-    rate: str = "every step (1/dt, about 1 kHz)"
-    meaning: str = ""
-
-    @property
-    def ros_name(self) -> str:
-        """The name nodes create endpoints with: relative (namespaced, remappable), except
-        the global topics."""
-        return self.name if self.name in GLOBAL_TOPIC_NAMES else self.name.lstrip("/")
-
-    def in_namespace(self, namespace: str) -> str:
-        """The fully qualified name in ``namespace`` (no remapping), e.g. ``/ship1/dcv/...``."""
-        if self.name in GLOBAL_TOPIC_NAMES:
-            return self.name
-        ns = normalise_namespace(namespace)
-        return self.name if ns == "/" else f"{ns}/{self.ros_name}"
-
+from dcv_control.io.topic_spec import GLOBAL_TOPIC_NAMES as GLOBAL_TOPIC_NAMES
+from dcv_control.io.topic_spec import Durability as Durability
+from dcv_control.io.topic_spec import NamespaceError as NamespaceError
+from dcv_control.io.topic_spec import Reliability as Reliability
+from dcv_control.io.topic_spec import TopicSpec as TopicSpec
+from dcv_control.io.topic_spec import normalise_namespace as normalise_namespace
 
 CLOCK = TopicSpec(
     "/clock",
@@ -203,6 +144,30 @@ FAULT_COUNTERS: dict[str, tuple[str, ...]] = {
         "strangers",
     ),
 }
+POSITION_FIX = TopicSpec(
+    "/dcv/payload/position_fix",
+    "geometry_msgs/msg/PoseWithCovarianceStamped",
+    rate="per fix (sim.sensors: position_fix; position_fix.period, about 0.5 Hz)",
+    meaning=(
+        "acoustic fix of the payload (docs/sensing.md): pose.pose.position.x = b_L in m, "
+        "header.stamp = when it was taken; published (and logged) with the control period "
+        "in which it arrived, latency = slant range / sound speed + processing after the "
+        "stamp; covariance[0] its variance (m^2), the other "
+        "diagonal entries -1 (not measured); frame_id 'world'. The same reading rides in "
+        "/dcv/payload/accel_batch, the observer's input"
+    ),
+)
+CRANE_ODOM = TopicSpec(
+    "/dcv/crane/odom",
+    "nav_msgs/msg/Odometry",
+    rate="per reading (sim.sensors: crane_state; crane_state.rate, 10 Hz)",
+    meaning=(
+        "the crane's own position and velocity, published with the control period in "
+        "which it arrived: pose.pose.position.x = b0 in m, "
+        "twist.twist.linear.x = b0' in m/s, covariance[0] of each their variances, the "
+        "other diagonal entries -1; frame_id 'world', child_frame_id 'crane'"
+    ),
+)
 PARAMETER_EVENTS = TopicSpec(
     "/parameter_events",
     "rcl_interfaces/msg/ParameterEvent",
@@ -222,6 +187,8 @@ ALL_TOPICS: tuple[TopicSpec, ...] = (
     TRUTH_STATE,
     DIAGNOSTICS,
     PARAMETER_EVENTS,
+    POSITION_FIX,
+    CRANE_ODOM,
 )
 
 _CABLE_RATE = (
