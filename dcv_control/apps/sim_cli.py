@@ -58,7 +58,9 @@ def _cli_adjust(args: argparse.Namespace) -> Callable[[Scenario], Scenario]:
     the model's scenario and the plant's alike."""
 
     def adjust(scenario: Scenario) -> Scenario:
-        dist = replace(scenario.disturbance, enabled=args.disturbance != "off")
+        dist = scenario.disturbance
+        if args.disturbance is not None:
+            dist = replace(dist, enabled=args.disturbance != "off")
         if args.disturbance in ("literal", "per_mass"):
             dist = replace(dist, scale=args.disturbance)
         if args.seed is not None:
@@ -138,8 +140,9 @@ def command(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--disturbance",
         choices=["off", "paper", "literal", "per_mass"],
-        default="paper",
-        help="off; paper (as in the params file); or force the scale convention",
+        default=None,
+        help="off; paper (on, the params file's scale); or on with this scale convention "
+        "(default: as the params file says, disturbance.enabled)",
     )
     parser.add_argument("--payload-sign", choices=["paper", "passive"], default=None)
     parser.add_argument(
