@@ -24,6 +24,9 @@ import numpy as np
 
 from dcv_control.core.config import scenario_from_params
 from dcv_plant_sim.core.validation import (
+    HYDRO_OFF,
+    NEUTRAL_DIAMETER_M,
+    VALIDATION_BASE,
     current_offsets,
     first_mode,
     forced_response,
@@ -33,14 +36,9 @@ from dcv_plant_sim.core.validation import (
     travel_time,
 )
 
-BASE = {"model.payload_sign": "passive", "disturbance.enabled": False}
-NEUTRAL_D = math.sqrt(4.0 * 8.02 / (1024.0 * math.pi))
-OFF = {
-    "hydro.cable_ca_normal": 0.0,
-    "hydro.cable_cd_normal": 0.0,
-    "hydro.payload_cd": 0.0,
-    "hydro.payload_ca": 0.0,
-}
+BASE = VALIDATION_BASE
+NEUTRAL_D = NEUTRAL_DIAMETER_M
+OFF = HYDRO_OFF
 #: label, parameters: the rows of the term-by-term table (each adds one term)
 STEPS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("linear plant", {"sim.plant": "linear"}),

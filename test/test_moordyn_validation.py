@@ -15,18 +15,17 @@ import numpy as np
 import pytest
 
 from dcv_control.core.config import scenario_from_params
-from dcv_plant_sim.core.validation import first_mode, forced_series, travel_time
+from dcv_plant_sim.core.validation import (
+    HYDRO_OFF,
+    NEUTRAL_DIAMETER_M,
+    VALIDATION_BASE,
+    first_mode,
+    forced_series,
+    travel_time,
+)
 
-BASE = {"model.payload_sign": "passive", "disturbance.enabled": False}
-#: the cable whose displaced water equals its mass: 1024 pi d^2 / 4 = 8.02 kg/m
-NEUTRAL_D = math.sqrt(4.0 * 8.02 / (1024.0 * math.pi))
-LIKE_LINEAR = {
-    "hydro.cable_ca_normal": 0.0,
-    "hydro.cable_cd_normal": 0.0,
-    "hydro.payload_cd": 0.0,
-    "hydro.payload_ca": 0.0,
-    "hydro.cable_diameter": NEUTRAL_D,
-}
+BASE = VALIDATION_BASE
+LIKE_LINEAR = {**HYDRO_OFF, "hydro.cable_diameter": NEUTRAL_DIAMETER_M}
 
 
 @pytest.fixture(scope="module")

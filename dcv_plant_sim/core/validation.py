@@ -44,8 +44,11 @@ from dcv_plant_sim.core.backends import PlantBackend, make_plant
 
 __all__ = [
     "FORCED_TIMES_S",
+    "HYDRO_OFF",
+    "NEUTRAL_DIAMETER_M",
     "PULSE_HEIGHT_M",
     "PULSE_WIDTH_S",
+    "VALIDATION_BASE",
     "current_offsets",
     "first_mode",
     "forced_response",
@@ -56,6 +59,20 @@ __all__ = [
     "travel_time",
     "zero_crossing_frequency",
 ]
+
+#: The validation's plant: the passive sign (MoorDyn's physics), no paper disturbance.
+VALIDATION_BASE: dict[str, object] = {"model.payload_sign": "passive", "disturbance.enabled": False}
+#: The diameter (m) whose displaced water is the cable's own 8.02 kg/m: 1024 pi d^2 / 4 =
+#: 8.02, a neutrally buoyant cable of uniform tension (the linear model's).
+NEUTRAL_DIAMETER_M = math.sqrt(4.0 * 8.02 / (1024.0 * math.pi))
+#: MoorDyn's added mass and drag off (cable and payload): with the neutral diameter, the
+#: plant the linear model describes.
+HYDRO_OFF: dict[str, object] = {
+    "hydro.cable_ca_normal": 0.0,
+    "hydro.cable_cd_normal": 0.0,
+    "hydro.payload_cd": 0.0,
+    "hydro.payload_ca": 0.0,
+}
 
 FloatArray = NDArray[np.float64]
 
