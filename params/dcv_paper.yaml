@@ -20,6 +20,9 @@
       rho_s: 1024.0      # seawater density (kg/m^3)
       added_mass: 0.0    # cable added-mass coefficient in the design model (0 = the paper)
       payload_added_mass: 0.0  # payload added-mass coefficient in the design model (0 = the paper)
+      drag_speed: 0.0    # m/s, the model's drag linearised about this speed (0 = the paper)
+      drag_cd: 1.2       # the model's cable normal drag coefficient
+      payload_drag_cd: 1.0  # the model's payload drag coefficient
       payload_sign: paper  # paper (+T0 u_x(L), eq:5.5 as printed) | passive (-T0 u_x(L))
     delay:
       tau: 0.1           # acoustic sensor delay (s)

@@ -100,6 +100,14 @@ class PhysicalParameters:
         lateral inertia per length is rho + Ca rho_s pi R_D^2 / 4 (0 = the paper's rho).
     payload_added_mass : the payload's added-mass coefficient (-): its lateral inertia is
         ML + Ca_L rho_s pi/4 D_c^2 h_c (0 = the paper's ML). Neither changes the tension.
+    drag_speed : the relative flow speed v_d (m/s) about which the model linearises the
+        quadratic (Morison) drag f = -1/2 rho_s C_d A |v| v: its slope rho_s C_d A v_d
+        adds a linear damping, rho_s drag_cd R_D v_d per length to d_c and
+        rho_s payload_drag_cd D_c h_c v_d to d_L (0 = the paper: no drag). In a steady
+        current v_d is the current speed (the exact slope); in still water a speed near
+        the motion's velocity amplitude (docs/crane.md).
+    drag_cd : the cable's normal drag coefficient of that linearisation (-).
+    payload_drag_cd : the payload's drag coefficient on its side area D_c h_c (-).
     """
 
     L: float = 1000.0
@@ -117,6 +125,21 @@ class PhysicalParameters:
     rho_s: float = 1024.0
     added_mass: float = 0.0
     payload_added_mass: float = 0.0
+    drag_speed: float = 0.0
+    drag_cd: float = 1.2
+    payload_drag_cd: float = 1.0
+
+    @property
+    def cable_damping(self) -> float:
+        """The model's transverse cable damping per length (N s/m^2): d_c plus the
+        linearised drag rho_s drag_cd R_D drag_speed."""
+        return self.d_c + self.rho_s * self.drag_cd * self.R_D * self.drag_speed
+
+    @property
+    def payload_damping(self) -> float:
+        """The model's payload damping (N s/m): d_L plus the linearised drag
+        rho_s payload_drag_cd D_c h_c drag_speed."""
+        return self.d_L + self.rho_s * self.payload_drag_cd * self.D_c * self.h_c * self.drag_speed
 
     @property
     def lateral_density(self) -> float:
@@ -134,7 +157,10 @@ class PhysicalParameters:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ModelError(f"{name} = {value!r} must be a finite positive number")
-        for name in ("d_c", "d_L", "d0", "added_mass", "payload_added_mass"):
+        for name in (
+            "d_c", "d_L", "d0", "added_mass", "payload_added_mass",
+            "drag_speed", "drag_cd", "payload_drag_cd",
+        ):  # fmt: skip
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ModelError(f"{name} = {value!r} must be a finite non-negative number")
@@ -181,7 +207,7 @@ def derived_constants(phys: PhysicalParameters) -> DerivedConstants:
         )
     rho = phys.lateral_density  # rho + 0.0 = rho exactly without added mass
     c = math.sqrt(T0 / rho)
-    c1 = phys.d_c / (2.0 * rho)
+    c1 = phys.cable_damping / (2.0 * rho)  # d_c + 0.0 = d_c exactly without drag
     return DerivedConstants(
         buoyancy=buoyancy,
         T0=T0,
@@ -296,7 +322,7 @@ def sandwiched_system(
         c1=d.c1,
         c2=d.c2,
         q=-1.0,
-        A1=np.array([[(-phys.d_L + sign * imp) / ML]]),
+        A1=np.array([[(-phys.payload_damping + sign * imp) / ML]]),
         B1=np.array([[-sign * imp / ML]]),
         C1=np.array([[2.0]]),
         tau=float(tau),

@@ -199,6 +199,32 @@ _DESCRIBED: tuple[
         None,
         (),
     ),
+    (
+        "model.drag_speed",
+        "m/s",
+        "relative flow speed about which the model linearises the quadratic drag: damping "
+        "rho_s drag_cd R_D drag_speed per length added to d_c, rho_s payload_drag_cd D_c h_c "
+        "drag_speed to d_L (0 = the paper: no drag)",
+        (0.0, 10.0),
+        None,
+        (),
+    ),
+    (
+        "model.drag_cd",
+        "-",
+        "the model's cable normal drag coefficient (model.drag_speed)",
+        (0.0, 10.0),
+        None,
+        (),
+    ),
+    (
+        "model.payload_drag_cd",
+        "-",
+        "the model's payload drag coefficient on D_c h_c (model.drag_speed)",
+        (0.0, 10.0),
+        None,
+        (),
+    ),
     ("gains.L0", "1/s", "observer gain at the crane ODE, Abar0 = A0 - L0 C0", None, None, _BOTH),
     ("gains.L1", "1/s", "observer gain at the payload ODE, Abar1 = A1 - L1 C1", None, None, _BOTH),
     ("gains.F0", "N s/m", "paper-law gain on Z^, Ahat0 = A0 - B0 F0", None, None, _CTL),
