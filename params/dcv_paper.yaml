@@ -66,6 +66,7 @@
     sim:
       dt: 0.001          # nominal time step (s); the grid uses dt = L / (N c), N = round(L/(c dt))
       duration: 20.0     # run length (s)
+      start_time: 0.0    # the run's first instant (s): plant time, stamps and node clocks start here
       mode: lockstep     # lockstep | realtime | open_loop
       force_timeout: 0.5 # lockstep wait for the force of a step (wall s)
       truth_decimation: 100  # full-state ground truth every this many steps

@@ -38,24 +38,11 @@ from dcv_control.core.schema_plant import (
 from dcv_control.core.schema_sensing import SENSING_DESCRIBED, SENSING_SECTIONS
 
 __all__ = [
-    "PLANT_PREFIX",
-    "PLANT_SCHEMA",
-    "SCHEMA",
-    "CraneStateConfig",
-    "CurrentConfig",
-    "DisturbanceConfig",
-    "HydroConfig",
-    "InitialConfig",
-    "MoorDynConfig",
-    "ObserverConfig",
-    "SimConfig",
-    "SystemConfig",
-    "VizConfig",
-    "defaults",
-    "parameters_markdown",
-    "plant_parameter_names",
-    "scope_names",
-]
+    "PLANT_PREFIX", "PLANT_SCHEMA", "SCHEMA", "CraneStateConfig", "CurrentConfig",
+    "DisturbanceConfig", "HydroConfig", "InitialConfig", "MoorDynConfig", "ObserverConfig",
+    "SimConfig", "SystemConfig", "VizConfig", "defaults", "parameters_markdown",
+    "plant_parameter_names", "scope_names",
+]  # fmt: skip
 
 INF = math.inf
 _POS = (0.0, INF)  # > 0 is checked by the model; the static range is [0, inf]
@@ -110,6 +97,7 @@ class SimConfig:
     realtime_priority: int = 20
     plant: str = "linear"
     sensors: str = ""
+    start_time: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -248,6 +236,17 @@ _DESCRIBED: tuple[
         (),
     ),
     ("sim.duration", "s", "run length (simulation time)", _POS, None, ()),
+    (
+        "sim.start_time",
+        "s",
+        "the run's first instant: the plant's time, the stamps, the estimate's t and every "
+        "node's clock (/clock) start here instead of at 0; the physics and the scenario's "
+        "instants (setpoint.move_at, the sensors' schedules) count from the run's start, "
+        "and dcv-analyze measures its figures from it (dcv_control/core/run_clock.py)",
+        (0.0, 1.0e7),
+        None,
+        (),
+    ),
     ("sim.mode", "-", "how the plant runs", None, ("lockstep", "realtime", "open_loop"), ()),
     (
         "sim.force_timeout",

@@ -154,15 +154,16 @@ def parse_value(name: str, text: str, default: Any, where: str) -> Any:
 
 
 #: Parameters added after bags were recorded whose default is what those bags ran: the
-#: nodes' start-up coordination (no number of a run), ``viz.*`` (drawing only) and
-#: ``sim.plant`` (every earlier bag ran the linear plant). A bag without them takes their
-#: defaults.
+#: nodes' start-up coordination (no number of a run), ``viz.*`` (drawing only),
+#: ``sim.plant`` (every earlier bag ran the linear plant) and ``sim.start_time`` (every
+#: earlier bag started at t = 0). A bag without them takes their defaults.
 DEFAULTED_IF_MISSING: frozenset[str] = frozenset(
     {
         "sim.recorders",
         "sim.realtime_priority",
         "sim.plant",
         "sim.sensors",
+        "sim.start_time",
         "system.file",
         "system.cells",
         "observer.estimator",
