@@ -319,7 +319,13 @@ class Scenario:
 
     def estimator_context(self) -> EstimatorContext:
         """What the scenario's estimator (``observer.estimator``) is designed from."""
-        return EstimatorContext(self.system, self.grid, self.gains, values=self.estimator_values())
+        return EstimatorContext(
+            self.system,
+            self.grid,
+            self.gains,
+            values=self.estimator_values(),
+            start_time=self.sim.start_time,
+        )
 
     def estimator_values(self) -> dict[str, ParameterValue]:
         """The estimators' own parameters by dotted name (``kalman.*``)."""

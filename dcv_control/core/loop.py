@@ -102,9 +102,11 @@ class ClosedLoop:
         payload_velocity_at_start: float = PAPER_PAYLOAD_VELOCITY_AT_START,
         estimator: str = DEFAULT_ESTIMATOR,
         estimator_values: Mapping[str, ParameterValue] | None = None,
+        start_time: float = 0.0,
     ) -> ClosedLoop:
         """Design the law ``name`` and, if it reads an estimate, the estimator ``estimator``
-        (an integrated payload velocity starts at ``payload_velocity_at_start``, m/s)."""
+        (an integrated payload velocity starts at ``payload_velocity_at_start``, m/s; its
+        estimates are stamped from ``start_time``, s: ``sim.start_time``)."""
         law = make_law(name, context)
         observer = None
         if law.needs_estimate:
@@ -114,6 +116,7 @@ class ClosedLoop:
                 context.gains,
                 payload_velocity_at_start=payload_velocity_at_start,
                 values=dict(estimator_values or {}),
+                start_time=start_time,
             )
             observer = make_estimator(estimator, est_context)
         return cls(law, observer, context.period_steps)

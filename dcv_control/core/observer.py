@@ -144,8 +144,10 @@ class Observer(Estimator):
     payload_velocity_at_start : Y(0) (m/s), the initial value of the velocity integrated
         from the accelerometer (paper: -2 m/s). Independent of the initial estimate.
     payload_position_at_start : b_L(0) (m), start of the displacement estimate.
-    initial : initial estimate (X^, Y^, z^, w^) at t = 0 (default: zero).
+    initial : initial estimate (X^, Y^, z^, w^) at the run's start (default: zero).
     kernels : precomputed kernels for (system, L0, grid.N) (default: solved, cached).
+    start_time : the run's first instant t_0 (s, ``sim.start_time``): the estimate at step
+        k is stamped t_0 + k dt; nothing else depends on it.
 
     Raises
     ------
@@ -165,6 +167,7 @@ class Observer(Estimator):
             context.grid,
             context.gains,
             payload_velocity_at_start=context.payload_velocity_at_start,
+            start_time=context.start_time,
         )
 
     def __init__(
@@ -177,6 +180,7 @@ class Observer(Estimator):
         payload_position_at_start: float = 0.0,
         initial: SandwichState | None = None,
         kernels: ObserverKernels | None = None,
+        start_time: float = 0.0,
     ) -> None:
         _check_arguments(system, grid, payload_velocity_at_start, payload_position_at_start)
         self.design = design_matrices(system, gains)
@@ -187,6 +191,7 @@ class Observer(Estimator):
         self.N = grid.N
         self.n_delay = grid.n_delay
         self.dt = grid.dt
+        self.start_time = float(start_time)
         if kernels is None:
             kernels = paper_design_cache.observer_kernels(system, gains.L0, grid.N)
         if kernels.N != grid.N:
@@ -300,7 +305,7 @@ class Observer(Estimator):
         zw = buf[M + 2 : 2 * M].copy()  # z^p, w^p in one copy
         v = buf[2 * M :]
         return Estimate(
-            t=self.k * self.dt,
+            t=self.start_time + self.k * self.dt,
             X=buf.item(M),
             Y=buf.item(M + 1),
             b_L_hat=self._b_L_hat(v),
@@ -313,8 +318,8 @@ class Observer(Estimator):
     # ------------------------------------------------------------------ public API
     @property
     def t(self) -> float:
-        """Current node time t_k (s)."""
-        return self.k * self.dt
+        """Current node time t_k = t_0 + k dt (s)."""
+        return self.start_time + self.k * self.dt
 
     @property
     def estimate(self) -> Estimate:
@@ -337,7 +342,7 @@ class Observer(Estimator):
         """The tau-delayed observer's state x^d at t_j (j = k - n_delay after an update)."""
         return DelayedEstimate(
             j=self.j,
-            t=self.j * self.dt,
+            t=self.start_time + self.j * self.dt,
             state=self._state_view(self._xd.copy()),
             epsilon=self._eps_prev,
             y_tilde=self._ytil_prev,
@@ -514,6 +519,7 @@ class Observer(Estimator):
             payload_velocity_at_start=self.payload_velocity_at_start,
             payload_position_at_start=self.payload_position_at_start,
             kernels=kernels,
+            start_time=self.start_time,
         )
         new.continue_from(self)
         return new

@@ -181,7 +181,10 @@ class Plant:
         w0[:] = np.asarray(state.w, dtype=np.float64)
         self._state = SandwichState(X=float(state.X), Y=float(state.Y), z=z0, w=w0)
         self._stepper = RowStepper(self.coefficients, *self._zw)
-        self.t = 0.0
+        #: The run's first instant (s, ``sim.start_time``): ``t`` = start_time + k dt; the
+        #: physics (the disturbance's time) counts from the run's start.
+        self.start_time = float(scenario.sim.start_time)
+        self.t = self.start_time
         self.k = 0
         self.b0 = float(scenario.initial.b0)
         self.b_L = float(scenario.initial.bL)
@@ -283,7 +286,7 @@ class Plant:
         st.X = X_new
         st.Y = Y_new
         self.k = k1
-        self.t = t_next
+        self.t = self.start_time + t_next
         self.last_force = Uf
         self._accel = accel = self._A1 * Y_new + self._B1 * z.item(-1) + self._fL_now
         self._ring[k1 % self._ring_len] = accel

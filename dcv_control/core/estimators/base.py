@@ -34,6 +34,8 @@ class EstimatorContext:
     gains : the observer gains L0, L1 (and the law's F0, F1).
     payload_velocity_at_start : Y(0) (m/s), where an integrated payload velocity starts.
     values : the estimator's own parameters by dotted name (``<name>.<param>``).
+    start_time : the run's first instant (s, ``sim.start_time``): the estimate's ``t`` at
+        step k is start_time + k dt and measurements carry times on that clock.
     """
 
     system: SandwichedSystem
@@ -41,6 +43,7 @@ class EstimatorContext:
     gains: Gains
     payload_velocity_at_start: float = PAPER_PAYLOAD_VELOCITY_AT_START
     values: Mapping[str, ParameterValue] = field(default_factory=dict)
+    start_time: float = 0.0
 
 
 class Estimator(ABC):

@@ -88,6 +88,7 @@ class KalmanEstimator(Estimator):
             context.grid,
             context.gains,
             payload_velocity_at_start=context.payload_velocity_at_start,
+            start_time=context.start_time,
         )
         self.gains = context.gains
         obs, co = self.observer, self.observer.coefficients
@@ -172,7 +173,7 @@ class KalmanEstimator(Estimator):
         self._pending.sort(key=lambda m: m.sample_time)
         waiting = []
         for m in self._pending:
-            index = round(m.sample_time / self.dt)
+            index = round((m.sample_time - self.observer.start_time) / self.dt)
             R = m.variance[0] if m.variance else self.config.fix_std**2
             outcome = self.filter.fuse(index, float(m.value[0]), R, self.config.gate_sigma)
             if outcome == "waiting":

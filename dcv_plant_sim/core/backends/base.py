@@ -15,7 +15,7 @@ from __future__ import annotations
 import functools
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -90,6 +90,8 @@ class PlantBackend(ABC):
         self.scenario = plant if plant is not None else model
         #: The loop's step (s): the model's grid step.
         self.dt = float(model.grid.dt)
+        #: The run's first instant (s, ``sim.start_time``): the clock starts there.
+        self.start_time = float(model.sim.start_time)
         #: Model steps taken.
         self.k = 0
         #: The crane drive (``crane.*`` limits of the plant's scenario; none: a hold).
@@ -138,8 +140,8 @@ class PlantBackend(ABC):
 
     @property
     def t(self) -> float:
-        """The model's time t_k = k dt (s): the clock of the loop's messages."""
-        return self.k * self.dt
+        """The model's time t_k = start_time + k dt (s): the clock of the loop's messages."""
+        return self.start_time + self.k * self.dt
 
     @property
     def last_force(self) -> float:
@@ -157,12 +159,19 @@ class PlantBackend(ABC):
 
     def measurements(self) -> Sequence[Measurement]:
         """The optional sensors' readings arriving at t_k (each sensor asked once per step;
-        the same list on a second call at the same step)."""
+        the same list on a second call at the same step). A sensor runs on the time since
+        the run's start (its schedule); its readings carry the run's clock."""
         if not self.sensors:
             return ()
         if self._arrived[0] != self.k:
-            truth, t = self.truth, self.t
-            self._arrived = (self.k, [m for s in self.sensors for m in s.observe(truth, t)])
+            truth, t, t0 = self.truth, self.k * self.dt, self.start_time
+            arrived = [m for s in self.sensors for m in s.observe(truth, t)]
+            if t0:
+                arrived = [
+                    replace(m, sample_time=t0 + m.sample_time, arrival_time=t0 + m.arrival_time)
+                    for m in arrived
+                ]
+            self._arrived = (self.k, arrived)
         return self._arrived[1]
 
     @abstractmethod
