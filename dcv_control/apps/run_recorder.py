@@ -13,6 +13,7 @@ from dcv_control.core.config import Scenario
 from dcv_control.core.loop import ClosedLoop
 from dcv_control.core.measurement import Measurement
 from dcv_control.core.observer import Estimate
+from dcv_control.core.run_clock import RunClock
 from dcv_control.io import markers, topics, wire
 from dcv_control.io.estimate_msg import estimate_message, physical_message
 from dcv_control.io.wire_sensors import sensor_messages
@@ -52,6 +53,8 @@ class StepRecorder:
         self.decim = scenario.sim.truth_decimation
         self.estimate_every = self.decim
         self.dt = scenario.grid.dt
+        #: Step -> stamp: t_k = sim.start_time + k dt, as plant_sim stamps.
+        self.clock = RunClock(scenario.sim.start_time, self.dt)
         self.batch = PeriodBatch()
         self.steps_per_s = round(1.0 / scenario.grid.dt)
         self.n_steps = n_steps
@@ -67,9 +70,9 @@ class StepRecorder:
     ) -> None:
         """The truth row and the sample (None at the end) of step k into the period's
         batch, the full truth (decimated); at a period boundary (``flush``) ``/clock``, the
-        batch and the truth rows, as plant_sim publishes them, stamped t_k = k dt (the
-        model's step; a plant on its own grid is at its node nearest t_k)."""
-        stamp = wire.seconds_to_ns(k * self.dt)
+        batch and the truth rows, as plant_sim publishes them, stamped t_k = t_0 + k dt
+        (the model's step; a plant on its own grid is at its node nearest t_k)."""
+        stamp = wire.seconds_to_ns(self.clock.time(k))
         if accel is not None:
             self.batch.sample(k, accel)
         self.batch.measure(arrived)
@@ -148,7 +151,8 @@ class StepRecorder:
 def completeness_data(complete: bool, t_end_s: float, duration_s: float) -> dict[str, str]:
     """The ``custom_data`` entries that say whether a recorded run is complete.
 
-    ``complete`` (``true``/``false``), ``t_end_s`` (the last step's time) and
+    ``complete`` (``true``/``false``), ``t_end_s`` (the last step's time, from the run's
+    start ``sim.start_time``) and
     ``duration_requested_s`` (the number of steps asked for times dt); a bag is created
     with ``complete: false`` and marked complete only after its last step.
     """

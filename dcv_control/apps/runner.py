@@ -64,10 +64,12 @@ FloatArray = NDArray[np.float64]
 class RunResult:
     """Time series of one run (every step) and its status.
 
-    Arrays have one entry per node time t_0..t_K; ``force[k]`` is U_k held over
-    [t_k, t_{k+1}) (the last entry repeats the last force). ``state_norm`` is the plant's
+    Arrays have one entry per node time t_0..t_K (t_k = ``start_time`` + k dt,
+    ``sim.start_time``); ``force[k]`` is U_k held over [t_k, t_{k+1}) (the last entry
+    repeats the last force). ``state_norm`` is the plant's
     sqrt(||z||^2/N + ||w||^2/N + X^2 + Y^2) (m/s, :func:`dcv_control.core.metrics.state_norm`)
-    and ``round_trip_s`` the plant's 2 L / c (s), the window of the decay-rate fit.
+    and ``round_trip_s`` the plant's 2 L / c (s), the window of the decay-rate fit. The
+    summary's times and figures count from the run's start.
     """
 
     status: int
@@ -85,21 +87,23 @@ class RunResult:
     control_law: str = DEFAULT_LAW
     state_norm: FloatArray = field(default_factory=lambda: np.zeros(0))
     round_trip_s: float = math.nan
+    start_time: float = 0.0
 
     def summary(self) -> dict[str, Any]:
         """Headline numbers (JSON-serialisable)."""
+        since = self.t - self.start_time  # the figures count from the run's start
         return {
             "status": self.status,
             "message": self.message,
             "control_law": self.control_law,
-            "t_end_s": float(self.t[-1]),
+            "t_end_s": float(since[-1]),
             "payload_displacement_final_m": float(self.b_L[-1]),
             "payload_tolerance_m": PAYLOAD_TOLERANCE_M,
             "payload_displacement_max_abs_after_12s_m": max_abs_after(
-                self.t, self.b_L, PAYLOAD_CHECK_AFTER_S
+                since, self.b_L, PAYLOAD_CHECK_AFTER_S
             ),
             "state_decay_rate_per_s": (
-                state_decay_rate(self.t, self.state_norm, self.round_trip_s)
+                state_decay_rate(since, self.state_norm, self.round_trip_s)
                 if self.state_norm.size == self.t.size
                 else None
             ),
@@ -110,7 +114,7 @@ class RunResult:
             "observer_error_linf_final": (
                 float(self.observer_error[-1]) if self.observer_error.size else None
             ),
-            "real_time_factor": float(self.t[-1] / max(self.wall_time_s, 1e-12)),
+            "real_time_factor": float(since[-1] / max(self.wall_time_s, 1e-12)),
             "bag": str(self.bag) if self.bag else None,
         }
 
@@ -157,6 +161,7 @@ def build_loop(scenario: Scenario) -> ClosedLoop:
         scenario.law_context(),
         estimator=scenario.observer.estimator,
         estimator_values=scenario.estimator_values(),
+        start_time=scenario.sim.start_time,
     )
 
 
@@ -231,7 +236,8 @@ def run_scenario(
     try:
         _run_steps(plant, loop, n_steps, series, recorder, progress)
         if recorder is not None:
-            done = completeness_data(True, float(series.t[-1]), n_steps * scenario.grid.dt)
+            t_end = float(series.t[-1]) - scenario.sim.start_time  # from the run's start
+            done = completeness_data(True, t_end, n_steps * scenario.grid.dt)
             recorder.bag.update_custom_data(done)
     finally:
         wall = time.perf_counter() - start
@@ -240,7 +246,9 @@ def run_scenario(
     counts = {"nonfinite_forces": loop.counts.nonfinite_forces}
     if recorder is not None:
         counts["recorded"] = recorder.recorded()
-    return series.result(wall, Path(out) if out is not None else None, counts, scenario.law)
+    result = series.result(wall, Path(out) if out is not None else None, counts, scenario.law)
+    result.start_time = scenario.sim.start_time
+    return result
 
 
 def _run_steps(

@@ -76,10 +76,13 @@ def _cli_adjust(args: argparse.Namespace) -> Callable[[Scenario], Scenario]:
 
 
 def _layered(args: argparse.Namespace) -> dict[str, Any]:
-    """The ``--params`` files layered, then ``--plant`` (``sim.plant``)."""
+    """The ``--params`` files layered, then ``--plant`` (``sim.plant``) and
+    ``--start-time`` (``sim.start_time``)."""
     params = load_params_files(args.params or [default_params_path()])
     if args.plant is not None:
         params["sim.plant"] = str(args.plant)
+    if getattr(args, "start_time", None) is not None:
+        params["sim.start_time"] = float(args.start_time)
     return params
 
 
@@ -128,6 +131,12 @@ def command(argv: Sequence[str] | None = None) -> int:
         "differ, docs/parameters.md); repeat to layer, later files win",
     )
     parser.add_argument("--duration", type=float, help="run length in s (default: sim.duration)")
+    parser.add_argument(
+        "--start-time",
+        type=float,
+        metavar="S",
+        help="the run's first instant in s: stamps and clocks start there (sim.start_time)",
+    )
     parser.add_argument(
         "--plant", metavar="NAME", help="the plant backend (sim.plant; default: the params')"
     )
