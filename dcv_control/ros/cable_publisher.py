@@ -40,6 +40,7 @@ class CablePublisher:
         self.spec = spec
         self.scene = markers.CableScene.of(scenario, plant)
         self.dt = scenario.grid.dt
+        self.start_time = scenario.sim.start_time  # t_k = start_time + k dt
         self.pub = node.create_publisher(MarkerArray, spec.ros_name, qos_of(spec))
         self._ahead: list[tuple[int, bytes]] = []
         self.live: LiveView | None = None
@@ -57,7 +58,7 @@ class CablePublisher:
         """Plant_sim at step k (``truth``: a TruthView: z, w, b0, b_L; an ocean current
         if it has one); ``hold``: a step ahead of wall time, sent by :meth:`flush`."""
         if self.scene.due(k):
-            stamp = wire.seconds_to_ns(k * self.dt)
+            stamp = wire.seconds_to_ns(self.start_time + k * self.dt)
             current = float(getattr(truth, "current", math.nan))
             data, _tf = self.scene.truth(stamp, truth.z, truth.w, truth.b0, truth.b_L, current)
             if hold:

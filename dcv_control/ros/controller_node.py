@@ -11,7 +11,8 @@ A managed (lifecycle) node (``rclpy.lifecycle``; ``lifecycle_msgs`` services
 - *inactive*: estimates are counted (``inactive_estimates``) and dropped, no force;
 - ``activate``: one force per estimate, as below;
 - ``deactivate``: sends the safe force ``SAFE_FORCE`` = 0 N for the period after its
-  last force (stamp ``(k_last + m) dt``; ``t = 0`` if it sent none), then no more. The
+  last force (stamp ``t_0 + (k_last + m) dt``; ``t_0`` = ``sim.start_time`` if it sent
+  none), then no more. The
   plant holds that 0 N (lockstep: after ``sim.force_timeout`` it counts timeouts and
   keeps holding);
 - ``cleanup``: drops the law and the endpoints (back to unconfigured); ``shutdown``.
@@ -69,6 +70,7 @@ from dcv_control.core.estimate import ObserverEstimateLike
 from dcv_control.core.laws import ControlLaw, LawContext, law_class, make_law
 from dcv_control.core.model import Gains
 from dcv_control.core.parameters import ParameterValue
+from dcv_control.core.run_clock import RunClock
 from dcv_control.core.schema import scope_names
 from dcv_control.io import topics, wire
 from dcv_control.io.estimate_msg import EstimateLayoutError, estimate_from_message
@@ -117,6 +119,8 @@ class ControllerNode(LifecycleNode):
         self.run_id = declare_run_id(self)
         self.frame = wire.tagged_frame(wire.CRANE_FRAME, self.run_id)
         self.grid = self.scenario.grid
+        #: stamp <-> step (t_k = sim.start_time + k dt)
+        self.clock = RunClock(self.scenario.sim.start_time, self.grid.dt)
         self.law_name = str(self.values["controller.law"])
         #: Parameters of this law a running node accepts changes of.
         self.tunable = (*law_class(self.law_name).tunable_names(), "controller.saturation")
@@ -210,7 +214,7 @@ class ControllerNode(LifecycleNode):
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """The safe force for the period after the last one, then no more forces."""
         m = self.scenario.period_steps
-        t = 0.0 if self.last_k is None else (self.last_k + m) * self.grid.dt
+        t = self.clock.time(0 if self.last_k is None else self.last_k + m)
         self.pub.publish(wire.wrench(wire.seconds_to_ns(t), SAFE_FORCE, frame_id=self.frame))
         self.counts["safe_forces"] += 1
         self.get_logger().info(f"deactivated: sent the safe force {SAFE_FORCE} N for t = {t:g} s")
@@ -322,7 +326,7 @@ class ControllerNode(LifecycleNode):
         new.carry_state_from(self.law)
         self._law = new
         self.values |= {n: v for n, v in self.tuning.running.items() if n in self.values}
-        self.publish_diagnostics(k * self.grid.dt)
+        self.publish_diagnostics(self.clock.time(k))
 
     # -- stepping --------------------------------------------------------------------------
     def control_step(self, data: bytes) -> None:
@@ -339,7 +343,7 @@ class ControllerNode(LifecycleNode):
         if not math.isfinite(est.t):
             self.counts["bad_estimates"] += 1
             return
-        k = round(est.t / self.grid.dt)
+        k = self.clock.step(est.t)
         if self.last_k is not None and k <= self.last_k:
             self.counts["stale_estimates"] += 1
             return

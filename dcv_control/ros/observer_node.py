@@ -8,7 +8,8 @@ msg_docs/topics.md) once per step, stamped with the estimate time t_k, and
 Sequencing (:class:`~dcv_control.core.sequencer.ObserverSequencer`, ROS-free and unit
 tested; the same order as the offline loop): the sample stamped t_k - tau is consumed at
 t_k (``update``), then the force stamped t_k advances the observer to t_{k+1}
-(``advance``). Messages are matched by step index k = round(t / dt), so the order in
+(``advance``). Messages are matched by step index k = round((t - t_0) / dt) (t_0 =
+``sim.start_time``, :class:`~dcv_control.core.run_clock.RunClock`), so the order in
 which DDS delivers the two topics does not matter. The node starts at the step of the
 first sample it sees (step 0 in a normal run; a restarted node starts mid-run with a fresh
 estimate and a measured velocity starting from 0 m/s), and stops after the last step of
@@ -64,6 +65,7 @@ from dcv_control.core.measurement import Measurement
 from dcv_control.core.model import Gains, ModelError, validate_design
 from dcv_control.core.observer import Estimate, ObserverError
 from dcv_control.core.parameters import ParameterValue
+from dcv_control.core.run_clock import RunClock
 from dcv_control.core.schema import scope_names
 from dcv_control.core.sequencer import ObserverSequencer
 from dcv_control.io import topics, wire
@@ -108,6 +110,8 @@ class ObserverNode(Node):
             self, scope_names("observer"), tunable_on("observer")
         )
         self.grid = self.scenario.grid
+        #: stamp <-> step (t_k = sim.start_time + k dt)
+        self.clock = RunClock(self.scenario.sim.start_time, self.grid.dt)
         self.m = self.scenario.period_steps
         self.gains = self.scenario.gains
         self.run_id = declare_run_id(self)
@@ -190,12 +194,13 @@ class ObserverNode(Node):
             gains,
             payload_velocity,
             self.scenario.estimator_values(),
+            self.clock.start_time,
         )
         return make_estimator(self.scenario.observer.estimator, context)
 
     def step_of(self, t: float) -> int:
-        """Step index of a time on the grid."""
-        return round(t / self.grid.dt)
+        """Step index of a time on the grid (the run's clock)."""
+        return self.clock.step(t)
 
     # -- callbacks -------------------------------------------------------------------------
     def on_batch(self, data: bytes) -> None:
@@ -266,7 +271,7 @@ class ObserverNode(Node):
             self._progress = (self.k, now, 0.0)
         elif now - since >= STALL_REPORT_S and now - reported >= STALL_REPORT_S:
             self._progress = (k, since, now)
-            self.publish_diagnostics(self.k * self.grid.dt, waiting_s=now - since)
+            self.publish_diagnostics(self.clock.time(self.k), waiting_s=now - since)
 
     def on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Validate a live change; gains start a background rebuild (see module docstring)."""
@@ -361,7 +366,7 @@ class ObserverNode(Node):
             step(None)
         if publish:
             est = self.observer.estimate
-            self.publish(replace(est, t=self.k * self.grid.dt) if self.seq.k0 else est)
+            self.publish(replace(est, t=self.clock.time(self.k)) if self.seq.k0 else est)
 
     def maybe_swap(self) -> None:
         """Between two steps: swap in a finished gain design, carrying the estimate over."""
@@ -371,13 +376,13 @@ class ObserverNode(Node):
         new.continue_from(self.observer)
         self.observer = new
         self.gains = new.gains
-        self.publish_diagnostics(self.k * self.grid.dt)
+        self.publish_diagnostics(self.clock.time(self.k))
 
     # -- output ----------------------------------------------------------------------------
     def warn_now(self) -> None:
         """Publish the diagnostics at once when a fault follows an OK report."""
         if self.seq.started and self._level == DiagnosticStatus.OK:
-            self.publish_diagnostics(self.k * self.grid.dt)
+            self.publish_diagnostics(self.clock.time(self.k))
 
     def publish(self, est: Estimate) -> None:
         """Publish the estimate (and diagnostics once per simulated second)."""

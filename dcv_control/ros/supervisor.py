@@ -318,6 +318,12 @@ class Run:
         self.plant_node: Any = None
         self.dt = scenario.grid.dt if general is None else general.dt
         self.end_s = round(scenario.sim.duration / self.dt) * self.dt
+        #: /clock of step 0 (ns): ``sim.start_time`` (a general system starts at 0)
+        self.start_ns = wire.seconds_to_ns(scenario.sim.start_time if general is None else 0.0)
+
+    def elapsed_s(self, now_ns: int) -> float:
+        """The recorder's clock ``now_ns`` (ns) as time since the run's start (s)."""
+        return (now_ns - self.start_ns) / wire.NS_PER_S
 
     def start_processes(self, run_params: Path, env: dict[str, str]) -> None:
         """The three node processes, each in its own process group (a terminal's Ctrl-C
@@ -370,7 +376,7 @@ class Run:
         deadline = time.monotonic() + self.wall_timeout_s
         while True:
             stop.check()
-            if work is not None and rec.now_ns > 0:
+            if work is not None and rec.now_ns > self.start_ns:
                 shutil.rmtree(work, ignore_errors=True)
                 work = None
             executor.spin_once(timeout_sec=0.05)
@@ -381,7 +387,7 @@ class Run:
             if time.monotonic() > deadline:
                 raise SystemRunError(
                     f"the run did not finish within --wall-timeout {self.wall_timeout_s:g} s "
-                    f"(reached t = {rec.now_ns / wire.NS_PER_S:g} of {self.end_s:g} s)"
+                    f"(reached t = {self.elapsed_s(rec.now_ns):g} of {self.end_s:g} s)"
                 )
         self._drain(executor, rec)
 
@@ -401,7 +407,7 @@ class Run:
         """Spin until the last step's messages are in: while messages keep arriving (a
         loaded recorder may lag the plant by seconds), until 2 s pass without one, at most
         30 s."""
-        end_ns = wire.seconds_to_ns(self.end_s)
+        end_ns = self.start_ns + wire.seconds_to_ns(self.end_s)
         start = time.monotonic()
         last = start + 0.3
         seen, quiet_since = sum(rec.received.values()), start

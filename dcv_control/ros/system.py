@@ -61,7 +61,7 @@ from dcv_control.core.config import (
 from dcv_control.core.general.roles import GeneralSetup, setup_from_file
 from dcv_control.core.model import ModelError
 from dcv_control.core.schema import PLANT_PREFIX
-from dcv_control.io import topics, wire
+from dcv_control.io import topics
 from dcv_control.io.live import LiveView, add_live_arguments, live_view
 from dcv_control.io.recording import BagRecorder, RecordingError, check_output_path
 from dcv_control.io.scenario_record import scenario_custom_data
@@ -319,7 +319,7 @@ def _run_recorded(
         freeze_startup_objects()
         with lowered_priority(RECORDER_NICE_REALTIME if realtime else 0):
             run.supervise(executor, rec, stop, work)
-        t_end = rec.now_ns / wire.NS_PER_S
+        t_end = run.elapsed_s(rec.now_ns)  # from the run's start (sim.start_time)
         if t_end + 0.5 * run.dt < run.end_s:
             raise ChildExitError(
                 f"plant_sim stopped at t = {t_end:g} s, before the end t = {run.end_s:g} s"
@@ -329,11 +329,11 @@ def _run_recorded(
     except SystemRunError as exc:
         if recorder is not None:
             exc.bag_note = (
-                f"bag {str(out)!r} closed at t = {rec.now_ns / wire.NS_PER_S:g} of "
+                f"bag {str(out)!r} closed at t = {run.elapsed_s(rec.now_ns):g} of "
                 f"{run.end_s:g} s and marked incomplete"
             )
             recorder.update_custom_data(
-                completeness_data(False, rec.now_ns / wire.NS_PER_S, run.end_s)
+                completeness_data(False, run.elapsed_s(rec.now_ns), run.end_s)
             )
         raise
     finally:

@@ -47,7 +47,8 @@ Model mismatch: the read-only parameters ``plant.<name>`` (``plant.model.ML``, .
 ``docs/parameters.md``; default: the model's ``<name>``) are the plant's own values; the
 plant then runs on its own grid behind a zero-order hold at the model's step
 (:class:`dcv_plant_sim.core.mismatch.ZeroOrderHold`, as ``dcv-sim --plant-params``): steps,
-stamps (t_k = k dt of the model) and batches count the model's steps, each batch carries
+stamps (t_k = t_0 + k dt of the model, t_0 = ``sim.start_time``) and batches count the
+model's steps, each batch carries
 the plant's samples at the model's steps and the force held over each of them, as the
 observer expects; the truth topics are the plant's own (its nodes, its time).
 
@@ -75,6 +76,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
+from dcv_control.core.run_clock import RunClock
 from dcv_control.io import topics, wire
 from dcv_control.io.wire_sensors import sensor_messages
 from dcv_control.ros.cable_publisher import CablePublisher
@@ -122,6 +124,8 @@ class PlantSimNode(Node):
         #: count model steps
         self.plant = make_plant(self.scenario, self.plant_scenario)
         self.grid = self.scenario.grid
+        #: stamp <-> step (t_k = sim.start_time + k dt, the plant's clock)
+        self.clock = RunClock(self.scenario.sim.start_time, self.grid.dt)
         self.m = self.scenario.period_steps
         self.n_steps = round(self.scenario.sim.duration / self.grid.dt)
         self.schedule = ForceSchedule(self.m)
@@ -190,7 +194,7 @@ class PlantSimNode(Node):
         if self.run_id and wire.split_frame(frame)[1] != self.run_id:
             self.counts["strangers"] += 1  # another run's controller on this domain
             return
-        k = round(stamp_seconds(stamp_ns) / self.grid.dt)
+        k = self.clock.step(stamp_seconds(stamp_ns))
         if not math.isfinite(value):
             self.counts["nonfinite_forces"] += 1
             return
