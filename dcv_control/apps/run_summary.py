@@ -98,8 +98,8 @@ def energy_decay_rate(t: FloatArray, energy: FloatArray) -> float | None:
     """
     if t.size < 2:
         return None
-    half = t[0] + 0.5 * (t[-1] - t[0])
-    keep = (t >= half) & (energy > 0.0) & np.isfinite(energy)
+    half = t[0] + 0.5 * (t[-1] - t[0])  # to 1e-9 s, as the windows of core.metrics
+    keep = (t >= half - 1e-9) & (energy > 0.0) & np.isfinite(energy)
     if np.count_nonzero(keep) < 2:
         return None
     slope, _intercept = np.polyfit(t[keep], np.log(energy[keep]), 1)

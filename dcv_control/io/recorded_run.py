@@ -1,7 +1,9 @@
 """A recorded DCV run read from a bag into arrays (:func:`load_run` -> :class:`Run`):
 the truth summary, the forces, the truth and estimate snapshots (paired by step), the
 plant's batches of the control loop, a general system's states, each node's last
-/diagnostics status and the bag's ``custom_data``.
+/diagnostics status and the bag's ``custom_data``. Every time of a :class:`Run` counts
+from the run's start (``sim.start_time`` of its custom_data, 0 for a bag without it), so
+a run started at 1000 s gives the figures of the same run started at 0.
 
 :func:`load_run` raises :class:`~dcv_control.io.bag_reader.AnalysisError` for a missing,
 truncated or corrupt bag or a message of the wrong shape.
@@ -12,7 +14,7 @@ from __future__ import annotations
 import math
 import sys
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -178,6 +180,9 @@ class Run:
     diagnostics : each node's last /diagnostics status, key -> value (by status name).
     custom : metadata.yaml custom_data (strings).
     salvaged : some data came from a truncated file (see :func:`iter_messages`).
+    start_time : the run's first instant (s, ``custom_data['sim.start_time']``, 0 if
+        absent); every time above (stamps, the summary's and the snapshots' t, the
+        measurements' times) is measured from it.
     """
 
     path: Path
@@ -198,6 +203,7 @@ class Run:
     salvaged: bool = False
     general: GeneralStates | None = None
     diagnostics: dict[str, dict[str, str]] = field(default_factory=dict)
+    start_time: float = 0.0
 
     def column(self, name: str) -> FloatArray:
         """A column of the truth summary by its TRUTH_SUMMARY_LAYOUT name."""
@@ -376,7 +382,7 @@ def load_run(
 
     truth = _series(truth_rows, False, TRUTH_STATE.name, bag) if truth_rows else None
     matched, matched_truth = _matched_series(pairs, bag, warnings)
-    return Run(
+    run = Run(
         path=bag,
         counts=counts,
         summary=_stack(summary_rows, n_summary),
@@ -396,6 +402,28 @@ def load_run(
         general=general if general.truth or general.estimates else None,
         diagnostics=diagnostics,
     )
+    return _since_start(run, _custom_float(custom, "sim.start_time") or 0.0)
+
+
+def _since_start(run: Run, start: float) -> Run:
+    """``run`` with every time measured from the run's start ``start`` (s); the arrays
+    are shifted in place, unchanged for ``start`` = 0."""
+    run.start_time = start
+    if not start:
+        return run
+    if run.summary.shape[0]:
+        run.summary[:, truth_index("t")] -= start
+    run.force_t -= start
+    run.estimate_t -= start
+    for series in (run.truth, run.matched, run.matched_truth):
+        if series is not None:
+            series.t = series.t - start
+    if run.loop is not None:
+        run.loop.measurements = tuple(
+            replace(m, sample_time=m.sample_time - start, arrival_time=m.arrival_time - start)
+            for m in run.loop.measurements
+        )
+    return run
 
 
 def _loop_stats(batches: list[wire.AccelBatch], custom: dict[str, Any]) -> LoopStats | None:
