@@ -208,7 +208,9 @@ def _replay_open_loop(
 ) -> tuple[RecordedStreams, FloatArray, dict[str, Any]]:
     scenario = _open_loop_law(plan)
     streams = read_streams(plan.path, scenario)
-    loop = ClosedLoop.for_law(scenario.law, scenario.law_context())
+    loop = ClosedLoop.for_law(
+        scenario.law, scenario.law_context(), start_time=scenario.sim.start_time
+    )
     K = streams.accel.size
     rep = np.empty(K)
     est_X, est_Y, est_bL = np.empty(K), np.empty(K), np.empty(K)
@@ -263,6 +265,7 @@ def _write_open_loop_bag(
     specs = {t.name: t for t in (*topics.ALL_TOPICS, *topics.VIZ_TOPICS)}
     dt = scenario.grid.dt
     dt_ns = dt * wire.NS_PER_S
+    t0, t0_ns = scenario.sim.start_time, wire.seconds_to_ns(scenario.sim.start_time)
     K = rep.size
     with Reader(bag) as reader, BagRecorder(out, specs.values(), custom_data=custom) as rec:
         conns = [c for c in reader.connections if c.topic in specs]
@@ -274,7 +277,7 @@ def _write_open_loop_bag(
             data: bytes | memoryview = raw
             if spec.name == topics.FORCE.name:
                 stamp, _fx = wire.decode_wrench(raw)
-                k = step_of(stamp, dt_ns)
+                k = step_of(stamp - t0_ns, dt_ns)
                 if k >= K:
                     continue
                 data = wire.wrench(stamp, float(rep[k]))
@@ -288,12 +291,12 @@ def _write_open_loop_bag(
                 data = wire.accel_batch(replace(b, forces=tuple(forces)))
             elif spec.name == topics.ESTIMATE.name:
                 arr = wire.layout_vector(conn.msgtype, raw)
-                k = round(float(arr[0]) / dt) if arr.size else -1
+                k = round((float(arr[0]) - t0) / dt) if arr.size else -1
                 if k not in est_bytes:
                     continue
                 data = est_bytes[k]
             elif spec.name == topics.ESTIMATE_CABLE.name:
-                k = step_of(markers.decode_marker_array(raw)[0], dt_ns)
+                k = step_of(markers.decode_marker_array(raw)[0] - t0_ns, dt_ns)
                 if k not in (cable_bytes or {}):
                     continue
                 data = (cable_bytes or {})[k]

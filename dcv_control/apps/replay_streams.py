@@ -96,8 +96,9 @@ def _add_batch(
 def read_streams(bag: str | os.PathLike[str], scenario: Scenario) -> RecordedStreams:
     """Read the accelerometer and force streams of ``bag`` onto the grid of ``scenario``.
 
-    Steps come from the header stamps: k = round((stamp + tau) / dt) for the Imu,
-    k = round(stamp / dt) for the wrench (tau, dt of the grid, as the runner stamps them);
+    Steps come from the header stamps: k = round((stamp + tau - t_0) / dt) for the Imu,
+    k = round((stamp - t_0) / dt) for the wrench (tau, dt of the grid, t_0 its
+    ``sim.start_time``, as the runner stamps them);
     a ``/dcv/payload/accel_batch`` gives its steps explicitly. The force stream is the
     force applied over each step (the batches' forces) if the bag has batches, else the
     recorded ``/dcv/crane/force`` (one per step in bags made before the control period).
@@ -112,7 +113,8 @@ def read_streams(bag: str | os.PathLike[str], scenario: Scenario) -> RecordedStr
     custom = read_custom_data(path)
     grid = scenario.grid
     dt_ns = grid.dt * wire.NS_PER_S
-    tau_ns = wire.seconds_to_ns(grid.tau)
+    start_ns = wire.seconds_to_ns(scenario.sim.start_time)
+    tau_ns = wire.seconds_to_ns(grid.tau) - start_ns  # stamps count from the run's start
     accel: dict[int, float] = {}
     force: dict[int, float] = {}
     applied: dict[int, float] = {}
@@ -134,14 +136,14 @@ def read_streams(bag: str | os.PathLike[str], scenario: Scenario) -> RecordedStr
                 _add_batch(wire.decode_accel_batch(raw, types[topic]), accel, applied, path)
             elif topic == topics.FORCE.name:
                 stamp, fx = wire.decode_wrench(raw)
-                k = step_of(stamp, dt_ns)
+                k = step_of(stamp - start_ns, dt_ns)
                 if k in force:
                     raise ReplayError(f"bag {str(path)!r}: {topic} has two forces at step {k}")
                 force[k] = fx
             else:
                 data = wire.layout_vector(types[topic], raw)
                 if data.size:
-                    est_steps.add(round(float(data[0]) / grid.dt))
+                    est_steps.add(round((float(data[0]) - scenario.sim.start_time) / grid.dt))
     except ReplayError:
         raise
     except wire.WireError as exc:
