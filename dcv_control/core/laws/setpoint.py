@@ -4,7 +4,9 @@ the payload position they read.
 Before ``setpoint.move_at`` (s after the law's first call, counted in its calls: one
 control period each) the set point is ``setpoint.initial``; from then on
 ``controller.payload_setpoint``. With the default ``move_at`` = 0 it is
-``controller.payload_setpoint`` from the first call. The set point is an input of the law,
+``controller.payload_setpoint`` from the first call. ``move_at`` is a scenario instant
+measured from the run's start (the law's first call), never from ``sim.start_time``: a
+run started at 1000 s moves at the same step. The set point is an input of the law,
 not a clock of it: a law that rests at its set point for K periods and then moves gives
 the forces of the law that moves at once, K periods later (``test/test_no_clock.py``).
 
