@@ -85,7 +85,8 @@ FORCED_HOLD_S = 5.0
 
 def still(scenario: Scenario, **initial: float) -> Scenario:
     """The scenario at rest in still water (no disturbance, no current), with the initial
-    amplitudes ``initial`` (``z_amplitude``, ``w_amplitude``; default 0)."""
+    amplitudes ``initial`` (``z_amplitude``, ``w_amplitude``; default 0), its clock from
+    t = 0 (``sim.start_time`` relabels time only; the figures read the plant's t)."""
     init = replace(
         scenario.initial,
         z_amplitude=initial.get("z_amplitude", 0.0),
@@ -94,7 +95,8 @@ def still(scenario: Scenario, **initial: float) -> Scenario:
         bL=0.0,
     )
     dist = replace(scenario.disturbance, enabled=False)
-    return replace(scenario, initial=init, disturbance=dist, current=CurrentConfig())
+    sim = replace(scenario.sim, start_time=0.0)
+    return replace(scenario, initial=init, disturbance=dist, current=CurrentConfig(), sim=sim)
 
 
 def _run(
