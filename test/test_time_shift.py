@@ -70,9 +70,11 @@ def test_forces_do_not_depend_on_the_start_time(law: str) -> None:
     runs: dict[float, RunResult] = {}
     for start in (0.0, SHIFT_S):
         runs[start] = run_scenario(_scenario(law, start), duration=30.0)
+    plant = make_plant(_scenario(law, SHIFT_S))
+    assert plant.t == plant.truth.t == SHIFT_S  # the plant's clock starts at 1000 s
     base, late = runs[0.0], runs[SHIFT_S]
-    assert base.t[0] == 0.0 and late.t[0] == SHIFT_S
-    np.testing.assert_allclose(late.t - SHIFT_S, base.t, rtol=0.0, atol=1e-9)
+    assert late.start_time == SHIFT_S and base.t[0] == late.t[0] == 0.0  # from the start
+    np.testing.assert_allclose(late.t, base.t, rtol=0.0, atol=1e-9)
     _assert_same_forces(base.force, late.force)
     if law != "off":
         assert np.max(np.abs(base.force)) > 1.0e4  # the law acts

@@ -64,12 +64,12 @@ FloatArray = NDArray[np.float64]
 class RunResult:
     """Time series of one run (every step) and its status.
 
-    Arrays have one entry per node time t_0..t_K (t_k = ``start_time`` + k dt,
-    ``sim.start_time``); ``force[k]`` is U_k held over [t_k, t_{k+1}) (the last entry
-    repeats the last force). ``state_norm`` is the plant's
+    Arrays have one entry per node time t_0..t_K; ``t`` counts from the run's start (the
+    plant's clock read ``start_time`` + t, ``sim.start_time``, as a bag read by
+    :func:`~dcv_control.io.recorded_run.load_run`); ``force[k]`` is U_k held over
+    [t_k, t_{k+1}) (the last entry repeats the last force). ``state_norm`` is the plant's
     sqrt(||z||^2/N + ||w||^2/N + X^2 + Y^2) (m/s, :func:`dcv_control.core.metrics.state_norm`)
-    and ``round_trip_s`` the plant's 2 L / c (s), the window of the decay-rate fit. The
-    summary's times and figures count from the run's start.
+    and ``round_trip_s`` the plant's 2 L / c (s), the window of the decay-rate fit.
     """
 
     status: int
@@ -91,19 +91,18 @@ class RunResult:
 
     def summary(self) -> dict[str, Any]:
         """Headline numbers (JSON-serialisable)."""
-        since = self.t - self.start_time  # the figures count from the run's start
         return {
             "status": self.status,
             "message": self.message,
             "control_law": self.control_law,
-            "t_end_s": float(since[-1]),
+            "t_end_s": float(self.t[-1]),
             "payload_displacement_final_m": float(self.b_L[-1]),
             "payload_tolerance_m": PAYLOAD_TOLERANCE_M,
             "payload_displacement_max_abs_after_12s_m": max_abs_after(
-                since, self.b_L, PAYLOAD_CHECK_AFTER_S
+                self.t, self.b_L, PAYLOAD_CHECK_AFTER_S
             ),
             "state_decay_rate_per_s": (
-                state_decay_rate(since, self.state_norm, self.round_trip_s)
+                state_decay_rate(self.t, self.state_norm, self.round_trip_s)
                 if self.state_norm.size == self.t.size
                 else None
             ),
@@ -114,7 +113,7 @@ class RunResult:
             "observer_error_linf_final": (
                 float(self.observer_error[-1]) if self.observer_error.size else None
             ),
-            "real_time_factor": float(since[-1] / max(self.wall_time_s, 1e-12)),
+            "real_time_factor": float(self.t[-1] / max(self.wall_time_s, 1e-12)),
             "bag": str(self.bag) if self.bag else None,
         }
 
@@ -247,7 +246,9 @@ def run_scenario(
     if recorder is not None:
         counts["recorded"] = recorder.recorded()
     result = series.result(wall, Path(out) if out is not None else None, counts, scenario.law)
-    result.start_time = scenario.sim.start_time
+    result.start_time = t0 = scenario.sim.start_time
+    if t0:
+        result.t = result.t - t0  # from the run's start
     return result
 
 
