@@ -64,7 +64,9 @@ FloatArray = NDArray[np.float64]
 class RunResult:
     """Time series of one run (every step) and its status.
 
-    Arrays have one entry per node time t_0..t_K; ``force[k]`` is U_k held over
+    Arrays have one entry per node time t_0..t_K; ``t`` counts from the run's start (the
+    plant's clock read ``start_time`` + t, ``sim.start_time``, as a bag read by
+    :func:`~dcv_control.io.recorded_run.load_run`); ``force[k]`` is U_k held over
     [t_k, t_{k+1}) (the last entry repeats the last force). ``state_norm`` is the plant's
     sqrt(||z||^2/N + ||w||^2/N + X^2 + Y^2) (m/s, :func:`dcv_control.core.metrics.state_norm`)
     and ``round_trip_s`` the plant's 2 L / c (s), the window of the decay-rate fit.
@@ -85,6 +87,7 @@ class RunResult:
     control_law: str = DEFAULT_LAW
     state_norm: FloatArray = field(default_factory=lambda: np.zeros(0))
     round_trip_s: float = math.nan
+    start_time: float = 0.0
 
     def summary(self) -> dict[str, Any]:
         """Headline numbers (JSON-serialisable)."""
@@ -157,6 +160,7 @@ def build_loop(scenario: Scenario) -> ClosedLoop:
         scenario.law_context(),
         estimator=scenario.observer.estimator,
         estimator_values=scenario.estimator_values(),
+        start_time=scenario.sim.start_time,
     )
 
 
@@ -231,7 +235,8 @@ def run_scenario(
     try:
         _run_steps(plant, loop, n_steps, series, recorder, progress)
         if recorder is not None:
-            done = completeness_data(True, float(series.t[-1]), n_steps * scenario.grid.dt)
+            t_end = float(series.t[-1]) - scenario.sim.start_time  # from the run's start
+            done = completeness_data(True, t_end, n_steps * scenario.grid.dt)
             recorder.bag.update_custom_data(done)
     finally:
         wall = time.perf_counter() - start
@@ -240,7 +245,11 @@ def run_scenario(
     counts = {"nonfinite_forces": loop.counts.nonfinite_forces}
     if recorder is not None:
         counts["recorded"] = recorder.recorded()
-    return series.result(wall, Path(out) if out is not None else None, counts, scenario.law)
+    result = series.result(wall, Path(out) if out is not None else None, counts, scenario.law)
+    result.start_time = t0 = scenario.sim.start_time
+    if t0:
+        result.t = result.t - t0  # from the run's start
+    return result
 
 
 def _run_steps(
