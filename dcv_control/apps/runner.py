@@ -254,6 +254,7 @@ def _run_steps(
     """The loop of the module docstring for k = 0..n_steps (the last sample has no step)."""
     decim = plant.scenario.sim.truth_decimation
     series.round_trip = plant.round_trip_s
+    series.every = plant.series_every
     last_force = 0.0
     for k in range(n_steps + 1):
         truth = plant.truth
@@ -280,7 +281,13 @@ def _run_steps(
 
 
 class _Series:
-    """The per-step time series of a run."""
+    """The per-step time series of a run.
+
+    The cable's energy and the state norm read the cable's fields (z, w): on a backend
+    whose field reads are costly (``PlantBackend.series_every`` > 1, MoorDyn) they are
+    sampled every ``every`` steps and at the last, and linearly interpolated between in
+    :meth:`result` (they are plotted and fitted over seconds); the rest every step.
+    """
 
     def __init__(self, shape: int) -> None:
         self.t = np.empty(shape)
@@ -291,15 +298,29 @@ class _Series:
         self.force = np.zeros(shape)
         self.norm = np.empty(shape)
         self.round_trip = math.nan
+        self.every = 1
         self.observer_error: list[float] = []
 
     def sample(self, k: int, plant: TruthView) -> None:
         self.t[k], self.X[k], self.Y[k], self.b_L[k] = plant.t, plant.X, plant.Y, plant.b_L
-        self.energy[k] = plant.cable_energy()
-        self.norm[k] = state_norm(plant.X, plant.Y, plant.z, plant.w)
+        if self.every == 1 or k % self.every == 0 or k == self.t.size - 1:
+            self.energy[k] = plant.cable_energy()
+            self.norm[k] = state_norm(plant.X, plant.Y, plant.z, plant.w)
+
+    def _fields(self) -> tuple[FloatArray, FloatArray]:
+        """Energy and norm on every step (interpolated between the sampled steps)."""
+        if self.every == 1:
+            return self.energy, self.norm
+        idx = np.arange(self.t.size)
+        taken = (idx % self.every == 0) | (idx == idx[-1])
+        return (
+            np.interp(idx, idx[taken], self.energy[taken]),
+            np.interp(idx, idx[taken], self.norm[taken]),
+        )
 
     def result(self, wall: float, bag: Path | None, counts: dict[str, int], law: str) -> RunResult:
-        finite = bool(np.all(np.isfinite(self.energy)) and np.all(np.isfinite(self.force)))
+        energy, norm = self._fields()
+        finite = bool(np.all(np.isfinite(energy)) and np.all(np.isfinite(self.force)))
         return RunResult(
             status=0 if finite else 1,
             message="ok" if finite else "non-finite values in the run",
@@ -307,14 +328,14 @@ class _Series:
             X=self.X,
             Y=self.Y,
             b_L=self.b_L,
-            cable_energy=self.energy,
+            cable_energy=energy,
             force=self.force,
             observer_error=np.asarray(self.observer_error),
             wall_time_s=wall,
             bag=bag,
             counts=counts,
             control_law=law,
-            state_norm=self.norm,
+            state_norm=norm,
             round_trip_s=self.round_trip,
         )
 

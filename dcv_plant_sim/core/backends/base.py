@@ -218,6 +218,13 @@ class PlantBackend(ABC):
         return self.truth.w
 
     @property
+    def series_every(self) -> int:
+        """Model steps between a run's samples of the cable's energy and state norm
+        (``dcv_control.apps.runner``): 1, every step; a backend whose field reads are
+        costly samples them less often (they are plotted and fitted over seconds)."""
+        return 1
+
+    @property
     def round_trip_s(self) -> float:
         """2 L / c (s), the window of the decay-rate fit (the model's wave speed)."""
         sc = self.scenario

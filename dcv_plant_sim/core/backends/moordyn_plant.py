@@ -63,6 +63,8 @@ __all__ = ["MoorDynPlant"]
 
 #: Simulation time between refreshes of a steady current at the nodes' depths (s).
 _CURRENT_REFRESH = 1.0
+#: Simulation time between a run's samples of the cable's energy and state norm (s).
+_SERIES_INTERVAL = 0.01
 #: A line force this many times the still-water tension is a diverged integration (a
 #: cable of this kind would part long before).
 _DIVERGED = 50.0
@@ -362,6 +364,12 @@ class MoorDynPlant(PlantBackend):
         if self.k < self._n_delay:
             return 0.0
         return float(self._ring[(self.k - self._n_delay) % self._ring.size]) + self._noise
+
+    @property
+    def series_every(self) -> int:
+        """Steps between a run's reads of the line's nodes for the energy and state norm:
+        about ``_SERIES_INTERVAL`` s (each read is one MoorDyn call per node)."""
+        return max(1, round(_SERIES_INTERVAL / self.dt))
 
     def tension(self) -> np.ndarray:
         """Tension at the line's nodes, from the crane down (N)."""
