@@ -46,6 +46,8 @@ from numpy.typing import NDArray
 from dcv_control.core.config import Scenario
 from dcv_control.core.discretisation import RowStepper, SandwichState, StepCoefficients
 from dcv_control.core.model import ModelError
+from dcv_plant_sim.core.current import has_current
+from dcv_plant_sim.core.current_load import CurrentLoad
 from dcv_plant_sim.core.disturbances import OceanDisturbance
 
 FloatArray = NDArray[np.float64]
@@ -157,7 +159,11 @@ class Plant:
         if disturbance_scale is not None:
             dist_cfg = replace(dist_cfg, scale=disturbance_scale)
         self.scenario = replace(scenario, disturbance=dist_cfg)
+        #: The current's linearised drag (``current.*``), None in still water.
+        self.load = CurrentLoad(scenario, scenario.grid.N) if has_current(scenario) else None
         self.system = scenario.system
+        if self.load is not None:  # the drag's reference damping joins d_c, d_L
+            self.system = replace(scenario, physical=self.load.damped(scenario.physical)).system
         self.grid = scenario.grid
         self.phys = scenario.physical
         self.constants = scenario.constants
@@ -207,6 +213,13 @@ class Plant:
             P = self.disturbance.current.value
             self.disturbance.cable_source_into(0.0, P, self._src[0], self._half_dt)
             self._fL_now = self.disturbance.payload_input(P)
+        if self.load is not None:
+            self._load_rows = np.zeros((2, N + 1))
+            self._ut = np.zeros(N + 1)
+            self._fL_now += self.load.payload_input(0.0, float(state.Y))
+            if not self.load.varying and self.load.steady:  # one constant source
+                self.load.cable_source_into(0.0, self._ut, self._load_rows[0], self._half_dt)
+                self._load_rows[1] = self._load_rows[0]
 
         self._A1 = float(self.system.A1[0, 0])
         self._B1 = float(self.system.B1[0, 0])
@@ -259,7 +272,9 @@ class Plant:
         k1 = self.k + 1
         t_next = k1 * self.dt
         fL_now = self._fL_now
-        if self._dist_on:
+        if self.load is not None:
+            X_new, Y_new = self._step_loaded(Uf, t_next)
+        elif self._dist_on:
             dist = self.disturbance
             P = dist.current.advance()
             i = self._src_now
@@ -289,6 +304,37 @@ class Plant:
         self._ring[k1 % self._ring_len] = accel
         if self._noise_std > 0.0:
             self._noise = self._draw_noise()
+
+    def _step_loaded(self, U: float, t_next: float) -> tuple[float, float]:
+        """The step's scheme call with the current's load (and the disturbance, if on):
+        sources at t_k and t_{k+1} from the state at t_k (``current_load``); sets the Y'
+        input at t_{k+1} for the new payload velocity."""
+        st, load, half = self._state, self.load, self._half_dt
+        assert load is not None
+        rows = self._load_rows
+        if load.varying or not load.steady:
+            ut = self._ut
+            np.add(st.z, st.w, out=ut)
+            ut *= 0.5
+            load.cable_source_into(self.t, ut, rows[0], half)
+            load.cable_source_into(t_next, ut, rows[1], half)
+        s_now, s_next = rows[0], rows[1]
+        dist_fL_next = 0.0
+        if self._dist_on:
+            dist = self.disturbance
+            P = dist.current.advance()
+            i = self._src_now
+            d_now, d_next = self._src[i], self._src[1 - i]
+            dist.cable_source_into(t_next, P, d_next, half)
+            dist_fL_next = dist.payload_input(P)
+            self._src_now = 1 - i
+            s_now, s_next = s_now + d_now, s_next + d_next
+        fL_next = dist_fL_next + load.payload_input(t_next, st.Y)
+        X_new, Y_new = self._stepper.step(
+            self._par, 0, st.X, st.Y, U, self._fL_now, fL_next, s_now, s_next, self._accumulate
+        )
+        self._fL_now = dist_fL_next + load.payload_input(t_next, Y_new)
+        return X_new, Y_new
 
     def run(self, n_steps: int, U: float = 0.0) -> None:
         """``n_steps`` steps with a constant force U (N)."""

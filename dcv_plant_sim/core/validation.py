@@ -22,9 +22,10 @@ measured by the same code:
   lumped-mass line, then a damped settling run with the crane held by a stiff PD force,
   ``dcv_plant_sim/core/backends/moordyn_settle.py``); on another backend a settling run
   with the crane held and the payload's damping set to the critical damping of its
-  pendulum mode (a static figure: damping does not move the equilibrium); the linear
-  plant has no current of its own, so for it the figure is the taut string's static
-  deflection under the same Morison drag.
+  pendulum mode (a static figure: damping does not move the equilibrium)
+  (:func:`settled_offsets`); on the linear plant the taut string's static deflection
+  under the same Morison drag, in closed form (its own run in the current, the drag
+  linearised about it, settles there: ``dcv_plant_sim/core/current_load.py``).
 
 Nothing here imports ROS.
 """
@@ -53,6 +54,7 @@ __all__ = [
     "first_mode",
     "forced_response",
     "plant_figures",
+    "settled_offsets",
     "still",
     "swing_mode",
     "tensions",
@@ -236,16 +238,17 @@ def tensions(scenario: Scenario) -> tuple[float, float]:
 
 def _linear_offset(scenario: Scenario, speed: float) -> float:
     """The taut string's static payload offset (m) under the Morison drag of a current of
-    surface speed ``speed`` (the linear plant has no current of its own)."""
+    surface speed ``speed``: (F_L L + int_0^L x f(x) dx) / T0, the crane held at 0."""
     from dcv_plant_sim.core.backends.moordyn_model import CableSetup, current_velocity
 
     sc = replace(scenario, current=replace(scenario.current, speed=speed, ramp_time=0.0))
     setup = CableSetup.from_scenario(sc)
     ph, hy = sc.physical, sc.hydro
     x = np.linspace(0.0, ph.L, 2001)
-    u = current_velocity(sc, x, 0.0)[0][:, 0]
-    f = 0.5 * ph.rho_s * hy.cable_cd_normal * setup.diameter * np.abs(u) * u
-    F_L = 0.5 * ph.rho_s * setup.payload_cda * abs(u[-1]) * u[-1]
+    vel = current_velocity(sc, x, 0.0)[0]
+    drag = np.linalg.norm(vel, axis=1) * vel[:, 0]  # |v| v_x: the drag's lateral part
+    f = 0.5 * ph.rho_s * hy.cable_cd_normal * setup.diameter * drag
+    F_L = 0.5 * ph.rho_s * setup.payload_cda * drag[-1]
     moment = float(np.trapezoid(x * f, x))
     return float((F_L * ph.L + moment) / sc.constants.T0)
 
@@ -266,12 +269,21 @@ def current_offsets(
 ) -> dict[str, float]:
     """Surface current speed (m/s, as text) -> settled lateral payload offset b_L - b0 (m),
     the crane held (module docstring)."""
-    out: dict[str, float] = {}
     base = still(scenario)
     if base.sim.plant == "linear":
         return {f"{v:g}": _linear_offset(base, v) for v in speeds}
     if base.sim.plant == "moordyn":
         return {f"{v:g}": _moordyn_offset(base, v) for v in speeds}
+    return settled_offsets(scenario, speeds, settle_s)
+
+
+def settled_offsets(
+    scenario: Scenario, speeds: Sequence[float], settle_s: float = 200.0
+) -> dict[str, float]:
+    """The settled b_L - b0 (m) of a run of the scenario's backend in each current, the
+    crane held by a stiff PD force and the payload damped critically (module docstring)."""
+    out: dict[str, float] = {}
+    base = still(scenario)
     ph = base.physical
     volume = math.pi / 4.0 * ph.D_c**2 * ph.h_c
     mass = ph.ML + base.hydro.payload_ca * ph.rho_s * volume

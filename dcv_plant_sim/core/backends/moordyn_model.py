@@ -11,7 +11,8 @@ and integrates beside it, computed from the scenario's Table 1 (``model.*``), ``
   D_c h_c and added mass;
 - :func:`input_file_text`: the MoorDyn v2 input file (one line between two coupled
   points: the crane at the surface, the payload at depth L);
-- :func:`current_velocity`: the current at a depth and time (profile, heading, ramp);
+- :func:`current_velocity`: the current at a depth and time (profile, heading, ramp;
+  from :mod:`dcv_plant_sim.core.current`, re-exported);
 - :func:`initial_lateral_state`: the paper's initial data (z, w) mapped onto the nodes.
 
 Nothing here imports MoorDyn or ROS.
@@ -27,10 +28,12 @@ from numpy.typing import NDArray
 
 from dcv_control.core.config import Scenario
 from dcv_control.core.model import ModelError
+from dcv_plant_sim.core.current import current_speed, current_velocity
 
 __all__ = [
     "CableSetup",
     "MoorDynSetupError",
+    "current_speed",
     "current_velocity",
     "initial_lateral_state",
     "input_file_text",
@@ -171,43 +174,6 @@ ID  LineType  AttachA  AttachB  UnstrLen  NumSegs  LineOutputs
 1  disableOutTime
 --------------------- need this line ------------------
 """
-
-
-def current_speed(scenario: Scenario, t: float) -> tuple[float, float]:
-    """Surface speed (m/s) and its rate (m/s^2) at time ``t`` (s), with the ramp."""
-    cu = scenario.current
-    if cu.ramp_time <= 0.0 or t <= cu.ramp_start:
-        return cu.speed, 0.0
-    if t >= cu.ramp_start + cu.ramp_time:
-        return cu.ramp_to, 0.0
-    rate = (cu.ramp_to - cu.speed) / cu.ramp_time
-    return cu.speed + rate * (t - cu.ramp_start), rate
-
-
-def _profile(scenario: Scenario, depth: FloatArray) -> FloatArray:
-    """Speed at ``depth`` (m below the surface) over the surface speed."""
-    cu = scenario.current
-    d = np.clip(depth, 0.0, None)
-    if cu.profile == "uniform":
-        return np.ones_like(d)
-    if cu.profile == "linear":
-        L = scenario.physical.L
-        return np.asarray(1.0 - (1.0 - cu.bottom_fraction) * np.clip(d / L, 0.0, 1.0))
-    if cu.profile == "power":
-        return np.asarray(np.clip(1.0 - d / cu.water_depth, 0.0, 1.0) ** cu.exponent)
-    raise MoorDynSetupError(f"current.profile = {cu.profile!r} must be uniform, linear or power")
-
-
-def current_velocity(
-    scenario: Scenario, depth: FloatArray, t: float
-) -> tuple[FloatArray, FloatArray]:
-    """Water velocity (m/s) and acceleration (m/s^2) at ``depth`` (m, shape (n,)) and time
-    ``t``: arrays (n, 3) in MoorDyn's axes (x = the lateral axis of b0, b_L; z up)."""
-    speed, rate = current_speed(scenario, t)
-    heading = math.radians(scenario.current.direction)
-    unit = np.array([math.cos(heading), math.sin(heading), 0.0])
-    shape = _profile(scenario, np.asarray(depth, dtype=float))[:, None]
-    return shape * (speed * unit), shape * (rate * unit)
 
 
 def initial_lateral_state(
