@@ -27,6 +27,7 @@ from dcv_control.io.scenario_record import (
     parse_value,
     scenario_params,
 )
+from dcv_plant_sim.core.backends import backend_class
 from dcv_plant_sim.core.mismatch import plant_scenario
 
 __all__ = ["ReplayPlan", "check_recorded_grid", "plan_replay"]
@@ -114,10 +115,24 @@ def plan_replay(
                     if recorded.get(k) != merged.get(k)}  # fmt: skip
     else:  # nothing recorded to compare with: list what --set gave
         changed = {k: (None, effective.get(k, v)) for k, v in sorted(overrides.items())}
+    changed |= _backend_changes(custom, scenario, plant)
     expect = recorded is not None and not changed
     return ReplayPlan(
         path, custom, control, recorded, rec_scenario, scenario, changed, source, expect, plant
     )
+
+
+def _backend_changes(
+    custom: Mapping[str, Any], scenario: Scenario, plant: Scenario | None
+) -> dict[str, tuple[Any, Any]]:
+    """The recorded backend's entries (``plant_backend*``: the backend and what its
+    parameters do not say, such as MoorDyn's version) that the rebuilt backend does not
+    give again; none for a bag that records no backend."""
+    if "plant_backend" not in custom:
+        return {}
+    now = backend_class((plant or scenario).sim.plant).describe(scenario, plant)
+    keys = sorted(set(now) | {k for k in custom if k.startswith("plant_backend")})
+    return {k: (custom.get(k), now.get(k)) for k in keys if custom.get(k) != now.get(k)}
 
 
 def check_recorded_grid(plan: ReplayPlan) -> None:

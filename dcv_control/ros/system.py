@@ -94,6 +94,7 @@ from dcv_control.ros.supervisor import (
     ros_env,
     write_run_params,
 )
+from dcv_plant_sim.core.backends import backend_class
 from dcv_plant_sim.core.bounds import check_run_resources
 from dcv_plant_sim.core.mismatch import plant_overrides_from_files, plant_scenario
 
@@ -302,6 +303,9 @@ def _run_recorded(
         custom["dcv.namespace"] = run.namespace
         if run.general is not None:
             custom |= general_custom_data(run.general)
+        else:  # the plant backend, as dcv-sim's bags record it
+            backend = (run.plant or run.scenario).sim.plant
+            custom |= backend_class(backend).describe(run.scenario, run.plant)
         recorder = BagRecorder(
             out,
             custom_data=custom,

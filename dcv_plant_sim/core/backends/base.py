@@ -239,5 +239,13 @@ class PlantBackend(ABC):
         }
 
     def metadata(self) -> dict[str, str]:
-        """What a bag records of the backend beside the scenario (``custom_data``)."""
-        return {"plant_backend": self.name}
+        """What a bag records of the backend beside the scenario (``custom_data``):
+        :meth:`describe` of the scenarios it was built from."""
+        return type(self).describe(*self._built_from)
+
+    @classmethod
+    def describe(cls, model: Scenario, plant: Scenario | None = None) -> dict[str, str]:
+        """What a bag records of the backend the scenarios select, without building it
+        (dcv-run's recorder, whose plant runs in another process): its name; a backend
+        adds what its parameters do not say (``plant_backend.*``)."""
+        return {"plant_backend": cls.name}

@@ -14,6 +14,7 @@ from typing import ClassVar
 
 from dcv_control.core.config import Scenario
 from dcv_plant_sim.core.backends.base import PlantBackend, TruthView
+from dcv_plant_sim.core.current import has_current
 from dcv_plant_sim.core.mismatch import ZeroOrderHold, plant_grid_scenario
 from dcv_plant_sim.core.plant import Plant
 
@@ -55,6 +56,14 @@ class LinearPlant(PlantBackend):
     def diagnostics(self) -> dict[str, str | int]:
         """The name, the cells and the step of the plant's own grid."""
         return super().diagnostics() | {"plant_dt_s": f"{self.plant.dt:.9g}"}
+
+    @classmethod
+    def describe(cls, model: Scenario, plant: Scenario | None = None) -> dict[str, str]:
+        """The backend; in a current, how it takes it (``current.*`` in the scenario)."""
+        out = {"plant_backend": cls.name}
+        if has_current(plant if plant is not None else model):
+            out["plant_backend.current"] = "Morison drag linearised about the current"
+        return out
 
     def measurement(self) -> float:
         """The plant's delayed accelerometer at its node nearest t_k (m/s^2)."""

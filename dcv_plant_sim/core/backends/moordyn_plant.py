@@ -375,14 +375,18 @@ class MoorDynPlant(PlantBackend):
         """Tension at the line's nodes, from the crane down (N)."""
         return self._truth.tension()
 
-    def metadata(self) -> dict[str, str]:
+    @classmethod
+    def describe(cls, model: Scenario, plant: Scenario | None = None) -> dict[str, str]:
         """The backend, MoorDyn's version and what the parameters do not say (the step it
         runs, d_c); the parameters themselves (``moordyn.*``, ``hydro.*``, ``current.*``)
         are in the bag's scenario."""
+        sc = plant if plant is not None else model
+        dt = float(model.grid.dt)
+        step = dt / max(1, math.ceil(dt / sc.moordyn.dt - 1e-9))
         return {
-            "plant_backend": self.name,
+            "plant_backend": cls.name,
             "plant_backend.moordyn_version": _moordyn_version(),
-            "plant_backend.moordyn_step_s": repr(self.dt_moordyn),
+            "plant_backend.moordyn_step_s": repr(step),
             "plant_backend.d_c": "not applied: MoorDyn-C lines have no transverse linear damping",
         }
 
