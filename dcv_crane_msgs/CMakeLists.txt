@@ -28,6 +28,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ObserverPhysical.msg"
   "msg/TruthSample.msg"
   "msg/TruthState.msg"
+  "msg/TruthTension.msg"
   "msg/TruthSummary.msg"
   DEPENDENCIES std_msgs
 )

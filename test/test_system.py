@@ -14,6 +14,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
+from dcv_control.apps.replay_streams import read_custom_data
 from dcv_control.apps.run_summary import summarize
 from dcv_control.apps.runner import run_scenario
 from dcv_control.core.config import load_params_file, scenario_from_params
@@ -90,6 +91,11 @@ def test_ros_run_reproduces_offline_forces(
     # The observer node and the offline core give the same estimates (recorded ones).
     phys = "/dcv/observer/physical"
     assert run.counts[phys] == ref.counts[phys] == ref.counts["/dcv/truth/state"] - 1
+    # the tension along the cable with every truth state, from plant_sim as from dcv-sim
+    tension, state = "/dcv/truth/tension", "/dcv/truth/state"
+    assert run.counts[tension] == run.counts[state] and ref.counts[tension] == ref.counts[state]
+    # and the plant backend, as dcv-sim's bag records it
+    assert read_custom_data(bag)["plant_backend"] == read_custom_data(offline_bag)["plant_backend"]
     # (the node may add one prediction-only estimate after the plant's last sample)
     n_est = ref.estimate_t.size
     assert n_est > 0 and run.estimate_t.size in (n_est, n_est + 1)

@@ -439,6 +439,7 @@ def test_builder_for_every_topic() -> None:
         wire.ESTIMATE_PHYSICAL_TYPE: wire.estimate_physical(0, 0, 0, 0, z, z, z[:2]),
         wire.TRUTH_SUMMARY_TYPE: wire.truth_summary(np.zeros(8)),
         wire.TRUTH_STATE_TYPE: wire.truth_state(0, 0, 0, 0, 0, z, z),
+        wire.TRUTH_TENSION_TYPE: wire.truth_tension(0, z, z),
         "diagnostic_msgs/msg/DiagnosticArray": wire.diagnostic_array(1, []),
         "rcl_interfaces/msg/ParameterEvent": wire.parameter_event(1, "/n"),
         "geometry_msgs/msg/PoseWithCovarianceStamped": pose_with_covariance(1, 0.5, 4.0),

@@ -18,7 +18,7 @@ from dcv_control.io.estimate_msg import estimate_message, physical_message
 from dcv_control.io.wire_sensors import sensor_messages
 from dcv_plant_sim.core.backends import TruthView
 from dcv_plant_sim.core.schedule import PeriodBatch
-from dcv_plant_sim.core.truth import truth_state_vector, truth_summary_vector
+from dcv_plant_sim.core.truth import truth_state_vector, truth_summary_vector, truth_tension
 
 __all__ = ["RunError", "StepRecorder", "checked_out", "completeness_data"]
 
@@ -49,6 +49,7 @@ class StepRecorder:
         self.bag = BagRecorder(out, recorded, custom_data=custom | (extra or {}))
         self.cable = markers.CableScene.of(scenario, plant)
         self.scenario = scenario
+        self.plant_scenario = plant if plant is not None else scenario
         self.decim = scenario.sim.truth_decimation
         self.estimate_every = self.decim
         self.dt = scenario.grid.dt
@@ -77,6 +78,8 @@ class StepRecorder:
         if k % self.decim == 0:
             state = truth_state_vector(plant)
             self.bag.write(topics.TRUTH_STATE, stamp, _truth_state_bytes(state))
+            depth, tension = truth_tension(plant, self.plant_scenario)
+            self.bag.write(topics.TRUTH_TENSION, stamp, wire.truth_tension(plant.t, depth, tension))
         if self.cable.due(k):  # a backend without an ocean current has none (NaN)
             p, current = plant, float(getattr(plant, "current", math.nan))
             cable, tf = self.cable.truth(stamp, p.z, p.w, p.b0, p.b_L, current)

@@ -26,6 +26,7 @@ MESSAGES = (
     "ObserverEstimate",
     "ObserverPhysical",
     "TruthState",
+    "TruthTension",
     "TruthSummary",
     "GeneralBatch",
     "GeneralState",

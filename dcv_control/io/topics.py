@@ -101,6 +101,15 @@ TRUTH_STATE = TopicSpec(
     rate="every sim.truth_decimation steps",
     meaning="full plant state at t_k",
 )
+TRUTH_TENSION = TopicSpec(
+    "/dcv/truth/tension",
+    "dcv_crane_msgs/msg/TruthTension",
+    rate="every sim.truth_decimation steps (with /dcv/truth/state)",
+    meaning=(
+        "the cable's tension along it at t_k on the plant's own nodes: uniform T0 on the "
+        "linear plant, the MoorDyn line's node tensions on sim.plant moordyn"
+    ),
+)
 DIAGNOSTICS = TopicSpec(
     "/diagnostics",
     "diagnostic_msgs/msg/DiagnosticArray",
@@ -185,6 +194,7 @@ ALL_TOPICS: tuple[TopicSpec, ...] = (
     ESTIMATE_PHYSICAL,
     TRUTH,
     TRUTH_STATE,
+    TRUTH_TENSION,
     DIAGNOSTICS,
     PARAMETER_EVENTS,
     POSITION_FIX,
@@ -415,7 +425,14 @@ def _message_section(spec: TopicSpec, texts: dict[str, str]) -> list[str]:
 
 
 #: The typed topics, in the order of msg_docs/topics.md.
-TYPED_TOPICS: tuple[TopicSpec, ...] = (ACCEL_BATCH, ESTIMATE, ESTIMATE_PHYSICAL, TRUTH, TRUTH_STATE)
+TYPED_TOPICS: tuple[TopicSpec, ...] = (
+    ACCEL_BATCH,
+    ESTIMATE,
+    ESTIMATE_PHYSICAL,
+    TRUTH,
+    TRUTH_STATE,
+    TRUTH_TENSION,
+)
 #: The typed topics of a general system (GENERAL_TRUTH_STATE has GENERAL_ESTIMATE's type).
 GENERAL_TYPED_TOPICS: tuple[TopicSpec, ...] = (GENERAL_BATCH, GENERAL_ESTIMATE)
 

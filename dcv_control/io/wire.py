@@ -91,6 +91,7 @@ from dcv_control.io.wire_typed import (
     ESTIMATE_TYPE,
     TRUTH_STATE_TYPE,
     TRUTH_SUMMARY_TYPE,
+    TRUTH_TENSION_TYPE,
     AccelBatch,
     StateMessage,
     accel_batch,
@@ -100,6 +101,7 @@ from dcv_control.io.wire_typed import (
     estimate_physical,
     truth_state,
     truth_summary,
+    truth_tension,
 )
 
 __all__ = [
@@ -130,6 +132,7 @@ __all__ = [
     "RUN_SEPARATOR",
     "TRUTH_STATE_TYPE",
     "TRUTH_SUMMARY_TYPE",
+    "TRUTH_TENSION_TYPE",
     "AccelBatch",
     "DiagnosticStatus",
     "FloatArray",
@@ -167,6 +170,7 @@ __all__ = [
     "tagged_frame",
     "truth_state",
     "truth_summary",
+    "truth_tension",
     "typestore",
     "wrench",
 ]

@@ -40,6 +40,7 @@ __all__ = [
     "STATE_LAYOUTS",
     "TRUTH_STATE_TYPE",
     "TRUTH_SUMMARY_TYPE",
+    "TRUTH_TENSION_TYPE",
     "AccelBatch",
     "StateLayout",
     "StateMessage",
@@ -52,6 +53,7 @@ __all__ = [
     "pack_state",
     "truth_state",
     "truth_summary",
+    "truth_tension",
 ]
 
 #: Message types of the state topics (dcv_crane_msgs).
@@ -59,6 +61,7 @@ ACCEL_BATCH_TYPE = msg_types.msg_type("AccelBatch")
 ESTIMATE_TYPE = msg_types.msg_type("ObserverEstimate")
 ESTIMATE_PHYSICAL_TYPE = msg_types.msg_type("ObserverPhysical")
 TRUTH_STATE_TYPE = msg_types.msg_type("TruthState")
+TRUTH_TENSION_TYPE = msg_types.msg_type("TruthTension")
 TRUTH_SUMMARY_TYPE = msg_types.msg_type("TruthSummary")
 
 
@@ -183,6 +186,7 @@ STATE_LAYOUTS = {
     ESTIMATE_TYPE: StateLayout(run_id=True, scalars=4, arrays=3, n_delay=True, trailing=1),
     ESTIMATE_PHYSICAL_TYPE: StateLayout(run_id=False, scalars=4, arrays=3, n_delay=True),
     TRUTH_STATE_TYPE: StateLayout(run_id=False, scalars=5, arrays=2, n_delay=False),
+    TRUTH_TENSION_TYPE: StateLayout(run_id=False, scalars=1, arrays=2, n_delay=False),
 }
 
 
@@ -299,6 +303,16 @@ def truth_state(
     if z_arr.size != w_arr.size or z_arr.size < 2:
         raise WireError(f"truth state: z has {z_arr.size} nodes, w has {w_arr.size}")
     return pack_state(TRUTH_STATE_TYPE, PLANT_FRAME, "", (t, X, Y, b0, bL), (z_arr, w_arr))
+
+
+def truth_tension(t: float, depth: ArrayLike, tension: ArrayLike) -> bytes:
+    """/dcv/truth/tension (``TruthTension``) at ``t`` (s): the nodes' still-water depth
+    below the crane (m) and their tension (N)."""
+    d = np.asarray(depth, dtype=np.float64).reshape(-1)
+    T = np.asarray(tension, dtype=np.float64).reshape(-1)
+    if d.size != T.size or d.size < 2:
+        raise WireError(f"truth tension: depth has {d.size} nodes, tension has {T.size}")
+    return pack_state(TRUTH_TENSION_TYPE, PLANT_FRAME, "", (t,), (d, T))
 
 
 def estimate(

@@ -129,6 +129,7 @@ from dcv_crane_msgs.msg import (  # noqa: E402  (after _load: the path and the l
     ObserverPhysical,
     TruthState,
     TruthSummary,
+    TruthTension,
 )
 
 #: ROS type name -> rclpy class of the package's topic messages.
@@ -142,6 +143,7 @@ MESSAGE_CLASSES: dict[str, type] = {
         ObserverPhysical,
         TruthState,
         TruthSummary,
+        TruthTension,
     )
 }
 
@@ -156,6 +158,7 @@ __all__ = [
     "ObserverPhysical",
     "TruthState",
     "TruthSummary",
+    "TruthTension",
     "find_prefix",
     "workspace_environment",
 ]

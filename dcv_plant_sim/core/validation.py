@@ -42,6 +42,7 @@ from numpy.typing import NDArray
 from dcv_control.core.config import Scenario
 from dcv_control.core.schema_plant import CurrentConfig
 from dcv_plant_sim.core.backends import PlantBackend, make_plant
+from dcv_plant_sim.core.truth import truth_tension
 
 __all__ = [
     "FORCED_TIMES_S",
@@ -221,14 +222,12 @@ def forced_series(scenario: Scenario) -> tuple[FloatArray, FloatArray]:
 
 
 def tensions(scenario: Scenario) -> tuple[float, float]:
-    """Still-water tension at the crane and at the payload (N)."""
-    plant = make_plant(still(scenario))
+    """Still-water tension at the crane and at the payload (N): the ends of
+    ``/dcv/truth/tension`` at t = 0."""
+    sc = still(scenario)
+    plant = make_plant(sc)
     try:
-        tension = getattr(plant, "tension", None)
-        if tension is None:
-            T0 = scenario.constants.T0
-            return T0, T0
-        values = tension()
+        values = truth_tension(plant.truth, plant.scenario)[1]
         return float(values[0]), float(values[-1])
     finally:
         close = getattr(plant, "close", None)

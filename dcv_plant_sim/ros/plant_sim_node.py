@@ -78,7 +78,7 @@ from rosgraph_msgs.msg import Clock
 from dcv_control.io import topics, wire
 from dcv_control.io.wire_sensors import sensor_messages
 from dcv_control.ros.cable_publisher import CablePublisher
-from dcv_control.ros.interfaces import AccelBatch, TruthState, TruthSummary
+from dcv_control.ros.interfaces import AccelBatch, TruthState, TruthSummary, TruthTension
 from dcv_control.ros.ros_io import (
     RateMeter,
     all_matched,
@@ -96,7 +96,7 @@ from dcv_control.ros.ros_io import (
 )
 from dcv_plant_sim.core.backends import make_plant
 from dcv_plant_sim.core.schedule import ForceSchedule, PeriodBatch
-from dcv_plant_sim.core.truth import truth_summary_vector
+from dcv_plant_sim.core.truth import truth_summary_vector, truth_tension
 
 #: Loop latencies kept for the p50/p99 of /diagnostics (the most recent ones).
 LATENCY_WINDOW = 1000
@@ -144,7 +144,7 @@ class PlantSimNode(Node):
         self._wall0 = 0.0
         self._unpublished = False  # realtime: a period stepped ahead of wall time
         self._paced = False  # realtime: the wall clock of the run has started
-        self._ahead_truth: list[bytes] = []  # its truth states, sent with its batch
+        self._ahead_truth: list[bytes] = []  # its truth states and tensions, in pairs
         self._next_diag_k = 0
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK.ros_name, qos_of(topics.CLOCK))
         self.pub_batch = self.create_publisher(
@@ -155,6 +155,9 @@ class PlantSimNode(Node):
         )
         self.pub_state = self.create_publisher(
             TruthState, topics.TRUTH_STATE.ros_name, qos_of(topics.TRUTH_STATE)
+        )
+        self.pub_tension = self.create_publisher(
+            TruthTension, topics.TRUTH_TENSION.ros_name, qos_of(topics.TRUTH_TENSION)
         )
         self.pub_diag = self.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS.ros_name, qos_of(topics.DIAGNOSTICS)
@@ -252,7 +255,7 @@ class PlantSimNode(Node):
     def truth_matched(self) -> bool:
         """Every discovered subscriber of /clock and the truth topics is matched (a
         recorder's first messages are not lost to a late match on this side)."""
-        pubs = (self.pub_clock, self.pub_truth, self.pub_state, self.cable.pub)
+        pubs = (self.pub_clock, self.pub_truth, self.pub_state, self.pub_tension, self.cable.pub)
         recorders = self.scenario.sim.recorders
         return all(all_matched(self, p) and p.get_subscription_count() >= recorders for p in pubs)
 
@@ -351,10 +354,12 @@ class PlantSimNode(Node):
         if self.plant.k % self.scenario.sim.truth_decimation == 0:
             p = self.plant.truth
             data = wire.truth_state(p.t, p.X, p.Y, p.b0, p.b_L, p.z, p.w)
+            tension = wire.truth_tension(p.t, *truth_tension(p, self.plant.scenario))
             if hold:
-                self._ahead_truth.append(data)
+                self._ahead_truth += (data, tension)
             else:
                 self.pub_state.publish(data)
+                self.pub_tension.publish(tension)
         self.cable.truth(self.plant.k, self.plant.truth, hold=hold)
 
     def publish_period(self) -> None:
@@ -385,8 +390,9 @@ class PlantSimNode(Node):
         if samples:
             self.schedule.published(ks + len(samples) - 1, now)
         self.pub_truth.publish(wire.truth_summary(np.concatenate(rows), wire.seconds_to_ns(t)))
-        for data in self._ahead_truth:
-            self.pub_state.publish(data)
+        for state, tension in zip(self._ahead_truth[::2], self._ahead_truth[1::2], strict=True):
+            self.pub_state.publish(state)
+            self.pub_tension.publish(tension)
         self._ahead_truth.clear()
         self.cable.flush()
         if k >= self._next_diag_k or self.done:

@@ -98,6 +98,10 @@ class MoorDynTruth:
         ten = np.array([cmoordyn.line_get_node_ten(p.line, i) for i in range(self._n)])
         return np.asarray(np.linalg.norm(ten, axis=1))
 
+    def tension_profile(self) -> tuple[FloatArray, FloatArray]:
+        """The nodes' still-water depth below the crane (m) and their tension (N)."""
+        return self._depth, self.tension()
+
     def _riemann(self) -> tuple[FloatArray, FloatArray]:
         if self._zw is None:
             _, u, ut = self.nodes()
