@@ -28,6 +28,7 @@ from dcv_plant_sim.core.validation import (
     NEUTRAL_DIAMETER_M,
     VALIDATION_BASE,
     current_offsets,
+    damping_effect,
     first_mode,
     forced_response,
     forced_series,
@@ -95,6 +96,21 @@ def _agreement() -> list[str]:
     ]
 
 
+def _damping() -> list[str]:
+    """The paper's d_c on the linear plant: its figures with d_c against d_c = 0."""
+    lin = _scenario(STEPS[0][1])
+    eff = damping_effect(lin)
+    return [
+        "| figure | change from d_c = 0 to d_c = "
+        f"{lin.physical.d_c:g} N s/m^2 | criterion of the agreement |",
+        "|---|---|---|",
+        f"| travel time | {100 * eff['travel_time']:+.3f} % | 2 % |",
+        f"| first mode | {100 * eff['first_mode']:+.4f} % | 2 % |",
+        f"| forced b_L on [0, 40] s: max change / max b_L | {100 * eff['forced_b_L']:.2f} % "
+        "| 5 % |",
+    ]
+
+
 def _terms(quick: bool) -> list[str]:
     lines = [
         "| plant | travel time (s) | first mode (Hz) | swing (Hz) | T top (N) | T payload (N) "
@@ -156,8 +172,9 @@ X = 0.1, Y = -0.1 m/s); the forced response b_L and b0 after U = 1e6 N for 5 s f
 rest; the current offset the settled b_L - b0 with the crane held: on MoorDyn the
 equilibrium of `initial.settled` (a trim solve of the lumped-mass line with MoorDyn's own
 node loads, then a damped settling run with the crane held by a stiff PD force), on the
-linear plant, which has no current of its own, the taut string's static deflection
-under the same Morison drag.
+linear plant the taut string's static deflection under the same Morison drag (where the
+linear plant's own run in the current, its drag linearised about it, settles:
+`test/test_plant_current.py`).
 
 The MoorDyn plant: the cable a MoorDyn v2 line between two coupled points; the crane's
 lateral ODE (M0, d0, U) and the payload's 3-D ODE (ML and its added mass, net weight,
@@ -165,7 +182,7 @@ Morison drag in the current, d_L) integrated by the package (velocity Verlet) fr
 forces MoorDyn returns; d0 and d_L are external forces of those ODEs. The paper's d_c has
 no MoorDyn element (MoorDyn-C lines take axial damping only and no external node force),
 so on MoorDyn the cable is damped by its drag and its axial damping; the linear plant
-keeps d_c = 0.5 N s/m^2 (its effect on these figures is below their agreement).
+keeps d_c = 0.5 N s/m^2 (what it moves: the second table of section 1).
 """
 
 
@@ -185,6 +202,12 @@ def main(argv: list[str] | None = None) -> int:
         "`test/test_moordyn_validation.py`:",
         "",
         *_agreement(),
+        "",
+        "The paper's d_c, which the MoorDyn plant does not apply (above), measured on the "
+        "linear plant (`validation.damping_effect`, held below a tenth of each criterion by "
+        "`test/test_plant_damping_effect.py`):",
+        "",
+        *_damping(),
         "",
         "## 2. The real terms, one at a time",
         "",

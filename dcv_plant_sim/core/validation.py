@@ -52,6 +52,7 @@ __all__ = [
     "PULSE_WIDTH_S",
     "VALIDATION_BASE",
     "current_offsets",
+    "damping_effect",
     "first_mode",
     "forced_response",
     "plant_figures",
@@ -300,6 +301,21 @@ def settled_offsets(
         _, rows = _run(sc, settle_s, hold, lambda p: (p.truth.b_L - p.truth.b0,), every)
         out[f"{v:g}"] = float(rows[-1, 0])
     return out
+
+
+def damping_effect(scenario: Scenario) -> dict[str, float]:
+    """What the paper's d_c does to the figures of the scenario's backend: the relative
+    change of the travel time and of the first mode from d_c = 0 to the scenario's d_c, and
+    the largest change of the forced b_L on [0, 40] s over its largest value (-). MoorDyn
+    has no element for d_c; these are the figures its absence moves on the linear plant."""
+    off = replace(scenario, physical=replace(scenario.physical, d_c=0.0))
+    _, b_on = forced_series(scenario)
+    _, b_off = forced_series(off)
+    return {
+        "travel_time": travel_time(scenario) / travel_time(off) - 1.0,
+        "first_mode": first_mode(scenario) / first_mode(off) - 1.0,
+        "forced_b_L": float(np.max(np.abs(b_on - b_off)) / np.max(np.abs(b_off))),
+    }
 
 
 def plant_figures(scenario: Scenario, speeds: Sequence[float] = (0.5, 1.0)) -> dict[str, object]:
