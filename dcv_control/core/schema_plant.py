@@ -136,7 +136,14 @@ PLANT_DESCRIBED: tuple[
         None,
         (),
     ),
-    ("current.speed", "m/s", _M + "current speed at the surface", (0.0, 10.0), None, ()),
+    (
+        "current.speed",
+        "m/s",
+        "current speed at the surface (sim.plant linear: its Morison drag linearised about it)",
+        (0.0, 10.0),
+        None,
+        (),
+    ),
     (
         "current.direction",
         "deg",
