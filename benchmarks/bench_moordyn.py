@@ -12,7 +12,8 @@ load, the best the figure closest to an idle machine; the process's CPU time is 
 (what one idle core would take).
 
 Usage: ``.venv/bin/python benchmarks/bench_moordyn.py [--duration 120] [--runs 3]
-[--control paper] [--params F]``
+[--control paper] [--params F] [--record]`` (``--record``: the real-time factors of a
+default run, 120 s and the paper's law, into ``benchmarks/results/bench_moordyn.json``).
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ import statistics
 import subprocess
 import sys
 import time
+
+from figures import Recorder, add_record_flag
 
 from dcv_control.core.config import scenario_from_params
 
@@ -57,7 +60,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--control", default="paper")
     parser.add_argument("--params", action="append", default=[])
+    add_record_flag(parser)
     args = parser.parse_args(argv)
+    default = args.duration == 120.0 and args.control == "paper" and not args.params
+    if args.record and not default:
+        parser.error("--record measures the default run: 120 s, --control paper, no --params")
+    rec = Recorder("bench_moordyn")
     sc = scenario_from_params({"sim.plant": "moordyn"})
     steps = round(args.duration / sc.grid.dt)
     substeps = max(1, -(-sc.grid.dt // sc.moordyn.dt))
@@ -80,6 +88,10 @@ def main(argv: list[str] | None = None) -> int:
         f"median {statistics.median(cpus):.2f} s (what an idle core gives)"
     )
     print(f"b_L(end) = {runs[0][2]['payload_displacement_final_m']:.4f} m")
+    if args.record:
+        rec.add("moordyn_rtf_120s", [args.duration / w for w in walls], "x")
+        rec.add("moordyn_cpu_rtf_120s", [args.duration / c for c in cpus], "x")
+        print(f"recorded {rec.write()}")
     return 0
 
 

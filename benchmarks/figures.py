@@ -129,6 +129,11 @@ CATALOGUE: tuple[Figure, ...] = (
            "`dcv-sweep`, 1 worker: runs per worker-second", "reported"),
     Figure("sweep_speedup_2", "bench_sweep",
            "`dcv-sweep`: speed-up from 1 to 2 workers", "reported"),
+    Figure("moordyn_rtf_120s", "bench_moordyn",
+           "`dcv-sim --plant moordyn`, 120 s closed loop (paper law), default segments and "
+           "moordyn.dt, end to end: real-time factor", ">= 10x"),
+    Figure("moordyn_cpu_rtf_120s", "bench_moordyn",
+           "the same, simulated time over the process's CPU time", "reported"),
 )  # fmt: skip
 
 
