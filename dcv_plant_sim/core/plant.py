@@ -6,7 +6,9 @@ Physical model (``eq:5.1``-``eq:5.5``)::
     rho u_tt = T0 u_xx - d_c u_t + f(x,t),              x in [0, L]
     ML bL''  = -d_L bL' +/- T0 u_x(L,t) + f_L(t),       u(L,t) = bL(t)
 
-(``+`` as printed, ``payload_sign = "paper"``; ``-`` for the passive hanging cable), simulated
+(``+`` as printed, ``payload_sign = "paper"``; ``-`` for the passive hanging cable; in a
+current of ``current.*`` the Morison drag linearised about it adds a load and a damping to
+f, d_c, f_L and d_L: :mod:`dcv_plant_sim.core.current_load`), simulated
 in Riemann form (``eq:t11``-``eq:5.6b``): z = u_t - c u_x, w = u_t + c u_x, X = b0',
 Y = bL', on the normalised depth x / L in [0, 1] with the characteristic-grid scheme of
 :mod:`dcv_control.core.discretisation` (second order; exact transport).
@@ -417,7 +419,7 @@ class Plant:
         return self.cable_energy() + 0.5 * self.phys.M0 * X * X + 0.5 * self.phys.ML * Y * Y
 
     def energy_rate(self, U: float) -> float:
-        """dE/dt without disturbance at t_k for force U (W).
+        """dE/dt without disturbance and current at t_k for force U (W).
 
         ``-d_c ||u_t||^2 - d0 X^2 - d_L Y^2 + U X + P_L`` with ||u_t||^2 by the trapezoid
         rule and P_L = 2 T0 u_x(L) Y (paper sign) or 0 (passive sign),
