@@ -227,6 +227,13 @@ class PlantBackend(ABC):
         return self.truth.w
 
     @property
+    def series_every(self) -> int:
+        """Model steps between a run's samples of the cable's energy and state norm
+        (``dcv_control.apps.runner``): 1, every step; a backend whose field reads are
+        costly samples them less often (they are plotted and fitted over seconds)."""
+        return 1
+
+    @property
     def round_trip_s(self) -> float:
         """2 L / c (s), the window of the decay-rate fit (the model's wave speed)."""
         sc = self.scenario
@@ -241,5 +248,13 @@ class PlantBackend(ABC):
         }
 
     def metadata(self) -> dict[str, str]:
-        """What a bag records of the backend beside the scenario (``custom_data``)."""
-        return {"plant_backend": self.name}
+        """What a bag records of the backend beside the scenario (``custom_data``):
+        :meth:`describe` of the scenarios it was built from."""
+        return type(self).describe(*self._built_from)
+
+    @classmethod
+    def describe(cls, model: Scenario, plant: Scenario | None = None) -> dict[str, str]:
+        """What a bag records of the backend the scenarios select, without building it
+        (dcv-run's recorder, whose plant runs in another process): its name; a backend
+        adds what its parameters do not say (``plant_backend.*``)."""
+        return {"plant_backend": cls.name}
