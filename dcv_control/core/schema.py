@@ -36,6 +36,7 @@ from dcv_control.core.schema_plant import (
     MoorDynConfig,
 )
 from dcv_control.core.schema_sensing import SENSING_DESCRIBED, SENSING_SECTIONS
+from dcv_control.core.schema_water import WATER_DESCRIBED
 
 __all__ = [
     "PLANT_PREFIX", "PLANT_SCHEMA", "SCHEMA", "CraneStateConfig", "CurrentConfig",
@@ -169,50 +170,7 @@ _DESCRIBED: tuple[
     ("model.d_L", "N s/m", "payload damping", _POS, None, ()),
     ("model.d0", "N s/m", "crane damping", _POS, None, ()),
     ("model.rho_s", "kg/m^3", "seawater density", _POS, None, ()),
-    (
-        "model.added_mass",
-        "-",
-        "the cable's added-mass coefficient in the design model: lateral inertia rho + "
-        "added_mass rho_s pi R_D^2 / 4 per length, tension unchanged (0 = the paper)",
-        (0.0, 100.0),
-        None,
-        (),
-    ),
-    (
-        "model.payload_added_mass",
-        "-",
-        "the payload's added-mass coefficient in the design model: lateral inertia ML + "
-        "payload_added_mass rho_s pi/4 D_c^2 h_c, tension unchanged (0 = the paper)",
-        (0.0, 100.0),
-        None,
-        (),
-    ),
-    (
-        "model.drag_speed",
-        "m/s",
-        "relative flow speed about which the model linearises the quadratic drag: damping "
-        "rho_s drag_cd R_D drag_speed per length added to d_c, rho_s payload_drag_cd D_c h_c "
-        "drag_speed to d_L (0 = the paper: no drag)",
-        (0.0, 10.0),
-        None,
-        (),
-    ),
-    (
-        "model.drag_cd",
-        "-",
-        "the model's cable normal drag coefficient (model.drag_speed)",
-        (0.0, 10.0),
-        None,
-        (),
-    ),
-    (
-        "model.payload_drag_cd",
-        "-",
-        "the model's payload drag coefficient on D_c h_c (model.drag_speed)",
-        (0.0, 10.0),
-        None,
-        (),
-    ),
+    *WATER_DESCRIBED,
     ("gains.L0", "1/s", "observer gain at the crane ODE, Abar0 = A0 - L0 C0", None, None, _BOTH),
     ("gains.L1", "1/s", "observer gain at the payload ODE, Abar1 = A1 - L1 C1", None, None, _BOTH),
     ("gains.F0", "N s/m", "paper-law gain on Z^, Ahat0 = A0 - B0 F0", None, None, _CTL),
