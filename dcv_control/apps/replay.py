@@ -209,7 +209,10 @@ def _replay_open_loop(
     scenario = _open_loop_law(plan)
     streams = read_streams(plan.path, scenario)
     loop = ClosedLoop.for_law(
-        scenario.law, scenario.law_context(), start_time=scenario.sim.start_time
+        scenario.law,
+        scenario.law_context(),
+        payload_velocity_at_start=scenario.payload_velocity_at_start,
+        start_time=scenario.sim.start_time,
     )
     K = streams.accel.size
     rep = np.empty(K)

@@ -158,6 +158,7 @@ def build_loop(scenario: Scenario) -> ClosedLoop:
     return ClosedLoop.for_law(
         scenario.law,
         scenario.law_context(),
+        payload_velocity_at_start=scenario.payload_velocity_at_start,
         estimator=scenario.observer.estimator,
         estimator_values=scenario.estimator_values(),
         start_time=scenario.sim.start_time,

@@ -25,6 +25,7 @@ from dcv_control.core.grid import CharacteristicGrid, characteristic_grid, perio
 from dcv_control.core.laws import LawContext, law_class
 from dcv_control.core.model import (
     DEFAULT_GAINS,
+    PAPER_PAYLOAD_VELOCITY_AT_START,
     DerivedConstants,
     Gains,
     ModelError,
@@ -285,6 +286,9 @@ class Scenario:
     #: ``kalman.*``: the kalman estimator's model of its sensors
     kalman: KalmanConfig = field(default_factory=KalmanConfig)
     controller: Mapping[str, ParameterValue] = field(default_factory=lambda: defaults("controller"))
+    #: ``observer.payload_velocity_at_start``: Y(0) (m/s) of an integrated payload velocity
+    #: (the paper's known initial value; 0 for a run that starts at rest)
+    payload_velocity_at_start: float = PAPER_PAYLOAD_VELOCITY_AT_START
 
     @cached_property
     def constants(self) -> DerivedConstants:
@@ -323,6 +327,7 @@ class Scenario:
             self.system,
             self.grid,
             self.gains,
+            payload_velocity_at_start=self.payload_velocity_at_start,
             values=self.estimator_values(),
             start_time=self.sim.start_time,
         )
@@ -432,6 +437,7 @@ def scenario_from_params(
             for prefix, attr in SCENARIO_SECTIONS.items()
         },
         controller={k: v for k, v in node_values.items() if SCHEMA[k].scope == "controller"},
+        payload_velocity_at_start=float(node_values["observer.payload_velocity_at_start"]),
     )
     check_scenario(scenario, validate_gains=validate and law_class(scenario.law).designs_on_gains)
     return scenario
