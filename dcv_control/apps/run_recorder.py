@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +15,7 @@ from dcv_control.core.measurement import Measurement
 from dcv_control.core.observer import Estimate
 from dcv_control.io import markers, topics, wire
 from dcv_control.io.estimate_msg import estimate_message, physical_message
-from dcv_control.io.wire_sensors import sensor_messages
+from dcv_control.io.wire_sensors import PeriodSensors
 from dcv_plant_sim.core.backends import TruthView
 from dcv_plant_sim.core.schedule import PeriodBatch
 from dcv_plant_sim.core.truth import truth_state_vector, truth_summary_vector
@@ -53,6 +53,9 @@ class StepRecorder:
         self.estimate_every = self.decim
         self.dt = scenario.grid.dt
         self.batch = PeriodBatch()
+        self.period_sensors = PeriodSensors(plant or scenario, scenario.grid)
+        #: The plant's sensor figures for /diagnostics (the accelerometer's true bias).
+        self.sensing_diagnostics: Callable[[], dict[str, str]] = dict
         self.steps_per_s = round(1.0 / scenario.grid.dt)
         self.n_steps = n_steps
 
@@ -96,7 +99,7 @@ class StepRecorder:
             measurements=self.batch.take_measurements(),
         )
         self.bag.write(topics.ACCEL_BATCH, stamp, wire.accel_batch(batch))
-        for spec, _arrival, data in sensor_messages(batch.measurements):
+        for spec, _log, data in self.period_sensors.messages(batch):
             self.bag.write(spec, stamp, data)  # logged with the period, as plant_sim sends
         self.bag.write(topics.TRUTH, stamp, wire.truth_summary(np.concatenate(rows), stamp))
 
@@ -119,10 +122,13 @@ class StepRecorder:
             self.bag.write(topics.FORCE, stamp, wire.wrench(stamp, U))
         if k % self.steps_per_s == 0:
             counts = {"nonfinite_forces": loop.counts.nonfinite_forces}
+            values = {k2: str(v) for k2, v in counts.items()} | self.sensing_diagnostics()
+            if loop.observer is not None:
+                values |= loop.observer.diagnostics()
             status = wire.DiagnosticStatus(
                 name="dcv/offline_runner",
                 message=f"control {loop.law.name}, step {k}/{self.n_steps}",
-                values={k2: str(v) for k2, v in counts.items()},
+                values=values,
             )
             self.bag.write(topics.DIAGNOSTICS, stamp, wire.diagnostic_array(stamp, [status]))
 

@@ -224,6 +224,8 @@ def run_scenario(
     loop = build_loop(scenario)
     extra = plant.metadata() | (custom_data or {})
     recorder = _open_recorder(out, scenario, n_steps, extra, plant.scenario)
+    if recorder is not None:
+        recorder.sensing_diagnostics = plant.accelerometer.diagnostics
     if recorder is not None and record_estimate_every is not None:
         recorder.estimate_every = int(record_estimate_every)
     series = _Series(n_steps + 1)

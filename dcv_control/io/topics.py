@@ -168,6 +168,22 @@ CRANE_ODOM = TopicSpec(
         "other diagonal entries -1; frame_id 'world', child_frame_id 'crane'"
     ),
 )
+PAYLOAD_IMU = TopicSpec(
+    "/dcv/payload/imu",
+    "sensor_msgs/msg/Imu",
+    rate="once per control period (its newest sample; every sample is in the batch)",
+    meaning=(
+        "the payload accelerometer for ROS tools, published by plant_sim beside "
+        "/dcv/payload/accel_batch (which stays the observer's input) with the control period "
+        "in which the sample arrived: linear_acceleration.x = the sample in m/s^2 with its "
+        "errors (accelerometer.*), header.stamp = its sample time t_k - tau (none before "
+        "t = 0, none for a lost sample); linear_acceleration_covariance[0] = the white-noise "
+        "variance per sample (noise_density^2 / dt + quantisation^2 / 12 + "
+        "sim.measurement_noise_std^2, m^2/s^4), the other axes 0 (the payload moves along "
+        "x only); orientation_covariance[0] = angular_velocity_covariance[0] = -1 (not "
+        "measured); frame_id 'payload'"
+    ),
+)
 PARAMETER_EVENTS = TopicSpec(
     "/parameter_events",
     "rcl_interfaces/msg/ParameterEvent",
@@ -189,6 +205,7 @@ ALL_TOPICS: tuple[TopicSpec, ...] = (
     PARAMETER_EVENTS,
     POSITION_FIX,
     CRANE_ODOM,
+    PAYLOAD_IMU,
 )
 
 _CABLE_RATE = (

@@ -411,6 +411,7 @@ class ObserverNode(Node):
             L0=g["L0"],
             L1=g["L1"],
         )
+        values.update(self.observer.diagnostics())
         self._reported = counts
         self._level = level
         self.pub_diag.publish(diagnostics_msg("dcv/observer", level, message, values, t))

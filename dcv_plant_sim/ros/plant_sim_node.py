@@ -74,9 +74,10 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu
 
 from dcv_control.io import topics, wire
-from dcv_control.io.wire_sensors import sensor_messages
+from dcv_control.io.wire_sensors import PeriodSensors
 from dcv_control.ros.cable_publisher import CablePublisher
 from dcv_control.ros.interfaces import AccelBatch, TruthState, TruthSummary
 from dcv_control.ros.ros_io import (
@@ -160,12 +161,13 @@ class PlantSimNode(Node):
             DiagnosticArray, topics.DIAGNOSTICS.ros_name, qos_of(topics.DIAGNOSTICS)
         )
         self.cable = CablePublisher(self, topics.TRUTH_CABLE, self.scenario, self.plant_scenario)
-        # the sensors' readings in standard messages (the batch carries them too)
+        # the sensors' readings and the IMU in standard messages (the batch carries them too)
         self.pub_sensors = {
             spec.name: self.create_publisher(cls, spec.ros_name, qos_of(spec))
             for spec, cls in ((topics.POSITION_FIX, PoseWithCovarianceStamped),
-                              (topics.CRANE_ODOM, Odometry))
+                              (topics.CRANE_ODOM, Odometry), (topics.PAYLOAD_IMU, Imu))
         }  # fmt: skip
+        self.period_sensors = PeriodSensors(self.plant.scenario, self.grid)
         self.sub_force = self.create_subscription(
             WrenchStamped, topics.FORCE.ros_name, self.on_force, qos_of(topics.FORCE), raw=True
         )
@@ -380,7 +382,7 @@ class PlantSimNode(Node):
         )
         self._batch_latency = math.nan
         self.pub_batch.publish(wire.accel_batch(batch))
-        for spec, _arrival, data in sensor_messages(arrived):
+        for spec, _log, data in self.period_sensors.messages(batch):
             self.pub_sensors[spec.name].publish(data)
         if samples:
             self.schedule.published(ks + len(samples) - 1, now)
@@ -417,6 +419,7 @@ class PlantSimNode(Node):
             "control_period_s": f"{self.scenario.control_period:.9g}",
             "period_steps": self.m,
             **self.plant.diagnostics(),
+            **self.plant.accelerometer.diagnostics(),
             "loop_latency_p50_s": f"{p50:.6g}",
             "loop_latency_p99_s": f"{p99:.6g}",
         }

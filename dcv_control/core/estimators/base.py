@@ -94,6 +94,12 @@ class Estimator(ABC):
     #: The gains the estimator was designed with (set by :meth:`from_context`).
     gains: Gains
 
+    def diagnostics(self) -> dict[str, str]:
+        """Figures of the estimator for ``/diagnostics`` (key -> value as text), e.g. a
+        bias estimate or measurement counts; recorded in every bag and read by
+        ``dcv-analyze``. Default: none."""
+        return {}
+
     def continue_from(self, other: Estimator) -> None:
         """Take over ``other``'s running estimate (a live gain change: this one was designed
         with the new gains). Default: not supported, a ValueError naming the estimator."""

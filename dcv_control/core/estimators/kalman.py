@@ -128,6 +128,15 @@ class KalmanEstimator(Estimator):
         """The bias estimate beta^ at t_j (m/s^2)."""
         return float(self.filter.x[2]) if self.filter.j >= 0 else 0.0
 
+    def diagnostics(self) -> dict[str, str]:
+        """``bias_estimate`` (beta^ in m/s^2, :attr:`bias`), ``bias_std`` (its standard
+        deviation, m/s^2) and the counters (``fixes_received``, ``fixes_fused``,
+        ``fixes_gated``, ``fixes_stale``, ``fixes_out_of_order``, ``missing_samples``)."""
+        f = self.filter
+        std = math.sqrt(max(float(f.P[2, 2]), 0.0)) if f.j >= 0 else self.config.initial_bias_std
+        out = {"bias_estimate": f"{self.bias:.9g}", "bias_std": f"{std:.9g}"}
+        return out | {k: str(v) for k, v in self.counts.items()}
+
     def update(self, accel: float | None, measurements: Sequence[Measurement] = ()) -> Estimate:
         """Take the sample arriving at t_k and the fixes arriving then; the estimate at t_k."""
         obs = self.observer

@@ -66,6 +66,17 @@ class AccelerometerModel:
         """The bias of the sample taken now: constant plus random walk (m/s^2)."""
         return self.bias + self.walk
 
+    def diagnostics(self) -> dict[str, str]:
+        """``accelerometer_bias`` (:attr:`total_bias`, m/s^2) and ``accelerometer_dropped``
+        for ``/diagnostics`` (the truth ``dcv-analyze`` scores a bias estimate against);
+        none when the model is the identity."""
+        if not self.active:
+            return {}
+        return {
+            "accelerometer_bias": f"{self.total_bias:.9g}",
+            "accelerometer_dropped": str(self.dropped),
+        }
+
     def apply(self, a: float) -> float:
         """The reported sample for the ideal sample ``a`` (m/s^2); NaN if it is lost.
 
