@@ -27,6 +27,8 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from dcv_control.apps import animate
+from dcv_control.apps.estimate_figures import ESTIMATE_TABLE
+from dcv_control.apps.estimate_plots import write_estimate_plot
 from dcv_control.apps.run_plots import write_plots
 from dcv_control.apps.run_summary import summarize, write_csv
 from dcv_control.io.bag_reader import AnalysisError
@@ -88,6 +90,9 @@ def format_table(summaries: Sequence[dict[str, Any]]) -> str:
     rows = [("", "", *names)]
     for key, label, unit in _TABLE:
         rows.append((label, unit, *(_cell(s, key) for s in summaries)))
+    for key, label, unit in ESTIMATE_TABLE:  # the estimator's rows where a run has them
+        if any(s.get(key) is not None for s in summaries):
+            rows.append((label, unit, *(_cell(s, key) for s in summaries)))
     rows.append(("", "", *("" for _ in summaries)))
     topics = sorted({k for s in summaries for k in s["topics"]})
     for topic in topics:
@@ -154,6 +159,7 @@ def command(
             err.write(f"dcv-analyze: wrote {n} rows to {args.csv}\n")
         if args.plots:
             files = write_plots(run, args.plots, other=other)
+            files += write_estimate_plot(run, args.plots)
             err.write(f"dcv-analyze: wrote {len(files)} figures to {args.plots}\n")
         animate.from_args(args, err)
     except (AnalysisError, animate.AnimationError) as exc:

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dcv_control.apps.estimate_figures import estimate_figures_of_run
 from dcv_control.core.metrics import (
     PAYLOAD_CHECK_AFTER_S,
     max_abs_after,
@@ -182,8 +183,10 @@ def summarize(run: Run) -> dict[str, Any]:
     ``loop_latency_p50_s``, ``loop_latency_p99_s``, ``deadline_misses``; from
     /diagnostics: ``node_faults`` (:func:`node_faults_of`); from the truth summary the
     crane's figures :data:`CRANE_KEYS` (:func:`crane_figures`); of the estimate:
-    ``estimate_error_rms_m``, ``estimate_error_max_m``, ``position_fixes_received``
-    (:func:`estimate_error_of`).
+    ``estimate_error_rms_m``, ``estimate_error_max_m``, the drift ratio, the bias
+    estimate and its error, the fixes received, fused and gated out
+    (:data:`~dcv_control.apps.estimate_figures.ESTIMATE_KEYS`,
+    :func:`~dcv_control.apps.estimate_figures.estimate_figures_of_run`).
     Unavailable values are None (JSON null; an offline bag has no wall time or latency).
 
     Raises
@@ -234,7 +237,7 @@ def summarize(run: Run) -> dict[str, Any]:
         **_loop_summary(run.loop),
         **crane_figures(run),
         "node_faults": node_faults_of(run),
-        **estimate_error_of(run),
+        **estimate_figures_of_run(run),
         "topics": dict(run.counts),
     }
 

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dcv_control.apps.estimate_figures import estimate_figures
 from dcv_control.apps.run_recorder import RunError, StepRecorder, checked_out, completeness_data
 from dcv_control.core.config import ConfigError, Scenario
 from dcv_control.core.estimate import EstimateLike
@@ -85,6 +86,10 @@ class RunResult:
     control_law: str = DEFAULT_LAW
     state_norm: FloatArray = field(default_factory=lambda: np.zeros(0))
     round_trip_s: float = math.nan
+    #: The estimator's figures (:mod:`dcv_control.apps.estimate_figures`): the recorded
+    #: estimates (every ``sim.truth_decimation`` steps) against the truth, the last
+    #: bias estimate and the true bias, the fixes.
+    estimator: dict[str, Any] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         """Headline numbers (JSON-serialisable)."""
@@ -112,6 +117,7 @@ class RunResult:
             ),
             "real_time_factor": float(self.t[-1] / max(self.wall_time_s, 1e-12)),
             "bag": str(self.bag) if self.bag else None,
+            **self.estimator,
         }
 
 
@@ -273,12 +279,16 @@ def _run_steps(
         est = loop.estimate
         if est is not None and k % decim == 0:
             series.observer_error.append(_estimate_error(est, truth))
+            series.estimates.append((truth.t, est.b_L_hat, est.b_L_variance, truth.b_L))
+        series.fixes += sum(m.sensor == "position_fix" for m in arrived)
         if recorder is not None:
             recorder.step(k, plant.t, est if start else None, U, loop, start)
         series.force[k] = last_force = plant.step(U)
         loop.apply(last_force)  # the observer's input: the force the crane drive applied
         if progress is not None and k % 1000 == 0:
             progress(k / n_steps)
+    obs = loop.observer
+    series.sensing = plant.accelerometer.diagnostics() | (obs.diagnostics() if obs else {})
 
 
 class _Series:
@@ -294,6 +304,9 @@ class _Series:
         self.norm = np.empty(shape)
         self.round_trip = math.nan
         self.observer_error: list[float] = []
+        self.estimates: list[tuple[float, float, float, float]] = []  # t, b_L^, var, b_L
+        self.fixes = 0
+        self.sensing: dict[str, str] = {}
 
     def sample(self, k: int, plant: TruthView) -> None:
         self.t[k], self.X[k], self.Y[k], self.b_L[k] = plant.t, plant.X, plant.Y, plant.b_L
@@ -318,7 +331,13 @@ class _Series:
             control_law=law,
             state_norm=self.norm,
             round_trip_s=self.round_trip,
+            estimator=self._estimator_figures(),
         )
+
+    def _estimator_figures(self) -> dict[str, Any]:
+        est = np.array(self.estimates, dtype=np.float64).reshape(-1, 4)
+        t = est[:, 0] - float(self.t[0])
+        return estimate_figures(t, est[:, 1], est[:, 3], est[:, 2], self.sensing, self.fixes)
 
 
 def _estimate_error(est: Estimate, plant: EstimateLike) -> float:

@@ -167,6 +167,8 @@ class Run:
     force_t, force : /dcv/crane/force header stamps (s) and force.x (N).
     truth : /dcv/truth/state snapshots (None if absent).
     estimate_t, estimate_head : /dcv/observer/state t and [X^, Y^, bL^] (n, 3).
+    estimate_variance : Var b_L^ (m^2) of each estimate (NaN: none stated, e.g. the
+        paper's observer or a bag recorded before the field).
     matched : observer estimates at the truth-state times (truth-state series of
         the *estimate*, same times as ``matched_truth``), None if none matched.
     matched_truth : the truth snapshots those estimates pair with.
@@ -198,6 +200,7 @@ class Run:
     salvaged: bool = False
     general: GeneralStates | None = None
     diagnostics: dict[str, dict[str, str]] = field(default_factory=dict)
+    estimate_variance: FloatArray = field(default_factory=lambda: np.empty(0))
 
     def column(self, name: str) -> FloatArray:
         """A column of the truth summary by its TRUTH_SUMMARY_LAYOUT name."""
@@ -318,6 +321,7 @@ def load_run(
     truth_rows: list[FloatArray] = []
     est_t: list[float] = []
     est_head: list[FloatArray] = []
+    est_var: list[float] = []
     pairer = _Pairer()
     pairs = pairer.pairs
     batches: list[wire.AccelBatch] = []
@@ -358,6 +362,7 @@ def load_run(
                 _check_len(data, _NE, topic, bag)
                 est_t.append(float(data[0]))
                 est_head.append(data[1:4].copy())
+                est_var.append(_estimate_variance(types[topic], raw))
                 pairer.estimate(data)
             elif topic in (GENERAL_TRUTH_STATE.name, GENERAL_ESTIMATE.name):
                 general.add(topic, wire.decode(types[topic], raw))
@@ -395,7 +400,17 @@ def load_run(
         loop=_loop_stats(batches, custom),
         general=general if general.truth or general.estimates else None,
         diagnostics=diagnostics,
+        estimate_variance=np.asarray(est_var, dtype=np.float64),
     )
+
+
+def _estimate_variance(msgtype: str, raw: Any) -> float:
+    """Var b_L^ (m^2) of an ObserverEstimate (its first field after the arrays); NaN for
+    the old array layout or a message recorded before the field."""
+    if msgtype == wire.LEGACY_ARRAY_TYPE:
+        return math.nan
+    trailing = wire.decode_state(msgtype, raw).trailing
+    return float(trailing[0]) if trailing else math.nan
 
 
 def _loop_stats(batches: list[wire.AccelBatch], custom: dict[str, Any]) -> LoopStats | None:
