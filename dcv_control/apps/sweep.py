@@ -9,8 +9,10 @@ NAME is a flat parameter name of the params YAML (``gains.F0``, ``model.ML``,
 ``disturbance.seed``, ``disturbance.enabled``, ``sim.dt``, ...; ``plant.model.ML`` (any
 ``plant.*`` name of docs/parameters.md) for a value of the plant only, the model keeping
 its own; see
-:func:`dcv_control.core.config.known_parameter_names`) or ``control`` (the law: ``paper``
-or ``off``). The grid is the Cartesian product of the values (``--grid`` is a YAML
+:func:`dcv_control.core.config.known_parameter_names`), ``control`` (the law: ``paper``
+or ``off``) or ``seed`` (one run's seed as ``dcv-sim --seed``: ``disturbance.seed`` and
+``sim.noise_seed``, every random source; a seed outside [0, 2^31 - 1] exits 2). The
+grid is the Cartesian product of the values (``--grid`` is a YAML
 mapping NAME -> list, merged under the ``--vary`` options). Every point is one
 :func:`dcv_control.apps.runner.run_scenario` of the layered params files with the
 point's values on top, run as a task on ``dask.distributed``: a ``LocalCluster`` of
@@ -24,7 +26,10 @@ included), ``cpu_s`` (its CPU time) and every key of
 :meth:`~dcv_control.apps.runner.RunResult.summary` (its ``status`` as ``exit_status``).
 Each finished row is appended to ``rows.jsonl`` at once, so an interrupted sweep keeps its
 rows; a sweep started again on the same DIR runs only the points with no row
-(``--retry-errors`` runs the error rows again).
+(``--retry-errors`` runs the error rows again). When the rows carry the estimator's
+figures (``observer.estimator: kalman``), ``summary.json`` holds their median, 95th
+percentile and maximum over the seeds per point of the other varied parameters
+(:mod:`dcv_control.apps.sweep_summary`), also printed.
 
 As a library, a :class:`SweepSpec` may also list explicit ``points`` (runs that are not a
 Cartesian product) and an ``extra`` function of the finished
@@ -70,6 +75,7 @@ from dcv_control.apps.sweep_store import (
     store_series,
     write_tables,
 )
+from dcv_control.apps.sweep_summary import format_summary, seed_percentiles, write_summary
 
 __all__ = [
     "CONTROL",
@@ -88,6 +94,7 @@ __all__ = [
     "run_id",
     "run_point",
     "run_sweep",
+    "seed_summary",
 ]
 
 #: Rewrite the Parquet/CSV tables at least this often while a sweep runs (s).
@@ -273,6 +280,9 @@ def run_sweep(
             rows.close()  # shuts the cluster down at once, also on an interrupt
     ordered = [plan.done[rid] for rid in plan.ids if rid in plan.done]
     paths = write_tables(out_path, ordered)
+    summary = write_summary(out_path, ordered, _varied_names(spec))
+    if summary is not None:
+        paths["summary"] = summary
     return SweepResult(
         rows=ordered,
         computed=len(todo),
@@ -280,6 +290,20 @@ def run_sweep(
         wall_s=time.perf_counter() - t0,
         paths=paths,
     )
+
+
+def _varied_names(spec: SweepSpec) -> list[str]:
+    """The names the grid and the explicit points vary, in order."""
+    names = list(spec.grid)
+    for p in spec.points:
+        names += [n for n in p if n not in names]
+    return names
+
+
+def seed_summary(result: SweepResult, spec: SweepSpec) -> list[dict[str, Any]]:
+    """The percentiles over the seeds of ``result``'s rows
+    (:func:`dcv_control.apps.sweep_summary.seed_percentiles`)."""
+    return seed_percentiles(result.rows, _varied_names(spec))
 
 
 def _collect(out: Path, plan: _Plan, rows: Iterable[dict[str, Any]], progress: bool) -> None:
@@ -400,6 +424,8 @@ def command(argv: Sequence[str] | None = None) -> int:
         if args.map:
             x, _, y = args.map.partition(",")
             robustness_map(result.rows, x.strip(), y.strip(), Path(args.out) / "map.png")
+        if "summary" in result.paths:
+            print(format_summary(seed_summary(result, spec)))
     except SweepError as exc:
         print(f"dcv-sweep: {exc}", file=sys.stderr)
         return 2

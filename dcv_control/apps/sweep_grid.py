@@ -21,6 +21,8 @@ if TYPE_CHECKING:
 __all__ = [
     "CONTROL",
     "PLANT",
+    "SEED",
+    "SEED_NAMES",
     "Extra",
     "SweepError",
     "check_name",
@@ -36,6 +38,13 @@ Extra = Callable[["RunResult"], dict[str, Any]]
 
 #: The pseudo-parameter naming the law (run_scenario's ``control``).
 CONTROL = "control"
+#: The pseudo-parameter of one run's seed, as ``dcv-sim --seed S``: ``disturbance.seed =
+#: S`` and ``sim.noise_seed = S + 1`` (every sensor's stream), so one number varies every
+#: random source of the run (varying ``disturbance.seed`` alone leaves the sensors' noise
+#: the same in every run).
+SEED = "seed"
+#: The names whose values are seeds: whole numbers in [0, 2^31 - 1].
+SEED_NAMES = (SEED, "disturbance.seed", "sim.noise_seed")
 #: Prefix of a plant-only physical parameter (``plant.model.ML``): the plant runs on it,
 #: the observer and the law keep the model's value (``dcv-sim --plant-params``).
 PLANT = "plant."
@@ -62,7 +71,7 @@ def _parse_value(text: str) -> Any:
 def check_name(name: str) -> None:
     from dcv_control.core.schema import PLANT_SCHEMA, scope_names
 
-    known = [*scope_names("scenario", "controller"), CONTROL, *PLANT_SCHEMA]
+    known = [*scope_names("scenario", "controller"), CONTROL, SEED, *PLANT_SCHEMA]
     if name not in known:
         close = difflib.get_close_matches(name, known, n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
@@ -79,7 +88,20 @@ def _check_values(name: str, values: Sequence[Any]) -> tuple[Any, ...]:
 
     if name == CONTROL and any(v not in law_names() for v in values):
         raise SweepError(f"--vary control = {list(values)} must be among {law_names()}")
+    if name in SEED_NAMES:
+        _check_seeds(name, values)
     return tuple(values)
+
+
+def _check_seeds(name: str, values: Sequence[Any]) -> None:
+    """Seeds are whole numbers in [0, SEED_MAX] (a SweepError naming ``name`` otherwise)."""
+    from dcv_control.apps.sim_cli import SEED_MAX
+
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= SEED_MAX:
+            raise SweepError(
+                f"--vary {name} = {v!r}: a seed must be a whole number in [0, {SEED_MAX}]"
+            )
 
 
 def parse_vary(text: str) -> tuple[str, tuple[Any, ...]]:
@@ -139,9 +161,17 @@ def expand_grid(grid: dict[str, tuple[Any, ...]]) -> list[dict[str, Any]]:
 def effective_params(base: dict[str, Any], point: dict[str, Any]) -> dict[str, Any]:
     """The flat parameters of a run: ``base`` with the point's values on top (an integer
     given for a double of ``base`` becomes a float); ``control`` is an alias of
-    ``controller.law`` (default: the base's law, else paper)."""
+    ``controller.law`` (default: the base's law, else paper); ``seed`` S sets
+    ``disturbance.seed`` = S and ``sim.noise_seed`` = S + 1 (:data:`SEED`)."""
     params = dict(base)
+    if SEED in point:
+        from dcv_control.apps.sim_cli import noise_seed_of
+
+        seed = int(point[SEED])
+        params |= {"disturbance.seed": seed, "sim.noise_seed": noise_seed_of(seed)}
     for k, v in point.items():
+        if k == SEED:
+            continue
         if isinstance(params.get(k), float) and isinstance(v, int) and not isinstance(v, bool):
             v = float(v)
         params["controller.law" if k == CONTROL else k] = v
