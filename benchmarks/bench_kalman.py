@@ -10,11 +10,13 @@ Part 2 (``--runs``): the three presets for 600 s on the linear plant under the p
 law at the default grid (each a few minutes), their figures of ``docs/sensing.md``.
 
 Part 3 (``--seeds K``): the presets for 600 s on the coarse grid of the tests (sim.dt =
-0.01 s) for seeds 0..K-1 (``disturbance.seed`` and ``sim.noise_seed`` as ``dcv-sim --seed``
-sets them): the 95th percentile over the seeds of each figure, and of the worst relative
-bias error after 300 s.
+0.01 s; ``--default-grid``: 1 ms) for seeds 0..K-1 (``disturbance.seed`` and
+``sim.noise_seed`` as ``dcv-sim --seed`` sets them): the 95th percentile over the seeds of
+each figure, and of the worst relative bias error after 300 s; the median, worst and
+pooled (RMS over all seeds) late/early ratio of the no-drift criterion.
 
-Usage: ``.venv/bin/python benchmarks/bench_kalman.py [--steps 20000] [--runs] [--seeds K]``.
+Usage: ``.venv/bin/python benchmarks/bench_kalman.py [--steps 20000] [--runs]
+[--seeds K [--default-grid]]``.
 Prints wall and thread-CPU figures; asserts nothing.
 """
 
@@ -71,38 +73,46 @@ def long_runs() -> dict[str, dict[str, float | int]]:
     return out
 
 
-def seed_study(seeds: int) -> None:
-    """Part 3 of the module docstring."""
+def seed_study(seeds: int, default_grid: bool = False) -> None:
+    """Part 3 of the module docstring (``default_grid``: at sim.dt = 1 ms)."""
     from dcv_control.apps.sim_cli import noise_seed_of
 
+    grid = {} if default_grid else {"sim.dt": 0.01, "controller.period": 0.01}
     for preset in ("nav_usbl", "tactical_lbl", "mems_usbl"):
         files = [ROOT / "params" / "dcv_paper.yaml", ROOT / "params" / "sensors" / f"{preset}.yaml"]
-        rows = []
+        rows, squares = [], []
         for seed in range(seeds):
-            params = load_params_files(files) | {
-                "controller.law": "positioning",
-                "disturbance.enabled": False,
-                "sim.dt": 0.01,
-                "controller.period": 0.01,
-                "disturbance.seed": seed,
-                "sim.noise_seed": noise_seed_of(seed),
-            }
+            params = (
+                load_params_files(files)
+                | grid
+                | {
+                    "controller.law": "positioning",
+                    "disturbance.enabled": False,
+                    "disturbance.seed": seed,
+                    "sim.noise_seed": noise_seed_of(seed),
+                }
+            )
             s = run_sensing(scenario_from_params(params), 600.0)
             fig = sensing_figures(s)
             late = s.t >= 300.0
             worst = float(np.max(np.abs(s.bias_hat[late] - s.bias[late]) / np.abs(s.bias[late])))
-            rows.append(
-                (
-                    fig["estimate_error_rms_m"],
-                    fig["estimate_error_max_m"],
-                    fig["estimate_error_rms_late_m"] / fig["estimate_error_rms_early_m"],
-                    worst,
-                )
+            early_rms, late_rms = (
+                fig["estimate_error_rms_early_m"],
+                fig["estimate_error_rms_late_m"],
             )
-        p95 = np.percentile(np.array(rows), 95, axis=0)
+            squares.append((early_rms**2, late_rms**2))
+            rows.append((fig["estimate_error_rms_m"], fig["estimate_error_max_m"],
+                         late_rms / early_rms, worst))  # fmt: skip
+        table = np.array(rows)
+        p95 = np.percentile(table, 95, axis=0)
+        pooled = math.sqrt(
+            float(np.mean([q[1] for q in squares]) / np.mean([q[0] for q in squares]))
+        )
         print(
             f"{preset:>12} over {seeds} seeds, p95: rms {p95[0]:.3f} m, max {p95[1]:.3f} m, "
-            f"late/early rms {p95[2]:.3f}, bias error after 300 s {100 * p95[3]:.1f} %",
+            f"late/early rms {p95[2]:.3f}, bias error after 300 s {100 * p95[3]:.1f} %; "
+            f"late/early median {np.median(table[:, 2]):.3f}, worst {table[:, 2].max():.3f}, "
+            f"pooled {pooled:.3f}",
             flush=True,
         )
 
@@ -113,6 +123,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=20000)
     parser.add_argument("--runs", action="store_true")
     parser.add_argument("--seeds", type=int, default=0)
+    parser.add_argument("--default-grid", action="store_true", help="--seeds at sim.dt 1 ms")
     args = parser.parse_args()
     for name in ("paper", "kalman"):
         for clock, t in zip(("wall", "cpu"), step_times(name, args.steps), strict=True):
@@ -123,7 +134,7 @@ def main() -> None:
     if args.runs:
         long_runs()
     if args.seeds:
-        seed_study(args.seeds)
+        seed_study(args.seeds, args.default_grid)
 
 
 if __name__ == "__main__":
