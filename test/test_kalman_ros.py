@@ -60,6 +60,33 @@ def test_nav_usbl_through_the_nodes_equals_dcv_sim(tmp_path: Path) -> None:
         # taken at the stamp, logged with the period it arrived in: 1000 m of water later
         assert 0.6e9 < log_ns - stamp_ns < 1.0e9
         assert abs(x) < 20.0 and var == pytest.approx(4.0, rel=0.01)
+    # the IMU beside the batch: the same samples, stamps and covariance in both bags
+    imus = [_imus(bag) for bag in (offline, ros)]
+    assert len(imus[0]) > 1000 and imus[0] == imus[1]
+    # the bias estimate, its truth and the fix outcomes reach both bags' /diagnostics; the
+    # nodes' last reports are not at the offline recorder's step: the walk moves the truth
+    # by about bias_walk sqrt(1 s) = 5e-6 m/s^2 (0.5 %) between them
+    for key in ("bias_estimate_m_s2", "bias_true_m_s2"):
+        assert summaries[0][key] is not None, key
+        assert summaries[1][key] == pytest.approx(summaries[0][key], rel=0.02), key
+    assert summaries[0]["position_fixes_fused"] == summaries[1]["position_fixes_fused"] >= 14
+
+
+def _imus(bag: Path) -> list[tuple[int, float, float]]:
+    """(header stamp (ns), linear_acceleration.x, its variance) of /dcv/payload/imu."""
+    from rosbags.highlevel import AnyReader
+
+    from dcv_control.io import wire
+
+    out = []
+    with AnyReader([bag], default_typestore=wire.typestore()) as reader:
+        conns = [c for c in reader.connections if c.topic == "/dcv/payload/imu"]
+        for conn, _log_ns, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            acc = msg.linear_acceleration
+            out.append((stamp, acc.x, msg.linear_acceleration_covariance[0]))
+    return out
 
 
 def _fixes(bag: Path) -> list[tuple[int, int, float, float]]:

@@ -81,3 +81,25 @@ def test_sweep_over_seeds_on_dask(tmp_path: Path) -> None:
     assert group["figures"]["bias_error_relative"]["p95"] == pytest.approx(np.percentile(bias, 95))
     assert group["figures"]["estimate_drift_ratio"]["p95"] is None  # a 70 s run has none
     assert sweep.seed_summary(result, spec) == doc["groups"]
+
+
+def test_a_negative_seed_in_a_params_file_exits_2_naming_it(tmp_path: Path) -> None:
+    """dcv-sim and dcv-run take seeds from params files (dcv-run has no --seed): a negative
+    disturbance.seed or sim.noise_seed is refused by name, exit 2, before any run."""
+    from contextlib import redirect_stderr
+    from io import StringIO
+
+    from dcv_control.apps import sim_cli
+    from dcv_control.ros import system
+
+    for section, name in (("disturbance", "seed"), ("sim", "noise_seed")):
+        bad = tmp_path / f"{name}.yaml"
+        bad.write_text(yaml.safe_dump({"/**": {"ros__parameters": {section: {name: -1}}}}))
+        for cmd, extra in ((sim_cli.command, []), (system.command, ["--out", str(tmp_path / "b")])):
+            err = StringIO()
+            with redirect_stderr(err):
+                code = cmd(["--params", str(bad), "--duration", "0.1", *extra])
+            assert (
+                code == 2 and f"{section}.{name} = -1 must lie in [0, 2147483647]" in err.getvalue()
+            )
+        assert not (tmp_path / "b").exists()
