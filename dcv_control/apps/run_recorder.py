@@ -13,12 +13,13 @@ from dcv_control.core.config import Scenario
 from dcv_control.core.loop import ClosedLoop
 from dcv_control.core.measurement import Measurement
 from dcv_control.core.observer import Estimate
+from dcv_control.core.run_clock import RunClock
 from dcv_control.io import markers, topics, wire
 from dcv_control.io.estimate_msg import estimate_message, physical_message
 from dcv_control.io.wire_sensors import PeriodSensors
 from dcv_plant_sim.core.backends import TruthView
 from dcv_plant_sim.core.schedule import PeriodBatch
-from dcv_plant_sim.core.truth import truth_state_vector, truth_summary_vector
+from dcv_plant_sim.core.truth import truth_state_vector, truth_summary_vector, truth_tension
 
 __all__ = ["RunError", "StepRecorder", "checked_out", "completeness_data"]
 
@@ -49,9 +50,12 @@ class StepRecorder:
         self.bag = BagRecorder(out, recorded, custom_data=custom | (extra or {}))
         self.cable = markers.CableScene.of(scenario, plant)
         self.scenario = scenario
+        self.plant_scenario = plant if plant is not None else scenario
         self.decim = scenario.sim.truth_decimation
         self.estimate_every = self.decim
         self.dt = scenario.grid.dt
+        #: Step -> stamp: t_k = sim.start_time + k dt, as plant_sim stamps.
+        self.clock = RunClock(scenario.sim.start_time, self.dt)
         self.batch = PeriodBatch()
         self.period_sensors = PeriodSensors(plant or scenario, scenario.grid)
         #: The plant's sensor figures for /diagnostics (the accelerometer's true bias).
@@ -70,9 +74,9 @@ class StepRecorder:
     ) -> None:
         """The truth row and the sample (None at the end) of step k into the period's
         batch, the full truth (decimated); at a period boundary (``flush``) ``/clock``, the
-        batch and the truth rows, as plant_sim publishes them, stamped t_k = k dt (the
-        model's step; a plant on its own grid is at its node nearest t_k)."""
-        stamp = wire.seconds_to_ns(k * self.dt)
+        batch and the truth rows, as plant_sim publishes them, stamped t_k = t_0 + k dt
+        (the model's step; a plant on its own grid is at its node nearest t_k)."""
+        stamp = wire.seconds_to_ns(self.clock.time(k))
         if accel is not None:
             self.batch.sample(k, accel)
         self.batch.measure(arrived)
@@ -80,6 +84,8 @@ class StepRecorder:
         if k % self.decim == 0:
             state = truth_state_vector(plant)
             self.bag.write(topics.TRUTH_STATE, stamp, _truth_state_bytes(state))
+            depth, tension = truth_tension(plant, self.plant_scenario)
+            self.bag.write(topics.TRUTH_TENSION, stamp, wire.truth_tension(plant.t, depth, tension))
         if self.cable.due(k):  # a backend without an ocean current has none (NaN)
             p, current = plant, float(getattr(plant, "current", math.nan))
             cable, tf = self.cable.truth(stamp, p.z, p.w, p.b0, p.b_L, current)
@@ -154,7 +160,8 @@ class StepRecorder:
 def completeness_data(complete: bool, t_end_s: float, duration_s: float) -> dict[str, str]:
     """The ``custom_data`` entries that say whether a recorded run is complete.
 
-    ``complete`` (``true``/``false``), ``t_end_s`` (the last step's time) and
+    ``complete`` (``true``/``false``), ``t_end_s`` (the last step's time, from the run's
+    start ``sim.start_time``) and
     ``duration_requested_s`` (the number of steps asked for times dt); a bag is created
     with ``complete: false`` and marked complete only after its last step.
     """

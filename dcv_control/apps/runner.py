@@ -65,7 +65,9 @@ FloatArray = NDArray[np.float64]
 class RunResult:
     """Time series of one run (every step) and its status.
 
-    Arrays have one entry per node time t_0..t_K; ``force[k]`` is U_k held over
+    Arrays have one entry per node time t_0..t_K; ``t`` counts from the run's start (the
+    plant's clock read ``start_time`` + t, ``sim.start_time``, as a bag read by
+    :func:`~dcv_control.io.recorded_run.load_run`); ``force[k]`` is U_k held over
     [t_k, t_{k+1}) (the last entry repeats the last force). ``state_norm`` is the plant's
     sqrt(||z||^2/N + ||w||^2/N + X^2 + Y^2) (m/s, :func:`dcv_control.core.metrics.state_norm`)
     and ``round_trip_s`` the plant's 2 L / c (s), the window of the decay-rate fit.
@@ -86,6 +88,7 @@ class RunResult:
     control_law: str = DEFAULT_LAW
     state_norm: FloatArray = field(default_factory=lambda: np.zeros(0))
     round_trip_s: float = math.nan
+    start_time: float = 0.0
     #: The estimator's figures (:mod:`dcv_control.apps.estimate_figures`): the recorded
     #: estimates (every ``sim.truth_decimation`` steps) against the truth, the last
     #: bias estimate and the true bias, the fixes.
@@ -163,6 +166,7 @@ def build_loop(scenario: Scenario) -> ClosedLoop:
         scenario.law_context(),
         estimator=scenario.observer.estimator,
         estimator_values=scenario.estimator_values(),
+        start_time=scenario.sim.start_time,
     )
 
 
@@ -239,7 +243,8 @@ def run_scenario(
     try:
         _run_steps(plant, loop, n_steps, series, recorder, progress)
         if recorder is not None:
-            done = completeness_data(True, float(series.t[-1]), n_steps * scenario.grid.dt)
+            t_end = float(series.t[-1]) - scenario.sim.start_time  # from the run's start
+            done = completeness_data(True, t_end, n_steps * scenario.grid.dt)
             recorder.bag.update_custom_data(done)
     finally:
         wall = time.perf_counter() - start
@@ -248,7 +253,11 @@ def run_scenario(
     counts = {"nonfinite_forces": loop.counts.nonfinite_forces}
     if recorder is not None:
         counts["recorded"] = recorder.recorded()
-    return series.result(wall, Path(out) if out is not None else None, counts, scenario.law)
+    result = series.result(wall, Path(out) if out is not None else None, counts, scenario.law)
+    result.start_time = t0 = scenario.sim.start_time
+    if t0:
+        result.t = result.t - t0  # from the run's start
+    return result
 
 
 def _run_steps(
@@ -262,6 +271,7 @@ def _run_steps(
     """The loop of the module docstring for k = 0..n_steps (the last sample has no step)."""
     decim = plant.scenario.sim.truth_decimation
     series.round_trip = plant.round_trip_s
+    series.every = plant.series_every
     last_force = 0.0
     for k in range(n_steps + 1):
         truth = plant.truth
@@ -292,7 +302,13 @@ def _run_steps(
 
 
 class _Series:
-    """The per-step time series of a run."""
+    """The per-step time series of a run.
+
+    The cable's energy and the state norm read the cable's fields (z, w): on a backend
+    whose field reads are costly (``PlantBackend.series_every`` > 1, MoorDyn) they are
+    sampled every ``every`` steps and at the last, and linearly interpolated between in
+    :meth:`result` (they are plotted and fitted over seconds); the rest every step.
+    """
 
     def __init__(self, shape: int) -> None:
         self.t = np.empty(shape)
@@ -303,6 +319,7 @@ class _Series:
         self.force = np.zeros(shape)
         self.norm = np.empty(shape)
         self.round_trip = math.nan
+        self.every = 1
         self.observer_error: list[float] = []
         self.estimates: list[tuple[float, float, float, float]] = []  # t, b_L^, var, b_L
         self.fixes = 0
@@ -310,11 +327,24 @@ class _Series:
 
     def sample(self, k: int, plant: TruthView) -> None:
         self.t[k], self.X[k], self.Y[k], self.b_L[k] = plant.t, plant.X, plant.Y, plant.b_L
-        self.energy[k] = plant.cable_energy()
-        self.norm[k] = state_norm(plant.X, plant.Y, plant.z, plant.w)
+        if self.every == 1 or k % self.every == 0 or k == self.t.size - 1:
+            self.energy[k] = plant.cable_energy()
+            self.norm[k] = state_norm(plant.X, plant.Y, plant.z, plant.w)
+
+    def _fields(self) -> tuple[FloatArray, FloatArray]:
+        """Energy and norm on every step (interpolated between the sampled steps)."""
+        if self.every == 1:
+            return self.energy, self.norm
+        idx = np.arange(self.t.size)
+        taken = (idx % self.every == 0) | (idx == idx[-1])
+        return (
+            np.interp(idx, idx[taken], self.energy[taken]),
+            np.interp(idx, idx[taken], self.norm[taken]),
+        )
 
     def result(self, wall: float, bag: Path | None, counts: dict[str, int], law: str) -> RunResult:
-        finite = bool(np.all(np.isfinite(self.energy)) and np.all(np.isfinite(self.force)))
+        energy, norm = self._fields()
+        finite = bool(np.all(np.isfinite(energy)) and np.all(np.isfinite(self.force)))
         return RunResult(
             status=0 if finite else 1,
             message="ok" if finite else "non-finite values in the run",
@@ -322,14 +352,14 @@ class _Series:
             X=self.X,
             Y=self.Y,
             b_L=self.b_L,
-            cable_energy=self.energy,
+            cable_energy=energy,
             force=self.force,
             observer_error=np.asarray(self.observer_error),
             wall_time_s=wall,
             bag=bag,
             counts=counts,
             control_law=law,
-            state_norm=self.norm,
+            state_norm=norm,
             round_trip_s=self.round_trip,
             estimator=self._estimator_figures(),
         )

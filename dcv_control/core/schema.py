@@ -36,26 +36,14 @@ from dcv_control.core.schema_plant import (
     MoorDynConfig,
 )
 from dcv_control.core.schema_sensing import SENSING_DESCRIBED, SENSING_SECTIONS
+from dcv_control.core.schema_water import WATER_DESCRIBED
 
 __all__ = [
-    "PLANT_PREFIX",
-    "PLANT_SCHEMA",
-    "SCHEMA",
-    "CraneStateConfig",
-    "CurrentConfig",
-    "DisturbanceConfig",
-    "HydroConfig",
-    "InitialConfig",
-    "MoorDynConfig",
-    "ObserverConfig",
-    "SimConfig",
-    "SystemConfig",
-    "VizConfig",
-    "defaults",
-    "parameters_markdown",
-    "plant_parameter_names",
-    "scope_names",
-]
+    "PLANT_PREFIX", "PLANT_SCHEMA", "SCHEMA", "CraneStateConfig", "CurrentConfig",
+    "DisturbanceConfig", "HydroConfig", "InitialConfig", "MoorDynConfig", "ObserverConfig",
+    "SimConfig", "SystemConfig", "VizConfig", "defaults", "parameters_markdown",
+    "plant_parameter_names", "scope_names",
+]  # fmt: skip
 
 INF = math.inf
 _POS = (0.0, INF)  # > 0 is checked by the model; the static range is [0, inf]
@@ -110,6 +98,7 @@ class SimConfig:
     realtime_priority: int = 20
     plant: str = "linear"
     sensors: str = ""
+    start_time: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -181,24 +170,7 @@ _DESCRIBED: tuple[
     ("model.d_L", "N s/m", "payload damping", _POS, None, ()),
     ("model.d0", "N s/m", "crane damping", _POS, None, ()),
     ("model.rho_s", "kg/m^3", "seawater density", _POS, None, ()),
-    (
-        "model.added_mass",
-        "-",
-        "the cable's added-mass coefficient in the design model: lateral inertia rho + "
-        "added_mass rho_s pi R_D^2 / 4 per length, tension unchanged (0 = the paper)",
-        (0.0, 100.0),
-        None,
-        (),
-    ),
-    (
-        "model.payload_added_mass",
-        "-",
-        "the payload's added-mass coefficient in the design model: lateral inertia ML + "
-        "payload_added_mass rho_s pi/4 D_c^2 h_c, tension unchanged (0 = the paper)",
-        (0.0, 100.0),
-        None,
-        (),
-    ),
+    *WATER_DESCRIBED,
     ("gains.L0", "1/s", "observer gain at the crane ODE, Abar0 = A0 - L0 C0", None, None, _BOTH),
     ("gains.L1", "1/s", "observer gain at the payload ODE, Abar1 = A1 - L1 C1", None, None, _BOTH),
     ("gains.F0", "N s/m", "paper-law gain on Z^, Ahat0 = A0 - B0 F0", None, None, _CTL),
@@ -248,6 +220,17 @@ _DESCRIBED: tuple[
         (),
     ),
     ("sim.duration", "s", "run length (simulation time)", _POS, None, ()),
+    (
+        "sim.start_time",
+        "s",
+        "the run's first instant: the plant's time, the stamps, the estimate's t and every "
+        "node's clock (/clock) start here instead of at 0; the physics and the scenario's "
+        "instants (setpoint.move_at, the sensors' schedules) count from the run's start, "
+        "and dcv-analyze measures its figures from it (dcv_control/core/run_clock.py)",
+        (0.0, 1.0e7),
+        None,
+        (),
+    ),
     ("sim.mode", "-", "how the plant runs", None, ("lockstep", "realtime", "open_loop"), ()),
     (
         "sim.force_timeout",

@@ -47,7 +47,8 @@ Model mismatch: the read-only parameters ``plant.<name>`` (``plant.model.ML``, .
 ``docs/parameters.md``; default: the model's ``<name>``) are the plant's own values; the
 plant then runs on its own grid behind a zero-order hold at the model's step
 (:class:`dcv_plant_sim.core.mismatch.ZeroOrderHold`, as ``dcv-sim --plant-params``): steps,
-stamps (t_k = k dt of the model) and batches count the model's steps, each batch carries
+stamps (t_k = t_0 + k dt of the model, t_0 = ``sim.start_time``) and batches count the
+model's steps, each batch carries
 the plant's samples at the model's steps and the force held over each of them, as the
 observer expects; the truth topics are the plant's own (its nodes, its time).
 
@@ -76,10 +77,11 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 
+from dcv_control.core.run_clock import RunClock
 from dcv_control.io import topics, wire
 from dcv_control.io.wire_sensors import PeriodSensors
 from dcv_control.ros.cable_publisher import CablePublisher
-from dcv_control.ros.interfaces import AccelBatch, TruthState, TruthSummary
+from dcv_control.ros.interfaces import AccelBatch, TruthState, TruthSummary, TruthTension
 from dcv_control.ros.ros_io import (
     RateMeter,
     all_matched,
@@ -97,7 +99,7 @@ from dcv_control.ros.ros_io import (
 )
 from dcv_plant_sim.core.backends import make_plant
 from dcv_plant_sim.core.schedule import ForceSchedule, PeriodBatch
-from dcv_plant_sim.core.truth import truth_summary_vector
+from dcv_plant_sim.core.truth import truth_summary_vector, truth_tension
 
 #: Loop latencies kept for the p50/p99 of /diagnostics (the most recent ones).
 LATENCY_WINDOW = 1000
@@ -123,6 +125,8 @@ class PlantSimNode(Node):
         #: count model steps
         self.plant = make_plant(self.scenario, self.plant_scenario)
         self.grid = self.scenario.grid
+        #: stamp <-> step (t_k = sim.start_time + k dt, the plant's clock)
+        self.clock = RunClock(self.scenario.sim.start_time, self.grid.dt)
         self.m = self.scenario.period_steps
         self.n_steps = round(self.scenario.sim.duration / self.grid.dt)
         self.schedule = ForceSchedule(self.m)
@@ -145,7 +149,7 @@ class PlantSimNode(Node):
         self._wall0 = 0.0
         self._unpublished = False  # realtime: a period stepped ahead of wall time
         self._paced = False  # realtime: the wall clock of the run has started
-        self._ahead_truth: list[bytes] = []  # its truth states, sent with its batch
+        self._ahead_truth: list[bytes] = []  # its truth states and tensions, in pairs
         self._next_diag_k = 0
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK.ros_name, qos_of(topics.CLOCK))
         self.pub_batch = self.create_publisher(
@@ -156,6 +160,9 @@ class PlantSimNode(Node):
         )
         self.pub_state = self.create_publisher(
             TruthState, topics.TRUTH_STATE.ros_name, qos_of(topics.TRUTH_STATE)
+        )
+        self.pub_tension = self.create_publisher(
+            TruthTension, topics.TRUTH_TENSION.ros_name, qos_of(topics.TRUTH_TENSION)
         )
         self.pub_diag = self.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS.ros_name, qos_of(topics.DIAGNOSTICS)
@@ -192,7 +199,7 @@ class PlantSimNode(Node):
         if self.run_id and wire.split_frame(frame)[1] != self.run_id:
             self.counts["strangers"] += 1  # another run's controller on this domain
             return
-        k = round(stamp_seconds(stamp_ns) / self.grid.dt)
+        k = self.clock.step(stamp_seconds(stamp_ns))
         if not math.isfinite(value):
             self.counts["nonfinite_forces"] += 1
             return
@@ -254,7 +261,7 @@ class PlantSimNode(Node):
     def truth_matched(self) -> bool:
         """Every discovered subscriber of /clock and the truth topics is matched (a
         recorder's first messages are not lost to a late match on this side)."""
-        pubs = (self.pub_clock, self.pub_truth, self.pub_state, self.cable.pub)
+        pubs = (self.pub_clock, self.pub_truth, self.pub_state, self.pub_tension, self.cable.pub)
         recorders = self.scenario.sim.recorders
         return all(all_matched(self, p) and p.get_subscription_count() >= recorders for p in pubs)
 
@@ -353,10 +360,12 @@ class PlantSimNode(Node):
         if self.plant.k % self.scenario.sim.truth_decimation == 0:
             p = self.plant.truth
             data = wire.truth_state(p.t, p.X, p.Y, p.b0, p.b_L, p.z, p.w)
+            tension = wire.truth_tension(p.t, *truth_tension(p, self.plant.scenario))
             if hold:
-                self._ahead_truth.append(data)
+                self._ahead_truth += (data, tension)
             else:
                 self.pub_state.publish(data)
+                self.pub_tension.publish(tension)
         self.cable.truth(self.plant.k, self.plant.truth, hold=hold)
 
     def publish_period(self) -> None:
@@ -387,8 +396,9 @@ class PlantSimNode(Node):
         if samples:
             self.schedule.published(ks + len(samples) - 1, now)
         self.pub_truth.publish(wire.truth_summary(np.concatenate(rows), wire.seconds_to_ns(t)))
-        for data in self._ahead_truth:
-            self.pub_state.publish(data)
+        for state, tension in zip(self._ahead_truth[::2], self._ahead_truth[1::2], strict=True):
+            self.pub_state.publish(state)
+            self.pub_tension.publish(tension)
         self._ahead_truth.clear()
         self.cable.flush()
         if k >= self._next_diag_k or self.done:

@@ -63,6 +63,8 @@ __all__ = ["MoorDynPlant"]
 
 #: Simulation time between refreshes of a steady current at the nodes' depths (s).
 _CURRENT_REFRESH = 1.0
+#: Simulation time between a run's samples of the cable's energy and state norm (s).
+_SERIES_INTERVAL = 0.01
 #: A line force this many times the still-water tension is a diverged integration (a
 #: cable of this kind would part long before).
 _DIVERGED = 50.0
@@ -363,18 +365,28 @@ class MoorDynPlant(PlantBackend):
             return 0.0
         return float(self._ring[(self.k - self._n_delay) % self._ring.size]) + self._noise
 
+    @property
+    def series_every(self) -> int:
+        """Steps between a run's reads of the line's nodes for the energy and state norm:
+        about ``_SERIES_INTERVAL`` s (each read is one MoorDyn call per node)."""
+        return max(1, round(_SERIES_INTERVAL / self.dt))
+
     def tension(self) -> np.ndarray:
         """Tension at the line's nodes, from the crane down (N)."""
         return self._truth.tension()
 
-    def metadata(self) -> dict[str, str]:
+    @classmethod
+    def describe(cls, model: Scenario, plant: Scenario | None = None) -> dict[str, str]:
         """The backend, MoorDyn's version and what the parameters do not say (the step it
         runs, d_c); the parameters themselves (``moordyn.*``, ``hydro.*``, ``current.*``)
         are in the bag's scenario."""
+        sc = plant if plant is not None else model
+        dt = float(model.grid.dt)
+        step = dt / max(1, math.ceil(dt / sc.moordyn.dt - 1e-9))
         return {
-            "plant_backend": self.name,
+            "plant_backend": cls.name,
             "plant_backend.moordyn_version": _moordyn_version(),
-            "plant_backend.moordyn_step_s": repr(self.dt_moordyn),
+            "plant_backend.moordyn_step_s": repr(step),
             "plant_backend.d_c": "not applied: MoorDyn-C lines have no transverse linear damping",
         }
 
