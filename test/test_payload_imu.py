@@ -62,6 +62,11 @@ def test_imu_is_the_newest_finite_sample_at_its_sample_time() -> None:
     assert imu_messages(_batch(30, (math.nan,)), dt, n_delay, 1.0) == []
     # taken at exactly t = 0 is published
     assert len(imu_messages(_batch(9, (0.1, 0.2)), dt, n_delay, 1.0)) == 1
+    # a run started at t_0 = 1000 s (sim.start_time): stamps on its clock
+    [(_s, _l, data)] = imu_messages(_batch(20, (0.1,)), dt, n_delay, 1.0, start_time=1000.0)
+    msg = wire.decode(topics.PAYLOAD_IMU.msgtype, data)
+    stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+    assert stamp == wire.seconds_to_ns(1000.0 + 10 * dt)
 
 
 def test_period_sensors_adds_the_imu_after_the_readings() -> None:

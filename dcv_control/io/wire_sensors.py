@@ -112,10 +112,11 @@ def accelerometer_variance(scenario: Scenario, dt: float) -> float:
 
 
 def imu_messages(
-    batch: AccelBatch, dt: float, n_delay: int, variance: float
+    batch: AccelBatch, dt: float, n_delay: int, variance: float, start_time: float = 0.0
 ) -> list[tuple[TopicSpec, int, bytes]]:
     """(``/dcv/payload/imu``, log time = the batch's stamp, CDR) of the batch's newest
-    sample taken at t >= 0 that is not lost (NaN); none if it has no such sample.
+    sample taken at or after the run's start that is not lost (NaN); none if it has no
+    such sample.
 
     Parameters
     ----------
@@ -124,6 +125,8 @@ def imu_messages(
     n_delay : the accelerometer's delay in steps: the sample arriving at step k was taken
         at (k - n_delay) dt.
     variance : ``linear_acceleration_covariance[0]`` (m^2/s^4).
+    start_time : the run's first instant t_0 (s, ``sim.start_time``): step k is at
+        t_0 + k dt.
     """
     for i in range(len(batch.samples) - 1, -1, -1):
         k_taken = batch.k_sample + i - n_delay
@@ -131,7 +134,7 @@ def imu_messages(
         if k_taken < 0:
             break
         if math.isfinite(a):
-            stamp = seconds_to_ns(k_taken * dt)
+            stamp = seconds_to_ns(start_time + k_taken * dt)
             return [(PAYLOAD_IMU, batch.stamp_ns, imu(stamp, a, accel_variance=variance))]
     return []
 
@@ -143,15 +146,17 @@ class PeriodSensors:
 
     Parameters
     ----------
-    plant : the plant's scenario (its ``accelerometer.*``: the variance).
+    plant : the plant's scenario (its ``accelerometer.*``: the variance; its
+        ``sim.start_time``: the stamps).
     grid : the model's grid (the batch's steps and the delay).
     """
 
     def __init__(self, plant: Scenario, grid: CharacteristicGrid) -> None:
         self.dt, self.n_delay = float(grid.dt), int(grid.n_delay)
         self.variance = accelerometer_variance(plant, self.dt)
+        self.start_time = float(plant.sim.start_time)
 
     def messages(self, batch: AccelBatch) -> list[tuple[TopicSpec, int, bytes]]:
         """(topic, log time in ns, CDR) of the batch's readings, the IMU sample last."""
         out = sensor_messages(batch.measurements)
-        return out + imu_messages(batch, self.dt, self.n_delay, self.variance)
+        return out + imu_messages(batch, self.dt, self.n_delay, self.variance, self.start_time)
