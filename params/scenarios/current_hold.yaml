@@ -1,0 +1,68 @@
+# Suite scenario "current_hold" (docs/suite.md): hold the payload over its target while the
+# current strengthens. The MoorDyn plant starts settled (initial.settled: at rest in the
+# static equilibrium of a 0.5 m/s current, the payload over its target 0, the crane
+# upstream by the offset); the current ramps from 0.5 to 1.0 m/s over the first 300 s.
+# The realistic crane, design model and tactical_lbl sensors of paper_real.yaml.
+# Self-contained: usable alone as --params over the defaults.
+/**:
+  ros__parameters:
+    sim:
+      plant: moordyn
+      sensors: position_fix
+      duration: 360.0
+    observer:
+      estimator: kalman
+      payload_velocity_at_start: 0.0  # the settled payload is at rest
+    initial:
+      settled: true
+      bL: 0.0                  # over the target
+      z_amplitude: 0.0
+      w_amplitude: 0.0
+    current:
+      speed: 0.5               # m/s at the surface, uniform with depth, towards +b
+      direction: 0.0
+      ramp_to: 1.0             # m/s
+      ramp_start: 0.0          # s
+      ramp_time: 300.0         # s
+    controller:
+      law: mpc
+      payload_setpoint: 0.0
+    model:
+      payload_sign: passive
+      added_mass: 1.0          # the design model's cable added mass (Ca = 1)
+      payload_added_mass: 1.0  # the design model's payload added mass (Ca = 1)
+    disturbance:
+      enabled: false           # the paper's disturbance; the current is MoorDyn's own
+    hydro:                     # the plant's: Ca = 1, Morison drag (the defaults, stated)
+      cable_cd_normal: 1.2
+      cable_ca_normal: 1.0
+      payload_cd: 1.0
+      payload_ca: 1.0
+    crane:
+      force_max: 2.5e6         # N
+      force_rate_max: 1.0e6    # N/s
+      speed_max: 2.0           # m/s
+      stroke: 60.0             # m either side of the crane's position at the start
+    # params/sensors/tactical_lbl.yaml inlined (test/test_suite.py keeps it equal)
+    accelerometer:
+      bias: 9.80665e-3          # 1 mg (m/s^2)
+      bias_walk: 2.0e-5         # m/s^2/sqrt(s)
+      noise_density: 9.80665e-4 # 100 ug/sqrt(Hz)
+      scale_factor: 0.0
+      quantisation: 0.0
+      dropout_rate: 0.0
+    position_fix:
+      mode: lbl
+      sigma: 0.2                # m
+      period: 2.0               # s
+      processing_time: 0.2      # s
+      outlier_rate: 0.0
+      dropout_rate: 0.0
+    kalman:
+      accel_noise_density: 9.80665e-4
+      bias_walk: 2.0e-5
+      initial_position_std: 1.0
+      initial_velocity_std: 0.01
+      initial_bias_std: 2.0e-2
+      fix_std: 0.2
+      gate_sigma: 4.0
