@@ -18,6 +18,7 @@ CONSOLE_SCRIPTS = [
     "dcv-constants = dcv_control.apps.constants_table:main",
     "dcv-sweep = dcv_control.apps.sweep:main",
     "dcv-plant-check = dcv_control.apps.plant_check:main",
+    "dcv-suite = dcv_control.apps.suite:main",
 ]
 
 # The hot loops compiled ahead of time (dcv_control/core/_native.c; dcv_control.core.jit
@@ -41,6 +42,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/params", glob("params/*.yaml")),
+        (f"share/{PACKAGE}/params/scenarios", glob("params/scenarios/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
         (f"share/{PACKAGE}/msg_docs", glob("msg_docs/*.md")),
         (f"share/{PACKAGE}/foxglove", glob("foxglove/*.json")),
