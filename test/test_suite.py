@@ -143,3 +143,15 @@ def test_bad_arguments_are_refused_by_name(
     assert suite.command([*argv, "--out", str(tmp_path / "out")]) == 2
     assert needle in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_frontier_scenario_is_the_design_model_shifted_to_its_target() -> None:
+    """relocate: the linear design model at rest 10 m from the target 0; current_hold: at
+    rest on its target, where the frontier is 0 without a linear program."""
+    shifted = suite.frontier_params(case_params("relocate"))
+    assert shifted["sim.plant"] == "linear" and shifted["initial.settled"] is False
+    assert shifted["initial.b0"] == shifted["initial.bL"] == 10.0
+    assert shifted["model.added_mass"] == 1.0 and shifted["crane.speed_max"] == 2.0
+    hold = suite.frontier_figures(SUITE["current_hold"], case_params("current_hold"))
+    assert hold == {"abs_b_L_20s_m": 0.0, "max_abs_from_0s_m": 0.0, "settle_2.5m_s": 0.0,
+                    "settle_0.5m_s": 0.0, "horizon_s": 120.0}  # fmt: skip

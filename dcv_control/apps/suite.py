@@ -66,6 +66,7 @@ __all__ = [
     "SuiteResult",
     "command",
     "frontier_figures",
+    "frontier_params",
     "main",
     "run_suite",
 ]
@@ -118,15 +119,39 @@ def frontier_params(params: Mapping[str, Any]) -> dict[str, Any]:
 
 def frontier_figures(case: SuiteCase, params: Mapping[str, Any]) -> dict[str, float | None]:
     """The frontier's figures under the table's metric names: best |b_L(20 s)|, the
-    least band on each window (to the horizon), the earliest hold of each band (s).
+    least band on each window (to the horizon), the earliest hold of each band (s; inf:
+    never), and ``horizon_s``.
 
     The horizon is the run's duration, at most FRONTIER_HORIZON_S; a window starting at
-    or after it has no figure."""
+    or after it has no figure. Cached on disk by the package's design cache (kind
+    ``suite-frontier``, keyed by the frontier's scenario, slot, horizon and windows)."""
+    import numpy as np
+
+    from dcv_control.core import design_cache
+
+    doc = json.dumps(frontier_params(params), sort_keys=True, default=repr)
+    parts = (_FRONTIER_VERSION, doc, case.windows, FRONTIER_SLOT_S, FRONTIER_HORIZON_S)
+
+    def build() -> dict[str, Any]:
+        figures = _compute_frontier(case, params)
+        return {k: np.array([math.nan if v is None else v]) for k, v in figures.items()}
+
+    arrays = design_cache.cached_arrays("suite-frontier", parts, build)
+    return {k: (None if math.isnan(v[0]) else float(v[0])) for k, v in arrays.items()}
+
+
+def _compute_frontier(case: SuiteCase, params: Mapping[str, Any]) -> dict[str, float | None]:
     from dcv_control.apps.frontier_limits import LimitedFrontier
     from dcv_control.core.config import scenario_from_params
 
     sc = scenario_from_params(frontier_params(params))
     horizon = min(float(sc.sim.duration), FRONTIER_HORIZON_S)
+    ini = sc.initial
+    if ini.z_amplitude == ini.w_amplitude == ini.b0 == ini.bL == 0.0:
+        # at rest on its target: the zero input keeps the linear model there
+        zero: dict[str, float | None] = {"abs_b_L_20s_m": 0.0} if T_CHECK_S <= horizon else {}
+        zero |= {f"max_abs_from_{w:g}s_m": 0.0 for w in case.windows if w < horizon}
+        return zero | {f"settle_{b:g}m_s": 0.0 for b in BANDS} | {"horizon_s": horizon}
     f = LimitedFrontier(sc, slot=FRONTIER_SLOT_S, horizon=horizon)
     out: dict[str, float | None] = {}
     if T_CHECK_S <= horizon:
