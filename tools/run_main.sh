@@ -5,6 +5,8 @@
 # ROS processes in lockstep, recorded to MCAP, and open loop / positioning law offline,
 # same seed. The summary answers "within 2.5 m at 20 s?" per law; plots per scenario, and
 # the nominal positioning run as an animation (plots/cable.mp4, docs/visualisation.md).
+# Last, the realistic task (docs/suite.md): paper_real on MoorDyn (real crane, sensors and
+# added-mass design model) with the laws side by side, one seed, beside the frontier.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
@@ -40,4 +42,8 @@ for scen in ("nominal", "disturbance"):
               f"{s['payload_displacement_max_abs_after_12s_m']:17.3f} {s['force_max_abs_N']:10.3g} "
               f"{s['cable_energy_final_J']:10.4g}  {'yes' if abs(b) <= 2.5 else 'NO'}")
 PY
-echo "main job: bags, <law>.json and plots/ per scenario in $out"
+rc=0
+.venv/bin/dcv-suite --scenarios paper_real --seeds 1 --out "$out/suite" >/dev/null || rc=$?
+[ "$rc" -le 1 ]  # 1: a run did not end ok, and its row says why
+cat "$out/suite/paper_real.md"
+echo "main job: bags, <law>.json and plots/ per scenario in $out; the suite's table in $out/suite"
