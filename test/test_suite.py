@@ -38,6 +38,9 @@ def _sensor_preset(name: str) -> dict[str, object]:
 def test_scenario_file_is_usable_alone_and_holds_its_sensor_preset(name: str) -> None:
     values = case_params(name)
     sc = scenario_from_params(values)  # over the defaults, nothing else layered
+    paper = str(scenarios_dir().parent / "dcv_paper.yaml")
+    file = str(scenarios_dir() / f"{name}.yaml")
+    assert scenario_from_params(load_params_files([paper, file])) == sc  # the same layered
     preset = _sensor_preset("ideal" if name == "paper_ideal" else "tactical_lbl")
     assert {k: values[k] for k in preset} == preset
     assert sc.disturbance.enabled is False
