@@ -123,12 +123,18 @@ def frontier_figures(case: SuiteCase, params: Mapping[str, Any]) -> dict[str, fl
     never), and ``horizon_s``.
 
     The horizon is the run's duration, at most FRONTIER_HORIZON_S; a window starting at
-    or after it has no figure. Cached on disk by the package's design cache (kind
-    ``suite-frontier``, keyed by the frontier's scenario, slot, horizon and windows)."""
+    or after it has no figure; a scenario without crane limits has none at all. Cached on
+    disk by the package's design cache (kind ``suite-frontier``, keyed by the frontier's
+    scenario, slot, horizon and windows)."""
     import numpy as np
 
     from dcv_control.core import design_cache
+    from dcv_control.core.config import scenario_from_params
 
+    limits = scenario_from_params(frontier_params(params)).crane
+    names = ("force_max", "force_rate_max", "speed_max", "stroke")
+    if all(limits.bound(n) is None for n in names):
+        return {}  # no crane limits: every band is reachable at once, no frontier to draw
     doc = json.dumps(frontier_params(params), sort_keys=True, default=repr)
     parts = (_FRONTIER_VERSION, doc, case.windows, FRONTIER_SLOT_S, FRONTIER_HORIZON_S)
 

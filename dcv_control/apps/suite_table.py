@@ -213,6 +213,8 @@ def render_markdown(table: Mapping[str, Any], seeds: int) -> str:
         lines += ["", f"Frontier not computed: {table['frontier']['error']}"]
     elif "horizon_s" in table["frontier"]:
         lines += ["", f"Frontier: design model, horizon {table['frontier']['horizon_s']:g} s."]
+    else:
+        lines += ["", "Frontier: none (no crane limits: any band is reachable at once)."]
     bad = [(law, s) for law in laws for s in table["laws"][law]["status"] if s["status"] != "ok"]
     if bad:
         lines += ["", "Runs not ok:", ""]
