@@ -177,10 +177,6 @@ def suite_points(
 ) -> list[SuiteRun]:
     """Every scenario x law x seed (0 .. seeds - 1) as a sweep point over the defaults.
 
-    The observer node's own parameters (scope ``observer``, e.g.
-    ``observer.payload_velocity_at_start``) are left out: the offline runner does not
-    read them (its estimator's integrated payload velocity starts at the paper's Y(0)).
-
     Raises
     ------
     SuiteError
@@ -199,13 +195,9 @@ def suite_points(
     for law in laws:
         if law not in law_names():
             raise SuiteError(f"--laws: {law!r} is not a law; known: {law_names()}")
-    from dcv_control.core.schema import scope_names
-
-    observer_only = set(scope_names("observer"))  # the observer node's; no offline run reads them
     runs = []
     for name in scenarios:
         params = case_params(name, overrides)
-        params = {k: v for k, v in params.items() if k not in observer_only}
         if duration is not None:
             params["sim.duration"] = float(duration)
         for law in laws:

@@ -71,7 +71,7 @@ def _parse_value(text: str) -> Any:
 def check_name(name: str) -> None:
     from dcv_control.core.schema import PLANT_SCHEMA, scope_names
 
-    known = [*scope_names("scenario", "controller"), CONTROL, SEED, *PLANT_SCHEMA]
+    known = [*scope_names("scenario", "controller", "observer"), CONTROL, SEED, *PLANT_SCHEMA]
     if name not in known:
         close = difflib.get_close_matches(name, known, n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""

@@ -27,10 +27,14 @@
     setpoint:
       initial: 0.0
       move_at: 0.0             # the set point is -10 m from the law's first call
+    mpc:
+      horizon: 40.0            # s: about half the crane-payload swing period in water
+      step: 1.0                # s
     model:
       payload_sign: passive
       added_mass: 1.0          # the design model's cable added mass (Ca = 1)
       payload_added_mass: 1.0  # the design model's payload added mass (Ca = 1)
+      drag_speed: 0.5          # the design model's drag, linearised about 0.5 m/s (docs/crane.md)
     disturbance:
       enabled: false           # the paper's disturbance; the current is MoorDyn's own
     hydro:                     # the plant's: Ca = 1, Morison drag (the defaults, stated)
