@@ -82,10 +82,15 @@ def test_old_layout_bag_analysed_as_the_typed_one(sim_bag: Path) -> None:
     """The committed Float64MultiArray bag (dcv-sim before dcv_crane_msgs) and today's
     typed bag of the same scenario give the same dcv-analyze summary, key by key."""
     old_types, new_types = _meta_types(OLD_BAG), _meta_types(sim_bag)
+    newer = [spec.name for spec in TYPED_TOPICS if spec.name not in old_types]
+    assert newer == ["/dcv/truth/tension"]  # typed from the start, newer than the old bag
     for spec in TYPED_TOPICS:
-        assert old_types[spec.name] == wire.LEGACY_ARRAY_TYPE
+        if spec.name not in newer:
+            assert old_types[spec.name] == wire.LEGACY_ARRAY_TYPE
         assert new_types[spec.name] == spec.msgtype
     old, new = _analyze_json(OLD_BAG), _analyze_json(sim_bag)
+    for name in [*newer, "/dcv/payload/imu"]:  # recorded in every bag since
+        assert new["topics"].pop(name) > 0
     old.pop("bag")
     new.pop("bag")
     for spec in VIZ_TOPICS:  # the cable topics are newer than the old bag

@@ -173,6 +173,9 @@ DEFAULTED_IF_MISSING: frozenset[str] = frozenset(
         "initial.settled",
         "model.added_mass",
         "model.payload_added_mass",
+        "model.drag_speed",
+        "model.drag_cd",
+        "model.payload_drag_cd",
     }
 )
 #: Sections added after bags were recorded: a bag without them ran without what they
