@@ -88,7 +88,7 @@ def test_metrics_of_a_series() -> None:
     b = b - 0.3 * np.exp(-(((t - 40.0) / 1.0) ** 2))
     row = {"setpoint.move_at": 10.0, "setpoint.initial": 0.0, "controller.payload_setpoint": -10.0}
     peaks = {"force_peak_N": 1.0, "force_rate_peak_Nps": 2.0, "speed_peak_mps": 0.5}
-    row |= peaks | {"stroke_peak_m": 3.0}
+    row |= peaks | {"stroke_peak_m": 3.0, "limit_overrun_steps": 0.0}
     m = run_metrics(SUITE["relocate"], row, {"t_s": t, "b_L_m": b})
     assert set(m) == set(metric_keys(SUITE["relocate"]))
     assert m["abs_b_L_20s_m"] == pytest.approx(5.0)

@@ -252,6 +252,9 @@ def run_scenario(
         if recorder is not None:
             recorder.close()
     counts = {"nonfinite_forces": loop.counts.nonfinite_forces}
+    # the steps that ended past a crane limit (the drive's force and rate win over its
+    # speed and stroke governor): crane_speed_over, crane_stroke_over
+    counts |= {k: int(v) for k, v in plant.diagnostics().items() if k.endswith("_over")}
     if recorder is not None:
         counts["recorded"] = recorder.recorded()
     result = series.result(wall, Path(out) if out is not None else None, counts, scenario.law)

@@ -50,7 +50,13 @@ SERIES_STEP_S = 0.05
 T_CHECK_S = 20.0
 #: The settling bands (m).
 BANDS = (2.5, 0.5)
-_PEAKS = ("force_peak_N", "force_rate_peak_Nps", "speed_peak_mps", "stroke_peak_m")
+_PEAKS = (
+    "force_peak_N",
+    "force_rate_peak_Nps",
+    "speed_peak_mps",
+    "stroke_peak_m",
+    "limit_overrun_steps",
+)
 FloatArray = NDArray[np.float64]
 
 
@@ -66,6 +72,9 @@ def suite_extra(result: RunResult) -> dict[str, Any]:
         "force_rate_peak_Nps": float(np.max(rate)) if rate.size else 0.0,
         "speed_peak_mps": float(np.max(np.abs(X))),
         "stroke_peak_m": float(np.max(np.abs(stroke))),
+        "limit_overrun_steps": float(
+            result.counts.get("crane_speed_over", 0) + result.counts.get("crane_stroke_over", 0)
+        ),
         "t_s": np.ascontiguousarray(t[::every]),
         "b_L_m": np.ascontiguousarray(result.b_L[::every]),
     }
@@ -87,6 +96,7 @@ METRIC_LABELS = {
     "force_rate_peak_Nps": "peak force rate (MN/s)",
     "speed_peak_mps": "peak crane speed (m/s)",
     "stroke_peak_m": "peak stroke (m)",
+    "limit_overrun_steps": "steps ended past the speed or stroke limit",
     "max_abs_after_reach_m": "max abs b_L after reaching (m)",
 }
 
