@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from loop_forces import period_forces
 
 from dcv_control.core.config import Scenario, scenario_from_params
 from dcv_control.core.laws import law_names
@@ -56,15 +57,7 @@ def _forces(
     loop = ClosedLoop.for_law(sc.law, sc.law_context(), **kw)
     if shifted and loop.observer is not None:
         loop.observer = _Shifted(loop.observer)  # type: ignore[assignment]
-    plant = make_plant(sc)
-    out = []
-    for _ in range(round(seconds / sc.grid.dt)):
-        start = loop.period_start
-        U = loop.command(plant.measurement(), plant.measurements())
-        loop.apply(plant.step(U))
-        if start:
-            out.append(U)
-    return np.array(out)
+    return period_forces(loop, make_plant(sc), seconds, sc.grid.dt)
 
 
 @pytest.mark.parametrize("law", LAWS)

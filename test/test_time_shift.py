@@ -21,16 +21,17 @@ import json
 import os
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+from loop_forces import period_forces
 
-from dcv_control.apps.runner import RunResult, run_scenario
+from dcv_control.apps.runner import RunResult, build_loop, run_scenario
 from dcv_control.core.config import Scenario, load_params_files, scenario_from_params
 from dcv_control.core.laws import law_names
-from dcv_control.core.loop import ClosedLoop
 from dcv_plant_sim.core.backends import make_plant
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -159,25 +160,10 @@ _REST = {"initial.z_amplitude": 0.0, "initial.w_amplitude": 0.0}
 
 
 def _forces(sc: Scenario, seconds: float) -> np.ndarray:
-    """The force of each control period: the scenario's plant, estimator and law, the
-    observer starting from the payload at rest."""
-    loop = ClosedLoop.for_law(
-        sc.law,
-        sc.law_context(),
-        payload_velocity_at_start=0.0,
-        estimator=sc.observer.estimator,
-        estimator_values=sc.estimator_values(),
-        start_time=sc.sim.start_time,
-    )
-    plant = make_plant(sc)
-    out = []
-    for _ in range(round(seconds / sc.grid.dt)):
-        start = loop.period_start
-        U = loop.command(plant.measurement(), plant.measurements())
-        loop.apply(plant.step(U))
-        if start:
-            out.append(U)
-    return np.array(out)
+    """The force of each control period: the scenario's plant, estimator and law (as
+    ``dcv-sim`` builds them), the observer starting from the payload at rest."""
+    loop = build_loop(replace(sc, payload_velocity_at_start=0.0))
+    return period_forces(loop, make_plant(sc), seconds, sc.grid.dt)
 
 
 @pytest.mark.parametrize("law", LAWS)
