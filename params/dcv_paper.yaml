@@ -119,6 +119,7 @@
       fix_std: 2.0       # std of a fix that states none (m)
       gate_sigma: 4.0    # innovations beyond this many std are gated out; 0 = no gate
       history: 5.0       # fixes older than this at arrival are refused as stale (s)
+      crane_velocity_gain: 1.0  # share of a crane_state velocity innovation taken into X^ (sim.sensors: crane_state); 0 = not fused
     system:
       file: ""           # a general system (params/systems/*.yaml) run by the nodes instead of the DCV; "" = the DCV
       cells: 0           # with file: grid cells N (0 = dt closest to 1 ms)

@@ -34,6 +34,7 @@ __all__ = [
     "PredictorProfiles",
     "injection_gains",
     "predictor_profiles",
+    "propagated_profile",
 ]
 
 #: Largest allowed relative mismatch between system.tau and grid.tau.
@@ -197,19 +198,31 @@ def predictor_profiles(
     ObserverError
         If the implicit innovation system is singular.
     """
-    N, nd, co = grid.N, grid.n_delay, coefficients
+    N, co = grid.N, coefficients
     C1 = float(system.C1[0, 0])
     resp = _unit_responses(system, grid, co, injections)
     D = np.array([_flat(r) for r in resp])
     Minv = _innovation_inverse(resp, N, C1)
-    G = np.empty((4, nd + 1))
-    prof = []
-    for r, st in enumerate(resp):
-        cur = st
-        G[r, 0] = C1 * cur.Y
-        for m in range(1, nd + 1):
-            cur = sandwich_step(cur, 0.0, system, grid, coefficients=co)
-            G[r, m] = C1 * cur.Y
-        prof.append(_flat(cur))
-    P = np.array(prof)  # (4, 2N+4)
+    pairs = [propagated_profile(system, grid, co, st) for st in resp]
+    P = np.array([p for p, _ in pairs])  # (4, 2N+4)
+    G = np.array([g for _, g in pairs])  # (4, nd+1)
     return PredictorProfiles(D=D, Minv=Minv, P=P, G=G)
+
+
+def propagated_profile(
+    system: SandwichedSystem,
+    grid: CharacteristicGrid,
+    coefficients: StepCoefficients,
+    state: SandwichState,
+) -> tuple[FloatArray, FloatArray]:
+    """``state`` propagated n_delay steps with U = 0 (flat, 2N + 4) and its trace C1 Y
+    after 0..n_delay steps ((n_delay + 1,), m/s per unit): what a change ``state`` of the
+    delayed estimate x^d_j adds to the prediction x^p_k and to the delay line v."""
+    C1 = float(system.C1[0, 0])
+    trace = np.empty(grid.n_delay + 1)
+    cur = state
+    trace[0] = C1 * cur.Y
+    for m in range(1, grid.n_delay + 1):
+        cur = sandwich_step(cur, 0.0, system, grid, coefficients=coefficients)
+        trace[m] = C1 * cur.Y
+    return _flat(cur), trace

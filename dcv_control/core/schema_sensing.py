@@ -70,6 +70,7 @@ class KalmanConfig:
     fix_std: float = 2.0
     gate_sigma: float = 4.0
     history: float = 5.0
+    crane_velocity_gain: float = 1.0
 
 
 #: Section name -> its dataclass.
@@ -125,4 +126,7 @@ SENSING_DESCRIBED: tuple[
      "standard deviations is gated out; 0 = no gate", (0.0, INF), None, ()),
     ("kalman.history", "s", "kalman estimator: a fix older than this (at its arrival) is "
      "refused as stale", (1.0e-3, 3600.0), None, ()),
+    ("kalman.crane_velocity_gain", "-", "kalman estimator: fraction of the crane velocity "
+     "innovation (sim.sensors: crane_state) taken into X^ at each reading; 0 = not fused",
+     _FRACTION, None, ()),
 )  # fmt: skip

@@ -16,7 +16,14 @@ t_j = t_k - tau. At every step:
    fused at their sample time (the ring of past states of :mod:`payload_filter`);
 4. the observer's measured velocity and position are set to the corrected x_j, so its
    cable, crane and payload velocity estimates follow the corrected velocity through its
-   own injection gains, and its exact predictor carries b_L^ from t_j to t_k.
+   own injection gains, and its exact predictor carries b_L^ from t_j to t_k;
+5. the crane's own readings (``sim.sensors: crane_state``, value (b0, X)) taken by t_j
+   correct the crane velocity: X^d_j += g (X - X^d_j), g = ``kalman.crane_velocity_gain``,
+   the change carried into the prediction and the delay line by the unit X response
+   propagated over tau. The observer's crane ODE knows only the crane force and the cable;
+   a current's load on the cable pulls the crane too, and a design model with no static
+   equilibrium under a held force (a free-floating crane-cable-payload system) lets X^
+   wander by metres per second without this correction (``docs/sensing.md``).
 
 The estimate is the observer's at t_k with ``b_L_variance`` = Var b_L(t_k) from the
 filter's covariance carried over tau. Cost per step: the paper's O(N) plus a 3x3 predict;
@@ -37,22 +44,43 @@ from dcv_control.core.estimators.base import Estimator, EstimatorContext
 from dcv_control.core.estimators.payload_filter import PayloadFilter, payload_model
 from dcv_control.core.measurement import Measurement
 from dcv_control.core.observer import Observer
-from dcv_control.core.observer_estimate import Estimate, ObserverError
+from dcv_control.core.observer_design import propagated_profile
+from dcv_control.core.observer_estimate import Estimate, FloatArray, ObserverError
+from dcv_control.core.sandwich_state import SandwichState
 from dcv_control.core.schema_sensing import KalmanConfig
 
-__all__ = ["FIX_SENSOR", "KalmanEstimator"]
+__all__ = ["CRANE_SENSOR", "FIX_SENSOR", "KalmanEstimator"]
 
 #: The sensor whose measurements the filter fuses (value (b_L,) in m).
 FIX_SENSOR = "position_fix"
+#: The crane's own drive readings (value (b0, X) in m, m/s): X corrects X^.
+CRANE_SENSOR = "crane_state"
 _OUTCOMES = ("fused", "gated", "stale", "out_of_order")
 
 
 class _AidedObserver(Observer):
-    """The paper's observer whose accelerometer integrator the filter sets."""
+    """The paper's observer whose accelerometer integrator the filter sets and whose crane
+    velocity the crane's own readings correct."""
+
+    _crane_profile: FloatArray | None = None
 
     def set_integrator(self, Y: float, b_L: float, a_prev: float) -> None:
         """Measured velocity (m/s) and position (m) at t_j, the last sample (m/s^2)."""
         self._Ymeas, self._Bmeas, self._a_prev = float(Y), float(b_L), float(a_prev)
+
+    def correct_crane_velocity(self, X_measured: float, gain: float) -> float:
+        """Move the delayed estimate's crane velocity X^d_j by ``gain`` (X_measured - X^d_j)
+        and carry the change into the prediction x^p_k and the delay line v (the unit
+        X response propagated n_delay steps, built once). Returns the innovation (m/s)."""
+        if self._crane_profile is None:
+            N = self.N
+            unit = SandwichState(X=1.0, Y=0.0, z=np.zeros(N + 1), w=np.zeros(N + 1))
+            P, G = propagated_profile(self.system, self.grid, self.coefficients, unit)
+            self._crane_profile = np.concatenate([self._flat_buffers(unit), P, G])
+        innovation = float(X_measured) - float(self._xd[0])
+        buf = self._bufs[self._cur]
+        buf += (gain * innovation) * self._crane_profile
+        return innovation
 
     def build_estimate(self) -> Estimate:
         """The estimate at t_k from the current state (after consume)."""
@@ -71,7 +99,7 @@ class KalmanEstimator(Estimator):
     """
 
     name: ClassVar[str] = "kalman"
-    sensors: ClassVar[tuple[str, ...]] = (FIX_SENSOR,)
+    sensors: ClassVar[tuple[str, ...]] = (FIX_SENSOR, CRANE_SENSOR)
 
     @classmethod
     def from_context(cls, context: EstimatorContext) -> KalmanEstimator:
@@ -108,8 +136,9 @@ class KalmanEstimator(Estimator):
         )
         self._a_prev = 0.0
         self._pending: list[Measurement] = []
+        self._crane_pending: list[Measurement] = []
         #: Fixes received, fused, gated out, refused (stale, out of order); samples held.
-        self.counts = {"fixes_received": 0, "missing_samples": 0} | {
+        self.counts = {"fixes_received": 0, "missing_samples": 0, "crane_fused": 0} | {
             f"fixes_{o}": 0 for o in _OUTCOMES
         }
         self._last = self._with_variance(obs.estimate, c.initial_position_std**2)
@@ -145,6 +174,8 @@ class KalmanEstimator(Estimator):
             if m.sensor == FIX_SENSOR:
                 self.counts["fixes_received"] += 1
                 self._pending.append(m)
+            elif m.sensor == CRANE_SENSOR:
+                self._crane_pending.append(m)
         ok = accel is not None and math.isfinite(accel)
         if obs.k < self.n_delay:
             obs.consume(accel if ok else None)
@@ -172,6 +203,7 @@ class KalmanEstimator(Estimator):
             obs.consume(a - beta)
         self._a_prev = a
         self._fuse_due(j)
+        self._fuse_crane_due(j)
         x = f.x
         obs.set_integrator(float(x[1]), float(x[0]), a - float(x[2]))
 
@@ -190,6 +222,22 @@ class KalmanEstimator(Estimator):
             else:
                 self.counts[f"fixes_{outcome}"] += 1
         self._pending = waiting
+
+    def _fuse_crane_due(self, j: int) -> None:
+        """Correct X^d_j with the crane velocity readings taken by t_j (step 5 of the module
+        docstring), in the order they were taken."""
+        gain = self.config.crane_velocity_gain
+        if not self._crane_pending or gain == 0.0:
+            return
+        waiting = []
+        for m in self._crane_pending:
+            index = round((m.sample_time - self.observer.start_time) / self.dt)
+            if index > j:
+                waiting.append(m)
+                continue
+            self.observer.correct_crane_velocity(float(m.value[1]), gain)
+            self.counts["crane_fused"] += 1
+        self._crane_pending = waiting
 
     def consume(self, accel: float | None, measurements: Sequence[Measurement] = ()) -> None:
         """:meth:`update` (the filter's state is the same either way)."""
