@@ -42,7 +42,10 @@ def test_scenario_file_is_usable_alone_and_holds_its_sensor_preset(name: str) ->
     file = str(scenarios_dir() / f"{name}.yaml")
     assert scenario_from_params(load_params_files([paper, file])) == sc  # the same layered
     preset = _sensor_preset("ideal" if name == "paper_ideal" else "tactical_lbl")
+    sensors = preset.pop("sim.sensors")
     assert {k: values[k] for k in preset} == preset
+    # the preset's sensors; the current scenarios add the crane's own readings
+    assert set(str(sensors).split(",")) <= set(str(values["sim.sensors"]).split(","))
     assert sc.disturbance.enabled is False
     if name == "paper_ideal":
         assert values["sim.plant"] == "linear" and sc.crane.bound("force_max") is None

@@ -182,6 +182,32 @@ def test_rest_then_move_at_a_late_start(law: str) -> None:
         assert np.max(np.abs(f_later[:K_PERIODS])) < 1e-6 * np.max(np.abs(f_now))  # at rest
 
 
+#: mpc with its own filter (docs/crane.md), the crane's readings fused (noise-free: the
+#: rest must be a rest).
+FILTERED = {
+    "observer.estimator": "kalman",
+    "sim.sensors": "crane_state",
+    "crane_state.position_std": 0.0,
+    "crane_state.velocity_std": 0.0,
+    "mpc.load_walk": 2.0,
+    "mpc.load_rate_walk": 0.02,
+}
+
+
+def test_mpc_with_its_filter_has_no_clock() -> None:
+    """The same forces at 0 and 1000 s, and rest-then-move, for mpc with its filter."""
+    base, late = (run_scenario(_scenario("mpc", s, **FILTERED), duration=20.0)
+                  for s in (0.0, SHIFT_S))  # fmt: skip
+    _assert_same_forces(base.force, late.force)
+    target = {**_REST, **FILTERED, "controller.payload_setpoint": 2.0}
+    now = _scenario("mpc", SHIFT_S, **target)
+    move_at = K_PERIODS * now.control_period
+    later = _scenario("mpc", SHIFT_S, **target, **{"setpoint.move_at": move_at})
+    f_now, f_later = _forces(now, 20.0), _forces(later, 20.0 + move_at)
+    _assert_same_forces(f_later[K_PERIODS:], f_now)
+    assert np.max(np.abs(f_now)) > 1.0e4
+
+
 def test_placing_laws_are_found() -> None:
     """The behavioural test of a set point finds the laws that place the payload."""
     assert _takes_setpoint("positioning") and _takes_setpoint("mpc")

@@ -152,11 +152,11 @@ def _typed_cases() -> list[tuple[str, bytes, Callable[[], Any]]]:
     z, w, v = rng.normal(size=11), rng.normal(size=11), rng.normal(size=4)
     est = {"t": 0.25, "crane_velocity": 1.0, "payload_velocity": -2.0}
     est |= {"payload_displacement": 3.0, "z": z, "w": w, "v": v, "run_id": "ab"}
-    est |= {"payload_displacement_variance": 0.5}
+    est |= {"payload_displacement_variance": 0.5, "crane_position": -7.5}
     cases.append(
         (
             "estimate",
-            wire.estimate(0.25, 1.0, -2.0, 3.0, z, w, v, run_id="ab", bL_variance=0.5),
+            wire.estimate(0.25, 1.0, -2.0, 3.0, z, w, v, run_id="ab", bL_variance=0.5, b0=-7.5),
             partial(state_msg, msgs.ObserverEstimate, "cable", est),
         )
     )
@@ -466,6 +466,11 @@ def test_bad_bytes_raise_wire_error() -> None:
         wire.decode_state(wire.ESTIMATE_TYPE, wire.estimate(0, 0, 0, 0, z, z, z)[:-1])
     with pytest.raises(wire.WireError, match="truncated"):
         wire.decode_accel_batch(wire.accel_batch(wire.AccelBatch(0, (1.0,), 0, (), 1e-3))[:-8])
+    # recorded before crane_position was appended: the variance, and NaN for the position
+    older = wire.decode_state(
+        wire.ESTIMATE_TYPE, wire.estimate(0, 0, 0, 0, z, z, z, bL_variance=2.0)[:-8]
+    )
+    assert older.trailing[0] == 2.0 and np.isnan(older.trailing[1])
     with pytest.raises(wire.WireError, match="expected dcv_crane_msgs/msg/AccelBatch"):
         wire.decode_accel_batch(wire.clock(0), "rosgraph_msgs/msg/Clock")
     with pytest.raises(wire.WireError, match="not a dcv_crane_msgs state message"):

@@ -235,7 +235,9 @@ class SandwichedSystem:
     Shapes: A0 (n, n), E0 (n, 1), B0 (n, 1), C0 (1, n), A1 (m, m), B1 (m, 1),
     C1 (1, m). q1, q2, c1, c2 in 1/s; tau in s. ``length`` (m) maps the
     normalised x to the physical depth ``x L``; ``payload_sign`` records which
-    sign of the cable force on the payload was used (see :func:`sandwiched_system`).
+    sign of the cable force on the payload was used (see :func:`sandwiched_system`);
+    ``extra`` holds what a design may need beyond the coefficients (the DCV's: the shape
+    of a current's load, ``load_cable_accel`` and ``load_payload_accel``, m/s^2 per N/m).
     """
 
     A0: FloatArray
@@ -312,6 +314,7 @@ def sandwiched_system(
     ML = phys.payload_inertia  # ML + 0.0 = ML exactly without added mass
     sign = 1.0 if payload_sign == "paper" else -1.0
     return SandwichedSystem(
+        extra=_load_shape(phys),
         A0=np.array([[(-phys.d0 - imp) / phys.M0]]),
         E0=np.array([[imp / phys.M0]]),
         B0=np.array([[1.0 / phys.M0]]),
@@ -329,6 +332,20 @@ def sandwiched_system(
         length=phys.L,
         payload_sign=payload_sign,
     )
+
+
+def _load_shape(phys: PhysicalParameters) -> dict[str, float]:
+    """The accelerations (m/s^2) a steady lateral load of 1 N per metre of cable gives the
+    cable (``load_cable_accel`` = 1 / rho_lat) and, with the payload's share of the same
+    flow (drag areas payload_drag_cd D_c h_c against drag_cd R_D per metre), the payload
+    (``load_payload_accel``): the shape of a current's drag, uniform with depth."""
+    ratio = 0.0
+    if phys.drag_cd > 0.0:
+        ratio = phys.payload_drag_cd * phys.D_c * phys.h_c / (phys.drag_cd * phys.R_D)
+    return {
+        "load_cable_accel": 1.0 / phys.lateral_density,
+        "load_payload_accel": ratio / phys.payload_inertia,
+    }
 
 
 @dataclass(frozen=True)

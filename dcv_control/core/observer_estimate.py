@@ -46,6 +46,8 @@ class Estimate:
     wave_speed : c = sqrt(T0 / rho) (m/s), for the physical fields.
     b_L_variance : variance of b_L_hat (m^2) from an estimator that keeps a covariance
         (``kalman``); NaN when it states none (the paper's observer).
+    b0_hat : the crane position (m) from the crane's own readings (``kalman`` with the
+        ``crane_state`` sensor); NaN when it states none. Neither is in :meth:`as_array`.
 
     Array layout of :meth:`as_array` (std_msgs/Float64MultiArray)::
 
@@ -63,6 +65,7 @@ class Estimate:
     v: FloatArray
     wave_speed: float
     b_L_variance: float = math.nan
+    b0_hat: float = math.nan
 
     @property
     def u_t(self) -> FloatArray:

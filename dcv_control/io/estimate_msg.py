@@ -53,14 +53,18 @@ class WireEstimate:
     run_id: str = ""
     #: Var b_L^ (m^2); NaN: the estimator states none, or a message recorded before it
     b_L_variance: float = math.nan
+    #: b0^, the crane position (m); NaN: the estimator states none, or an older message
+    b0_hat: float = math.nan
 
 
 def estimate_message(est: ObserverEstimateLike, run_id: str = "") -> bytes:
     """``ObserverEstimate`` CDR of an estimate (attributes t, X, Y, b_L_hat, z, w, v)."""
     variance = float(getattr(est, "b_L_variance", math.nan))
+    b0 = float(getattr(est, "b0_hat", math.nan))
     return wire.estimate(
-        est.t, est.X, est.Y, est.b_L_hat, est.z, est.w, est.v, run_id=run_id, bL_variance=variance
-    )
+        est.t, est.X, est.Y, est.b_L_hat, est.z, est.w, est.v, run_id=run_id,
+        bL_variance=variance, b0=b0,
+    )  # fmt: skip
 
 
 def physical_message(est: ObserverEstimateLike, wave_speed: float) -> bytes:
@@ -99,7 +103,7 @@ def estimate_from_message(data: bytes | memoryview, *, n_cells: int, n_delay: in
             f"(N = {n_cells}, n_delay = {n_delay})"
         )
     t, X, Y, b_L = msg.scalars
-    return WireEstimate(t, X, Y, b_L, z, w, v, msg.run_id, msg.trailing[0])
+    return WireEstimate(t, X, Y, b_L, z, w, v, msg.run_id, msg.trailing[0], msg.trailing[1])
 
 
 def estimate_vector(est: ObserverEstimateLike) -> FloatArray:

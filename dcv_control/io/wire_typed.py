@@ -183,7 +183,7 @@ class StateLayout:
 
 
 STATE_LAYOUTS = {
-    ESTIMATE_TYPE: StateLayout(run_id=True, scalars=4, arrays=3, n_delay=True, trailing=1),
+    ESTIMATE_TYPE: StateLayout(run_id=True, scalars=4, arrays=3, n_delay=True, trailing=2),
     ESTIMATE_PHYSICAL_TYPE: StateLayout(run_id=False, scalars=4, arrays=3, n_delay=True),
     TRUTH_STATE_TYPE: StateLayout(run_id=False, scalars=5, arrays=2, n_delay=False),
     TRUTH_TENSION_TYPE: StateLayout(run_id=False, scalars=1, arrays=2, n_delay=False),
@@ -248,10 +248,12 @@ def decode_state(msgtype: str, data: bytes | memoryview) -> StateMessage:
     if layout.trailing:
         end = r.pos
         r.align(8)
-        if len(r.data) <= end:  # recorded before the fields were appended
-            trailing = (math.nan,) * layout.trailing
-        else:
-            trailing = r.f64s(layout.trailing)
+        # fields appended later are absent from a message recorded before them: NaN
+        rest = len(r.data) - r.pos
+        present = 0 if len(r.data) <= end else layout.trailing
+        if 0 < rest < 8 * layout.trailing and rest % 8 == 0:
+            present = rest // 8  # whole fields only: a cut one reads as truncated
+        trailing = tuple(r.f64s(present)) + (math.nan,) * (layout.trailing - present)
     return StateMessage(stamp, frame, run_id, scalars, arrays, trailing)
 
 
@@ -326,17 +328,19 @@ def estimate(
     *,
     run_id: str = "",
     bL_variance: float = math.nan,
+    b0: float = math.nan,
 ) -> bytes:
     """/dcv/observer/state (``ObserverEstimate``) at ``t`` (s): X^, Y^ (m/s), b_L^ (m),
     z^, w^ (m/s, N+1 nodes each), delay line v^ (m/s, n_delay+1 cells); ``run_id`` of the
-    ``dcv-run`` system; ``bL_variance`` Var b_L^ (m^2, NaN: the estimator states none)."""
+    ``dcv-run`` system; ``bL_variance`` Var b_L^ (m^2, NaN: the estimator states none);
+    ``b0`` the crane position (m, NaN: none)."""
     z_arr = np.asarray(z, dtype=np.float64).reshape(-1)
     w_arr = np.asarray(w, dtype=np.float64).reshape(-1)
     v_arr = np.asarray(v, dtype=np.float64).reshape(-1)
     if z_arr.size != w_arr.size or z_arr.size < 2 or v_arr.size < 1:
         raise WireError(f"estimate: z has {z_arr.size} nodes, w {w_arr.size}, v {v_arr.size}")
     return pack_state(
-        ESTIMATE_TYPE, CABLE_FRAME, run_id, (t, X, Y, bL), (z_arr, w_arr, v_arr), (bL_variance,)
+        ESTIMATE_TYPE, CABLE_FRAME, run_id, (t, X, Y, bL), (z_arr, w_arr, v_arr), (bL_variance, b0)
     )
 
 

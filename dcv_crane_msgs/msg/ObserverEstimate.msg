@@ -29,3 +29,7 @@ float64[] v
 # NaN: none (the paper's observer). Appended: a message recorded before it has none,
 # and decodes with NaN.
 float64 payload_displacement_variance
+
+# b0^: crane position (m) from the crane's own readings (observer.estimator: kalman with
+# sim.sensors: crane_state); NaN: none. Appended after the variance, NaN when absent.
+float64 crane_position

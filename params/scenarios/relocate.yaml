@@ -8,7 +8,7 @@
   ros__parameters:
     sim:
       plant: moordyn
-      sensors: position_fix
+      sensors: position_fix,crane_state  # the fix and the crane drive's own readings
       duration: 300.0
     observer:
       estimator: kalman
@@ -30,11 +30,17 @@
     mpc:
       horizon: 40.0            # s: about half the crane-payload swing period in water
       step: 1.0                # s
+      r_v: 0.5                 # a gentler force rate: station keeping, not a transfer
+      q_X: 1.0                 # damp the crane's own motion
+      load_walk: 2.0           # the law's own filter, with a current's load (docs/crane.md)
+      load_rate_walk: 0.02     # N/m/s/sqrt(s): a current that strengthens steadily
+      filter_position_std: 0.2 # m: the LBL fix
     model:
       payload_sign: passive
       added_mass: 1.0          # the design model's cable added mass (Ca = 1)
       payload_added_mass: 1.0  # the design model's payload added mass (Ca = 1)
-      drag_speed: 0.5          # the design model's drag, linearised about 0.5 m/s (docs/crane.md)
+      drag_speed: 0.5          # the design model's drag, linearised about 0.5 m/s (docs/crane.md,
+                               # docs/sensing.md: the observer's gains grow as exp(c1 L / c))
     disturbance:
       enabled: false           # the paper's disturbance; the current is MoorDyn's own
     hydro:                     # the plant's: Ca = 1, Morison drag (the defaults, stated)

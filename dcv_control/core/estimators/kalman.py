@@ -26,9 +26,10 @@ t_j = t_k - tau. At every step:
    wander by metres per second without this correction (``docs/sensing.md``).
 
 The estimate is the observer's at t_k with ``b_L_variance`` = Var b_L(t_k) from the
-filter's covariance carried over tau. Cost per step: the paper's O(N) plus a 3x3 predict;
-a fix costs O(j - i) vectorised (the steps from its sample to now). A missing sample is
-replaced by the last one (held).
+filter's covariance carried over tau and, with crane readings, ``b0_hat`` = the newest
+reading's position carried to t_k at its velocity. Cost per step: the paper's O(N) plus a
+3x3 predict; a fix costs O(j - i) vectorised (the steps from its sample to now). A
+missing sample is replaced by the last one (held).
 """
 
 from __future__ import annotations
@@ -137,6 +138,7 @@ class KalmanEstimator(Estimator):
         self._a_prev = 0.0
         self._pending: list[Measurement] = []
         self._crane_pending: list[Measurement] = []
+        self._crane_last: Measurement | None = None
         #: Fixes received, fused, gated out, refused (stale, out of order); samples held.
         self.counts = {"fixes_received": 0, "missing_samples": 0, "crane_fused": 0} | {
             f"fixes_{o}": 0 for o in _OUTCOMES
@@ -176,6 +178,7 @@ class KalmanEstimator(Estimator):
                 self._pending.append(m)
             elif m.sensor == CRANE_SENSOR:
                 self._crane_pending.append(m)
+                self._crane_last = m
         ok = accel is not None and math.isfinite(accel)
         if obs.k < self.n_delay:
             obs.consume(accel if ok else None)
@@ -187,6 +190,9 @@ class KalmanEstimator(Estimator):
             self._delayed_step(obs.k - self.n_delay, a)
             var = self.filter.position_variance_ahead()
         self._last = self._with_variance(obs.build_estimate(), var)
+        last = self._crane_last
+        if last is not None:  # the newest reading carried to t_k at its own speed
+            self._last.b0_hat = last.value[0] + last.value[1] * (self._last.t - last.sample_time)
         return self._last
 
     def _delayed_step(self, j: int, a: float) -> None:

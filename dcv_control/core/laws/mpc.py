@@ -7,10 +7,15 @@ b0 and the integral q of the payload error e_b = b_L^ - b_set are states). At ev
 
 1. projects the estimate onto the modal coordinates (z, w sampled at the coarse nodes),
    and advances its own states: q += period e_b, b0 += period X^ (the crane position
-   relative to its position at the first call), U = its last force;
+   relative to its position at the first call), U = its last force; with
+   ``mpc.load_walk`` > 0 its own filter (:mod:`~dcv_control.core.laws.mpc_filter`) gives
+   the modal state instead, with a current's load d, its rate g and a force f on the
+   crane, which the prediction carries (b0 then from the estimate's ``b0_hat`` when it
+   has one);
 2. solves, over ``mpc.horizon`` (s) in steps of ``mpc.step`` (s), the QP
 
-       min  sum_k [ q_b e_k^2 + q_i q_k^2 ] + r_v sum_k (v_k / 1 MN/s)^2 + slack terms
+       min  sum_k [ q_b e_k^2 + q_i q_k^2 + q_X X_k^2 ] + r_v sum_k (v_k / 1 MN/s)^2
+            + slack terms
        s.t. |v_k| <= crane.force_rate_max, |U_k| <= the force bound,
             |X_k| <= crane.speed_max (1 - margin) + s_X, |b0_k| <= crane.stroke (1 - margin) + s_b,
 
@@ -30,6 +35,7 @@ estimate, the set point and these states only.
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any, ClassVar
 
@@ -37,6 +43,7 @@ import numpy as np
 
 from dcv_control.core.estimate import EstimateLike, FloatArray
 from dcv_control.core.laws.base import ControlLaw, LawContext, LawError
+from dcv_control.core.laws.mpc_filter import LoadFilter
 from dcv_control.core.laws.mpc_model import ReducedModel, reduced_model
 from dcv_control.core.laws.setpoint import SetpointSchedule, payload_position
 from dcv_control.core.parameters import ParameterSpec, ParameterValue
@@ -88,7 +95,7 @@ class MpcProblem:
         n = steps + 2
         H = np.zeros((n, n))
         self._lin = np.zeros((n, nz))
-        for key, w in (("e", weights["q_b"]), ("q", weights["q_i"])):
+        for key, w in (("e", weights["q_b"]), ("q", weights["q_i"]), ("X", weights["q_X"])):
             phi, gam = self.out[key]
             H[:steps, :steps] += 2.0 * w * gam.T @ gam
             self._lin[:steps] += 2.0 * w * gam.T @ phi
@@ -194,6 +201,8 @@ class MpcLaw(ControlLaw):
         _spec("mpc.q_b", 1.0, "1/m^2", "mpc: weight on (b_L - b_set)^2", (0.0, 1e12)),
         _spec("mpc.q_i", 1.0e-4, "1/(m s)^2", "mpc: weight on the integral of b_L - b_set, "
               "squared (the integral action)", (0.0, 1e12)),
+        _spec("mpc.q_X", 0.0, "s^2/m^2", "mpc: weight on the crane's speed squared (damps "
+              "the crane's motion)", (0.0, 1e12)),
         _spec("mpc.r_v", 0.05, "-", "mpc: weight on (force rate / 1 MN/s)^2", (1e-12, 1e12)),
         _spec("mpc.slack_weight", 100.0, "-", "mpc: price of a speed or stroke overrun "
               "(m/s or m; linear and squared)", (0.0, 1e12)),
@@ -202,6 +211,20 @@ class MpcLaw(ControlLaw):
         _spec("mpc.time_budget", 1.0, "-", "mpc: a solve longer than this fraction of the "
               "outer period (mpc.solve_every control periods, wall time) is late: its plan is "
               "not used (fallback); 0 = no budget", (0.0, 1e6)),
+        _spec("mpc.load_walk", 0.0, "N/m/sqrt(s)", "mpc: random-walk density of a current's "
+              "load in the law's own filter (mpc_filter); 0 = no filter: the law projects "
+              "the whole estimate", (0.0, 1e6)),
+        _spec("mpc.load_rate_walk", 0.0, "N/m/s/sqrt(s)", "mpc filter: random-walk density "
+              "of the load's rate", (0.0, 1e6)),
+        _spec("mpc.force_walk", 1.0e4, "N/sqrt(s)", "mpc filter: random-walk density of a "
+              "force on the crane besides the law's", (1e-9, 1e9)),
+        _spec("mpc.filter_force_std", 1.0e5, "N", "mpc filter: std of the force error over "
+              "an outer period", (1e-6, 1e9)),
+        _spec("mpc.filter_velocity_std", 0.02, "m/s", "mpc filter: std of X^",
+              (1e-9, 1e3)),
+        _spec("mpc.filter_payload_velocity_std", 0.05, "m/s", "mpc filter: std of Y^",
+              (1e-9, 1e3)),
+        _spec("mpc.filter_position_std", 0.1, "m", "mpc filter: std of b_L^", (1e-9, 1e3)),
     )  # fmt: skip
 
     def __init__(self, context: LawContext) -> None:
@@ -215,7 +238,8 @@ class MpcLaw(ControlLaw):
         cr = context.crane
         limits = {"force": self.saturation, "rate": cr.bound("force_rate_max"),
                   "speed": cr.bound("speed_max"), "stroke": cr.bound("stroke")}  # fmt: skip
-        weights = {"q_b": v("mpc.q_b"), "q_i": v("mpc.q_i"), "r_v": v("mpc.r_v"),
+        weights = {"q_b": v("mpc.q_b"), "q_i": v("mpc.q_i"), "q_X": v("mpc.q_X"),
+                   "r_v": v("mpc.r_v"),
                    "slack": v("mpc.slack_weight")}  # fmt: skip
         self.problem = MpcProblem(self.model, steps, weights, limits)
         self.schedule = SetpointSchedule(context)
@@ -227,12 +251,23 @@ class MpcLaw(ControlLaw):
         self._budget = v("mpc.time_budget") * self._period * self.solve_every
         self._nodes = np.linspace(0.0, 1.0, self.model.n_cells + 1)
         self._fine = np.linspace(0.0, 1.0, context.grid.N + 1)
+        self.filter: LoadFilter | None = None
+        if v("mpc.load_walk") > 0.0:
+            self.filter = LoadFilter(
+                self.model, self._period * self.solve_every,
+                (v("mpc.load_walk"), v("mpc.load_rate_walk"), v("mpc.force_walk")),
+                v("mpc.filter_force_std"),
+                (v("mpc.filter_velocity_std"), v("mpc.filter_payload_velocity_std"),
+                 v("mpc.filter_position_std")),
+            )  # fmt: skip
         self.reset()
 
     def reset(self) -> None:
         """Zero the counters, the law's states (U, b0, q) and the plan."""
         super().reset()
         self.U = self.b0 = self.q = 0.0
+        self._sent, self._sent_n, self._filtering = 0.0, 0, False
+        self._home: float | None = None
         self.plan: FloatArray | None = None
         self._plan_age = 0
         self._since_solve = self.solve_every
@@ -240,15 +275,35 @@ class MpcLaw(ControlLaw):
         self.solve_times: list[float] = []
 
     def modal_state(self, est: EstimateLike, error: float) -> FloatArray:
-        """z = [xi, U, b0, q] of the estimate (module docstring, step 1)."""
+        """z = [xi, U, b0, q, d, f, g] of the estimate (module docstring, step 1): xi the
+        projection of the whole estimate and d = f = g = 0, or, with the law's own filter,
+        its filtered xi, load, crane force and load rate."""
         z_c = np.interp(self._nodes, self._fine, est.z)
         w_c = np.interp(self._nodes, self._fine, est.w)
         x = np.concatenate([[float(est.X), float(est.Y)], z_c, w_c, [error]])
-        return np.concatenate([self.model.P @ x, [self.U, self.b0, self.q]])
+        xi, load, rate, force = self.model.P @ x, 0.0, 0.0, 0.0
+        if self.filter is not None:
+            b0 = float(getattr(est, "b0_hat", math.nan))
+            if math.isfinite(b0):  # the crane's own reading: b0 from it, not from X^
+                if self._home is None:
+                    self._home = b0
+                self.b0 = b0 - self._home
+            relative = error + self.setpoint - self.b0  # b_L^ - b0
+            if self._filtering:
+                y = np.array([float(est.X), float(est.Y), error])
+                s = self.filter.step(self._sent / max(self._sent_n, 1), y, relative)
+                xi, (load, rate, force) = s[:-3], s[-3:]
+            else:
+                self.filter.start(xi, relative)
+                self._filtering = True
+            self._sent, self._sent_n = 0.0, 0
+        return np.concatenate([xi, [self.U, self.b0, self.q, load, force, rate]])
 
     def _force(self, est: EstimateLike) -> float:
         setpoint = self.schedule.value(self.steps)
         if setpoint != self.setpoint:  # a new task: integral, plan and solver start again
+            if self.filter is not None:  # the filter's e_b moves with the set point
+                self.filter.shift(self.model.P[:, -1] * (self.setpoint - setpoint))
             self.setpoint, self.q, self.plan = setpoint, 0.0, None
             self._since_solve = self.solve_every
             self.problem.restart()
@@ -260,6 +315,8 @@ class MpcLaw(ControlLaw):
             rate = self._plan_rate()
         self._since_solve += 1
         self.U = self.U + rate * self._period
+        self._sent += self.U
+        self._sent_n += 1
         self.q += self._period * error
         self.b0 += self._period * float(est.X)
         return self.U
@@ -298,7 +355,13 @@ class MpcLaw(ControlLaw):
         return out
 
     def carry_state_from(self, other: ControlLaw) -> None:
-        """Keep the force, crane position and integral of the law this one replaces."""
+        """Keep the force, crane position and integral of the law this one replaces, and
+        its filter's state when both filter on the same reduced model."""
         if isinstance(other, MpcLaw):
             self.U, self.b0 = other.U, other.b0
             self.q = other.q if other.setpoint == self.setpoint else 0.0
+            mine, theirs = self.filter, other.filter
+            if mine is not None and theirs is not None and mine.s.shape == theirs.s.shape:
+                mine.s, mine._D0 = theirs.s.copy(), theirs._D0  # the same reduced model
+                self._filtering, self._home = other._filtering, other._home
+                self._sent, self._sent_n = other._sent, other._sent_n

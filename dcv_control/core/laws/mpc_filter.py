@@ -1,0 +1,133 @@
+"""The ``mpc`` law's own filter: its modal state and a current's load from the estimate.
+
+Why: in a current the paper's observer (whose design model has no load, and whose
+injection gains grow as exp(c1 L / c) with the design's drag, ``docs/sensing.md``)
+rebuilds the cable's deflection badly, while its crane velocity X^ (with ``crane_state``
+fused), payload velocity Y^ and position b_L^ (with fixes fused) stay accurate, Y^ the
+least: it carries the accelerometer's bias integrated until the filter has learnt it.
+With ``mpc.load_walk`` > 0 the law reads only those and runs a Kalman filter on its own
+reduced model (:mod:`~dcv_control.core.laws.mpc_model`) augmented with the load d (N per
+metre of cable, a random walk of density ``mpc.load_walk``), its rate g (d' = g, a walk
+of density ``mpc.load_rate_walk``: a current that strengthens steadily is followed
+without lag) and a force f on the crane besides the law's (N, a walk of density
+``mpc.force_walk``: what holds the crane against the cable's pull at the first call):
+
+    s = [xi, d, g, f],   s+ = F s + G U + noise,   y = [X^, Y^, e_b^, D] = H s + noise,
+
+F, G the modal map over the law's outer period T (``mpc.solve_every`` control periods)
+from the coarse step dt_d: [[Ar, Br, Bd], [0, 1, 0], [0, 0, 1]] = exp(Lambda dt_d), so the
+period map is the exponential over T of Lambda extended by d' = g (f acts as U does; the
+matrix logarithm is real: the kept modes are the slow ones, away from the negative real
+axis). U is the mean force the law sent over the period. D is the cable's deflection
+b_L - b0 since the first call: b_L^ less the crane position (the estimate's ``b0_hat``
+from the crane's readings, else the law's integral of X^). Without it a steady
+deflection and the load that holds it are not observable at rest (any pair in static
+balance fits X, Y and e_b), and the filter settles on a wrong pair. Process noise: the
+force's (``mpc.filter_force_std``, N, white over a period) through G and the walks;
+measurement noise: ``mpc.filter_velocity_std`` on X^, ``mpc.filter_payload_velocity_std``
+on Y^, ``mpc.filter_position_std`` on e_b^ and D. The gain is the steady-state Kalman gain
+(the discrete Riccati equation, solved once): a step costs O(r^2).
+
+The model is linear, so the filter tracks changes from the operating point the law starts
+at: a load present at the first call (a settled payload in a current, the cable already
+deflected) is part of that point, and d is the change since. Nothing here imports ROS.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dcv_control.core.estimate import FloatArray
+from dcv_control.core.laws.base import LawError
+from dcv_control.core.laws.mpc_model import ReducedModel
+
+__all__ = ["LoadFilter", "period_map"]
+
+
+def period_map(
+    model: ReducedModel, period: float
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """(A_T, B_T, Bd_T, Bg_T): the modal map over ``period`` (s) with the responses to a
+    unit force (1 N) and a unit load (1 N/m) held over it and to a load growing from 0 at
+    1 N/m/s, from the coarse step (module docstring).
+
+    Raises
+    ------
+    LawError
+        If the coarse map has no real logarithm (a kept mode on the negative real axis).
+    """
+    import scipy.linalg  # a design-time import: the node modules load without scipy
+
+    r = model.modes
+    M = np.eye(r + 2)
+    M[:r, :] = model.coarse
+    log = scipy.linalg.logm(M)
+    if np.max(np.abs(np.imag(log))) > 1e-8 * max(1.0, float(np.max(np.abs(log)))):
+        raise LawError("mpc: the reduced model's coarse map has no real logarithm")
+    gen = np.zeros((r + 3, r + 3))
+    gen[: r + 2, : r + 2] = np.real(log) / model.coarse_dt
+    gen[r + 1, r + 2] = 1.0  # d' = g
+    E = scipy.linalg.expm(gen * period)
+    return E[:r, :r], E[:r, r], E[:r, r + 1], E[:r, r + 2]
+
+
+class LoadFilter:
+    """The steady-state Kalman filter of the module docstring.
+
+    Parameters
+    ----------
+    model : the law's reduced model.
+    period : the filter's step T (s), the law's outer period.
+    walks : the random-walk densities of the load d (N/m/sqrt(s)), its rate g
+        (N/m/s/sqrt(s)) and of f (N/sqrt(s)); d's > 0.
+    force_std : the force error's std over a period (N).
+    stds : the measurement stds of X^ (m/s), Y^ (m/s) and e_b^ (m).
+    """
+
+    def __init__(self, model: ReducedModel, period: float, walks: tuple[float, float, float],
+                 force_std: float, stds: tuple[float, float, float]) -> None:  # fmt: skip
+        import scipy.linalg
+
+        r = model.modes
+        A, B, Bd, Bg = period_map(model, period)
+        F = np.eye(r + 3)
+        F[:r, :r], F[:r, r], F[:r, r + 1], F[:r, r + 2] = A, Bd, Bg, B
+        F[r, r + 1] = period
+        self.F, self.G = F, np.concatenate([B, [0.0, 0.0, 0.0]])
+        H = np.zeros((4, r + 3))
+        H[0, :r], H[1, :r], H[2, :r], H[3, :r] = model.c_X[:r], model.c_Y, model.c_e[:r], model.c_D
+        self.H = H
+        Q = force_std**2 * np.outer(self.G, self.G)
+        Q[r, r] += walks[0] ** 2 * period
+        Q[r + 1, r + 1] += walks[1] ** 2 * period
+        Q[r + 2, r + 2] += walks[2] ** 2 * period
+        Q += 1e-12 * np.eye(r + 3) * max(float(np.trace(Q)), 1e-30)
+        R = np.diag(np.square([*stds, stds[2]]))
+        try:
+            P = scipy.linalg.solve_discrete_are(F.T, H.T, Q, R)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise LawError(f"mpc: the load filter has no steady-state gain ({exc})") from exc
+        S = H @ P @ H.T + R
+        self.K = P @ H.T @ np.linalg.inv(S)
+        self.s = np.zeros(r + 3)
+        self._D0 = 0.0
+
+    def start(self, xi: FloatArray, relative: float) -> None:
+        """Start from the modal state ``xi``, no load and no other force; ``relative`` is
+        b_L^ - b0 (m) then, the origin of the deflection D."""
+        self.s = np.concatenate([xi, [0.0, 0.0, 0.0]])
+        self._D0 = float(self.H[3] @ self.s) - float(relative)
+
+    def shift(self, dxi: FloatArray) -> None:
+        """Move the modal state by ``dxi`` (a new set point moves e_b) without moving the
+        deflection it is measured against."""
+        self.s[: dxi.size] += dxi
+        self._D0 += float(self.H[3, : dxi.size] @ dxi)
+
+    def step(self, U: float, y: FloatArray, relative: float) -> FloatArray:
+        """Predict over one period with the mean force ``U`` (N), correct with
+        y = [X^, Y^, e_b^] and ``relative`` = b_L^ - b0 (m); the filtered s = [xi, d, g, f]."""
+        pred = self.F @ self.s + self.G * U
+        meas = np.append(y, relative + self._D0)
+        self.s = pred + self.K @ (meas - self.H @ pred)
+        return self.s

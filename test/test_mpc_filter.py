@@ -1,0 +1,101 @@
+"""The ``mpc`` law's own filter (``mpc.load_walk``): the period map of its reduced model,
+the shape of a current's load, and the load it recovers (docs/crane.md)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from dcv_control.core.config import scenario_from_params
+from dcv_control.core.laws.mpc_filter import LoadFilter, period_map
+from dcv_control.core.laws.mpc_model import load_response, reduced_model
+
+WATER = {"model.payload_sign": "passive", "model.added_mass": 1.0,
+         "model.payload_added_mass": 1.0, "model.drag_speed": 0.5}  # fmt: skip
+
+
+def _model(**extra: Any):
+    sc = scenario_from_params({"controller.law": "mpc", "sim.dt": 0.002} | WATER | extra)
+    return sc.system, reduced_model(sc.system, 24, 10, 0.5)
+
+
+def _augmented(A: np.ndarray, B: np.ndarray, Bd: np.ndarray, Bg: np.ndarray) -> np.ndarray:
+    """The map of [xi, U, d, g] (U, g constant; d' = g) over one period."""
+    r = A.shape[0]
+    M = np.eye(r + 3)
+    M[:r, :r], M[:r, r], M[:r, r + 1], M[:r, r + 2] = A, B, Bd, Bg
+    return M
+
+
+def test_period_map_is_the_coarse_step_and_composes() -> None:
+    _, m = _model()
+    A, B, Bd, _ = period_map(m, m.coarse_dt)
+    np.testing.assert_allclose(np.column_stack([A, B, Bd]), m.coarse, atol=1e-9 * 1e6)
+    one = _augmented(*period_map(m, 0.37))
+    one[m.modes + 1, m.modes + 2] = 0.37  # d += g T
+    two = _augmented(*period_map(m, 0.74))
+    two[m.modes + 1, m.modes + 2] = 0.74
+    np.testing.assert_allclose(one @ one, two, rtol=1e-8, atol=1e-12)
+
+
+def test_load_acts_on_cable_and_payload_with_the_drag_shape() -> None:
+    """Over one coarse step from rest a unit load (1 N/m) accelerates the cable by
+    1 / rho_lat (its interior, u_t' = -2 c1 u_t + 1 / rho_lat, by the trapezoid: u_t =
+    dt / rho_lat / (1 + c1 dt)) and the payload by its share (payload drag area against
+    the cable's drag per metre)."""
+    system, _ = _model()
+    n = 24
+    x = load_response(system, n)
+    dt = (1.0 / system.q1) / n
+    rho_lat = 8.02 + 1024.0 * np.pi * 0.2**2 / 4.0
+    ML = 4.0e5 + 1024.0 * np.pi / 4.0 * 5.0**2 * 10.0
+    ratio = 1.0 * 5.0 * 10.0 / (1.2 * 0.2)
+    u_t = 0.5 * (x[2 : n + 3] + x[n + 3 : 2 * n + 4])
+    assert u_t[n // 2] == pytest.approx(dt / rho_lat / (1.0 + system.c1 * dt), rel=1e-9)
+    assert x[1] == pytest.approx(ratio / ML * dt, rel=0.1)
+    assert x[0] == pytest.approx(0.0, abs=1e-3 * dt / rho_lat)  # the crane feels it later
+    free = scenario_from_params({"model.drag_cd": 0.0, "model.payload_drag_cd": 0.0})
+    assert free.system.extra["load_payload_accel"] == 0.0  # no drag area, no payload share
+
+
+def test_filter_is_stable_and_recovers_a_constant_load() -> None:
+    """On its own model (a load of 30 N/m from t = 0, no force) the filter's error decays
+    (the eigenvalues of F - K H F lie inside the unit circle) and d^ reaches the load, the
+    crane's other force f^ staying near 0 (means over the last 300 s of 600 s)."""
+    _, m = _model()
+    f = LoadFilter(m, 0.1, (0.5, 0.01, 1.0e4), 1.0e5, (0.02, 0.05, 0.1))
+    assert np.max(np.abs(np.linalg.eigvals(f.F - f.K @ f.H @ f.F))) < 1.0
+    rng = np.random.default_rng(3)
+    truth = np.zeros(m.modes + 3)
+    truth[-3] = 30.0
+    f.start(np.zeros(m.modes), 0.0)
+    loads: list[float] = []
+    forces: list[float] = []
+    for _ in range(6000):
+        truth = f.F @ truth
+        y = f.H @ truth + rng.normal(0.0, [0.02, 0.05, 0.1, 0.1])
+        f.step(0.0, y[:3], y[3])
+        loads.append(f.s[-3])
+        forces.append(f.s[-1])
+    late = slice(3000, None)  # the last 300 s
+    assert np.mean(loads[late]) == pytest.approx(30.0, rel=0.03)
+    assert abs(np.mean(forces[late])) < 0.05 * 30.0 * 1000.0  # not taken for a crane force
+
+
+def test_deflection_row_integrates_the_slope() -> None:
+    """A straight cable of slope s (z = -c s, w = c s) is deflected by L s; on the modal
+    coordinates the row reads the deflection of a state in the kept span."""
+    from dcv_control.core.laws.mpc_model import _deflection_row, modal_basis
+    from dcv_control.core.step_map import one_step_map
+
+    system, m = _model()
+    n = 24
+    c = system.q1 * system.length
+    x = np.zeros(2 * n + 5)
+    x[2 : n + 3], x[n + 3 : 2 * n + 4] = -c * 0.01, c * 0.01
+    assert _deflection_row(system, n) @ x == pytest.approx(system.length * 0.01, rel=1e-12)
+    A, _, dt = one_step_map(system, n)
+    _, V, _ = modal_basis(A, dt, 10)
+    np.testing.assert_allclose(m.c_D, _deflection_row(system, n) @ V, rtol=1e-9, atol=1e-12)
