@@ -123,6 +123,7 @@ def test_out_of_order_and_stale_fixes_are_refused_by_name() -> None:
     assert est.counts == {
         "fixes_received": 3,
         "missing_samples": 0,
+        "crane_fused": 0,
         "fixes_fused": 1,
         "fixes_gated": 0,
         "fixes_stale": 1,
@@ -162,11 +163,15 @@ def test_the_estimate_message_carries_the_variance_and_old_messages_decode() -> 
     assert math.isnan(
         estimate_from_message(estimate_message(paper), n_cells=N, n_delay=nd).b_L_variance
     )
-    # a message recorded before the field was appended ends after v: NaN, the rest intact
+    # a message recorded before the fields were appended ends after v: NaN, the rest
+    # intact; one recorded before crane_position has the variance
     data = estimate_message(e)
-    old = estimate_from_message(data[:-8], n_cells=N, n_delay=nd)
+    old = estimate_from_message(data[:-16], n_cells=N, n_delay=nd)
     assert math.isnan(old.b_L_variance) and old.b_L_hat == e.b_L_hat
-    assert wire.decode_state(wire.ESTIMATE_TYPE, data).trailing == (e.b_L_variance,)
+    older = estimate_from_message(data[:-8], n_cells=N, n_delay=nd)
+    assert older.b_L_variance == e.b_L_variance and math.isnan(older.b0_hat)
+    trailing = wire.decode_state(wire.ESTIMATE_TYPE, data).trailing
+    assert trailing[0] == e.b_L_variance and math.isnan(trailing[1])  # no crane readings
 
 
 def test_dcv_sim_bag_analysis_reports_the_estimate_error(tmp_path: Path) -> None:

@@ -25,6 +25,7 @@ CASE = {
     "current.ramp_time": 0.0,
     "current.ramp_to": 0.5,
     "model.drag_speed": 0.5,
+    "mpc.load_walk": 0.0,  # the law projects the estimate: only the estimator differs
 }
 DURATION = 100.0
 
