@@ -99,3 +99,16 @@ def test_deflection_row_integrates_the_slope() -> None:
     A, _, dt = one_step_map(system, n)
     _, V, _ = modal_basis(A, dt, 10)
     np.testing.assert_allclose(m.c_D, _deflection_row(system, n) @ V, rtol=1e-9, atol=1e-12)
+
+
+def test_a_payload_estimate_stated_unsure_is_read_as_such() -> None:
+    """The estimate's own Var b_L^ widens the payload's measurements: a 1 m jump of b_L^
+    stated with a 1 m std moves the load estimate far less than one stated with 0.1 m."""
+    _, m = _model()
+    moved = []
+    for variance in (0.01, 1.0):
+        f = LoadFilter(m, 0.1, (0.5, 0.01, 1.0e4), 1.0e5, (0.02, 0.05, 0.1))
+        f.start(np.zeros(m.modes), 0.0)
+        f.step(0.0, np.array([0.0, 0.0, 1.0]), 1.0, variance)
+        moved.append(abs(f.s[-3]))
+    assert moved[1] < 0.05 * moved[0]

@@ -182,16 +182,10 @@ def test_rest_then_move_at_a_late_start(law: str) -> None:
         assert np.max(np.abs(f_later[:K_PERIODS])) < 1e-6 * np.max(np.abs(f_now))  # at rest
 
 
-#: mpc with its own filter (docs/crane.md), the crane's readings fused (noise-free: the
-#: rest must be a rest).
-FILTERED = {
-    "observer.estimator": "kalman",
-    "sim.sensors": "crane_state",
-    "crane_state.position_std": 0.0,
-    "crane_state.velocity_std": 0.0,
-    "mpc.load_walk": 2.0,
-    "mpc.load_rate_walk": 0.02,
-}
+#: mpc with its own filter (docs/crane.md) on the paper's observer: an estimate that is at
+#: rest during the rest (the kalman's variance grows without fixes, and the filter reads
+#: it: the estimate, not a clock, would then differ).
+FILTERED = {"mpc.load_walk": 2.0, "mpc.load_rate_walk": 0.02}
 
 
 def test_mpc_with_its_filter_has_no_clock() -> None:

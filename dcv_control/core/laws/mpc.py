@@ -291,7 +291,8 @@ class MpcLaw(ControlLaw):
             relative = error + self.setpoint - self.b0  # b_L^ - b0
             if self._filtering:
                 y = np.array([float(est.X), float(est.Y), error])
-                s = self.filter.step(self._sent / max(self._sent_n, 1), y, relative)
+                variance = float(getattr(est, "b_L_variance", math.nan))
+                s = self.filter.step(self._sent / max(self._sent_n, 1), y, relative, variance)
                 xi, (load, rate, force) = s[:-3], s[-3:]
             else:
                 self.filter.start(xi, relative)

@@ -25,8 +25,12 @@ deflection and the load that holds it are not observable at rest (any pair in st
 balance fits X, Y and e_b), and the filter settles on a wrong pair. Process noise: the
 force's (``mpc.filter_force_std``, N, white over a period) through G and the walks;
 measurement noise: ``mpc.filter_velocity_std`` on X^, ``mpc.filter_payload_velocity_std``
-on Y^, ``mpc.filter_position_std`` on e_b^ and D. The gain is the steady-state Kalman gain
-(the discrete Riccati equation, solved once): a step costs O(r^2).
+on Y^, ``mpc.filter_position_std`` on e_b^ and D; when the estimate states a larger
+variance of b_L^ (the ``kalman`` estimator's ``b_L_variance``: before its first fixes), the
+payload's three measurements are widened to it (Y^ in the same ratio), so an estimator's
+start is not read as a load. The covariance is carried from step to step, starting from
+the steady state of the nominal noise (the discrete Riccati equation, solved once): a
+step costs O(r^3) with r + 3 states, once per outer period.
 
 The model is linear, so the filter tracks changes from the operating point the law starts
 at: a load present at the first call (a settled payload in a current, the cable already
@@ -34,6 +38,8 @@ deflected) is part of that point, and d is the change since. Nothing here import
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -108,7 +114,11 @@ class LoadFilter:
         except (np.linalg.LinAlgError, ValueError) as exc:
             raise LawError(f"mpc: the load filter has no steady-state gain ({exc})") from exc
         S = H @ P @ H.T + R
+        #: The steady-state gain, and the covariance after a correction with it: the start.
         self.K = P @ H.T @ np.linalg.inv(S)
+        self._P0 = P - self.K @ S @ self.K.T
+        self.Q, self.R = Q, R
+        self.P = self._P0.copy()
         self.s = np.zeros(r + 3)
         self._D0 = 0.0
 
@@ -116,6 +126,7 @@ class LoadFilter:
         """Start from the modal state ``xi``, no load and no other force; ``relative`` is
         b_L^ - b0 (m) then, the origin of the deflection D."""
         self.s = np.concatenate([xi, [0.0, 0.0, 0.0]])
+        self.P = self._P0.copy()
         self._D0 = float(self.H[3] @ self.s) - float(relative)
 
     def shift(self, dxi: FloatArray) -> None:
@@ -124,10 +135,23 @@ class LoadFilter:
         self.s[: dxi.size] += dxi
         self._D0 += float(self.H[3, : dxi.size] @ dxi)
 
-    def step(self, U: float, y: FloatArray, relative: float) -> FloatArray:
+    def step(
+        self, U: float, y: FloatArray, relative: float, variance: float = math.nan
+    ) -> FloatArray:
         """Predict over one period with the mean force ``U`` (N), correct with
-        y = [X^, Y^, e_b^] and ``relative`` = b_L^ - b0 (m); the filtered s = [xi, d, g, f]."""
-        pred = self.F @ self.s + self.G * U
+        y = [X^, Y^, e_b^] and ``relative`` = b_L^ - b0 (m); the filtered s = [xi, d, g, f].
+        ``variance``: the estimate's own Var b_L^ (m^2), when it states one."""
+        F, H = self.F, self.H
+        pred = F @ self.s + self.G * U
+        P = F @ self.P @ F.T + self.Q
+        R = self.R.copy()
+        floor = R[2, 2]
+        if math.isfinite(variance) and variance > floor:  # a payload estimate less sure
+            R[1, 1] *= variance / floor
+            R[2, 2] = R[3, 3] = variance
+        S = H @ P @ H.T + R
+        K = np.linalg.solve(S, H @ P).T  # P H^T S^-1 (S, P symmetric)
         meas = np.append(y, relative + self._D0)
-        self.s = pred + self.K @ (meas - self.H @ pred)
+        self.s = pred + K @ (meas - H @ pred)
+        self.P = P - K @ S @ K.T
         return self.s
