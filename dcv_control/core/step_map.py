@@ -6,13 +6,18 @@ control-period modes of :mod:`dcv_control.core.period_modes`).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from dcv_control.core.estimate import FloatArray
 from dcv_control.core.grid import characteristic_grid
 from dcv_control.core.model import SandwichedSystem
 
-__all__ = ["one_step_map"]
+if TYPE_CHECKING:
+    from dcv_control.core.step_coefficients import StepCoefficients
+
+__all__ = ["coarse_coefficients", "one_step_map"]
 
 
 def one_step_map(system: SandwichedSystem, n_cells: int) -> tuple[FloatArray, FloatArray, float]:
@@ -29,11 +34,9 @@ def one_step_map(system: SandwichedSystem, n_cells: int) -> tuple[FloatArray, Fl
     B : (2n + 5,) response to a unit force (1 N) held over the step.
     dt : the coarse step dt_d (s).
     """
-    from dcv_control.core.discretisation import SandwichState, StepCoefficients, sandwich_step_into
+    from dcv_control.core.discretisation import SandwichState, sandwich_step_into
 
-    travel = 1.0 / system.q1
-    grid = characteristic_grid(travel, travel / n_cells, 0.0)
-    co = StepCoefficients.from_system(system, grid)
+    co, dt = coarse_coefficients(system, n_cells)
     n1 = n_cells + 1
     n = 2 * n1 + 2
     A = np.zeros((n + 1, n + 1))
@@ -51,9 +54,18 @@ def one_step_map(system: SandwichedSystem, n_cells: int) -> tuple[FloatArray, Fl
         e[i] = 1.0
         A[:n, i] = step(e, 0.0)
     B[:n] = step(np.zeros(n), 1.0)
-    dt = float(grid.dt)
     A[n, :] = 0.5 * dt * A[1, :]
     A[n, 1] += 0.5 * dt
     A[n, n] = 1.0
     B[n] = 0.5 * dt * B[1]
     return A, B, dt
+
+
+def coarse_coefficients(system: SandwichedSystem, n_cells: int) -> tuple[StepCoefficients, float]:
+    """The step's coefficients on the coarse grid of ``n_cells`` cells and its step dt_d (s),
+    dt_d = (1 / q1) / n_cells, no delay."""
+    from dcv_control.core.discretisation import StepCoefficients
+
+    travel = 1.0 / system.q1
+    grid = characteristic_grid(travel, travel / n_cells, 0.0)
+    return StepCoefficients.from_system(system, grid), float(grid.dt)

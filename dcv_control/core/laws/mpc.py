@@ -278,10 +278,12 @@ class MpcLaw(ControlLaw):
         """z = [xi, U, b0, q, d, f, g] of the estimate (module docstring, step 1): xi the
         projection of the whole estimate and d = f = g = 0, or, with the law's own filter,
         its filtered xi, load, crane force and load rate."""
-        z_c = np.interp(self._nodes, self._fine, est.z)
-        w_c = np.interp(self._nodes, self._fine, est.w)
-        x = np.concatenate([[float(est.X), float(est.Y)], z_c, w_c, [error]])
-        xi, load, rate, force = self.model.P @ x, 0.0, 0.0, 0.0
+        load = rate = force = 0.0
+        if self.filter is None or not self._filtering:  # the filter starts from it
+            z_c = np.interp(self._nodes, self._fine, est.z)
+            w_c = np.interp(self._nodes, self._fine, est.w)
+            x = np.concatenate([[float(est.X), float(est.Y)], z_c, w_c, [error]])
+            xi = self.model.P @ x
         if self.filter is not None:
             b0 = float(getattr(est, "b0_hat", math.nan))
             if math.isfinite(b0):  # the crane's own reading: b0 from it, not from X^

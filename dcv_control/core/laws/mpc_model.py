@@ -32,7 +32,7 @@ import numpy as np
 from dcv_control.core.estimate import FloatArray
 from dcv_control.core.laws.base import LawError
 from dcv_control.core.model import SandwichedSystem
-from dcv_control.core.step_map import one_step_map
+from dcv_control.core.step_map import coarse_coefficients, one_step_map
 
 __all__ = ["ReducedModel", "load_response", "modal_basis", "reduced_model"]
 
@@ -211,7 +211,7 @@ def _deflection_row(system: SandwichedSystem, n_cells: int) -> FloatArray:
     n1 = n_cells + 1
     weights = np.full(n1, 1.0 / n_cells)
     weights[[0, -1]] *= 0.5
-    scale = system.length / (2.0 * system.q1 * system.length)  # L / (2 c), c = q1 L
+    scale = 1.0 / (2.0 * system.q1)  # L / (2 c), c = q1 L
     row = np.zeros(2 * n1 + 3)
     row[2 : 2 + n1] = -scale * weights
     row[2 + n1 : 2 + 2 * n1] = scale * weights
@@ -222,8 +222,7 @@ def load_response(system: SandwichedSystem, n_cells: int) -> FloatArray:
     """(2n + 5,) the response of x = [X, Y, z, w, e_b] over one coarse step (zero state, no
     force) to a unit lateral load (1 N per metre of cable, the shape of
     ``system.extra``) held over the step; zero when the system states no load shape."""
-    from dcv_control.core.discretisation import SandwichState, StepCoefficients, sandwich_step_into
-    from dcv_control.core.grid import characteristic_grid
+    from dcv_control.core.discretisation import SandwichState, sandwich_step_into
 
     n1 = n_cells + 1
     out = np.zeros(2 * n1 + 3)
@@ -231,9 +230,7 @@ def load_response(system: SandwichedSystem, n_cells: int) -> FloatArray:
     payload = float(system.extra.get("load_payload_accel", 0.0))
     if cable == 0.0 and payload == 0.0:
         return out
-    travel = 1.0 / system.q1
-    grid = characteristic_grid(travel, travel / n_cells, 0.0)
-    co = StepCoefficients.from_system(system, grid)
+    co, dt = coarse_coefficients(system, n_cells)
     zero = SandwichState(X=0.0, Y=0.0, z=np.zeros(n1), w=np.zeros(n1))
     zo, wo = np.empty(n1), np.empty(n1)
     src = np.full(n1, cable)
@@ -241,5 +238,5 @@ def load_response(system: SandwichedSystem, n_cells: int) -> FloatArray:
         zero, 0.0, co, zo, wo, z_source=(src, src), w_source=(src, src), Y_input=(payload, payload)
     )
     out[: 2 * n1 + 2] = np.concatenate([[X, Y], zo, wo])
-    out[-1] = 0.5 * float(grid.dt) * Y  # e_b by the trapezoid, as one_step_map
+    out[-1] = 0.5 * dt * Y  # e_b by the trapezoid, as one_step_map
     return out
