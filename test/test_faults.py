@@ -57,7 +57,6 @@ def run_loop(scenario: str) -> dict[str, Any]:
     import rclpy
     from geometry_msgs.msg import WrenchStamped
     from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import Imu
@@ -67,6 +66,7 @@ def run_loop(scenario: str) -> dict[str, Any]:
     from dcv_control.ros.controller_node import ControllerNode
     from dcv_control.ros.observer_node import ObserverNode
     from dcv_control.ros.ros_io import qos_of, time_of
+    from dcv_control.ros.ros_runtime import make_executor
     from dcv_plant_sim.ros.plant_sim_node import PlantSimNode
 
     class Injector(Node):
@@ -194,7 +194,7 @@ def run_loop(scenario: str) -> dict[str, Any]:
     params = [Parameter(k, value=v) for k, v in BASE_PARAMS.items()]
     remap = ["--ros-args", "-r", f"{topics.ACCEL_BATCH.name}:={RAW_BATCH}"]
     remap += ["-r", f"{topics.FORCE.name}:={PLANT_FORCE}"]
-    executor = SingleThreadedExecutor(context=context)
+    executor = make_executor(context)  # the nodes' own executor (EventsExecutor)
     nodes: list[Node] = []
     crashed: list[str] = []
     restart = {"down_at": None, "up_at": None, "k0": None}
@@ -212,12 +212,16 @@ def run_loop(scenario: str) -> dict[str, Any]:
         for n in (observer, controller, inj):
             nodes.append(n)
             executor.add_node(n)
+        # the matched endpoints before the plant starts: the observer reads the relayed
+        # batch, the controller reads the estimate, the injector reads the force (the
+        # plant's own force subscription is remapped, so it is not counted here)
         deadline = time.monotonic() + 60.0
-        while time.monotonic() < deadline and not (
+        while not (
             inj.pub_accel.get_subscription_count() >= 1
             and observer.pub.get_subscription_count() >= 1
-            and controller.pub.get_subscription_count() >= 2
+            and controller.pub.get_subscription_count() >= 1
         ):
+            assert time.monotonic() < deadline, "the nodes did not discover each other"
             executor.spin_once(timeout_sec=0.05)
         plant = PlantSimNode(context=context, parameter_overrides=params, cli_args=remap)
         nodes.append(plant)

@@ -7,6 +7,7 @@ grow."""
 
 from __future__ import annotations
 
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -26,19 +27,23 @@ COARSE = {
 SEEDS = range(6)
 
 
+def _windows(seed: int) -> tuple[dict[str, float], dict[str, float]]:
+    """Mean squared error and mean stated variance of one seed on both windows."""
+    seeds = {"disturbance.seed": seed, "sim.noise_seed": noise_seed_of(seed)}
+    s = run_sensing(scenario_from_params(load_params_files(FILES) | COARSE | seeds), 600.0)
+    err2 = (s.b_L_hat - s.b_L) ** 2
+    windows = {"early": (s.t >= 60.0) & (s.t <= 300.0), "late": s.t >= 300.0}
+    sq = {name: float(np.mean(err2[sel])) for name, sel in windows.items()}
+    var = {name: float(np.mean(s.variance[sel])) for name, sel in windows.items()}
+    return sq, var
+
+
 def test_mems_usbl_has_no_drift_over_seeds() -> None:
-    sq: dict[str, list[float]] = {"early": [], "late": []}
-    var: dict[str, list[float]] = {"early": [], "late": []}
-    ratios = []
-    for seed in SEEDS:
-        seeds = {"disturbance.seed": seed, "sim.noise_seed": noise_seed_of(seed)}
-        s = run_sensing(scenario_from_params(load_params_files(FILES) | COARSE | seeds), 600.0)
-        err2 = (s.b_L_hat - s.b_L) ** 2
-        windows = {"early": (s.t >= 60.0) & (s.t <= 300.0), "late": s.t >= 300.0}
-        for name, sel in windows.items():
-            sq[name].append(float(np.mean(err2[sel])))
-            var[name].append(float(np.mean(s.variance[sel])))
-        ratios.append(np.sqrt(sq["late"][-1] / sq["early"][-1]))
+    with ProcessPoolExecutor(max_workers=2) as pool:  # the seeds are independent runs
+        runs = list(pool.map(_windows, SEEDS))
+    sq = {k: [r[0][k] for r in runs] for k in ("early", "late")}
+    var = {k: [r[1][k] for r in runs] for k in ("early", "late")}
+    ratios = [np.sqrt(late / early) for early, late in zip(sq["early"], sq["late"], strict=True)]
     pooled = {k: float(np.mean(v)) for k, v in sq.items()}
     stated = {k: float(np.mean(v)) for k, v in var.items()}
     assert np.sqrt(pooled["late"] / pooled["early"]) <= 1.1

@@ -160,6 +160,12 @@ def matrix(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Case]:
     return {c.name: c for c in cases}
 
 
+def _said(case: Case) -> str:
+    """The head and tail of a run's stderr (a crash's thread dump comes first)."""
+    err = case.stderr
+    return err if len(err) <= 4000 else f"{err[:2000]}\n[...]\n{err[-2000:]}"
+
+
 def _gone(pids: list[int]) -> list[int]:
     deadline = time.monotonic() + GONE_S
     while time.monotonic() < deadline:
@@ -173,8 +179,8 @@ def _gone(pids: list[int]) -> list[int]:
 @pytest.mark.parametrize("node", ["plant_sim", "observer", "controller"])
 def test_sigkill_of_a_node_fails_the_run(matrix: dict[str, Case], node: str) -> None:
     case = matrix[{"plant_sim": "kill_plant"}.get(node, f"kill_{node}")]
-    assert case.children, f"the run ended before the kill: {case.stderr[-2000:]}"
-    assert case.proc is not None and case.proc.returncode == 1, case.stderr[-2000:]
+    assert case.children, f"the run ended before the kill: {_said(case)}"
+    assert case.proc is not None and case.proc.returncode == 1, _said(case)
     assert f"{node} was killed by SIGKILL" in case.stderr
     assert "marked incomplete" in case.stderr and "Traceback" not in case.stderr
     doc = summarize(load_run(case.bag, progress=False))  # readable
@@ -186,19 +192,19 @@ def test_sigkill_of_a_node_fails_the_run(matrix: dict[str, Case], node: str) -> 
 @pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM", "SIGHUP"])
 def test_stop_signal_stops_every_node(matrix: dict[str, Case], sig: str) -> None:
     case = matrix[sig.lower()]
-    assert set(case.children) == {"plant_sim", "observer", "controller"}, case.stderr[-2000:]
+    assert set(case.children) == {"plant_sim", "observer", "controller"}, _said(case)
     assert case.proc is not None
-    assert case.proc.returncode == 128 + signal.Signals[sig].value, case.stderr[-2000:]
+    assert case.proc.returncode == 128 + signal.Signals[sig].value, _said(case)
     assert _gone(list(case.children.values())) == []
     assert f"stopped by {sig}" in case.stderr
     for bad in ("Traceback", "[FATAL]", "KeyboardInterrupt"):
-        assert bad not in case.stderr, case.stderr[-3000:]
+        assert bad not in case.stderr, _said(case)
     assert summarize(load_run(case.bag, progress=False))["complete"] is False
 
 
 def test_sigkill_of_dcv_run_takes_its_nodes_along(matrix: dict[str, Case]) -> None:
     case = matrix["sigkill"]
-    assert set(case.children) == {"plant_sim", "observer", "controller"}, case.stderr[-2000:]
+    assert set(case.children) == {"plant_sim", "observer", "controller"}, _said(case)
     assert case.proc is not None and case.proc.returncode == -signal.SIGKILL
     assert _gone(list(case.children.values())) == []  # parent-death signal / poll
 

@@ -29,6 +29,12 @@ from dcv_control.io.topic_spec import Reliability as Reliability
 from dcv_control.io.topic_spec import TopicSpec as TopicSpec
 from dcv_control.io.topic_spec import normalise_namespace as normalise_namespace
 
+#: History depth of the sensor topics published beside the lockstep batch (10 s at the
+#: 10 ms period). They are not acknowledged step by step as the batch is, so a reader that
+#: misses a sample gets it again only from the writer's history: a reliable resend comes
+#: after the next heartbeat, which under load can be a second or more away.
+SENSOR_DEPTH = 1000
+
 CLOCK = TopicSpec(
     "/clock",
     "rosgraph_msgs/msg/Clock",
@@ -156,6 +162,7 @@ FAULT_COUNTERS: dict[str, tuple[str, ...]] = {
 POSITION_FIX = TopicSpec(
     "/dcv/payload/position_fix",
     "geometry_msgs/msg/PoseWithCovarianceStamped",
+    depth=SENSOR_DEPTH,
     rate="per fix (sim.sensors: position_fix; position_fix.period, about 0.5 Hz)",
     meaning=(
         "acoustic fix of the payload (docs/sensing.md): pose.pose.position.x = b_L in m, "
@@ -169,6 +176,7 @@ POSITION_FIX = TopicSpec(
 CRANE_ODOM = TopicSpec(
     "/dcv/crane/odom",
     "nav_msgs/msg/Odometry",
+    depth=SENSOR_DEPTH,
     rate="per reading (sim.sensors: crane_state; crane_state.rate, 10 Hz)",
     meaning=(
         "the crane's own position and velocity, published with the control period in "
@@ -180,6 +188,7 @@ CRANE_ODOM = TopicSpec(
 PAYLOAD_IMU = TopicSpec(
     "/dcv/payload/imu",
     "sensor_msgs/msg/Imu",
+    depth=SENSOR_DEPTH,
     rate="once per control period (its newest sample; every sample is in the batch)",
     meaning=(
         "the payload accelerometer for ROS tools, published by plant_sim beside "

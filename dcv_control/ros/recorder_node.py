@@ -12,9 +12,9 @@ from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.context import Context
-from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from visualization_msgs.msg import MarkerArray
@@ -110,7 +110,7 @@ class RecorderNode(Node):
         self.now_ns = 0
         self.estimate_every = max(1, estimate_every)
         self.received: dict[str, int] = {t.name: 0 for t in self.topic_set}
-        self.matched: dict[str, int] = {t.name: 0 for t in self.topic_set}
+        self.subscriptions_by_topic: dict[str, Subscription] = {}
         self.gate: tuple[topics.TopicSpec, ...] = (
             RECORDER_GATE_CLOSED_LOOP if closed_loop else RECORDER_GATE_OPEN_LOOP
         )
@@ -131,22 +131,21 @@ class RecorderNode(Node):
             ),
         )
 
-        def on_matched(status: Any) -> None:
-            self.matched[spec.name] = int(status.current_count)
-
-        events = SubscriptionEventCallbacks(matched=on_matched)
-        self.create_subscription(
+        # no matched-event callback: rclpy's EventsExecutor can crash when an event
+        # callback's entity is destroyed while a peer's endpoints vanish (ros2/rclpy#1644,
+        # a node killed mid-run); the gate polls the matched count instead
+        self.subscriptions_by_topic[spec.name] = self.create_subscription(
             MESSAGE_CLASSES[spec.msgtype],
             topics.system_topic_name(spec, self.system_namespace),
             self._writer_for(spec),
             qos,
             raw=True,
-            event_callbacks=events,
         )
 
     def _open_gate(self) -> None:
         """Subscribe to the batch once every gate topic has a matched publisher."""
-        if all(self.matched[t.name] >= 1 for t in self.gate):
+        subs = self.subscriptions_by_topic
+        if all(subs[t.name].get_publisher_count() >= 1 for t in self.gate):
             self._gate_timer.cancel()
             self.destroy_timer(self._gate_timer)
             self._subscribe(self.batch)
