@@ -97,6 +97,27 @@ def test_a_late_solve_uses_the_fallback_and_is_counted() -> None:
     assert d["mpc_late"] == 3 and d["mpc_fallbacks"] == 3 and d["mpc_failed"] == 0
 
 
+def test_the_reference_moves_at_its_rate_and_the_integral_waits() -> None:
+    """mpc.setpoint_rate: the reference moves to the set point by rate x period per call,
+    the integral stays 0 until it arrives, then integrates the error."""
+    rate, goal = 0.5, -3.0
+    sc = _scenario(**{"mpc.setpoint_rate": rate, "controller.payload_setpoint": goal,
+                      "initial.z_amplitude": 0.0, "initial.w_amplitude": 0.0})  # fmt: skip
+    law = make_law("mpc", sc.law_context())
+    assert isinstance(law, MpcLaw)
+    plant = make_plant(sc)
+    step = rate * sc.control_period
+    calls = round(abs(goal) / step)
+    for k in range(1, calls + 1):
+        law.force(plant.truth)
+        d = law.diagnostics()
+        assert d["payload_setpoint_m"] == goal
+        assert d["mpc_reference_m"] == pytest.approx(max(goal, -k * step), abs=1e-12)
+        assert law.q == 0.0 or k == calls
+    law.force(plant.truth)
+    assert law.diagnostics()["mpc_reference_m"] == goal and law.q != 0.0
+
+
 @pytest.mark.parametrize(
     ("name", "value"), [("mpc.modes", 1), ("mpc.horizon", 0.0), ("mpc.r_v", 0.0)]
 )

@@ -188,12 +188,15 @@ def test_rest_then_move_at_a_late_start(law: str) -> None:
 FILTERED = {"mpc.load_walk": 2.0, "mpc.load_rate_walk": 0.02}
 
 
-def test_mpc_with_its_filter_has_no_clock() -> None:
-    """The same forces at 0 and 1000 s, and rest-then-move, for mpc with its filter."""
-    base, late = (run_scenario(_scenario("mpc", s, **FILTERED), duration=20.0)
+@pytest.mark.parametrize("rate", [0.0, 0.5])
+def test_mpc_with_its_filter_has_no_clock(rate: float) -> None:
+    """The same forces at 0 and 1000 s, and rest-then-move, for mpc with its filter, its
+    reference moving to the set point at once or at ``mpc.setpoint_rate``."""
+    filtered = FILTERED | {"mpc.setpoint_rate": rate}
+    base, late = (run_scenario(_scenario("mpc", s, **filtered), duration=20.0)
                   for s in (0.0, SHIFT_S))  # fmt: skip
     _assert_same_forces(base.force, late.force)
-    target = {**_REST, **FILTERED, "controller.payload_setpoint": 2.0}
+    target = {**_REST, **filtered, "controller.payload_setpoint": 2.0}
     now = _scenario("mpc", SHIFT_S, **target)
     move_at = K_PERIODS * now.control_period
     later = _scenario("mpc", SHIFT_S, **target, **{"setpoint.move_at": move_at})

@@ -108,19 +108,23 @@ class LimitedFrontier:
         self.G = {y: np.where(idx >= 1, unit[y][np.clip(idx, 0, n)], 0.0) for y in _OUTPUTS}
         self.n = n
 
-    def _rows(self) -> tuple[list[FloatArray], list[FloatArray]]:
-        """The limits' rows (A_ub, b_ub over [U (MN), t]) beside the objective's."""
+    def _rows(
+        self, base: dict[str, FloatArray], U_ref: FloatArray
+    ) -> tuple[list[FloatArray], list[FloatArray]]:
+        """The limits' rows (A_ub, b_ub over [U (MN), t]) beside the objective's, for the
+        outputs y = base_y + G_y (U - U_ref)."""
         lim, n = self.limits, self.n
         assert lim is not None
         A: list[FloatArray] = []
         b: list[FloatArray] = []
         pad = np.zeros((n + 1, 1))
-        for y, name, ref in (("X", "speed_max", 0.0), ("b0", "stroke", float(self.free["b0"][0]))):
+        for y, name in (("X", "speed_max"), ("b0", "stroke")):
             bound = lim.bound(name)
             if bound is None:
                 continue
+            ref = float(base["b0"][0]) if y == "b0" else 0.0
             G = np.hstack([self.G[y], pad])[1:]  # from t_1: the initial state is given
-            free = self.free[y][1:] - ref
+            free = (base[y] - self.G[y] @ U_ref)[1:] - ref
             A += [G, -G]
             b += [bound - free, bound + free]
         rate = lim.bound("force_rate_max")
@@ -132,28 +136,53 @@ class LimitedFrontier:
             b += [step, step]
         return A, b
 
-    def _solve(self, band_rows: NDArray[np.intp], band: float | None) -> float | None:
-        """min t (or feasibility of the fixed ``band``) with |b_L(t_i)| <= t on the rows
-        ``band_rows`` (indices of t_i); the optimum t (m), or None if infeasible."""
+    def program(
+        self,
+        band_rows: NDArray[np.intp],
+        band: float | None,
+        *,
+        base: dict[str, FloatArray] | None = None,
+        U_ref: FloatArray | None = None,
+        box: float | None = None,
+    ) -> tuple[float, FloatArray] | None:
+        """The linear program: min t (or feasibility of the fixed ``band``) with
+        |b_L(t_i)| <= t on the rows ``band_rows`` (indices of t_i) and every limit.
+
+        The outputs are y = base_y + G_y (U - U_ref): the free response and U_ref = 0 by
+        default; another run ``base`` under the input ``U_ref`` (MN per slot) linearises
+        about that run (:mod:`dcv_control.apps.frontier_plant`), with the trust region
+        |U - U_ref| <= ``box`` (MN). Returns (t (m), U (MN per slot)), or None if the
+        program is infeasible."""
         from scipy.optimize import linprog
 
         n = self.n
-        A, b = self._rows()
+        base = self.free if base is None else base
+        U_ref = np.zeros(n) if U_ref is None else np.asarray(U_ref, dtype=float)
+        A, b = self._rows(base, U_ref)
         G = self.G["b_L"][band_rows]
-        free = self.free["b_L"][band_rows]
+        free = (base["b_L"] - self.G["b_L"] @ U_ref)[band_rows]
         col = -np.ones((G.shape[0], 1)) if band is None else np.zeros((G.shape[0], 1))
         level = 0.0 if band is None else band
         A += [np.hstack([G, col]), np.hstack([-G, col])]
         b += [level - free, level + free]
         fmax = self.limits.bound("force_max") if self.limits is not None else None
-        ub = None if fmax is None else fmax / _MN
-        bounds = [(None if ub is None else -ub, ub)] * n + [(0.0, None)]
+        ub = np.full(n, np.inf if fmax is None else fmax / _MN)
+        lo, hi = -ub, ub.copy()
+        if box is not None:
+            lo, hi = np.maximum(lo, U_ref - box), np.minimum(hi, U_ref + box)
+        bounds = [(None if not np.isfinite(a) else a, None if not np.isfinite(c) else c)
+                  for a, c in zip(lo, hi, strict=True)] + [(0.0, None)]  # fmt: skip
         c = np.zeros(n + 1)
         c[-1] = 1.0 if band is None else 0.0
         res = linprog(c, A_ub=np.vstack(A), b_ub=np.concatenate(b), bounds=bounds, method="highs")
         if res.status != 0:
             return None
-        return float(res.x[-1]) if band is None else level
+        return (float(res.x[-1]) if band is None else level), np.asarray(res.x[:n])
+
+    def _solve(self, band_rows: NDArray[np.intp], band: float | None) -> float | None:
+        """The optimum t of :meth:`program` about the free response, None if infeasible."""
+        out = self.program(band_rows, band)
+        return None if out is None else out[0]
 
     def best_at(self, T: float) -> float | None:
         """The least |b_L(T)| (m) within the limits (T on the slot grid, rounded)."""

@@ -51,6 +51,7 @@ from dcv_control.apps.suite_cases import (
 )
 from dcv_control.apps.suite_table import (
     BANDS,
+    PLANT_KEY,
     T_CHECK_S,
     render_markdown,
     run_metrics,
@@ -62,6 +63,7 @@ from dcv_control.apps.sweep_grid import SweepError, parse_vary
 
 __all__ = [
     "FRONTIER_HORIZON_S",
+    "PLANT_PREFIX",
     "SuiteError",
     "SuiteResult",
     "command",
@@ -76,7 +78,9 @@ FRONTIER_HORIZON_S = 120.0
 #: The frontier's input slot (s).
 FRONTIER_SLOT_S = 0.25
 #: Bump when the frontier's figures change meaning: cached ones are then recomputed.
-_FRONTIER_VERSION = 1
+_FRONTIER_VERSION = 2
+#: Prefix of the plant frontier's figures (:mod:`dcv_control.apps.frontier_plant`).
+PLANT_PREFIX = PLANT_KEY
 
 
 @dataclass
@@ -169,7 +173,34 @@ def _compute_frontier(case: SuiteCase, params: Mapping[str, Any]) -> dict[str, f
         t = f.earliest_hold(band)
         out[f"settle_{band:g}m_s"] = math.inf if t is None else t
     out["horizon_s"] = horizon
-    return out
+    return out | _plant_frontier(case, params, horizon)
+
+
+def _plant_frontier(
+    case: SuiteCase, params: Mapping[str, Any], horizon: float
+) -> dict[str, float | None]:
+    """The figures of the best inputs found on the scenario's own plant (its current, its
+    settled start; :class:`~dcv_control.apps.frontier_plant.PlantFrontier`), under
+    :data:`PLANT_PREFIX` + the table's metric names; none for a linear plant (the design
+    model's frontier is then the plant's)."""
+    from dcv_control.apps.frontier_plant import PlantFrontier
+    from dcv_control.core.config import scenario_from_params
+
+    sc = scenario_from_params(dict(params))
+    if sc.sim.plant == "linear":
+        return {}
+    f = PlantFrontier(sc, slot=FRONTIER_SLOT_S, horizon=horizon)
+    out: dict[str, float | None] = {}
+    if T_CHECK_S <= horizon:
+        out["abs_b_L_20s_m"] = f.best_at(T_CHECK_S).value
+    for w in case.windows:
+        if w < horizon:
+            out[f"max_abs_from_{w:g}s_m"] = f.hold_band_after(w).value
+    for band in BANDS:
+        t = f.earliest_hold(band)
+        out[f"settle_{band:g}m_s"] = math.inf if t is None else t
+    out["runs"] = float(f.runs)
+    return {PLANT_PREFIX + k: v for k, v in out.items()}
 
 
 def _frontier_key(case: SuiteCase, params: Mapping[str, Any]) -> str:

@@ -192,6 +192,10 @@ def scenario_table(
     return table
 
 
+#: Prefix of the plant frontier's figures in a table's ``frontier`` (``suite.PLANT_PREFIX``).
+PLANT_KEY = "plant:"
+
+
 def _cell(key: str, v: float | None) -> str:
     if v is None:
         return "-"
@@ -206,12 +210,17 @@ def render_markdown(table: Mapping[str, Any], seeds: int) -> str:
     """The scenario's table as markdown: rows the metrics, columns the frontier and each
     law (p50 / p95 over the seeds; one value with one seed), then the runs not ok."""
     laws = list(table["laws"])
+    front = table["frontier"]
+    on_plant = any(k.startswith(PLANT_KEY) for k in front)
+    head = "| metric | frontier | " + ("frontier (plant) | " if on_plant else "")
     lines = [f"## {table['scenario']}: {table['what']}", "",
              f"Seeds 0..{seeds - 1}; each cell p50 / p95 over the seeds that ended ok.", "",
-             "| metric | frontier | " + " | ".join(laws) + " |",
-             "|---|---|" + "---|" * len(laws)]  # fmt: skip
+             head + " | ".join(laws) + " |",
+             "|---|---|" + ("---|" if on_plant else "") + "---|" * len(laws)]  # fmt: skip
     for key in table["metrics"]:
-        cells = [_cell(key, table["frontier"].get(key))]
+        cells = [_cell(key, front.get(key))]
+        if on_plant:
+            cells.append(_cell(key, front.get(PLANT_KEY + key)))
         for law in laws:
             s = table["laws"][law]["stats"][key]
             p50, p95 = _cell(key, s["p50"]), _cell(key, s["p95"])
@@ -223,6 +232,10 @@ def render_markdown(table: Mapping[str, Any], seeds: int) -> str:
         lines += ["", f"Frontier not computed: {table['frontier']['error']}"]
     elif "horizon_s" in table["frontier"]:
         lines += ["", f"Frontier: design model, horizon {table['frontier']['horizon_s']:g} s."]
+        if on_plant:
+            lines += ["Frontier (plant): the best input found on the plant itself by "
+                      f"sequential linear programming ({front.get(PLANT_KEY + 'runs', 0):g} "
+                      "plant runs): attained, so an upper bound on the plant's best."]  # fmt: skip
     else:
         lines += ["", "Frontier: none (no crane limits: any band is reachable at once)."]
     bad = [(law, s) for law in laws for s in table["laws"][law]["status"] if s["status"] != "ok"]

@@ -24,6 +24,12 @@ b0 and the integral q of the payload error e_b = b_L^ - b_set are states). At ev
 3. sends U + v_0 period: the force ramps at the planned rate, never faster than
    ``crane.force_rate_max``.
 
+A new set point is a new task (integral, plan and solver start again). The plan regulates
+b_L^ to a reference that moves to the set point at once or, with ``mpc.setpoint_rate`` > 0,
+by at most that rate x period per call, from the set point before the move; the integral
+waits until the reference arrives (it would otherwise integrate the lag behind a moving
+reference). The reference is the law's own state: no clock.
+
 The integral state rejects a steady force on the payload (a current): at rest with
 e_b = 0 only q can hold the force that cancels it. A solve that fails (not "solved") or
 takes longer than ``mpc.time_budget`` of the control period (wall time) is not used: the
@@ -225,6 +231,9 @@ class MpcLaw(ControlLaw):
         _spec("mpc.filter_payload_velocity_std", 0.05, "m/s", "mpc filter: std of Y^",
               (1e-9, 1e3)),
         _spec("mpc.filter_position_std", 0.1, "m", "mpc filter: std of b_L^", (1e-9, 1e3)),
+        _spec("mpc.setpoint_rate", 0.0, "m/s", "mpc: the reference moves to a new set point "
+              "at most this fast (the integral waits until it arrives); 0 = at once",
+              (0.0, 100.0)),
     )  # fmt: skip
 
     def __init__(self, context: LawContext) -> None:
@@ -243,8 +252,11 @@ class MpcLaw(ControlLaw):
                    "slack": v("mpc.slack_weight")}  # fmt: skip
         self.problem = MpcProblem(self.model, steps, weights, limits)
         self.schedule = SetpointSchedule(context)
-        self.setpoint = self.schedule.value(0)
+        #: the reference the plan regulates b_L^ to, and the set point it moves to
+        # (from the set point before the move: a task from the first call ramps from there)
+        self.setpoint = self.goal = self.schedule.initial
         self._period = float(context.period)
+        self._reference_step = v("mpc.setpoint_rate") * self._period
         self.solve_every = int(v("mpc.solve_every"))
         if self.solve_every < 1:
             raise LawError(f"parameter mpc.solve_every = {self.solve_every} must be >= 1")
@@ -303,13 +315,12 @@ class MpcLaw(ControlLaw):
         return np.concatenate([xi, [self.U, self.b0, self.q, load, force, rate]])
 
     def _force(self, est: EstimateLike) -> float:
-        setpoint = self.schedule.value(self.steps)
-        if setpoint != self.setpoint:  # a new task: integral, plan and solver start again
-            if self.filter is not None:  # the filter's e_b moves with the set point
-                self.filter.shift(self.model.P[:, -1] * (self.setpoint - setpoint))
-            self.setpoint, self.q, self.plan = setpoint, 0.0, None
+        goal = self.schedule.value(self.steps)
+        if goal != self.goal:  # a new task: integral, plan and solver start again
+            self.goal, self.q, self.plan = goal, 0.0, None
             self._since_solve = self.solve_every
             self.problem.restart()
+        self._move_reference()
         error = payload_position(est) - self.setpoint
         if self._since_solve >= self.solve_every:
             self._since_solve = 0
@@ -320,9 +331,25 @@ class MpcLaw(ControlLaw):
         self.U = self.U + rate * self._period
         self._sent += self.U
         self._sent_n += 1
-        self.q += self._period * error
+        if self.setpoint == self.goal:  # no integral of the lag behind a moving reference
+            self.q += self._period * error
         self.b0 += self._period * float(est.X)
         return self.U
+
+    def _move_reference(self) -> None:
+        """Move the reference ``setpoint`` to the goal: at once, or by at most
+        ``mpc.setpoint_rate`` x period per call (the law's own state, no clock)."""
+        step = self._reference_step
+        gap = self.goal - self.setpoint
+        reference = (
+            self.goal
+            if step <= 0.0 or abs(gap) <= step
+            else self.setpoint + math.copysign(step, gap)
+        )
+        if reference != self.setpoint:
+            if self.filter is not None:  # the filter's e_b moves with the reference
+                self.filter.shift(self.model.P[:, -1] * (self.setpoint - reference))
+            self.setpoint = reference
 
     def _solved_rate(self, z0: FloatArray) -> float:
         """The first rate of a new plan for the state ``z0``; the fallback (the last plan
@@ -353,7 +380,8 @@ class MpcLaw(ControlLaw):
             "mpc_solve_p99_s": float(np.percentile(times, 99)),
             "mpc_modes": self.model.modes,
             "mpc_step_s": self.model.step,
-            "payload_setpoint_m": self.setpoint,
+            "payload_setpoint_m": self.goal,
+            "mpc_reference_m": self.setpoint,
         }
         return out
 
@@ -363,6 +391,7 @@ class MpcLaw(ControlLaw):
         if isinstance(other, MpcLaw):
             self.U, self.b0 = other.U, other.b0
             self.q = other.q if other.setpoint == self.setpoint else 0.0
+            self.setpoint = other.setpoint if other.goal == self.goal else self.setpoint
             mine, theirs = self.filter, other.filter
             if mine is not None and theirs is not None and mine.s.shape == theirs.s.shape:
                 mine.s, mine._D0 = theirs.s.copy(), theirs._D0  # the same reduced model
