@@ -150,7 +150,9 @@ class PlantFrontier:
         self, band_rows: NDArray[np.intp], *, start: FloatArray | None = None, enough: float = 0.0
     ) -> PlantSolution:
         """min over inputs of max |b_L(t_i) - target| on ``band_rows`` (indices of t_i),
-        on the plant; stops early once the figure is at most ``enough`` (m)."""
+        on the plant; with ``enough`` > 0 (m) it stops once the figure is at most that, or
+        when the first program, its trust region wider than the force range, predicts a
+        figure above it (a band then deemed out of reach: the figure stays attained)."""
         n = self.model.n
         U = np.zeros(n) if start is None else np.asarray(start, dtype=float)
         if start is None and self._zero is not None:
@@ -161,13 +163,15 @@ class PlantFrontier:
                 self._zero = run
         value = float(np.max(np.abs(run["b_L"][band_rows])))
         fmax = self.scenario.crane.bound("force_max")
-        delta = 2.0 * (fmax / _MN if fmax is not None else 10.0)
+        delta = full = 2.0 * (fmax / _MN if fmax is not None else 10.0)
         runs = iterations = 0
         while runs < MAX_RUNS and delta >= MIN_TRUST_MN and value > enough:
             step = self.model.program(band_rows, None, base=run, U_ref=U, box=delta)
             iterations += 1
             if step is None or step[0] >= value - GAIN_TOLERANCE_M:
                 break  # no gain the slopes can see
+            if enough > 0.0 and step[0] > enough and delta >= full:
+                break  # not even the unbounded step reaches the band: deemed out of reach
             trial = self.run(step[1])
             runs += 1
             figure = float(np.max(np.abs(trial["b_L"][band_rows])))

@@ -35,6 +35,7 @@
       load_walk: 2.0           # the law's own filter, with a current's load (docs/crane.md)
       load_rate_walk: 0.02     # N/m/s/sqrt(s): a current that strengthens steadily
       filter_position_std: 0.2 # m: the LBL fix
+      setpoint_rate: 0.1       # m/s: the reference walks to the new target (docs/crane.md)
     model:
       payload_sign: passive
       added_mass: 1.0          # the design model's cable added mass (Ca = 1)
