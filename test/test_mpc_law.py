@@ -118,6 +118,31 @@ def test_the_reference_moves_at_its_rate_and_the_integral_waits() -> None:
     assert law.diagnostics()["mpc_reference_m"] == goal and law.q != 0.0
 
 
+def test_a_lagged_reference_slows_near_the_set_point_and_arrives() -> None:
+    """mpc.setpoint_lag: at the rate while far, then gap x period / lag per call (each
+    step smaller than the last), arriving within REFERENCE_ARRIVED_M."""
+    from dcv_control.core.laws.mpc import REFERENCE_ARRIVED_M
+
+    rate, lag, goal = 0.5, 2.0, -3.0
+    sc = _scenario(**{"mpc.setpoint_rate": rate, "mpc.setpoint_lag": lag,
+                      "controller.payload_setpoint": goal, "mpc.horizon": 5.0,
+                      "initial.z_amplitude": 0.0, "initial.w_amplitude": 0.0})  # fmt: skip
+    law = make_law("mpc", sc.law_context())
+    assert isinstance(law, MpcLaw)
+    truth = make_plant(sc).truth  # the law's states move; the estimate need not
+    period = sc.control_period
+    refs = [0.0]
+    while law.setpoint != goal and len(refs) < 10_000:
+        law.force(truth)
+        refs.append(law.setpoint)
+    steps = -np.diff(refs)
+    gaps = np.array(refs[:-1]) - goal
+    assert law.setpoint == goal and len(refs) < 10_000
+    expected = np.minimum(rate * period, gaps * period / lag)
+    np.testing.assert_allclose(steps[:-1], expected[:-1], rtol=1e-9, atol=1e-15)
+    assert steps[0] == pytest.approx(rate * period) and abs(gaps[-1]) <= REFERENCE_ARRIVED_M
+
+
 @pytest.mark.parametrize(
     ("name", "value"), [("mpc.modes", 1), ("mpc.horizon", 0.0), ("mpc.r_v", 0.0)]
 )

@@ -118,6 +118,9 @@ def test_tiny_suite_through_dask_and_moordyn(tmp_path: Path) -> None:
     assert [s["status"] for s in law["status"]] == ["ok", "ok"]
     assert table["frontier"]["horizon_s"] == 2.0 and "settle_0.5m_s" in table["frontier"]
     assert "| peak stroke (m) |" in (tmp_path / "paper_real.md").read_text()
+    # the MoorDyn plant has its own frontier column: inputs found on the plant itself
+    assert "plant:settle_0.5m_s" in table["frontier"] and table["frontier"]["plant:runs"] >= 1
+    assert "| frontier (plant) |" in (tmp_path / "paper_real.md").read_text()
     # each row is the run of its point: seed 1's plant values reach the MoorDyn plant
     runs = suite_points(["paper_real"], ["off"], 2, duration=2.0, overrides=over)
     peaks = []

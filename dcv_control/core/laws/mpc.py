@@ -58,6 +58,8 @@ __all__ = ["MPC_MARGIN", "MpcLaw", "MpcProblem"]
 
 #: The MPC aims at (1 - MPC_MARGIN) of speed_max and stroke: room for the model's error.
 MPC_MARGIN = 0.05
+#: A moving reference this close to its set point (m) has arrived.
+REFERENCE_ARRIVED_M = 1.0e-3
 #: The decision's unit: 1 MN/s.
 _RS = 1.0e6
 _CTL = ("controller",)
@@ -234,6 +236,9 @@ class MpcLaw(ControlLaw):
         _spec("mpc.setpoint_rate", 0.0, "m/s", "mpc: the reference moves to a new set point "
               "at most this fast (the integral waits until it arrives); 0 = at once",
               (0.0, 100.0)),
+        _spec("mpc.setpoint_lag", 0.0, "s", "mpc: with mpc.setpoint_rate, the reference "
+              "also moves at most gap / this per second: it slows down near the set point "
+              "(a first-order approach); 0 = at the rate to the end", (0.0, 1e4)),
     )  # fmt: skip
 
     def __init__(self, context: LawContext) -> None:
@@ -257,6 +262,7 @@ class MpcLaw(ControlLaw):
         self.setpoint = self.goal = self.schedule.initial
         self._period = float(context.period)
         self._reference_step = v("mpc.setpoint_rate") * self._period
+        self._reference_lag = v("mpc.setpoint_lag") if self._reference_step > 0.0 else 0.0
         self.solve_every = int(v("mpc.solve_every"))
         if self.solve_every < 1:
             raise LawError(f"parameter mpc.solve_every = {self.solve_every} must be >= 1")
@@ -338,12 +344,16 @@ class MpcLaw(ControlLaw):
 
     def _move_reference(self) -> None:
         """Move the reference ``setpoint`` to the goal: at once, or by at most
-        ``mpc.setpoint_rate`` x period per call (the law's own state, no clock)."""
-        step = self._reference_step
+        ``mpc.setpoint_rate`` x period per call, and with ``mpc.setpoint_lag`` by at most
+        gap x period / lag; within REFERENCE_ARRIVED_M it arrives (the law's own state,
+        no clock)."""
         gap = self.goal - self.setpoint
+        step = self._reference_step
+        if self._reference_lag > 0.0:  # slower near the goal: a first-order approach
+            step = min(step, abs(gap) * self._period / self._reference_lag)
         reference = (
             self.goal
-            if step <= 0.0 or abs(gap) <= step
+            if step <= 0.0 or abs(gap) <= max(step, REFERENCE_ARRIVED_M)
             else self.setpoint + math.copysign(step, gap)
         )
         if reference != self.setpoint:
