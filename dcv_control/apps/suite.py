@@ -121,6 +121,23 @@ def frontier_params(params: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+#: Parameter prefixes the frontier does not read (the law's and the estimator's, the
+#: sensors': it has full knowledge and finds its own input): left out of its cache key.
+_NOT_FRONTIER = ("mpc.", "positioning.", "kalman.", "observer.", "accelerometer.",
+                 "position_fix.", "crane_state.", "setpoint.", "gains.")  # fmt: skip
+
+
+def _frontier_inputs(params: Mapping[str, Any]) -> dict[str, Any]:
+    """The frontier's scenario without the parameters it does not read (its cache key);
+    of the ``controller.*`` ones it reads the target only."""
+    return {
+        k: v
+        for k, v in frontier_params(params).items()
+        if not k.startswith(_NOT_FRONTIER)
+        and (not k.startswith("controller.") or k == "controller.payload_setpoint")
+    }
+
+
 def frontier_figures(case: SuiteCase, params: Mapping[str, Any]) -> dict[str, float | None]:
     """The frontier's figures under the table's metric names: best |b_L(20 s)|, the
     least band on each window (to the horizon), the earliest hold of each band (s; inf:
@@ -139,7 +156,7 @@ def frontier_figures(case: SuiteCase, params: Mapping[str, Any]) -> dict[str, fl
     names = ("force_max", "force_rate_max", "speed_max", "stroke")
     if all(limits.bound(n) is None for n in names):
         return {}  # no crane limits: every band is reachable at once, no frontier to draw
-    doc = json.dumps(frontier_params(params), sort_keys=True, default=repr)
+    doc = json.dumps(_frontier_inputs(params), sort_keys=True, default=repr)
     parts = (_FRONTIER_VERSION, doc, case.windows, FRONTIER_SLOT_S, FRONTIER_HORIZON_S)
 
     def build() -> dict[str, Any]:
@@ -204,7 +221,7 @@ def _plant_frontier(
 
 
 def _frontier_key(case: SuiteCase, params: Mapping[str, Any]) -> str:
-    doc = {"v": _FRONTIER_VERSION, "params": frontier_params(params), "slot": FRONTIER_SLOT_S,
+    doc = {"v": _FRONTIER_VERSION, "params": _frontier_inputs(params), "slot": FRONTIER_SLOT_S,
            "horizon": FRONTIER_HORIZON_S, "windows": case.windows}  # fmt: skip
     return hashlib.sha256(json.dumps(doc, sort_keys=True, default=repr).encode()).hexdigest()
 

@@ -35,7 +35,8 @@
       load_walk: 2.0           # the law's own filter, with a current's load (docs/crane.md)
       load_rate_walk: 0.02     # N/m/s/sqrt(s): a current that strengthens steadily
       filter_position_std: 0.2 # m: the LBL fix
-      setpoint_rate: 0.1       # m/s: the reference walks to the new target (docs/crane.md)
+      setpoint_rate: 0.3       # m/s: the reference walks to the new target (docs/crane.md)
+      setpoint_lag: 30.0       # s: and slows down within 9 m of it
     model:
       payload_sign: passive
       added_mass: 1.0          # the design model's cable added mass (Ca = 1)
