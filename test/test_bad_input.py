@@ -161,6 +161,7 @@ def test_killed_dcv_sim_is_incomplete_and_not_scored(tmp_path: Path) -> None:
         (["--out", "{tmp}/bag", "--duration", "1.0e12"], "sim.duration = 1000000000000.0 s"),
         (["--out", "{tmp}/bag", "--params", "{tmp}"], "is a directory"),
         (["--out", "{tmp}/bag", "--wall-timeout", "-1"], "--wall-timeout = -1.0 s"),
+        (["--out", "{tmp}/bag", "--discovery-wait", "nan"], "--discovery-wait = nan s"),
     ],
 )
 def test_dcv_run_bad_input_before_any_work(tmp_path: Path, argv: list[str], needle: str) -> None:

@@ -53,6 +53,7 @@ def _run(tmp_path: Path, preset: str, duration: float, mode: str, domain: int) -
     cmd = [sys.executable, "-m", "dcv_control.ros.system", "--params", str(params)]
     cmd += ["--system", str(SYSTEMS / preset), "--cells", str(CELLS)]
     cmd += ["--duration", repr(duration), "--out", str(bag), "--mode", mode]
+    cmd += ["--discovery-wait", "1"]  # a domain of its own: no other system to wait for
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False)
     assert out.returncode == 0, out.stderr[-3000:]
     js = subprocess.run(

@@ -43,7 +43,8 @@ def test_nav_usbl_through_the_nodes_equals_dcv_sim(tmp_path: Path) -> None:
         ["--params", str(params), "--disturbance", "off", "--out", str(offline)],
     )
     assert out.returncode == 0, out.stderr[-3000:]
-    out = _run("dcv_control.ros.system", ["--params", str(params), "--out", str(ros)])
+    argv = ["--params", str(params), "--out", str(ros), "--discovery-wait", "1"]
+    out = _run("dcv_control.ros.system", argv)
     assert out.returncode == 0, out.stderr[-3000:]
     summaries = []
     for bag in (offline, ros):

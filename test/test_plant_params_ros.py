@@ -45,7 +45,7 @@ def _yaml(path: Path, body: str) -> Path:
 def _dcv_run(args: list[str], domain: int) -> subprocess.CompletedProcess[str]:
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     return subprocess.run(
-        [sys.executable, "-m", "dcv_control.ros.system", *args],
+        [sys.executable, "-m", "dcv_control.ros.system", *args, "--discovery-wait", "1"],
         capture_output=True,
         text=True,
         timeout=600,

@@ -63,7 +63,8 @@ def bags(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, Path]:
     offline, ros = tmp / "offline", tmp / "ros"
     out = _run("dcv_control.apps.sim_cli", ["--params", str(params), "--out", str(offline)])
     assert out.returncode == 0, out.stderr[-3000:]
-    out = _run("dcv_control.ros.system", ["--params", str(params), "--out", str(ros)])
+    argv = ["--params", str(params), "--out", str(ros), "--discovery-wait", "1"]
+    out = _run("dcv_control.ros.system", argv)
     assert out.returncode == 0, out.stderr[-3000:]
     return params, offline, ros
 

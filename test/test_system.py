@@ -73,6 +73,8 @@ def test_ros_run_reproduces_offline_forces(
             str(bag),
             "--mode",
             mode,
+            "--discovery-wait",  # a domain of its own: no other system to wait for
+            "1",
         ],
         capture_output=True,
         text=True,

@@ -399,9 +399,22 @@ def command(argv: Sequence[str] | None = None) -> int:
         metavar="S",
         help="give up after S wall seconds (default: 120 + 30 x duration)",
     )
+    parser.add_argument(
+        "--discovery-wait",
+        type=float,
+        default=DISCOVERY_WAIT_S,
+        metavar="S",
+        help="look this long (wall s) for another system on the ROS domain before starting "
+        f"(default {DISCOVERY_WAIT_S:g}; the check ends as soon as one is found)",
+    )
     parser.add_argument("--plots", type=Path, help="write figures to this directory")
     add_live_arguments(parser)
     args = parser.parse_args(argv)
+    if not (math.isfinite(args.discovery_wait) and args.discovery_wait >= 0.0):
+        wait = args.discovery_wait
+        print(f"dcv-run: error: --discovery-wait = {wait!r} s must be finite and >= 0",
+              file=sys.stderr)  # fmt: skip
+        return 2
     overrides: dict[str, Any] = {}
     if args.duration is not None:
         overrides["sim.duration"] = float(args.duration)
@@ -424,6 +437,7 @@ def command(argv: Sequence[str] | None = None) -> int:
             namespace=args.namespace,
             plant_params=args.plant_params,
             live=live_view(args),
+            discovery_wait_s=args.discovery_wait,
         )
         wall = time.perf_counter() - start
     except RunInterruptedError as exc:
