@@ -32,7 +32,7 @@ Nothing here imports ROS.
 from __future__ import annotations
 
 import argparse
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -46,7 +46,7 @@ from dcv_control.apps.frontier_response import (
 from dcv_control.core.config import Scenario, load_scenario
 from dcv_control.core.crane_limits import CraneLimits
 
-__all__ = ["LimitedFrontier", "main"]
+__all__ = ["LimitedFrontier", "first_holding", "frontier_arguments", "main"]
 
 FloatArray = NDArray[np.float64]
 _OUTPUTS = ("b_L", "X", "b0")
@@ -200,16 +200,8 @@ class LimitedFrontier:
         def holds(i: int) -> bool:
             return self._solve(np.arange(i, self.n + 1), band) is not None
 
-        lo, hi = 0, self.n
-        if not holds(hi):
-            return None
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if holds(mid):
-                hi = mid
-            else:
-                lo = mid + 1
-        return float(self.t[lo])
+        i = first_holding(holds, self.n)
+        return None if i is None else float(self.t[i])
 
     def _index(self, T: float) -> int:
         i = round(T / self.slot)
@@ -218,15 +210,36 @@ class LimitedFrontier:
         return i
 
 
-def main(argv: Sequence[str] | None = None) -> None:
-    """The command of the module docstring."""
-    ap = argparse.ArgumentParser(description="the frontier with every crane limit")
+def first_holding(holds: Callable[[int], bool], n: int) -> int | None:
+    """The least i in [0, n] with ``holds(i)``, by bisection (a band that holds from t_i
+    holds from every later slot); None if not even ``holds(n)``."""
+    lo, hi = 0, n
+    if not holds(hi):
+        return None
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if holds(mid):
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+def frontier_arguments(description: str) -> argparse.ArgumentParser:
+    """The frontier commands' arguments: --params (repeated), --T, --bands, --horizon,
+    --slot."""
+    ap = argparse.ArgumentParser(description=description)
     ap.add_argument("--params", action="append", default=[])
     ap.add_argument("--T", type=float, default=20.0)
     ap.add_argument("--bands", default="2.5,0.5")
     ap.add_argument("--horizon", type=float, default=60.0)
     ap.add_argument("--slot", type=float, default=0.25)
-    a = ap.parse_args(argv)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """The command of the module docstring."""
+    a = frontier_arguments("the frontier with every crane limit").parse_args(argv)
     sc = load_scenario(a.params or None)
     f = LimitedFrontier(sc, slot=a.slot, horizon=a.horizon)
     lim = f.limits

@@ -31,7 +31,6 @@ linear frontier's). Nothing here imports ROS.
 
 from __future__ import annotations
 
-import argparse
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -39,7 +38,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from dcv_control.apps.frontier_limits import _MN, LimitedFrontier
+from dcv_control.apps.frontier_limits import (
+    _MN,
+    LimitedFrontier,
+    first_holding,
+    frontier_arguments,
+)
 from dcv_control.apps.frontier_response import check_positive
 from dcv_control.core.config import Scenario, load_scenario
 
@@ -206,27 +210,13 @@ class PlantFrontier:
                 return True
             return False
 
-        lo, hi = 0, n
-        if not holds(hi):
-            return None
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if holds(mid):
-                hi = mid
-            else:
-                lo = mid + 1
-        return float(self.t[lo])
+        i = first_holding(holds, n)
+        return None if i is None else float(self.t[i])
 
 
 def main(argv: Sequence[str] | None = None) -> None:
     """The command of the module docstring."""
-    ap = argparse.ArgumentParser(description="the frontier on the scenario's plant")
-    ap.add_argument("--params", action="append", default=[])
-    ap.add_argument("--T", type=float, default=20.0)
-    ap.add_argument("--bands", default="2.5,0.5")
-    ap.add_argument("--horizon", type=float, default=60.0)
-    ap.add_argument("--slot", type=float, default=0.25)
-    a = ap.parse_args(argv)
+    a = frontier_arguments("the frontier on the scenario's plant").parse_args(argv)
     sc = load_scenario(a.params or None)
     f = PlantFrontier(sc, slot=a.slot, horizon=a.horizon)
     print(f"plant {sc.sim.plant}, limits {sc.crane}; slot {f.slot:.4g} s, horizon {a.horizon:g} s")
