@@ -161,6 +161,8 @@ def test_frontier_scenario_is_the_design_model_shifted_to_its_target() -> None:
     assert shifted["sim.plant"] == "linear" and shifted["initial.settled"] is False
     assert shifted["initial.b0"] == shifted["initial.bL"] == 10.0
     assert shifted["model.added_mass"] == 1.0 and shifted["crane.speed_max"] == 2.0
-    hold = suite.frontier_figures(SUITE["current_hold"], case_params("current_hold"))
+    # (on the linear plant: the MoorDyn plant's own frontier is test_frontier_plant's)
+    linear = case_params("current_hold") | {"sim.plant": "linear"}
+    hold = suite.frontier_figures(SUITE["current_hold"], linear)
     assert hold == {"abs_b_L_20s_m": 0.0, "max_abs_from_0s_m": 0.0, "settle_2.5m_s": 0.0,
                     "settle_0.5m_s": 0.0, "horizon_s": 120.0}  # fmt: skip

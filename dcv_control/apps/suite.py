@@ -178,7 +178,8 @@ def _compute_frontier(case: SuiteCase, params: Mapping[str, Any]) -> dict[str, f
         # at rest on its target: the zero input keeps the linear model there
         zero: dict[str, float | None] = {"abs_b_L_20s_m": 0.0} if T_CHECK_S <= horizon else {}
         zero |= {f"max_abs_from_{w:g}s_m": 0.0 for w in case.windows if w < horizon}
-        return zero | {f"settle_{b:g}m_s": 0.0 for b in BANDS} | {"horizon_s": horizon}
+        zero |= {f"settle_{b:g}m_s": 0.0 for b in BANDS} | {"horizon_s": horizon}
+        return zero | _plant_frontier(case, params, horizon)  # the plant may have a current
     f = LimitedFrontier(sc, slot=FRONTIER_SLOT_S, horizon=horizon)
     out: dict[str, float | None] = {}
     if T_CHECK_S <= horizon:
