@@ -68,6 +68,10 @@ MARKER_PREFIX = "dcv_run_"
 ISOLATION_TOPICS = (topics.CLOCK, topics.ACCEL, topics.FORCE)
 #: Discovery time before the check for another system on the domain (wall s).
 DISCOVERY_WAIT_S = 3.0
+#: At the end of a run the recorder stops waiting for a message after this long without
+#: one (wall s): longer than a reliable writer's heartbeat period (Fast DDS: 3 s), after
+#: which a lost sample is sent again.
+DRAIN_QUIET_S = 4.0
 
 
 class SystemRunError(ValueError):
@@ -403,11 +407,23 @@ class Run:
             raise ChildExitError(describe_exit(name, rc))
         return False
 
+    def _expected(self) -> dict[str, int]:
+        """The least count of the lockstep topics a closed loop of the DCV publishes: one
+        force and (at least) one estimate per control period."""
+        if self.general is not None or self.scenario.sim.mode == "open_loop":
+            return {}
+        steps = round(self.end_s / self.dt)
+        periods = -(-steps // self.scenario.period_steps)
+        return {topics.FORCE.name: periods, topics.ESTIMATE.name: periods}
+
     def _drain(self, executor: Any, rec: RecorderNode) -> None:
-        """Spin until the last step's messages are in: while messages keep arriving (a
-        loaded recorder may lag the plant by seconds), until 2 s pass without one, at most
-        30 s."""
+        """Spin until the last step's messages are in: the clock at the end and every
+        period's force and estimate (a sample lost under load comes again only with its
+        writer's next heartbeat, which can be seconds away), while messages keep arriving
+        (a loaded recorder may lag the plant by seconds); until DRAIN_QUIET_S pass without
+        one, at most 30 s."""
         end_ns = self.start_ns + wire.seconds_to_ns(self.end_s)
+        expected = self._expected()
         start = time.monotonic()
         last = start + 0.3
         seen, quiet_since = sum(rec.received.values()), start
@@ -416,9 +432,10 @@ class Run:
             now, count = time.monotonic(), sum(rec.received.values())
             if count != seen:
                 seen, quiet_since = count, now
-            if rec.now_ns >= end_ns - 1000 and now > last:
+            complete = all(rec.received.get(t, 0) >= n for t, n in expected.items())
+            if rec.now_ns >= end_ns - 1000 and now > last and complete:
                 break
-            if now - quiet_since > 2.0:
+            if now - quiet_since > DRAIN_QUIET_S:
                 break
 
     def stop_children(self) -> None:
