@@ -116,7 +116,17 @@ def test_dcv_run_refuses_existing_bag(tmp_path: Path) -> None:
     out = tmp_path / "bag"
     out.mkdir()
     run = subprocess.run(
-        [sys.executable, "-m", "dcv_control.ros.system", "--out", str(out), "--duration", "0.01"],
+        [
+            sys.executable,
+            "-m",
+            "dcv_control.ros.system",
+            "--out",
+            str(out),
+            "--duration",
+            "0.01",
+            "--discovery-wait",
+            "1",
+        ],
         env=_env(),
         capture_output=True,
         text=True,

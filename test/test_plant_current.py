@@ -16,7 +16,9 @@ from dcv_plant_sim.core import validation
 from dcv_plant_sim.core.backends import make_plant
 from dcv_plant_sim.core.current_load import CurrentLoad
 
-BASE = {**validation.VALIDATION_BASE, "sim.plant": "linear"}
+# a 5 ms step: the settled offset is a static figure (the same to 1e-5 as at 1 ms), and
+# 450 s of settling cost a fifth of the steps
+BASE = {**validation.VALIDATION_BASE, "sim.plant": "linear", "sim.dt": 0.005}
 
 
 def _aitken(x0: float, x1: float, x2: float) -> float:

@@ -35,6 +35,7 @@ def test_realtime_run_is_complete_and_scheduled_fifo(tmp_path: Path) -> None:
     env = dict(os.environ, ROS_DOMAIN_ID="129", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     bag = tmp_path / "bag"
     argv = ["--params", str(params), "--out", str(bag), "--mode", "processes"]
+    argv += ["--discovery-wait", "1"]  # a domain of its own
     out = subprocess.run(
         [sys.executable, "-m", "dcv_control.ros.system", *argv],
         capture_output=True,

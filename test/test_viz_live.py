@@ -108,8 +108,9 @@ def test_client_decodes_cables_during_a_lockstep_run(
         assert ready.wait(BOUND_S), "the clients did not subscribe"
         assert good.error is None and rude.error is None, (good.error, rude.error)
         outcome = run_system(
-            [PAPER, fast], tmp_path / "run", overrides={"sim.duration": 2.0}, live=view
-        )
+            [PAPER, fast], tmp_path / "run", overrides={"sim.duration": 2.0}, live=view,
+            discovery_wait_s=1.0,
+        )  # fmt: skip
         assert good.got_three.wait(BOUND_S)
         rude.join(BOUND_S)
     finally:
