@@ -53,6 +53,7 @@ def run(bag: Path) -> dict[str, Any]:
     from dcv_control.core.config import load_params_files, scenario_from_params
     from dcv_control.core.controller import Controller
     from dcv_control.core.model import Gains
+    from dcv_control.core.run_clock import RunClock
     from dcv_control.io import topics
     from dcv_control.io.recording import BagRecorder
     from dcv_control.ros.controller_node import ControllerNode
@@ -76,7 +77,12 @@ def run(bag: Path) -> dict[str, Any]:
     results: dict[str, Any] = {}
     nodes: list[Node] = []
     try:
-        rec = RecorderNode(recorder, estimate_every=100, context=context)
+        rec = RecorderNode(
+            recorder,
+            estimate_every=scenario.sim.truth_decimation,
+            clock=RunClock(scenario.sim.start_time, scenario.grid.dt),
+            context=context,
+        )
         obs = ObserverNode(context=context, parameter_overrides=params)
         ctrl = ControllerNode(context=context, parameter_overrides=params)
         tuner = Node("tuner", context=context)

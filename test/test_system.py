@@ -19,7 +19,7 @@ from dcv_control.apps.run_summary import summarize
 from dcv_control.apps.runner import run_scenario
 from dcv_control.core.config import load_params_file, scenario_from_params
 from dcv_control.io.recorded_run import load_run
-from dcv_control.ros.system import write_run_params
+from dcv_control.ros.system import MISSING_KEY, write_run_params
 
 ROOT = Path(__file__).resolve().parent.parent
 DURATION = 0.3
@@ -98,6 +98,7 @@ def test_ros_run_reproduces_offline_forces(
     assert run.counts[tension] == run.counts[state] and ref.counts[tension] == ref.counts[state]
     # and the plant backend, as dcv-sim's bag records it
     assert read_custom_data(bag)["plant_backend"] == read_custom_data(offline_bag)["plant_backend"]
+    assert read_custom_data(bag)[MISSING_KEY] == "{}" and "never reached" not in out.stderr
     # (the node may add one prediction-only estimate after the plant's last sample)
     n_est = ref.estimate_t.size
     assert n_est > 0 and run.estimate_t.size in (n_est, n_est + 1)

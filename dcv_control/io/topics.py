@@ -29,16 +29,20 @@ from dcv_control.io.topic_spec import Reliability as Reliability
 from dcv_control.io.topic_spec import TopicSpec as TopicSpec
 from dcv_control.io.topic_spec import normalise_namespace as normalise_namespace
 
-#: History depth of the sensor topics published beside the lockstep batch (10 s at the
-#: 10 ms period). They are not acknowledged step by step as the batch is, so a reader that
-#: misses a sample gets it again only from the writer's history: a reliable resend comes
-#: after the next heartbeat, which under load can be a second or more away.
-SENSOR_DEPTH = 1000
+#: History depth of the topics published every control period that the recorder records
+#: (10 s at the 10 ms period): /clock, the batch, the force, the estimate, the truth
+#: summary and the sensors published beside the batch. The recorder is outside the
+#: lockstep, which waits only for the observer and the controller, so a message it misses
+#: comes again only from the writer's history: a reliable resend follows the next
+#: heartbeat, which under load can be a second or more away while the loop runs on,
+#: hundreds of periods a second in lockstep. The decimated topics (every
+#: ``sim.truth_decimation`` steps) keep the default depth, as many periods again.
+RECORD_DEPTH = 1000
 
 CLOCK = TopicSpec(
     "/clock",
     "rosgraph_msgs/msg/Clock",
-    depth=10,
+    depth=RECORD_DEPTH,
     rate="once per control period (at its last step), not every step",
     meaning="simulation time t_k published by plant_sim before the period's other messages",
 )
@@ -56,7 +60,7 @@ ACCEL = TopicSpec(
 ACCEL_BATCH = TopicSpec(
     "/dcv/payload/accel_batch",
     "dcv_crane_msgs/msg/AccelBatch",
-    depth=100,  # 1 s at the 10 ms period: a reader held up that long loses no batch
+    depth=RECORD_DEPTH,
     rate="once per control period (controller.period = m steps)",
     meaning=(
         "the plant's report of one control period: the "
@@ -69,7 +73,7 @@ ACCEL_BATCH = TopicSpec(
 FORCE = TopicSpec(
     "/dcv/crane/force",
     "geometry_msgs/msg/WrenchStamped",
-    depth=10,
+    depth=RECORD_DEPTH,
     rate="once per control period (controller.period = m steps)",
     meaning=(
         "commanded crane force U_j: wrench.force.x in N for the period [t_k, t_k + m dt) "
@@ -82,7 +86,7 @@ FORCE = TopicSpec(
 ESTIMATE = TopicSpec(
     "/dcv/observer/state",
     "dcv_crane_msgs/msg/ObserverEstimate",
-    depth=10,
+    depth=RECORD_DEPTH,
     rate="once per control period (at its first step k = j m)",
     meaning=(
         "observer estimate at t_k; run_id: the controller drops and counts (strangers) "
@@ -98,6 +102,7 @@ ESTIMATE_PHYSICAL = TopicSpec(
 TRUTH = TopicSpec(
     "/dcv/truth/summary",
     "dcv_crane_msgs/msg/TruthSummary",
+    depth=RECORD_DEPTH,
     rate="once per control period, one sample per step",
     meaning=("plant ground truth: one TruthSample per step t_k of the period, in step order"),
 )
@@ -162,7 +167,7 @@ FAULT_COUNTERS: dict[str, tuple[str, ...]] = {
 POSITION_FIX = TopicSpec(
     "/dcv/payload/position_fix",
     "geometry_msgs/msg/PoseWithCovarianceStamped",
-    depth=SENSOR_DEPTH,
+    depth=RECORD_DEPTH,
     rate="per fix (sim.sensors: position_fix; position_fix.period, about 0.5 Hz)",
     meaning=(
         "acoustic fix of the payload (docs/sensing.md): pose.pose.position.x = b_L in m, "
@@ -176,7 +181,7 @@ POSITION_FIX = TopicSpec(
 CRANE_ODOM = TopicSpec(
     "/dcv/crane/odom",
     "nav_msgs/msg/Odometry",
-    depth=SENSOR_DEPTH,
+    depth=RECORD_DEPTH,
     rate="per reading (sim.sensors: crane_state; crane_state.rate, 10 Hz)",
     meaning=(
         "the crane's own position and velocity, published with the control period in "
@@ -188,7 +193,7 @@ CRANE_ODOM = TopicSpec(
 PAYLOAD_IMU = TopicSpec(
     "/dcv/payload/imu",
     "sensor_msgs/msg/Imu",
-    depth=SENSOR_DEPTH,
+    depth=RECORD_DEPTH,
     rate="once per control period (its newest sample; every sample is in the batch)",
     meaning=(
         "the payload accelerometer for ROS tools, published by plant_sim beside "
@@ -235,7 +240,7 @@ _CABLE_RATE = (
 TRUTH_CABLE = TopicSpec(
     "/dcv/truth/cable",
     "visualization_msgs/msg/MarkerArray",
-    depth=10,
+    depth=100,  # 10 s at viz.rate 10 Hz
     rate=_CABLE_RATE,
     meaning=(
         "the plant's cable as shapes in frame 'world' (x lateral, z up, sea surface z = 0; "
@@ -250,7 +255,7 @@ TRUTH_CABLE = TopicSpec(
 ESTIMATE_CABLE = TopicSpec(
     "/dcv/estimate/cable",
     "visualization_msgs/msg/MarkerArray",
-    depth=10,
+    depth=100,  # 10 s at viz.rate 10 Hz
     rate=_CABLE_RATE + "; published by the observer",
     meaning=(
         "the observer's cable as shapes, as /dcv/truth/cable in ns 'estimate' (orange): 0 "
@@ -281,7 +286,7 @@ CABLE_TOPICS: tuple[TopicSpec, ...] = (TRUTH_CABLE, ESTIMATE_CABLE)
 GENERAL_BATCH = TopicSpec(
     "/dcv/general/output_batch",
     "dcv_crane_msgs/msg/GeneralBatch",
-    depth=10,
+    depth=RECORD_DEPTH,
     rate="once per step (a general system's force is new every step)",
     meaning=(
         "dcv-run --system: the vector plant's report of one step, the delayed output pair "
@@ -291,7 +296,7 @@ GENERAL_BATCH = TopicSpec(
 GENERAL_ESTIMATE = TopicSpec(
     "/dcv/general/estimate",
     "dcv_crane_msgs/msg/GeneralState",
-    depth=10,
+    depth=RECORD_DEPTH,
     rate="once per step",
     meaning="dcv-run --system: the vector observer's estimate (X^, Y^, z^, w^) at t_k",
 )

@@ -273,6 +273,11 @@ def decode_clock(data: bytes | memoryview) -> int:
     return Reader(data, "rosgraph_msgs/msg/Clock").stamp()
 
 
+def decode_header_stamp(data: bytes | memoryview, msgtype: str) -> int:
+    """The ``header.stamp`` (ns) of any message whose first field is a ``std_msgs/Header``."""
+    return Reader(data, msgtype).stamp()
+
+
 @dataclass(frozen=True)
 class ImuSample:
     """Decoded accelerometer message."""

@@ -1,6 +1,9 @@
 """The recorder node of ``dcv-run``: subscribes to every topic of the system and writes
 the raw CDR bytes to a :class:`~dcv_control.io.recording.BagRecorder`, stamped with the
-latest ``/clock`` time, the full estimate decimated like the offline runner's.
+latest ``/clock`` time, the full estimate decimated like the offline runner's: the estimate
+of step ``k`` is kept when ``k`` is a multiple of the decimation, ``k`` read from the
+message's own stamp, so that an estimate lost on the way is a gap in the bag, never a
+shifted grid.
 """
 
 from __future__ import annotations
@@ -19,11 +22,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from visualization_msgs.msg import MarkerArray
 
+from dcv_control.core.run_clock import RunClock
 from dcv_control.io import markers, topics, wire
 from dcv_control.io.live import LiveView
 from dcv_control.io.recording import BagRecorder
 from dcv_control.ros import interfaces
-from dcv_control.ros.ros_io import steady_timer
+from dcv_control.ros.ros_io import stamp_seconds, steady_timer
 
 __all__ = [
     "MESSAGE_CLASSES",
@@ -87,6 +91,7 @@ class RecorderNode(Node):
         recorder: BagRecorder | None,
         *,
         estimate_every: int,
+        clock: RunClock,
         context: Context | None = None,
         closed_loop: bool = True,
         namespace: str = "/",
@@ -108,7 +113,9 @@ class RecorderNode(Node):
         #: None until the bag is created (messages before that are counted, not written)
         self.recorder = recorder
         self.now_ns = 0
+        #: the full estimate of step k is recorded when k % estimate_every == 0
         self.estimate_every = max(1, estimate_every)
+        self.clock = clock
         self.received: dict[str, int] = {t.name: 0 for t in self.topic_set}
         self.subscriptions_by_topic: dict[str, Subscription] = {}
         self.gate: tuple[topics.TopicSpec, ...] = (
@@ -158,11 +165,10 @@ class RecorderNode(Node):
 
     def on_message(self, spec: topics.TopicSpec, data: bytes) -> None:
         """Write one message (decimating the full estimate)."""
-        index = self.received[spec.name]
-        self.received[spec.name] = index + 1
+        self.received[spec.name] += 1
         if spec.name == topics.CLOCK.name:
             self.now_ns = wire.decode_clock(data)
-        if spec.name == self.estimate.name and index % self.estimate_every:
+        if spec.name == self.estimate.name and not self._estimate_due(data):
             return
         if spec.name == topics.PARAMETER_EVENTS.name and not self._own_event(data):
             self.strangers += 1
@@ -173,6 +179,11 @@ class RecorderNode(Node):
             self.recorder.write(spec, self.now_ns, data)
             if spec.name == topics.TRUTH_CABLE.name:  # the frames, as dcv-sim records them
                 self.recorder.write(topics.TF, self.now_ns, markers.tf_of_truth_cable(data))
+
+    def _estimate_due(self, data: bytes) -> bool:
+        """The estimate's step (from its stamp) is on the recorded grid."""
+        t = stamp_seconds(wire.decode_header_stamp(data, self.estimate.msgtype))
+        return self.clock.step(t) % self.estimate_every == 0
 
     def _own_event(self, data: bytes) -> bool:
         """A parameter event of a node in this system's namespace."""

@@ -18,7 +18,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
 from typing import Any
@@ -29,6 +29,7 @@ from rclpy.node import Node
 
 from dcv_control.core.config import ParamsPaths, Scenario, load_params_file, load_params_files
 from dcv_control.core.general.roles import GeneralSetup
+from dcv_control.core.run_clock import RunClock
 from dcv_control.core.schema import PLANT_PREFIX
 from dcv_control.io import topics, wire
 from dcv_control.ros import interfaces
@@ -259,6 +260,8 @@ class RunOutcome:
     duration_s: float
     run_id: str
     failure: str = ""
+    #: messages of the lockstep topics that never reached the recorder, by topic
+    missing: dict[str, int] = field(default_factory=dict)
 
 
 #: Nice increment of dcv-run's own threads (the recorder) while a realtime run's nodes
@@ -323,7 +326,10 @@ class Run:
         self.dt = scenario.grid.dt if general is None else general.dt
         self.end_s = round(scenario.sim.duration / self.dt) * self.dt
         #: /clock of step 0 (ns): ``sim.start_time`` (a general system starts at 0)
-        self.start_ns = wire.seconds_to_ns(scenario.sim.start_time if general is None else 0.0)
+        #: step index <-> stamp of the system's nodes (a general system starts at 0)
+        self.clock = RunClock(scenario.sim.start_time if general is None else 0.0, self.dt)
+        #: /clock of step 0 (ns)
+        self.start_ns = wire.seconds_to_ns(self.clock.start_time)
 
     def elapsed_s(self, now_ns: int) -> float:
         """The recorder's clock ``now_ns`` (ns) as time since the run's start (s)."""
@@ -409,16 +415,27 @@ class Run:
 
     def _expected(self) -> dict[str, int]:
         """The least count of the lockstep topics a closed loop of the DCV publishes: one
-        force and (at least) one estimate per control period."""
+        force and (at least) one estimate per control period, a batch and a truth summary
+        per period and one more for the last step."""
         if self.general is not None or self.scenario.sim.mode == "open_loop":
             return {}
         steps = round(self.end_s / self.dt)
         periods = -(-steps // self.scenario.period_steps)
-        return {topics.FORCE.name: periods, topics.ESTIMATE.name: periods}
+        return {
+            topics.FORCE.name: periods,
+            topics.ESTIMATE.name: periods,
+            topics.ACCEL_BATCH.name: periods + 1,
+            topics.TRUTH.name: periods + 1,
+        }
+
+    def shortfall(self, rec: RecorderNode) -> dict[str, int]:
+        """Messages of the lockstep topics the recorder lacks (after the drain), by topic."""
+        got = rec.received
+        return {t: n - got.get(t, 0) for t, n in self._expected().items() if got.get(t, 0) < n}
 
     def _drain(self, executor: Any, rec: RecorderNode) -> None:
         """Spin until the last step's messages are in: the clock at the end and every
-        period's force and estimate (a sample lost under load comes again only with its
+        period's force, estimate, batch and truth summary (a sample lost under load comes again only with its
         writer's next heartbeat, which can be seconds away), while messages keep arriving
         (a loaded recorder may lag the plant by seconds); until DRAIN_QUIET_S pass without
         one, at most 30 s."""

@@ -105,6 +105,7 @@ __all__ = [
     "ISOLATION_TOPICS",
     "MARKER_PREFIX",
     "MESSAGE_CLASSES",
+    "MISSING_KEY",
     "PR_SET_PDEATHSIG",
     "RECORDER_GATE_CLOSED_LOOP",
     "RECORDER_GATE_GENERAL",
@@ -133,6 +134,10 @@ __all__ = [
 
 #: Exit code of dcv-run when a node died or the run did not finish.
 EXIT_RUN_FAILED = 1
+#: Bag custom data: JSON {topic: count} of the lockstep topics' messages (a force, an
+#: estimate, a batch and a truth summary per control period) that never reached the
+#: recorder; ``{}`` when none.
+MISSING_KEY = "dcv.missing_messages"
 
 
 def general_custom_data(setup: GeneralSetup) -> dict[str, str]:
@@ -275,14 +280,13 @@ def _run_recorded(
     marker = f"{MARKER_PREFIX}{time.time_ns():020d}_{run.run_id}"
     # the recorder's subscriptions exist from the start (announced with the participant);
     # it writes nothing until the bag exists, after the check for another system
-    # one estimate per control period: every truth_decimation steps, as offline
-    # (a general system: one estimate per step)
-    period_steps = 1 if run.general is not None else run.scenario.period_steps
-    every = max(1, run.scenario.sim.truth_decimation // period_steps)
+    # the estimate of every truth_decimation-th step, as offline (the observer publishes one
+    # per control period; a general system's, one per step)
     closed_loop = run.scenario.sim.mode != "open_loop"
     rec = RecorderNode(
         None,
-        estimate_every=every,
+        estimate_every=run.scenario.sim.truth_decimation,
+        clock=run.clock,
         context=context,
         closed_loop=closed_loop,
         namespace=run.namespace,
@@ -328,8 +332,11 @@ def _run_recorded(
             raise ChildExitError(
                 f"plant_sim stopped at t = {t_end:g} s, before the end t = {run.end_s:g} s"
             )
-        recorder.update_custom_data(completeness_data(True, t_end, run.end_s))
-        return RunOutcome(dict(rec.received), True, t_end, run.end_s, run.run_id)
+        missing = run.shortfall(rec)
+        recorder.update_custom_data(
+            completeness_data(True, t_end, run.end_s) | {MISSING_KEY: json.dumps(missing)}
+        )
+        return RunOutcome(dict(rec.received), True, t_end, run.end_s, run.run_id, missing=missing)
     except SystemRunError as exc:
         if recorder is not None:
             exc.bag_note = (
@@ -454,6 +461,12 @@ def command(argv: Sequence[str] | None = None) -> int:
         return 2
     print(f"dcv-run: recorded {args.out} in {wall:.1f} s wall (run id {outcome.run_id})")
     print(f"received per topic: {json.dumps(outcome.counts)}")
+    for topic, n in outcome.missing.items():
+        print(
+            f"dcv-run: warning: {n} message(s) of {topic} never reached the recorder "
+            f"(bag custom data {MISSING_KEY})",
+            file=sys.stderr,
+        )
     from dcv_control.apps import analyze
 
     analyze_args = [str(args.out)]
