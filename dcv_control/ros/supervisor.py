@@ -435,10 +435,10 @@ class Run:
 
     def _drain(self, executor: Any, rec: RecorderNode) -> None:
         """Spin until the last step's messages are in: the clock at the end and every
-        period's force, estimate, batch and truth summary (a sample lost under load comes again only with its
-        writer's next heartbeat, which can be seconds away), while messages keep arriving
-        (a loaded recorder may lag the plant by seconds); until DRAIN_QUIET_S pass without
-        one, at most 30 s."""
+        period's force, estimate, batch and truth summary (a sample lost under load comes
+        again only with its writer's next heartbeat, which can be seconds away), while
+        messages keep arriving (a loaded recorder may lag the plant by seconds); until
+        DRAIN_QUIET_S pass without one, at most 30 s."""
         end_ns = self.start_ns + wire.seconds_to_ns(self.end_s)
         expected = self._expected()
         start = time.monotonic()
