@@ -34,7 +34,10 @@
       q_X: 1.0                 # damp the crane's own motion
       load_walk: 2.0           # the law's own filter, with a current's load (docs/crane.md)
       load_rate_walk: 0.02     # N/m/s/sqrt(s): a current that strengthens steadily
-      filter_position_std: 0.2 # m: the LBL fix
+      filter_position_std: 0.1 # m: the kalman estimate's b_L^, fixes averaged with the IMU
+      filter_force_std: 1.0e3  # N: the drive applies the law's force (docs/crane.md)
+      force_walk: 100.0        # N/sqrt(s): the other force on the crane barely moves;
+                               # a strengthening current's pull is the load's
     model:
       payload_sign: passive
       added_mass: 1.0          # the design model's cable added mass (Ca = 1)
