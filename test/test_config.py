@@ -131,10 +131,10 @@ def test_core_imports_without_rclpy() -> None:
 
 
 def test_topics_doc_is_generated_from_code() -> None:
-    from dcv_control.io.topics import topics_markdown
+    from dcv_control.io.topics_doc import topics_markdown
 
     committed = (ROOT / "msg_docs" / "topics.md").read_text()
     assert committed.strip() == topics_markdown().strip(), (
         "msg_docs/topics.md is stale: regenerate with "
-        "`python -m dcv_control.io.topics > msg_docs/topics.md`"
+        "`python -m dcv_control.io.topics_doc > msg_docs/topics.md`"
     )

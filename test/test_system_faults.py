@@ -68,6 +68,8 @@ def _start(case: Case, tmp_path: Path) -> None:
     env["TMPDIR"] = str(case.tmpdir)  # where its dcv-run-* directory goes
     cmd = [sys.executable, "-m", "dcv_control.ros.system", "--params", str(PAPER)]
     cmd += ["--params", str(_params(tmp_path, case.duration)), "--out", str(case.bag)]
+    if case.action == "refuse":  # nine systems start at once: discovery can take > 3 s
+        cmd += ["--discovery-wait", "15"]
     case.proc = subprocess.Popen(
         cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
