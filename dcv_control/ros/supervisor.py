@@ -325,10 +325,9 @@ class Run:
         self.plant_node: Any = None
         self.dt = scenario.grid.dt if general is None else general.dt
         self.end_s = round(scenario.sim.duration / self.dt) * self.dt
-        #: /clock of step 0 (ns): ``sim.start_time`` (a general system starts at 0)
         #: step index <-> stamp of the system's nodes (a general system starts at 0)
         self.clock = RunClock(scenario.sim.start_time if general is None else 0.0, self.dt)
-        #: /clock of step 0 (ns)
+        #: /clock of step 0 (ns): ``sim.start_time``
         self.start_ns = wire.seconds_to_ns(self.clock.start_time)
 
     def elapsed_s(self, now_ns: int) -> float:
