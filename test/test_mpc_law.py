@@ -155,3 +155,21 @@ def test_law_refuses_a_horizon_shorter_than_its_step() -> None:
     sc = _scenario(**{"mpc.horizon": 0.2, "mpc.step": 1.0})
     with pytest.raises(LawError, match="mpc.horizon"):
         make_law("mpc", sc.law_context())
+
+
+@pytest.mark.parametrize("goal, integrates", [(-0.5, True), (-2.0, False)])
+def test_the_integral_grows_only_within_its_band(goal: float, integrates: bool) -> None:
+    """mpc.integral_band 1 m: the payload at rest 0.5 m from the set point is integrated
+    (q = calls x period x error), 2 m from it is not (q stays 0: no windup in a transfer);
+    without a band both are."""
+    params = {"controller.payload_setpoint": goal, "initial.z_amplitude": 0.0,
+              "initial.w_amplitude": 0.0}  # fmt: skip
+    for band in (1.0, 0.0):
+        sc = _scenario(**params, **{"mpc.integral_band": band})
+        law = make_law("mpc", sc.law_context())
+        assert isinstance(law, MpcLaw)
+        truth = make_plant(sc).truth  # at rest at b_L = 0: the error is -goal
+        for _ in range(3):
+            law.force(truth)
+        expected = 3 * sc.control_period * -goal if integrates or band == 0.0 else 0.0
+        assert law.q == pytest.approx(expected, rel=1e-12)

@@ -17,6 +17,8 @@
     mpc:
       horizon: 40.0            # s: about half the crane-payload swing period in water
       step: 1.0                # s
+      integral_band: 1.0       # m: the integral grows only within 1 m of the target, so the
+                               # transfer's metres of error do not wind it up (docs/crane.md)
     model:
       payload_sign: passive
       added_mass: 1.0          # the design model's cable added mass (Ca = 1)

@@ -35,6 +35,8 @@
       load_walk: 2.0           # the law's own filter, with a current's load (docs/crane.md)
       load_rate_walk: 0.02     # N/m/s/sqrt(s): a current that strengthens steadily
       filter_position_std: 0.1 # m: the kalman estimate's b_L^, fixes averaged with the IMU
+      filter_payload_velocity_std: 0.2  # m/s: Y^ carries the accelerometer's bias until
+                               # the fixes teach it (1 mg: 0.01 m/s per second); docs/crane.md
       filter_force_std: 1.0e3  # N: the drive applies the law's force (docs/crane.md)
       force_walk: 100.0        # N/sqrt(s): the other force on the crane barely moves;
                                # a strengthening current's pull is the load's

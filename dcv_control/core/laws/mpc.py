@@ -31,12 +31,14 @@ waits until the reference arrives (it would otherwise integrate the lag behind a
 reference). The reference is the law's own state: no clock.
 
 The integral state rejects a steady force on the payload (a current): at rest with
-e_b = 0 only q can hold the force that cancels it. A solve that fails (not "solved") or
-takes longer than ``mpc.time_budget`` of the control period (wall time) is not used: the
-fallback continues the last solution's plan (its rate at this call), or holds the force
-when there is none; both are counted (``diagnostics``: ``mpc_failed``, ``mpc_late``,
-``mpc_fallbacks``, and the solve-time percentiles). No clock: the force depends on the
-estimate, the set point and these states only.
+e_b = 0 only q can hold the force that cancels it. With ``mpc.integral_band`` B > 0 it
+integrates only while |e_b| <= B: a transfer's metres of error do not wind it up.
+A solve that fails (not "solved") or takes longer than ``mpc.time_budget`` of the
+control period (wall time) is not used: the fallback continues the last solution's plan
+(its rate at this call), or holds the force when there is none; both are counted
+(``diagnostics``: ``mpc_failed``, ``mpc_late``, ``mpc_fallbacks``, and the solve-time
+percentiles). No clock: the force depends on the estimate, the set point and these
+states only.
 """
 
 from __future__ import annotations
@@ -209,6 +211,9 @@ class MpcLaw(ControlLaw):
         _spec("mpc.q_b", 1.0, "1/m^2", "mpc: weight on (b_L - b_set)^2", (0.0, 1e12)),
         _spec("mpc.q_i", 1.0e-4, "1/(m s)^2", "mpc: weight on the integral of b_L - b_set, "
               "squared (the integral action)", (0.0, 1e12)),
+        _spec("mpc.integral_band", 0.0, "m", "mpc: the integral of b_L - b_set grows only "
+              "while abs(b_L - b_set) is within this band (conditional integration, against "
+              "windup in a transfer); 0 = always", (0.0, 1e6)),
         _spec("mpc.q_X", 0.0, "s^2/m^2", "mpc: weight on the crane's speed squared (damps "
               "the crane's motion)", (0.0, 1e12)),
         _spec("mpc.r_v", 0.05, "-", "mpc: weight on (force rate / 1 MN/s)^2", (1e-12, 1e12)),
@@ -263,6 +268,7 @@ class MpcLaw(ControlLaw):
         self._period = float(context.period)
         self._reference_step = v("mpc.setpoint_rate") * self._period
         self._reference_lag = v("mpc.setpoint_lag") if self._reference_step > 0.0 else 0.0
+        self._integral_band = v("mpc.integral_band") or math.inf
         self.solve_every = int(v("mpc.solve_every"))
         if self.solve_every < 1:
             raise LawError(f"parameter mpc.solve_every = {self.solve_every} must be >= 1")
@@ -337,7 +343,9 @@ class MpcLaw(ControlLaw):
         self.U = self.U + rate * self._period
         self._sent += self.U
         self._sent_n += 1
-        if self.setpoint == self.goal:  # no integral of the lag behind a moving reference
+        if self.setpoint == self.goal and abs(error) <= self._integral_band:
+            # no integral of the lag behind a moving reference, nor of a transient's
+            # error outside the band (anti-windup: the state's, not a clock's)
             self.q += self._period * error
         self.b0 += self._period * float(est.X)
         return self.U
