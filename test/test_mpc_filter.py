@@ -112,3 +112,24 @@ def test_a_payload_estimate_stated_unsure_is_read_as_such() -> None:
         f.step(0.0, np.array([0.0, 0.0, 1.0]), 1.0, variance)
         moved.append(abs(f.s[-3]))
     assert moved[1] < 0.05 * moved[0]
+
+
+def test_a_rate_stated_unknown_at_the_start_is_learnt_sooner() -> None:
+    """mpc.filter_rate_std: on its own model with a load growing at 0.3 N/m/s from the
+    first call, the filter started with g's std widened by 0.3 N/m/s is nearer the rate
+    after 30 s than the one started from the steady state alone; both start at g^ = 0."""
+    _, m = _model()
+    errors = []
+    for rate_std in (0.0, 0.3):
+        f = LoadFilter(m, 0.1, (0.5, 0.01, 1.0e4), 1.0e5, (0.02, 0.05, 0.1), rate_std)
+        rng = np.random.default_rng(5)
+        truth = np.zeros(m.modes + 3)
+        truth[-2] = 0.3
+        f.start(np.zeros(m.modes), 0.0)
+        assert f.s[-2] == 0.0 and f.P[-2, -2] >= rate_std**2
+        for _ in range(300):
+            truth = f.F @ truth
+            y = f.H @ truth + rng.normal(0.0, [0.02, 0.05, 0.1, 0.1])
+            f.step(0.0, y[:3], y[3])
+        errors.append(abs(f.s[-2] - 0.3))
+    assert errors[1] < 0.5 * errors[0]

@@ -231,6 +231,9 @@ class MpcLaw(ControlLaw):
               "of the load's rate", (0.0, 1e6)),
         _spec("mpc.force_walk", 1.0e4, "N/sqrt(s)", "mpc filter: random-walk density of a "
               "force on the crane besides the law's", (1e-9, 1e9)),
+        _spec("mpc.filter_rate_std", 0.0, "N/m/s", "mpc filter: std of the load's rate at "
+              "the first call, beyond the steady state's (a current may already be "
+              "changing)", (0.0, 1e6)),
         _spec("mpc.filter_force_std", 1.0e5, "N", "mpc filter: std of the force error over "
               "an outer period", (1e-6, 1e9)),
         _spec("mpc.filter_velocity_std", 0.02, "m/s", "mpc filter: std of X^",
@@ -282,7 +285,7 @@ class MpcLaw(ControlLaw):
                 (v("mpc.load_walk"), v("mpc.load_rate_walk"), v("mpc.force_walk")),
                 v("mpc.filter_force_std"),
                 (v("mpc.filter_velocity_std"), v("mpc.filter_payload_velocity_std"),
-                 v("mpc.filter_position_std")),
+                 v("mpc.filter_position_std")), v("mpc.filter_rate_std"),
             )  # fmt: skip
         self.reset()
 

@@ -88,10 +88,13 @@ class LoadFilter:
         (N/m/s/sqrt(s)) and of f (N/sqrt(s)); d's > 0.
     force_std : the force error's std over a period (N).
     stds : the measurement stds of X^ (m/s), Y^ (m/s) and e_b^ (m).
+    rate_std : the std of the load's rate g at the start (N/m/s), added to the steady
+        state's: at the first call the law does not know whether the current is changing.
     """
 
     def __init__(self, model: ReducedModel, period: float, walks: tuple[float, float, float],
-                 force_std: float, stds: tuple[float, float, float]) -> None:  # fmt: skip
+                 force_std: float, stds: tuple[float, float, float],
+                 rate_std: float = 0.0) -> None:  # fmt: skip
         import scipy.linalg
 
         r = model.modes
@@ -117,14 +120,16 @@ class LoadFilter:
         #: The steady-state gain, and the covariance after a correction with it: the start.
         self.K = P @ H.T @ np.linalg.inv(S)
         self._P0 = P - self.K @ S @ self.K.T
+        self._P0[r + 1, r + 1] += rate_std**2
         self.Q, self.R = Q, R
         self.P = self._P0.copy()
         self.s = np.zeros(r + 3)
         self._D0 = 0.0
 
     def start(self, xi: FloatArray, relative: float) -> None:
-        """Start from the modal state ``xi``, no load and no other force; ``relative`` is
-        b_L^ - b0 (m) then, the origin of the deflection D."""
+        """Start from the modal state ``xi``, no load and no other force (the steady-state
+        covariance, g's widened by ``rate_std``); ``relative`` is b_L^ - b0 (m) then, the
+        origin of the deflection D."""
         self.s = np.concatenate([xi, [0.0, 0.0, 0.0]])
         self.P = self._P0.copy()
         self._D0 = float(self.H[3] @ self.s) - float(relative)
