@@ -29,8 +29,10 @@ on Y^, ``mpc.filter_position_std`` on e_b^ and D; when the estimate states a lar
 variance of b_L^ (the ``kalman`` estimator's ``b_L_variance``: before its first fixes), the
 payload's three measurements are widened to it (Y^ in the same ratio), so an estimator's
 start is not read as a load. The covariance is carried from step to step, starting from
-the steady state of the nominal noise (the discrete Riccati equation, solved once): a
-step costs O(r^3) with r + 3 states, once per outer period.
+the steady state of the nominal noise (the discrete Riccati equation, solved once), the
+load rate's variance widened by ``mpc.filter_rate_std`` squared (at the first call a
+current may already be changing): a step costs O(r^3) with r + 3 states, once per outer
+period.
 
 The model is linear, so the filter tracks changes from the operating point the law starts
 at: a load present at the first call (a settled payload in a current, the cable already
