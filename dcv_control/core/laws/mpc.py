@@ -285,7 +285,8 @@ class MpcLaw(ControlLaw):
                 (v("mpc.load_walk"), v("mpc.load_rate_walk"), v("mpc.force_walk")),
                 v("mpc.filter_force_std"),
                 (v("mpc.filter_velocity_std"), v("mpc.filter_payload_velocity_std"),
-                 v("mpc.filter_position_std")), v("mpc.filter_rate_std"),
+                 v("mpc.filter_position_std")),
+                rate_std=v("mpc.filter_rate_std"),
             )  # fmt: skip
         self.reset()
 
