@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from dcv_control.core.config import scenario_from_params
-from dcv_control.core.laws.mpc_filter import LoadFilter, period_map
+from dcv_control.core.laws.mpc_filter import LoadFilter, cable_prior, period_map
 from dcv_control.core.laws.mpc_model import load_response, reduced_model
 
 WATER = {"model.payload_sign": "passive", "model.added_mass": 1.0,
@@ -132,4 +132,50 @@ def test_a_rate_stated_unknown_at_the_start_is_learnt_sooner() -> None:
             y = f.H @ truth + rng.normal(0.0, [0.02, 0.05, 0.1, 0.1])
             f.step(0.0, y[:3], y[3])
         errors.append(abs(f.s[-2] - 0.3))
+    assert errors[1] < 0.5 * errors[0]
+
+
+def test_the_cable_prior_is_a_covariance_scaled_by_its_std() -> None:
+    """mpc.filter_cable_std: the start's prior P S P^T is symmetric, positive
+    semi-definite, grows as std^2, and the stated Var b_L^ adds var p_e p_e^T (p_e: xi's
+    response to e_b); with std 0 the start is the steady state's."""
+    _, m = _model()
+    one, two = cable_prior(m, 1.0), cable_prior(m, 2.0)
+    np.testing.assert_allclose(one, one.T, atol=1e-12 * np.abs(one).max())
+    assert np.linalg.eigvalsh(0.5 * (one + one.T)).min() > -1e-9 * np.abs(one).max()
+    np.testing.assert_allclose(two, 4.0 * one, rtol=1e-12)
+    plain = LoadFilter(m, 0.1, (0.5, 0.01, 1.0e4), 1.0e5, (0.02, 0.05, 0.1))
+    wide = LoadFilter(m, 0.1, (0.5, 0.01, 1.0e4), 1.0e5, (0.02, 0.05, 0.1), cable_std=1.0)
+    plain.start(np.zeros(m.modes), 0.0, 0.5)
+    wide.start(np.zeros(m.modes), 0.0, 0.5)
+    r, e = m.modes, m.P[:, -1]
+    np.testing.assert_allclose(wide.P[:r, :r] - plain.P[:r, :r], one + 0.5 * np.outer(e, e),
+                               rtol=1e-9, atol=1e-12 * np.abs(one).max())  # fmt: skip
+    assert np.array_equal(plain.P, plain._P0)
+
+
+def test_a_swing_stated_unknown_at_the_start_is_learnt_sooner() -> None:
+    """mpc.filter_cable_std: on its own model, the cable swinging at the first call
+    (z = 2 sin(pi x), w = 2 cos(pi x) m/s, projected on the kept modes) and both filters
+    started from rest, the one whose start states a 2 m/s swing predicts the payload's
+    position nearer the truth over 10-40 s."""
+    _, m = _model()
+    n1 = m.n_cells + 1
+    x = np.linspace(0.0, 1.0, n1)
+    swing = np.concatenate([[0.0, 0.0], 2.0 * np.sin(np.pi * x), 2.0 * np.cos(np.pi * x), [0.0]])
+    errors = []
+    for cable_std in (0.0, 2.0):
+        f = LoadFilter(m, 0.1, (0.5, 0.01, 1.0e4), 1.0e5, (0.02, 0.05, 0.1),
+                       cable_std=cable_std)  # fmt: skip
+        rng = np.random.default_rng(7)
+        truth = np.concatenate([m.P @ swing, [0.0, 0.0, 0.0]])
+        f.start(np.zeros(m.modes), 0.0)
+        worst = 0.0
+        for k in range(400):
+            truth = f.F @ truth
+            y = f.H @ truth + rng.normal(0.0, [0.02, 0.05, 0.1, 0.1])
+            f.step(0.0, y[:3], y[3])
+            if k >= 100:
+                worst = max(worst, abs(float(f.H[2] @ (f.s - truth))))
+        errors.append(worst)
     assert errors[1] < 0.5 * errors[0]

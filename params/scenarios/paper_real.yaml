@@ -8,7 +8,7 @@
   ros__parameters:
     sim:
       plant: moordyn
-      sensors: position_fix
+      sensors: position_fix,crane_state  # the fix and the crane drive's own readings
       duration: 120.0
     observer:
       estimator: kalman
@@ -19,11 +19,16 @@
       step: 1.0                # s
       integral_band: 1.0       # m: the integral grows only within 1 m of the target, so the
                                # transfer's metres of error do not wind it up (docs/crane.md)
+      load_walk: 1.0e-6        # the law's own filter (docs/crane.md), no current: its load
+      force_walk: 1.0          # and the other force on the crane barely move
+      filter_cable_std: 1.0    # m/s: the cable's swing at the first call is unknown
+      filter_force_std: 1.0e3  # N: the drive applies the law's force
     model:
       payload_sign: passive
       added_mass: 1.0          # the design model's cable added mass (Ca = 1)
       payload_added_mass: 1.0  # the design model's payload added mass (Ca = 1)
-      drag_speed: 0.5          # the design model's drag, linearised about 0.5 m/s (docs/crane.md)
+      drag_speed: 0.2          # the design model's drag, linearised about 0.2 m/s: the
+                               # payload's and cable's speed in still water (docs/crane.md)
     disturbance:
       enabled: false           # the paper's disturbance; the current is MoorDyn's own
     hydro:                     # the plant's: Ca = 1, Morison drag (the defaults, stated)

@@ -234,6 +234,10 @@ class MpcLaw(ControlLaw):
         _spec("mpc.filter_rate_std", 0.0, "N/m/s", "mpc filter: std of the load's rate at "
               "the first call, beyond the steady state's (a current may already be "
               "changing)", (0.0, 1e6)),
+        _spec("mpc.filter_cable_std", 0.0, "m/s", "mpc filter: std of X, Y and the cable's "
+              "z and w at the first call, beyond the steady state's (a swing the estimate "
+              "has not rebuilt; e_b then takes the estimate's stated variance); 0 = the "
+              "filter trusts the estimate it starts from", (0.0, 1e3)),
         _spec("mpc.filter_force_std", 1.0e5, "N", "mpc filter: std of the force error over "
               "an outer period", (1e-6, 1e9)),
         _spec("mpc.filter_velocity_std", 0.02, "m/s", "mpc filter: std of X^",
@@ -286,7 +290,7 @@ class MpcLaw(ControlLaw):
                 v("mpc.filter_force_std"),
                 (v("mpc.filter_velocity_std"), v("mpc.filter_payload_velocity_std"),
                  v("mpc.filter_position_std")),
-                rate_std=v("mpc.filter_rate_std"),
+                rate_std=v("mpc.filter_rate_std"), cable_std=v("mpc.filter_cable_std"),
             )  # fmt: skip
         self.reset()
 
@@ -319,13 +323,13 @@ class MpcLaw(ControlLaw):
                     self._home = b0
                 self.b0 = b0 - self._home
             relative = error + self.setpoint - self.b0  # b_L^ - b0
+            variance = float(getattr(est, "b_L_variance", math.nan))
             if self._filtering:
                 y = np.array([float(est.X), float(est.Y), error])
-                variance = float(getattr(est, "b_L_variance", math.nan))
                 s = self.filter.step(self._sent / max(self._sent_n, 1), y, relative, variance)
                 xi, (load, rate, force) = s[:-3], s[-3:]
             else:
-                self.filter.start(xi, relative)
+                self.filter.start(xi, relative, variance)
                 self._filtering = True
             self._sent, self._sent_n = 0.0, 0
         return np.concatenate([xi, [self.U, self.b0, self.q, load, force, rate]])

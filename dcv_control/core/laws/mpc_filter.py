@@ -31,7 +31,14 @@ payload's three measurements are widened to it (Y^ in the same ratio), so an est
 start is not read as a load. The covariance is carried from step to step, starting from
 the steady state of the nominal noise (the discrete Riccati equation, solved once), the
 load rate's variance widened by ``mpc.filter_rate_std`` squared (at the first call a
-current may already be changing): a step costs O(r^3) with r + 3 states, once per outer
+current may already be changing) and, with ``mpc.filter_cable_std`` s > 0, the modal state's
+widened by P S P^T: S the covariance of the coarse state's velocities X, Y and the nodes'
+Riemann variables z, w (m/s), std s, the nodes correlated along the cable as
+exp(-((x - x') / (CABLE_PRIOR_LENGTH L))^2), and of e_b by the estimate's stated variance
+of b_L^ then; for a first call at which the motion is unknown (the paper's initial data:
+the estimators start from rest, the cable and payload do not). Without it the filter
+trusts the estimate's projection it starts from, and a swing the estimate has not rebuilt
+is learnt only through the model's slow modes. A step costs O(r^3) with r + 3 states, once per outer
 period.
 
 The model is linear, so the filter tracks changes from the operating point the law starts
@@ -49,7 +56,10 @@ from dcv_control.core.estimate import FloatArray
 from dcv_control.core.laws.base import LawError
 from dcv_control.core.laws.mpc_model import ReducedModel
 
-__all__ = ["LoadFilter", "period_map"]
+__all__ = ["CABLE_PRIOR_LENGTH", "LoadFilter", "cable_prior", "period_map"]
+
+#: The correlation length of the cable prior (a fraction of the cable): a smooth swing.
+CABLE_PRIOR_LENGTH = 0.25
 
 
 def period_map(
@@ -79,6 +89,21 @@ def period_map(
     return E[:r, :r], E[:r, r], E[:r, r + 1], E[:r, r + 2]
 
 
+def cable_prior(model: ReducedModel, std: float, position_variance: float = 0.0) -> FloatArray:
+    """(r, r) the modal covariance P S P^T of a motion of ``std`` (m/s) on the crane's and
+    payload's velocities X, Y and the coarse nodes' z and w, correlated along the cable,
+    and of ``position_variance`` (m^2) on e_b (module docstring)."""
+    n1 = model.n_cells + 1
+    x = np.linspace(0.0, 1.0, n1)
+    corr = std**2 * np.exp(-np.square((x[:, None] - x[None, :]) / CABLE_PRIOR_LENGTH))
+    S = np.zeros((2 * n1 + 3, 2 * n1 + 3))
+    S[0, 0] = S[1, 1] = std**2
+    S[-1, -1] = position_variance
+    S[2 : 2 + n1, 2 : 2 + n1] = corr
+    S[2 + n1 : 2 + 2 * n1, 2 + n1 : 2 + 2 * n1] = corr
+    return np.asarray(model.P @ S @ model.P.T, dtype=np.float64)
+
+
 class LoadFilter:
     """The steady-state Kalman filter of the module docstring.
 
@@ -92,11 +117,13 @@ class LoadFilter:
     stds : the measurement stds of X^ (m/s), Y^ (m/s) and e_b^ (m).
     rate_std : the std of the load's rate g at the start (N/m/s), added to the steady
         state's: at the first call the law does not know whether the current is changing.
+    cable_std : the std of X, Y and the cable's z and w at the start (m/s), added to the
+        steady state's as :func:`cable_prior`: at the first call the motion may be unknown.
     """
 
     def __init__(self, model: ReducedModel, period: float, walks: tuple[float, float, float],
                  force_std: float, stds: tuple[float, float, float],
-                 rate_std: float = 0.0) -> None:  # fmt: skip
+                 rate_std: float = 0.0, cable_std: float = 0.0) -> None:  # fmt: skip
         import scipy.linalg
 
         r = model.modes
@@ -123,17 +150,26 @@ class LoadFilter:
         self.K = P @ H.T @ np.linalg.inv(S)
         self._P0 = P - self.K @ S @ self.K.T
         self._P0[r + 1, r + 1] += rate_std**2
+        if cable_std > 0.0:
+            self._P0[:r, :r] += cable_prior(model, cable_std)
+        #: xi's response to e_b, for the start's prior on e_b (with cable_std > 0 only)
+        self._e_column = model.P[:, -1].copy() if cable_std > 0.0 else None
         self.Q, self.R = Q, R
         self.P = self._P0.copy()
         self.s = np.zeros(r + 3)
         self._D0 = 0.0
 
-    def start(self, xi: FloatArray, relative: float) -> None:
+    def start(self, xi: FloatArray, relative: float, variance: float = math.nan) -> None:
         """Start from the modal state ``xi``, no load and no other force (the steady-state
-        covariance, g's widened by ``rate_std``); ``relative`` is b_L^ - b0 (m) then, the
-        origin of the deflection D."""
+        covariance, g's widened by ``rate_std`` and xi's by ``cable_std``); ``relative`` is
+        b_L^ - b0 (m) then, the origin of the deflection D. With ``cable_std`` > 0, the
+        estimate's stated Var b_L^ ``variance`` (m^2) widens e_b's too."""
         self.s = np.concatenate([xi, [0.0, 0.0, 0.0]])
         self.P = self._P0.copy()
+        e = self._e_column
+        if e is not None and math.isfinite(variance) and variance > 0.0:
+            r = e.size
+            self.P[:r, :r] += variance * np.outer(e, e)
         self._D0 = float(self.H[3] @ self.s) - float(relative)
 
     def shift(self, dxi: FloatArray) -> None:
