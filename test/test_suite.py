@@ -44,7 +44,7 @@ def test_scenario_file_is_usable_alone_and_holds_its_sensor_preset(name: str) ->
     preset = _sensor_preset("ideal" if name == "paper_ideal" else "tactical_lbl")
     sensors = preset.pop("sim.sensors")
     assert {k: values[k] for k in preset} == preset
-    # the preset's sensors; the current scenarios add the crane's own readings
+    # the preset's sensors; the realistic scenarios add the crane's own readings
     assert set(str(sensors).split(",")) <= set(str(values["sim.sensors"]).split(","))
     assert sc.disturbance.enabled is False
     if name == "paper_ideal":
