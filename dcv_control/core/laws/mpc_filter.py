@@ -38,8 +38,8 @@ exp(-((x - x') / (CABLE_PRIOR_LENGTH L))^2), and of e_b by the estimate's stated
 of b_L^ then; for a first call at which the motion is unknown (the paper's initial data:
 the estimators start from rest, the cable and payload do not). Without it the filter
 trusts the estimate's projection it starts from, and a swing the estimate has not rebuilt
-is learnt only through the model's slow modes. A step costs O(r^3) with r + 3 states, once per outer
-period.
+is learnt only through the model's slow modes. A step costs O(r^3) with r + 3 states,
+once per outer period.
 
 The model is linear, so the filter tracks changes from the operating point the law starts
 at: a load present at the first call (a settled payload in a current, the cable already
@@ -89,16 +89,15 @@ def period_map(
     return E[:r, :r], E[:r, r], E[:r, r + 1], E[:r, r + 2]
 
 
-def cable_prior(model: ReducedModel, std: float, position_variance: float = 0.0) -> FloatArray:
+def cable_prior(model: ReducedModel, std: float) -> FloatArray:
     """(r, r) the modal covariance P S P^T of a motion of ``std`` (m/s) on the crane's and
-    payload's velocities X, Y and the coarse nodes' z and w, correlated along the cable,
-    and of ``position_variance`` (m^2) on e_b (module docstring)."""
+    payload's velocities X, Y and the coarse nodes' z and w, correlated along the cable
+    (module docstring)."""
     n1 = model.n_cells + 1
     x = np.linspace(0.0, 1.0, n1)
     corr = std**2 * np.exp(-np.square((x[:, None] - x[None, :]) / CABLE_PRIOR_LENGTH))
     S = np.zeros((2 * n1 + 3, 2 * n1 + 3))
     S[0, 0] = S[1, 1] = std**2
-    S[-1, -1] = position_variance
     S[2 : 2 + n1, 2 : 2 + n1] = corr
     S[2 + n1 : 2 + 2 * n1, 2 + n1 : 2 + 2 * n1] = corr
     return np.asarray(model.P @ S @ model.P.T, dtype=np.float64)
