@@ -166,3 +166,21 @@ def test_frontier_scenario_is_the_design_model_shifted_to_its_target() -> None:
     hold = suite.frontier_figures(SUITE["current_hold"], linear)
     assert hold == {"abs_b_L_20s_m": 0.0, "max_abs_from_0s_m": 0.0, "settle_2.5m_s": 0.0,
                     "settle_0.5m_s": 0.0, "horizon_s": 120.0}  # fmt: skip
+
+
+def test_the_local_cluster_keeps_a_busy_worker() -> None:
+    """The suite's own LocalCluster has no worker time-to-live: a frontier's LP holds the
+    GIL for minutes, and a worker that sends no heartbeat meanwhile is not restarted."""
+    from dask.distributed import Client
+
+    from dcv_control.apps.suite import _scheduler
+
+    with _scheduler(None, 1) as address:
+        client = Client(address)  # type: ignore[no-untyped-call]
+        try:
+            ttl = client.run_on_scheduler(  # type: ignore[no-untyped-call]
+                lambda dask_scheduler: dask_scheduler.worker_ttl
+            )
+        finally:
+            client.close()  # type: ignore[no-untyped-call]
+    assert ttl is None

@@ -255,11 +255,17 @@ def _scheduler(scheduler: str | None, workers: int) -> Iterator[str]:
         return
     if workers < 1:
         raise SuiteError(f"--workers = {workers} must be >= 1")
+    import dask
     from dask.distributed import LocalCluster
 
-    cluster = LocalCluster(  # type: ignore[no-untyped-call]
-        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
-    )
+    # A frontier's LP (HiGHS, through scipy) holds the GIL for the whole solve, minutes on
+    # a busy machine: its worker sends no heartbeat meanwhile, and the scheduler's default
+    # time-to-live would restart the worker and run the task again, forever. The cluster
+    # is this process's own, so its workers are not presumed dead for being busy.
+    with dask.config.set({"distributed.scheduler.worker-ttl": None}):
+        cluster = LocalCluster(  # type: ignore[no-untyped-call]
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+        )
     try:
         yield str(cluster.scheduler_address)
     finally:
