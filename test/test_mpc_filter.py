@@ -29,6 +29,21 @@ def _augmented(A: np.ndarray, B: np.ndarray, Bd: np.ndarray, Bg: np.ndarray) -> 
     return M
 
 
+def _filter(m: Any, **start: float) -> LoadFilter:
+    """The filter of these tests: a 0.1 s period, the load walks of the current
+    scenarios' order, ``start``: ``rate_std``, ``cable_std``."""
+    return LoadFilter(m, 0.1, (0.5, 0.01, 1.0e4), 1.0e5, (0.02, 0.05, 0.1), **start)
+
+
+def _observed_step(f: LoadFilter, truth: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Advance ``truth`` one period on the filter's own model (no force) and correct the
+    filter with its measurements plus white noise of the filter's stds."""
+    truth = f.F @ truth
+    y = f.H @ truth + rng.normal(0.0, [0.02, 0.05, 0.1, 0.1])
+    f.step(0.0, y[:3], y[3])
+    return truth
+
+
 def test_period_map_is_the_coarse_step_and_composes() -> None:
     _, m = _model()
     A, B, Bd, _ = period_map(m, m.coarse_dt)
@@ -65,7 +80,7 @@ def test_filter_is_stable_and_recovers_a_constant_load() -> None:
     (the eigenvalues of F - K H F lie inside the unit circle) and d^ reaches the load, the
     crane's other force f^ staying near 0 (means over the last 300 s of 600 s)."""
     _, m = _model()
-    f = LoadFilter(m, 0.1, (0.5, 0.01, 1.0e4), 1.0e5, (0.02, 0.05, 0.1))
+    f = _filter(m)
     assert np.max(np.abs(np.linalg.eigvals(f.F - f.K @ f.H @ f.F))) < 1.0
     rng = np.random.default_rng(3)
     truth = np.zeros(m.modes + 3)
@@ -74,9 +89,7 @@ def test_filter_is_stable_and_recovers_a_constant_load() -> None:
     loads: list[float] = []
     forces: list[float] = []
     for _ in range(6000):
-        truth = f.F @ truth
-        y = f.H @ truth + rng.normal(0.0, [0.02, 0.05, 0.1, 0.1])
-        f.step(0.0, y[:3], y[3])
+        truth = _observed_step(f, truth, rng)
         loads.append(f.s[-3])
         forces.append(f.s[-1])
     late = slice(3000, None)  # the last 300 s
@@ -107,7 +120,7 @@ def test_a_payload_estimate_stated_unsure_is_read_as_such() -> None:
     _, m = _model()
     moved = []
     for variance in (0.01, 1.0):
-        f = LoadFilter(m, 0.1, (0.5, 0.01, 1.0e4), 1.0e5, (0.02, 0.05, 0.1))
+        f = _filter(m)
         f.start(np.zeros(m.modes), 0.0)
         f.step(0.0, np.array([0.0, 0.0, 1.0]), 1.0, variance)
         moved.append(abs(f.s[-3]))
@@ -121,16 +134,14 @@ def test_a_rate_stated_unknown_at_the_start_is_learnt_sooner() -> None:
     _, m = _model()
     errors = []
     for rate_std in (0.0, 0.3):
-        f = LoadFilter(m, 0.1, (0.5, 0.01, 1.0e4), 1.0e5, (0.02, 0.05, 0.1), rate_std)
+        f = _filter(m, rate_std=rate_std)
         rng = np.random.default_rng(5)
         truth = np.zeros(m.modes + 3)
         truth[-2] = 0.3
         f.start(np.zeros(m.modes), 0.0)
         assert f.s[-2] == 0.0 and f.P[-2, -2] >= rate_std**2
         for _ in range(300):
-            truth = f.F @ truth
-            y = f.H @ truth + rng.normal(0.0, [0.02, 0.05, 0.1, 0.1])
-            f.step(0.0, y[:3], y[3])
+            truth = _observed_step(f, truth, rng)
         errors.append(abs(f.s[-2] - 0.3))
     assert errors[1] < 0.5 * errors[0]
 
@@ -144,8 +155,8 @@ def test_the_cable_prior_is_a_covariance_scaled_by_its_std() -> None:
     np.testing.assert_allclose(one, one.T, atol=1e-12 * np.abs(one).max())
     assert np.linalg.eigvalsh(0.5 * (one + one.T)).min() > -1e-9 * np.abs(one).max()
     np.testing.assert_allclose(two, 4.0 * one, rtol=1e-12)
-    plain = LoadFilter(m, 0.1, (0.5, 0.01, 1.0e4), 1.0e5, (0.02, 0.05, 0.1))
-    wide = LoadFilter(m, 0.1, (0.5, 0.01, 1.0e4), 1.0e5, (0.02, 0.05, 0.1), cable_std=1.0)
+    plain = _filter(m)
+    wide = _filter(m, cable_std=1.0)
     plain.start(np.zeros(m.modes), 0.0, 0.5)
     wide.start(np.zeros(m.modes), 0.0, 0.5)
     r, e = m.modes, m.P[:, -1]
@@ -165,16 +176,13 @@ def test_a_swing_stated_unknown_at_the_start_is_learnt_sooner() -> None:
     swing = np.concatenate([[0.0, 0.0], 2.0 * np.sin(np.pi * x), 2.0 * np.cos(np.pi * x), [0.0]])
     errors = []
     for cable_std in (0.0, 2.0):
-        f = LoadFilter(m, 0.1, (0.5, 0.01, 1.0e4), 1.0e5, (0.02, 0.05, 0.1),
-                       cable_std=cable_std)  # fmt: skip
+        f = _filter(m, cable_std=cable_std)
         rng = np.random.default_rng(7)
         truth = np.concatenate([m.P @ swing, [0.0, 0.0, 0.0]])
         f.start(np.zeros(m.modes), 0.0)
         worst = 0.0
         for k in range(400):
-            truth = f.F @ truth
-            y = f.H @ truth + rng.normal(0.0, [0.02, 0.05, 0.1, 0.1])
-            f.step(0.0, y[:3], y[3])
+            truth = _observed_step(f, truth, rng)
             if k >= 100:
                 worst = max(worst, abs(float(f.H[2] @ (f.s - truth))))
         errors.append(worst)
