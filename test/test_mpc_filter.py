@@ -187,3 +187,30 @@ def test_a_swing_stated_unknown_at_the_start_is_learnt_sooner() -> None:
                 worst = max(worst, abs(float(f.H[2] @ (f.s - truth))))
         errors.append(worst)
     assert errors[1] < 0.5 * errors[0]
+
+
+def test_the_load_starts_known_and_an_early_drift_is_not_read_as_one() -> None:
+    """d is the change of the load since the first call: the start's covariance has d's
+    row and column zero. A payload estimate drifting 0.4 m over 7 s (the truth at rest;
+    stated with a 0.3 m std, an accelerometer bias being learnt) moves d^ less than half
+    as far as from the steady-state covariance, in which d is as uncertain as ever."""
+    _, m = _model()
+    r = m.modes
+    steady = _filter(m)
+    steady.start(np.zeros(r), 0.0)
+    for _ in range(3000):  # the covariance converges to the steady state's
+        steady.step(0.0, np.zeros(3), 0.0)
+    assert steady.P[r, r] > 1.0
+    moved = []
+    for P in (None, steady.P.copy()):
+        f = _filter(m)
+        f.start(np.zeros(r), 0.0)
+        if P is None:
+            assert not np.any(f.P[r]) and not np.any(f.P[:, r])
+        else:
+            f.P = P
+        for k in range(70):
+            drift = 0.4 * (k + 1) / 70
+            f.step(0.0, np.array([0.0, 0.0, drift]), drift, 0.09)
+        moved.append(abs(f.s[r]))
+    assert moved[0] < 0.5 * moved[1]

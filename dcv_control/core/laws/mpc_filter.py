@@ -29,11 +29,14 @@ on Y^, ``mpc.filter_position_std`` on e_b^ and D; when the estimate states a lar
 variance of b_L^ (the ``kalman`` estimator's ``b_L_variance``: before its first fixes), the
 payload's three measurements are widened to it (Y^ in the same ratio), so an estimator's
 start is not read as a load. The covariance is carried from step to step, starting from
-the steady state of the nominal noise (the discrete Riccati equation, solved once), the
-load rate's variance widened by ``mpc.filter_rate_std`` squared (at the first call a
-current may already be changing) and, with ``mpc.filter_cable_std`` s > 0, the modal state's
-widened by P S P^T: S the covariance of the coarse state's velocities X, Y and the nodes'
-Riemann variables z, w (m/s), std s, the nodes correlated along the cable as
+the steady state of the nominal noise (the discrete Riccati equation, solved once) with
+the load's row and column zeroed (d is the change since the first call: zero then, and
+known; with the steady state's variance the filter would read an estimator's early drift,
+its accelerometer bias not yet learnt, as a load), the load rate's variance widened by
+``mpc.filter_rate_std`` squared (at the first call a current may already be changing)
+and, with ``mpc.filter_cable_std`` s > 0, the modal state's widened by P S P^T: S the
+covariance of the coarse state's velocities X, Y and the nodes' Riemann variables z, w
+(m/s), std s, the nodes correlated along the cable as
 exp(-((x - x') / (CABLE_PRIOR_LENGTH L))^2), and of e_b by the estimate's stated variance
 of b_L^ then; for a first call at which the motion is unknown (the paper's initial data:
 the estimators start from rest, the cable and payload do not). Without it the filter
@@ -148,6 +151,7 @@ class LoadFilter:
         #: The steady-state gain, and the covariance after a correction with it: the start.
         self.K = P @ H.T @ np.linalg.inv(S)
         self._P0 = P - self.K @ S @ self.K.T
+        self._P0[r, :] = self._P0[:, r] = 0.0  # d is the change since the first call
         self._P0[r + 1, r + 1] += rate_std**2
         if cable_std > 0.0:
             self._P0[:r, :r] += cable_prior(model, cable_std)
@@ -160,9 +164,10 @@ class LoadFilter:
 
     def start(self, xi: FloatArray, relative: float, variance: float = math.nan) -> None:
         """Start from the modal state ``xi``, no load and no other force (the steady-state
-        covariance, g's widened by ``rate_std`` and xi's by ``cable_std``); ``relative`` is
-        b_L^ - b0 (m) then, the origin of the deflection D. With ``cable_std`` > 0, the
-        estimate's stated Var b_L^ ``variance`` (m^2) widens e_b's too."""
+        covariance with d known, g's widened by ``rate_std`` and xi's by ``cable_std``);
+        ``relative`` is b_L^ - b0 (m) then, the origin of the deflection D. With
+        ``cable_std`` > 0, the estimate's stated Var b_L^ ``variance`` (m^2) widens e_b's
+        too."""
         self.s = np.concatenate([xi, [0.0, 0.0, 0.0]])
         self.P = self._P0.copy()
         e = self._e_column
