@@ -29,9 +29,9 @@ def _augmented(A: np.ndarray, B: np.ndarray, Bd: np.ndarray, Bg: np.ndarray) -> 
     return M
 
 
-def _filter(m: Any, **start: float) -> LoadFilter:
+def _filter(m: Any, **start: Any) -> LoadFilter:
     """The filter of these tests: a 0.1 s period, the load walks of the current
-    scenarios' order, ``start``: ``rate_std``, ``cable_std``."""
+    scenarios' order, ``start``: ``rate_std``, ``cable_std``, ``load_known``."""
     return LoadFilter(m, 0.1, (0.5, 0.01, 1.0e4), 1.0e5, (0.02, 0.05, 0.1), **start)
 
 
@@ -190,10 +190,11 @@ def test_a_swing_stated_unknown_at_the_start_is_learnt_sooner() -> None:
 
 
 def test_the_load_starts_known_and_an_early_drift_is_not_read_as_one() -> None:
-    """d is the change of the load since the first call: the start's covariance has d's
-    row and column zero. A payload estimate drifting 0.4 m over 7 s (the truth at rest;
-    stated with a 0.3 m std, an accelerometer bias being learnt) moves d^ less than half
-    as far as from the steady-state covariance, in which d is as uncertain as ever."""
+    """mpc.filter_load_known: d is the change of the load since the first call, so the
+    start's covariance has d's row and column zero. A payload estimate drifting 0.4 m
+    over 7 s (the truth at rest; stated with a 0.3 m std, an accelerometer bias being
+    learnt) moves d^ less than half as far as from the steady-state covariance, in which
+    d is as uncertain as ever."""
     _, m = _model()
     r = m.modes
     steady = _filter(m)
@@ -203,7 +204,7 @@ def test_the_load_starts_known_and_an_early_drift_is_not_read_as_one() -> None:
     assert steady.P[r, r] > 1.0
     moved = []
     for P in (None, steady.P.copy()):
-        f = _filter(m)
+        f = _filter(m, load_known=True)
         f.start(np.zeros(r), 0.0)
         if P is None:
             assert not np.any(f.P[r]) and not np.any(f.P[:, r])

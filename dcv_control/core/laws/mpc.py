@@ -238,6 +238,9 @@ class MpcLaw(ControlLaw):
               "z and w at the first call, beyond the steady state's (a swing the estimate "
               "has not rebuilt; e_b then takes the estimate's stated variance); 0 = the "
               "filter trusts the estimate it starts from", (0.0, 1e3)),
+        ParameterSpec("mpc.filter_load_known", False, "-", "mpc filter: the load starts "
+                      "known (d is the change since the first call, zero then) instead of "
+                      "at the steady state's variance", scope="controller"),
         _spec("mpc.filter_force_std", 1.0e5, "N", "mpc filter: std of the force error over "
               "an outer period", (1e-6, 1e9)),
         _spec("mpc.filter_velocity_std", 0.02, "m/s", "mpc filter: std of X^",
@@ -291,6 +294,7 @@ class MpcLaw(ControlLaw):
                 (v("mpc.filter_velocity_std"), v("mpc.filter_payload_velocity_std"),
                  v("mpc.filter_position_std")),
                 rate_std=v("mpc.filter_rate_std"), cable_std=v("mpc.filter_cable_std"),
+                load_known=bool(context.values["mpc.filter_load_known"]),
             )  # fmt: skip
         self.reset()
 

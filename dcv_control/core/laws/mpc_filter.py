@@ -29,20 +29,24 @@ on Y^, ``mpc.filter_position_std`` on e_b^ and D; when the estimate states a lar
 variance of b_L^ (the ``kalman`` estimator's ``b_L_variance``: before its first fixes), the
 payload's three measurements are widened to it (Y^ in the same ratio), so an estimator's
 start is not read as a load. The covariance is carried from step to step, starting from
-the steady state of the nominal noise (the discrete Riccati equation, solved once) with
-the load's row and column zeroed (d is the change since the first call: zero then, and
-known; with the steady state's variance the filter would read an estimator's early drift,
-its accelerometer bias not yet learnt, as a load), the load rate's variance widened by
-``mpc.filter_rate_std`` squared (at the first call a current may already be changing)
-and, with ``mpc.filter_cable_std`` s > 0, the modal state's widened by P S P^T: S the
-covariance of the coarse state's velocities X, Y and the nodes' Riemann variables z, w
-(m/s), std s, the nodes correlated along the cable as
+the steady state of the nominal noise (the discrete Riccati equation, solved once), with
+``mpc.filter_load_known`` the load's row and column zeroed (d is the change since the
+first call: zero then, and known; with the steady state's variance the filter reads an
+estimator's early drift, its accelerometer bias not yet learnt, as a load), the load
+rate's variance widened by ``mpc.filter_rate_std`` squared (at the first call a current
+may already be changing) and, with ``mpc.filter_cable_std`` s > 0, the modal state's
+widened by P S P^T: S the covariance of the coarse state's velocities X, Y and the nodes'
+Riemann variables z, w (m/s), std s, the nodes correlated along the cable as
 exp(-((x - x') / (CABLE_PRIOR_LENGTH L))^2), and of e_b by the estimate's stated variance
 of b_L^ then; for a first call at which the motion is unknown (the paper's initial data:
 the estimators start from rest, the cable and payload do not). Without it the filter
 trusts the estimate's projection it starts from, and a swing the estimate has not rebuilt
-is learnt only through the model's slow modes. A step costs O(r^3) with r + 3 states,
-once per outer period.
+is learnt only through the model's slow modes. These three are priors of the first
+call, the covariance's own state and no clock: a law that rests for K periods before its
+set point moves meets the move with the covariance it has learnt since, so with any of
+them on its forces from the move on are not those of the law that moves at once
+(``test/test_time_shift.py`` shows that identity with all three off, the defaults). A
+step costs O(r^3) with r + 3 states, once per outer period.
 
 The model is linear, so the filter tracks changes from the operating point the law starts
 at: a load present at the first call (a settled payload in a current, the cable already
@@ -121,11 +125,14 @@ class LoadFilter:
         state's: at the first call the law does not know whether the current is changing.
     cable_std : the std of X, Y and the cable's z and w at the start (m/s), added to the
         steady state's as :func:`cable_prior`: at the first call the motion may be unknown.
+    load_known : start with d known (its row and column of the covariance zero): d is the
+        change of the load since the first call.
     """
 
     def __init__(self, model: ReducedModel, period: float, walks: tuple[float, float, float],
                  force_std: float, stds: tuple[float, float, float],
-                 rate_std: float = 0.0, cable_std: float = 0.0) -> None:  # fmt: skip
+                 rate_std: float = 0.0, cable_std: float = 0.0,
+                 load_known: bool = False) -> None:  # fmt: skip
         import scipy.linalg
 
         r = model.modes
@@ -151,7 +158,8 @@ class LoadFilter:
         #: The steady-state gain, and the covariance after a correction with it: the start.
         self.K = P @ H.T @ np.linalg.inv(S)
         self._P0 = P - self.K @ S @ self.K.T
-        self._P0[r, :] = self._P0[:, r] = 0.0  # d is the change since the first call
+        if load_known:  # d is the change since the first call: zero then
+            self._P0[r, :] = self._P0[:, r] = 0.0
         self._P0[r + 1, r + 1] += rate_std**2
         if cable_std > 0.0:
             self._P0[:r, :r] += cable_prior(model, cable_std)
@@ -164,7 +172,8 @@ class LoadFilter:
 
     def start(self, xi: FloatArray, relative: float, variance: float = math.nan) -> None:
         """Start from the modal state ``xi``, no load and no other force (the steady-state
-        covariance with d known, g's widened by ``rate_std`` and xi's by ``cable_std``);
+        covariance, d's zero with ``load_known``, g's widened by ``rate_std`` and xi's by
+        ``cable_std``);
         ``relative`` is b_L^ - b0 (m) then, the origin of the deflection D. With
         ``cable_std`` > 0, the estimate's stated Var b_L^ ``variance`` (m^2) widens e_b's
         too."""
