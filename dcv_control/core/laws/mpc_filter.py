@@ -173,10 +173,9 @@ class LoadFilter:
     def start(self, xi: FloatArray, relative: float, variance: float = math.nan) -> None:
         """Start from the modal state ``xi``, no load and no other force (the steady-state
         covariance, d's zero with ``load_known``, g's widened by ``rate_std`` and xi's by
-        ``cable_std``);
-        ``relative`` is b_L^ - b0 (m) then, the origin of the deflection D. With
-        ``cable_std`` > 0, the estimate's stated Var b_L^ ``variance`` (m^2) widens e_b's
-        too."""
+        ``cable_std``); ``relative`` is b_L^ - b0 (m) then, the origin of the deflection D.
+        With ``cable_std`` > 0, the estimate's stated Var b_L^ ``variance`` (m^2) widens
+        e_b's too."""
         self.s = np.concatenate([xi, [0.0, 0.0, 0.0]])
         self.P = self._P0.copy()
         e = self._e_column
