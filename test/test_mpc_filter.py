@@ -197,19 +197,14 @@ def test_the_load_starts_known_and_an_early_drift_is_not_read_as_one() -> None:
     d is as uncertain as ever."""
     _, m = _model()
     r = m.modes
-    steady = _filter(m)
-    steady.start(np.zeros(r), 0.0)
-    for _ in range(3000):  # the covariance converges to the steady state's
-        steady.step(0.0, np.zeros(3), 0.0)
-    assert steady.P[r, r] > 1.0
     moved = []
-    for P in (None, steady.P.copy()):
-        f = _filter(m, load_known=True)
+    for known in (True, False):
+        f = _filter(m, load_known=known)
         f.start(np.zeros(r), 0.0)
-        if P is None:
+        if known:
             assert not np.any(f.P[r]) and not np.any(f.P[:, r])
         else:
-            f.P = P
+            assert f.P[r, r] > 1.0  # the steady state's variance of d (N/m)^2
         for k in range(70):
             drift = 0.4 * (k + 1) / 70
             f.step(0.0, np.array([0.0, 0.0, drift]), drift, 0.09)
