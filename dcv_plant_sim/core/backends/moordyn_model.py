@@ -142,7 +142,13 @@ def _unstretched_length(L: float, EA: float, net: float, wet: float, segments: i
 
 def input_file_text(scenario: Scenario, setup: CableSetup, dt_moordyn: float) -> str:
     """The MoorDyn v2 input file: the line between two coupled points (crane = point 1 at
-    the surface, payload = point 2 at depth L), external water kinematics (the current)."""
+    the surface, payload = point 2 at depth L), external water kinematics (the current).
+
+    No initial-condition solve (``TmaxIC`` 0: :func:`set_line_state` sets the nodes), but
+    through the dynamic solver (``ICgenDynamic`` 1, drag scale ``CdScaleIC`` 1, so the
+    drag is exactly the given one): only that path sets the line's own time before the
+    first step. The static path leaves it uninitialised, and MoorDyn's ``Serialize``
+    never returns if the word happens to hold an infinite double."""
     ph, hy, md = scenario.physical, scenario.hydro, scenario.moordyn
     depth = 10.0 * setup.L  # no seabed contact
     return f"""--------------------- MoorDyn Input File ------------------------------------
@@ -169,6 +175,8 @@ ID  LineType  AttachA  AttachB  UnstrLen  NumSegs  LineOutputs
 {depth!r}  WtrDpth
 1  WaveKin
 0.0  TmaxIC
+1  ICgenDynamic
+1.0  CdScaleIC
 0  writeLog
 1  disableOutput
 1  disableOutTime
