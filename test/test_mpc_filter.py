@@ -210,3 +210,29 @@ def test_the_load_starts_known_and_an_early_drift_is_not_read_as_one() -> None:
             f.step(0.0, np.array([0.0, 0.0, drift]), drift, 0.09)
         moved.append(abs(f.s[r]))
     assert moved[0] < 0.5 * moved[1]
+
+
+def test_a_held_rate_is_kept_and_its_covariance_stays_consistent() -> None:
+    """hold_rate (a transfer): on its own model with a load growing at 0.3 N/m/s the held
+    filter keeps g^ as predicted (its start, 0) while d^ follows the load, and its
+    covariance is the Joseph update of that gain: symmetric, positive semi-definite, and
+    no smaller in g than the prediction's; released, g^ learns the rate within 60 s."""
+    _, m = _model()
+    f = _filter(m, rate_std=0.3)
+    rng = np.random.default_rng(5)
+    truth = np.zeros(m.modes + 3)
+    truth[-2] = 0.3
+    f.start(np.zeros(m.modes), 0.0)
+    for _ in range(300):
+        truth = f.F @ truth
+        y = f.H @ truth + rng.normal(0.0, [0.02, 0.05, 0.1, 0.1])
+        predicted = f.F @ f.P @ f.F.T + f.Q
+        f.step(0.0, y[:3], y[3], hold_rate=True)
+        assert f.s[-2] == 0.0
+        assert f.P[-2, -2] >= predicted[-2, -2] - 1e-12
+    np.testing.assert_allclose(f.P, f.P.T, atol=1e-9 * float(np.max(np.abs(f.P))))
+    assert np.min(np.linalg.eigvalsh(0.5 * (f.P + f.P.T))) > -1e-9 * float(np.max(f.P))
+    assert f.s[-3] > 0.25 * truth[-3]  # the load is still learnt, through d
+    for _ in range(600):
+        truth = _observed_step(f, truth, rng)
+    assert abs(f.s[-2] - 0.3) < 0.1

@@ -35,6 +35,7 @@
       load_walk: 2.0           # the law's own filter, with a current's load (docs/crane.md)
       load_rate_walk: 0.02     # N/m/s/sqrt(s): a current that strengthens steadily
       filter_load_known: true  # the load is the change since the first call: zero then
+      filter_rate_hold: true   # a transfer's own drag is not a strengthening current
       filter_rate_std: 0.3     # N/m/s: the law cannot know at its first call whether the
                                # current is changing (0.3: 1 m/s gaining 0.07 m/s a minute)
       filter_position_std: 0.1 # m: the kalman estimate's b_L^, fixes averaged with the IMU

@@ -28,7 +28,9 @@ A new set point is a new task (integral, plan and solver start again). The plan 
 b_L^ to a reference that moves to the set point at once or, with ``mpc.setpoint_rate`` > 0,
 by at most that rate x period per call, from the set point before the move; the integral
 waits until the reference arrives (it would otherwise integrate the lag behind a moving
-reference). The reference is the law's own state: no clock.
+reference); with ``mpc.filter_rate_hold`` the law's filter holds the load's rate meanwhile
+(a transfer's own drag is not a current that strengthens). The reference is the law's own
+state: no clock.
 
 The integral state rejects a steady force on the payload (a current): at rest with
 e_b = 0 only q can hold the force that cancels it. With ``mpc.integral_band`` B > 0 it
@@ -241,6 +243,9 @@ class MpcLaw(ControlLaw):
         ParameterSpec("mpc.filter_load_known", False, "-", "mpc filter: the load starts "
                       "known (d is the change since the first call, zero then) instead of "
                       "at the steady state's variance", scope="controller"),
+        ParameterSpec("mpc.filter_rate_hold", False, "-", "mpc filter: hold the load's "
+                      "rate g while the reference moves (a transfer's own drag is not a "
+                      "current that strengthens)", scope="controller"),
         _spec("mpc.filter_force_std", 1.0e5, "N", "mpc filter: std of the force error over "
               "an outer period", (1e-6, 1e9)),
         _spec("mpc.filter_velocity_std", 0.02, "m/s", "mpc filter: std of X^",
@@ -279,6 +284,7 @@ class MpcLaw(ControlLaw):
         self._reference_step = v("mpc.setpoint_rate") * self._period
         self._reference_lag = v("mpc.setpoint_lag") if self._reference_step > 0.0 else 0.0
         self._integral_band = v("mpc.integral_band") or math.inf
+        self._rate_hold = bool(context.values["mpc.filter_rate_hold"])
         self.solve_every = int(v("mpc.solve_every"))
         if self.solve_every < 1:
             raise LawError(f"parameter mpc.solve_every = {self.solve_every} must be >= 1")
@@ -330,7 +336,10 @@ class MpcLaw(ControlLaw):
             variance = float(getattr(est, "b_L_variance", math.nan))
             if self._filtering:
                 y = np.array([float(est.X), float(est.Y), error])
-                s = self.filter.step(self._sent / max(self._sent_n, 1), y, relative, variance)
+                # in a transfer the cable's own drag is not a current's change of rate
+                moving = self._rate_hold and self.setpoint != self.goal
+                U = self._sent / max(self._sent_n, 1)
+                s = self.filter.step(U, y, relative, variance, hold_rate=moving)
                 xi, (load, rate, force) = s[:-3], s[-3:]
             else:
                 self.filter.start(xi, relative, variance)

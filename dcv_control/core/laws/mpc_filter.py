@@ -45,7 +45,11 @@ is learnt only through the model's slow modes. These three are priors of the fir
 call, the covariance's own state and no clock: a law that rests for K periods before its
 set point moves meets the move with the covariance it has learnt since, so with any of
 them on its forces from the move on are not those of the law that moves at once
-(``test/test_time_shift.py`` shows that identity with all three off, the defaults). A
+(``test/test_time_shift.py`` shows that identity with all three off, the defaults). With
+``mpc.filter_rate_hold``, while the law's reference moves to a new set point
+(``hold_rate``), g is a considered state:
+its gain is zero, so a transfer's own drag, which the linearised model does not have and
+the filter reads as a load, is not also extrapolated as a current that strengthens. A
 step costs O(r^3) with r + 3 states, once per outer period.
 
 The model is linear, so the filter tracks changes from the operating point the law starts
@@ -191,11 +195,19 @@ class LoadFilter:
         self._D0 += float(self.H[3, : dxi.size] @ dxi)
 
     def step(
-        self, U: float, y: FloatArray, relative: float, variance: float = math.nan
+        self,
+        U: float,
+        y: FloatArray,
+        relative: float,
+        variance: float = math.nan,
+        hold_rate: bool = False,
     ) -> FloatArray:
         """Predict over one period with the mean force ``U`` (N), correct with
         y = [X^, Y^, e_b^] and ``relative`` = b_L^ - b0 (m); the filtered s = [xi, d, g, f].
-        ``variance``: the estimate's own Var b_L^ (m^2), when it states one."""
+        ``variance``: the estimate's own Var b_L^ (m^2), when it states one. ``hold_rate``:
+        correct every state but the load's rate g (its gain row zero, the covariance
+        updated for that gain in Joseph form): g is a considered state, kept as predicted
+        while its uncertainty still weighs on the others."""
         F, H = self.F, self.H
         pred = F @ self.s + self.G * U
         P = F @ self.P @ F.T + self.Q
@@ -207,6 +219,11 @@ class LoadFilter:
         S = H @ P @ H.T + R
         K = np.linalg.solve(S, H @ P).T  # P H^T S^-1 (S, P symmetric)
         meas = np.append(y, relative + self._D0)
+        if hold_rate:
+            K[self.s.size - 2, :] = 0.0  # s = [xi, d, g, f]: g's row
+            J = np.eye(self.s.size) - K @ H
+            self.P = J @ P @ J.T + K @ R @ K.T
+        else:
+            self.P = P - K @ S @ K.T
         self.s = pred + K @ (meas - H @ pred)
-        self.P = P - K @ S @ K.T
         return self.s
