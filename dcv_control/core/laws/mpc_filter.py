@@ -45,12 +45,15 @@ is learnt only through the model's slow modes. These three are priors of the fir
 call, the covariance's own state and no clock: a law that rests for K periods before its
 set point moves meets the move with the covariance it has learnt since, so with any of
 them on its forces from the move on are not those of the law that moves at once
-(``test/test_time_shift.py`` shows that identity with all three off, the defaults). With
-``mpc.filter_rate_hold``, while the law's reference moves to a new set point
-(``hold_rate``), g is a considered state:
-its gain is zero, so a transfer's own drag, which the linearised model does not have and
-the filter reads as a load, is not also extrapolated as a current that strengthens. A
-step costs O(r^3) with r + 3 states, once per outer period.
+(``test/test_time_shift.py`` shows that identity with all three off, the defaults).
+
+With ``mpc.filter_rate_hold``, while the law's reference moves to a new set point
+(``hold_rate``), g is a considered state: its gain is zero, so a transfer's own drag,
+which the linearised model does not have and the filter reads as a load, is not also
+extrapolated as a current that strengthens. Like the priors above it is off by default:
+the held g carries the roundoff of the covariance learnt before the move, so the
+rest-then-move identity is not exact with it on. A step costs O(r^3) with r + 3 states,
+once per outer period.
 
 The model is linear, so the filter tracks changes from the operating point the law starts
 at: a load present at the first call (a settled payload in a current, the cable already
