@@ -35,12 +35,14 @@ def _filter(m: Any, **start: Any) -> LoadFilter:
     return LoadFilter(m, 0.1, (0.5, 0.01, 1.0e4), 1.0e5, (0.02, 0.05, 0.1), **start)
 
 
-def _observed_step(f: LoadFilter, truth: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+def _observed_step(
+    f: LoadFilter, truth: np.ndarray, rng: np.random.Generator, hold_rate: bool = False
+) -> np.ndarray:
     """Advance ``truth`` one period on the filter's own model (no force) and correct the
     filter with its measurements plus white noise of the filter's stds."""
     truth = f.F @ truth
     y = f.H @ truth + rng.normal(0.0, [0.02, 0.05, 0.1, 0.1])
-    f.step(0.0, y[:3], y[3])
+    f.step(0.0, y[:3], y[3], hold_rate=hold_rate)
     return truth
 
 
@@ -224,10 +226,8 @@ def test_a_held_rate_is_kept_and_its_covariance_stays_consistent() -> None:
     truth[-2] = 0.3
     f.start(np.zeros(m.modes), 0.0)
     for _ in range(300):
-        truth = f.F @ truth
-        y = f.H @ truth + rng.normal(0.0, [0.02, 0.05, 0.1, 0.1])
         predicted = f.F @ f.P @ f.F.T + f.Q
-        f.step(0.0, y[:3], y[3], hold_rate=True)
+        truth = _observed_step(f, truth, rng, hold_rate=True)
         assert f.s[-2] == 0.0
         assert f.P[-2, -2] >= predicted[-2, -2] - 1e-12
     np.testing.assert_allclose(f.P, f.P.T, atol=1e-9 * float(np.max(np.abs(f.P))))
